@@ -1,0 +1,37 @@
+"""Drake LeafSystems of freeswing and the one implementation of the paper's math."""
+
+from freeswing.systems.controller import CartesianUnderactuatedController
+from freeswing.systems.dynamics import (
+    DEFAULT_SINGULARITY_THRESHOLD,
+    ActuationPartition,
+    DecouplingTerms,
+    DynamicSingularityError,
+    EndEffector,
+    FreeswingError,
+    actuation_partition,
+    calc_decoupling_terms,
+)
+from freeswing.systems.trajectories import (
+    CartesianPathSource,
+    CircleSource,
+    StraightLineSource,
+    paper_circle,
+    paper_line,
+)
+
+__all__ = [
+    "DEFAULT_SINGULARITY_THRESHOLD",
+    "ActuationPartition",
+    "CartesianPathSource",
+    "CartesianUnderactuatedController",
+    "CircleSource",
+    "DecouplingTerms",
+    "DynamicSingularityError",
+    "EndEffector",
+    "FreeswingError",
+    "StraightLineSource",
+    "actuation_partition",
+    "calc_decoupling_terms",
+    "paper_circle",
+    "paper_line",
+]
