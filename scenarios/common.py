@@ -12,7 +12,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.systems.dynamics import FreeswingError
 
@@ -37,10 +36,18 @@ def add_arm_arguments(parser: argparse.ArgumentParser, *, default_passive: int =
         f"(paper's Case {next(c for c, j in CASES.items() if j == default_passive)}).",
     )
     group.add_argument(
-        "--lengths", type=float, nargs="+", metavar="L", help="override the link lengths (m)"
+        "--lengths",
+        type=float,
+        nargs="+",
+        metavar="L",
+        help="override the link lengths (m)",
     )
     group.add_argument(
-        "--masses", type=float, nargs="+", metavar="M", help="override the link masses (kg)"
+        "--masses",
+        type=float,
+        nargs="+",
+        metavar="M",
+        help="override the link masses (kg)",
     )
 
 
@@ -84,7 +91,9 @@ def _jsonable(value):
     return value
 
 
-def write_outputs(out_dir, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]):
+def write_outputs(
+    out_dir, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]
+):
     """Writes every file whole or none of them.
 
     ``files`` maps a file name to its bytes or to a function that writes

@@ -3,11 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame
-from pydrake.systems.framework import LeafSystem, ValueProducer
-
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     DynamicSingularityError,
@@ -18,6 +13,10 @@ from freeswing.systems.dynamics import (
     check_assumption_1,
     pseudoinverse_solve,
 )
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame
+from pydrake.systems.framework import LeafSystem, ValueProducer
 
 DEFAULT_KP = 1000.0
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)

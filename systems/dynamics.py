@@ -127,7 +127,11 @@ class EndEffector:
                 f"the end-effector point must be 3 finite numbers, got {self.p_FE!r}"
             )
         axes = tuple(int(a) for a in self.axes)
-        if not axes or len(set(axes)) != len(axes) or any(a not in (0, 1, 2) for a in axes):
+        if (
+            not axes
+            or len(set(axes)) != len(axes)
+            or any(a not in (0, 1, 2) for a in axes)
+        ):
             raise FreeswingError(
                 "axes must be distinct world coordinates among 0 (x), 1 (y), 2 (z), "
                 f"got {self.axes!r}"

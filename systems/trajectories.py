@@ -10,10 +10,9 @@ x_d = alpha y_d + beta), the circle by its angle theta_d(t).
 from __future__ import annotations
 
 import numpy as np
+from freeswing.systems.dynamics import FreeswingError
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
-
-from freeswing.systems.dynamics import FreeswingError
 
 
 def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
@@ -29,7 +28,14 @@ def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
     tf = float(t_final)
     zeros = np.zeros_like(delta)
     return np.stack(
-        [start, zeros, zeros, 10 * delta / tf**3, -15 * delta / tf**4, 6 * delta / tf**5],
+        [
+            start,
+            zeros,
+            zeros,
+            10 * delta / tf**3,
+            -15 * delta / tf**4,
+            6 * delta / tf**5,
+        ],
         axis=-1,
     )
 
@@ -50,7 +56,9 @@ def quintic_blend(times, t_final: float):
 def _check_t_final(t_final) -> float:
     t_final = float(t_final)
     if not np.isfinite(t_final) or t_final <= 0.0:
-        raise FreeswingError(f"t_final must be a positive number of seconds, got {t_final!r}")
+        raise FreeswingError(
+            f"t_final must be a positive number of seconds, got {t_final!r}"
+        )
     return t_final
 
 

@@ -1,0 +1,384 @@
+"""Track the paper's straight line or circle with the Cartesian controller.
+
+Section 5.2 of Shin & Lee: the 3-link arm of Table I with joint 3 passive
+follows a quintic-timed straight line or circle, in the horizontal plane
+(G = 0, Figures 7 and 8) or the vertical plane (Figures 9 and 10). The run
+writes figure.png (a: snapshots of the arm, b: actual and desired path,
+c: joint angles, d: control torques), data.npz and summary.json.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from freeswing.diagrams.arm import (
+    ArmParameters,
+    forward_kinematics,
+    hanging_configuration,
+)
+from freeswing.diagrams.closed_loop import (
+    DEFAULT_ACCURACY,
+    TrackingLog,
+    build_tracking_diagram,
+    simulate,
+)
+from freeswing.scenarios.common import (
+    add_arm_arguments,
+    add_output_arguments,
+    arm_from_arguments,
+    figure_writer,
+    json_bytes,
+    npz_writer,
+    progress,
+    write_outputs,
+)
+from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
+from freeswing.systems.dynamics import (
+    DEFAULT_SINGULARITY_THRESHOLD,
+    FreeswingError,
+    calc_task_position,
+)
+from freeswing.systems.trajectories import CartesianPathSource, paper_circle, paper_line
+
+COMMAND = "track"
+HELP = "track the paper's line or circle (Figures 7-10)"
+
+PATHS = {"line": paper_line, "circle": paper_circle}
+
+# (path, plane) -> the paper's figure number and caption.
+PAPER_FIGURES = {
+    ("line", "horizontal"): (
+        7,
+        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
+        "straight line motion.",
+    ),
+    ("circle", "horizontal"): (
+        8,
+        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
+        "circular motion.",
+    ),
+    ("line", "vertical"): (
+        9,
+        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
+        "straight line motion.",
+    ),
+    ("circle", "vertical"): (
+        10,
+        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
+        "circular motion.",
+    ),
+}
+
+
+@dataclass(frozen=True)
+class TrackingRun:
+    """A finished tracking run: its log, the actual tip path and the summary."""
+
+    params: ArmParameters
+    path: str
+    log: TrackingLog
+    tip: np.ndarray
+    summary: dict
+
+
+def tip_path(plant, end_effector, q: np.ndarray) -> np.ndarray:
+    """Controlled coordinates of the end-effector at each logged configuration."""
+    context = plant.CreateDefaultContext()
+    tip = np.empty((len(q), end_effector.m))
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        tip[k] = calc_task_position(plant, context, end_effector)
+    return tip
+
+
+def make_path(name: str) -> CartesianPathSource:
+    """The paper's path called ``name`` ("line" or "circle")."""
+    if name not in PATHS:
+        raise FreeswingError(f"unknown path {name!r}: use 'line' or 'circle'")
+    return PATHS[name]()
+
+
+def run_tracking(
+    params: ArmParameters,
+    source: CartesianPathSource,
+    *,
+    name: str = "path",
+    q0=None,
+    kp=DEFAULT_KP,
+    kd=DEFAULT_KD,
+    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
+    damping: float = 0.0,
+    accuracy: float = DEFAULT_ACCURACY,
+    settle_time: float = 0.0,
+    certificate=None,
+) -> TrackingRun:
+    """Simulates one tracking scenario and returns its log and summary.
+
+    Args:
+        params: the arm.
+        source: the desired path (2 coordinates, x and y).
+        name: what the summary calls the path.
+        q0: initial joint angles; default: the passive link hanging, the
+            tip on the path's start point (PAPER-NOTES item 4).
+        kp, kd, singularity_threshold, damping: controller settings.
+        accuracy: the integrator's accuracy (error-controlled RK3).
+        settle_time: seconds simulated after the path's end.
+        certificate: the path certificate to record in the summary.
+    """
+    if q0 is None:
+        q0 = hanging_configuration(params, source.start_point())
+    tracking = build_tracking_diagram(
+        params,
+        source,
+        kp=kp,
+        kd=kd,
+        singularity_threshold=singularity_threshold,
+        damping=damping,
+    )
+    t_final = source.t_final + settle_time
+    start = time.perf_counter()
+    log = simulate(tracking, q0, t_final, accuracy=accuracy)
+    wall = time.perf_counter() - start
+    tip = tip_path(tracking.plant, tracking.arm.end_effector, log.q)
+    summary = tracking_summary(
+        params, name, log, tip, wall, singularity_threshold, damping, accuracy
+    )
+    if certificate is not None:
+        summary["path_certified_nonsingular"] = bool(certificate.certified)
+    return TrackingRun(params=params, path=name, log=log, tip=tip, summary=summary)
+
+
+def tracking_summary(
+    params, path, log: TrackingLog, tip, wall_seconds, threshold, damping, accuracy
+) -> dict:
+    m = tip.shape[1]
+    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
+    q1_travel = np.abs(log.q[:, 0] - log.q[0, 0])
+    min_measure = float(log.measure.min())
+    summary = {
+        "path": path,
+        "plane": params.plane,
+        "lengths_m": list(params.lengths),
+        "masses_kg": list(params.masses),
+        "passive_joints": list(params.passive),
+        "max_tracking_error_m": float(error.max()),
+        "final_tracking_error_m": float(error[-1]),
+        "max_abs_torque_Nm": float(np.abs(log.actuation).max()),
+        "max_abs_torque_per_actuator_Nm": np.abs(log.actuation).max(axis=0).tolist(),
+        "min_singularity_measure": min_measure,
+        "singularity_threshold": threshold,
+        "singularity_margin": min_measure - threshold,
+        "damping": damping,
+        "damped_steps": int(np.count_nonzero(log.measure <= threshold))
+        if damping
+        else 0,
+        "q_initial": log.q[0].tolist(),
+        "q_final": log.q[-1].tolist(),
+        "q1_max_travel_turns": float(q1_travel.max() / (2 * np.pi)),
+        "sim_seconds": float(log.times[-1]),
+        "wall_seconds": float(wall_seconds),
+        "realtime_ratio": float(log.times[-1] / wall_seconds)
+        if wall_seconds > 0
+        else None,
+        "logged_samples": int(len(log.times)),
+        "integrator": "runge_kutta3",
+        "accuracy": accuracy,
+    }
+    return summary
+
+
+def draw_tracking_figure(run: TrackingRun, title: str):
+    """The paper's four-panel layout: (a) snapshots, (b) X-Y path, (c) q, (d) tau."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    log, params = run.log, run.params
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9), layout="constrained")
+    ax = axes[0, 0]
+    reach = sum(params.lengths)
+    snapshots = np.linspace(0, len(log.times) - 1, 11).round().astype(int)
+    for k, index in enumerate(snapshots):
+        points = forward_kinematics(params, log.q[index])
+        shade = 0.25 + 0.75 * k / (len(snapshots) - 1)
+        for link in range(params.n):
+            passive = (link + 1) in params.passive
+            color = (0.95, 0.5, 0.1) if passive else (0.16, 0.45, 0.78)
+            ax.plot(
+                points[link : link + 2, 0],
+                points[link : link + 2, 1],
+                "-",
+                color=color,
+                alpha=shade,
+                lw=2,
+            )
+        ax.plot(points[:-1, 0], points[:-1, 1], "o", color="k", ms=3, alpha=shade)
+    ax.plot(log.desired[:, 0], log.desired[:, 1], "k--", lw=1)
+    ax.plot(0, 0, "ks", ms=6)
+    ax.set(
+        xlim=(-reach, reach),
+        ylim=(-reach, reach),
+        aspect="equal",
+        xlabel="X (m)",
+        ylabel="Y (m)",
+        title="(a) snapshots of the arm (passive link orange)",
+    )
+    ax = axes[0, 1]
+    ax.plot(run.tip[:, 0], run.tip[:, 1], "-", label="actual", lw=2)
+    ax.plot(log.desired[:, 0], log.desired[:, 1], "k--", label="desired", lw=1)
+    ax.set(
+        aspect="equal",
+        xlabel="X (m)",
+        ylabel="Y (m)",
+        title=f"(b) end-effector path, max error "
+        f"{run.summary['max_tracking_error_m']:.1e} m",
+    )
+    ax.legend()
+    ax = axes[1, 0]
+    for j, style in zip(range(params.n), ["-", "--", "-.", ":"] * params.n):
+        ax.plot(log.times, log.q[:, j], style, label=f"q{j + 1}")
+    ax.set(xlabel="time (s)", ylabel="joint angle (rad)", title="(c) joint angles")
+    ax.legend()
+    ax = axes[1, 1]
+    for j, (joint, style) in enumerate(zip(params.active, ["-", "--", "-.", ":"] * 4)):
+        ax.plot(log.times, log.actuation[:, j], style, label=f"tau{joint}")
+    ax.set(xlabel="time (s)", ylabel="torque (N m)", title="(d) control torques")
+    ax.legend()
+    for a in axes.flat:
+        a.grid(True, alpha=0.3)
+    fig.suptitle(title)
+    return fig
+
+
+def write_tracking_run(run: TrackingRun, out_dir, title: str, extra_files=None):
+    """Writes figure.png, data.npz and summary.json (whole or not at all)."""
+    log = run.log
+    files = {
+        "figure.png": figure_writer(draw_tracking_figure(run, title)),
+        "data.npz": npz_writer(
+            {
+                "t": log.times,
+                "q": log.q,
+                "v": log.v,
+                "actuation": log.actuation,
+                "desired": log.desired,
+                "tip": run.tip,
+                "singularity_measure": log.measure,
+            }
+        ),
+        "summary.json": json_bytes(run.summary),
+    }
+    files.update(extra_files or {})
+    return write_outputs(out_dir, files)
+
+
+def scenario_title(path: str, plane: str, params: ArmParameters) -> str:
+    key = (path, plane)
+    paper = params.passive == (3,) and params.lengths == (1.0, 1.0, 1.0)
+    if key in PAPER_FIGURES and paper:
+        number, caption = PAPER_FIGURES[key]
+        return f"Fig. {number}. {caption}"
+    return f"{path} in the {plane} plane, passive joint(s) {list(params.passive)}"
+
+
+def add_arguments(parser):
+    parser.add_argument("--path", choices=sorted(PATHS), default="line")
+    parser.add_argument(
+        "--plane",
+        choices=("horizontal", "vertical"),
+        default="horizontal",
+        help="horizontal: G(q) = 0; vertical: gravity along -y. Default: horizontal.",
+    )
+    add_arm_arguments(parser)
+    parser.add_argument(
+        "--q0",
+        type=float,
+        nargs="+",
+        metavar="RAD",
+        help="initial joint angles; default: the passive link hanging, elbow up",
+    )
+    parser.add_argument("--kp", type=float, default=DEFAULT_KP, help="default: 1000")
+    parser.add_argument(
+        "--kd", type=float, default=DEFAULT_KD, help="default: 2 sqrt(1000)"
+    )
+    parser.add_argument(
+        "--eps",
+        type=float,
+        default=DEFAULT_SINGULARITY_THRESHOLD,
+        help="singularity threshold on det(D D^T). Default: 1e-7 (paper).",
+    )
+    parser.add_argument(
+        "--damping",
+        type=float,
+        default=0.0,
+        help="damped pseudoinverse at singular states instead of stopping. Default: 0",
+    )
+    parser.add_argument(
+        "--accuracy",
+        type=float,
+        default=DEFAULT_ACCURACY,
+        help=f"integrator accuracy. Default: {DEFAULT_ACCURACY:g}",
+    )
+    parser.add_argument(
+        "--allow-semi-singular",
+        action="store_true",
+        help="simulate even when the path leaves the certified nonsingular region",
+    )
+    add_output_arguments(parser, "out/track")
+
+
+def certify_or_refuse(params, source, allow_semi_singular: bool):
+    """Certifies the path against the nonsingular region (Section 4).
+
+    Returns the certificate; raises FreeswingError naming the first point
+    outside the region unless ``allow_semi_singular``.
+    """
+    from freeswing.analysis.certify import certify_source
+
+    certificate = certify_source(params, source)
+    if not certificate.certified and not allow_semi_singular:
+        raise FreeswingError(
+            f"{certificate.message}; pass --allow-semi-singular to simulate anyway"
+        )
+    return certificate
+
+
+def run(args) -> int:
+    params = arm_from_arguments(args, plane=args.plane)
+    if not np.isfinite(args.accuracy) or args.accuracy <= 0:
+        raise FreeswingError(f"--accuracy must be positive, got {args.accuracy!r}")
+    source = make_path(args.path)
+    q0 = None if args.q0 is None else np.asarray(args.q0)
+    if q0 is not None and q0.shape != (params.n,):
+        raise FreeswingError(
+            f"--q0 needs {params.n} joint angles, got {len(q0)}: {args.q0!r}"
+        )
+    certificate = certify_or_refuse(params, source, args.allow_semi_singular)
+    progress(args, f"track: simulating the {args.path} in the {args.plane} plane ...")
+    run_ = run_tracking(
+        params,
+        source,
+        name=args.path,
+        q0=q0,
+        kp=args.kp,
+        kd=args.kd,
+        singularity_threshold=args.eps,
+        damping=args.damping,
+        accuracy=args.accuracy,
+        certificate=certificate,
+    )
+    written = write_tracking_run(
+        run_, args.out, scenario_title(args.path, args.plane, params)
+    )
+    s = run_.summary
+    print(
+        f"{args.path}/{args.plane}: max error {s['max_tracking_error_m']:.2e} m, "
+        f"max |tau| {s['max_abs_torque_Nm']:.1f} N m, "
+        f"min det(DD^T) {s['min_singularity_measure']:.3e}, "
+        f"{s['sim_seconds']:.1f} s simulated in {s['wall_seconds']:.2f} s "
+        f"-> {written[0].parent}"
+    )
+    return 0
