@@ -26,6 +26,10 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 # paths are tracked to well under 1e-6 m (see benchmarks/).
 DEFAULT_ACCURACY = 2e-5
 
+# The loggers sample every 10 ms. Logging every integration step (period 0)
+# costs a third of the run: each publish evaluates the controller again.
+DEFAULT_LOG_PERIOD = 0.01
+
 
 @dataclass(frozen=True)
 class ControllerLoop:
@@ -50,6 +54,7 @@ def add_cartesian_controller(
     singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
     damping: float = 0.0,
     log: bool = True,
+    log_period: float = DEFAULT_LOG_PERIOD,
 ) -> ControllerLoop:
     """Wires a controller between a finalized plant in ``builder`` and a path source.
 
@@ -57,7 +62,8 @@ def add_cartesian_controller(
     ``desired_state`` and ``desired_acceleration`` -> the controller's, and the
     controller's ``actuation`` -> the plant's ``actuation`` input. With
     ``log``, VectorLogSinks record the plant state, the actuation, the desired
-    state and the singularity measure at every publish (every step).
+    state and the singularity measure every ``log_period`` seconds (0: at
+    every integration step).
     """
     if source.m != end_effector.m:
         raise FreeswingError(
@@ -80,23 +86,17 @@ def add_cartesian_controller(
     if not source.get_name():
         source.set_name("desired_path")
     builder.AddSystem(source)
-    builder.Connect(
-        plant.get_state_output_port(), controller.GetInputPort("estimated_state")
-    )
-    builder.Connect(
-        source.GetOutputPort("desired_state"), controller.GetInputPort("desired_state")
-    )
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    builder.Connect(source.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
     builder.Connect(
         source.GetOutputPort("desired_acceleration"),
         controller.GetInputPort("desired_acceleration"),
     )
-    builder.Connect(
-        controller.GetOutputPort("actuation"), plant.get_actuation_input_port()
-    )
+    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
     loggers = [None] * 4
     if log:
         loggers = [
-            LogVectorOutput(port, builder)
+            LogVectorOutput(port, builder, publish_period=log_period)
             for port in (
                 plant.get_state_output_port(),
                 controller.GetOutputPort("actuation"),
@@ -129,6 +129,7 @@ def build_tracking_diagram(
     kd=DEFAULT_KD,
     singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
     damping: float = 0.0,
+    log_period: float = DEFAULT_LOG_PERIOD,
     meshcat=None,
 ) -> TrackingDiagram:
     """The paper's closed loop for a thin-rod arm, built into a Diagram.
@@ -151,6 +152,7 @@ def build_tracking_diagram(
         kd=kd,
         singularity_threshold=singularity_threshold,
         damping=damping,
+        log_period=log_period,
     )
     visualizer = None
     if meshcat is not None:
@@ -169,7 +171,7 @@ def build_tracking_diagram(
 
 @dataclass(frozen=True)
 class TrackingLog:
-    """What a tracking run logged, sampled at every integration step.
+    """What a tracking run logged, sampled every log period.
 
     Attributes:
         times: (N,) seconds.
@@ -215,9 +217,7 @@ def simulate(
             f"q0 must have {plant.num_positions()} joint angles, got {q0.tolist()!r}"
         )
     plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(
-        plant_context, np.zeros(plant.num_velocities()) if v0 is None else v0
-    )
+    plant.SetVelocities(plant_context, np.zeros(plant.num_velocities()) if v0 is None else v0)
     simulator.Initialize()
     simulator.AdvanceTo(t_final)
     loop = tracking.loop

@@ -28,12 +28,21 @@ def _per_axis_gain(name: str, value, m: int) -> np.ndarray:
         gain = np.full(m, gain.item())
     if gain.size != m:
         raise FreeswingError(
-            f"{name} must be a scalar or {m} values (one per controlled axis), "
-            f"got {value!r}"
+            f"{name} must be a scalar or {m} values (one per controlled axis), got {value!r}"
         )
     if not np.all(np.isfinite(gain)) or np.any(gain <= 0.0):
         raise FreeswingError(f"{name} must be positive and finite, got {value!r}")
     return gain
+
+
+class _Scratch:
+    """Per-Context scratch of the controller: a plant context and its terms."""
+
+    __slots__ = ("plant_context", "terms")
+
+    def __init__(self, plant_context):
+        self.plant_context = plant_context
+        self.terms = None
 
 
 class CartesianUnderactuatedController(LeafSystem):
@@ -107,8 +116,7 @@ class CartesianUnderactuatedController(LeafSystem):
         m = end_effector.m
         if not np.isfinite(singularity_threshold) or singularity_threshold < 0.0:
             raise FreeswingError(
-                "singularity_threshold must be a finite number >= 0, got "
-                f"{singularity_threshold!r}"
+                f"singularity_threshold must be a finite number >= 0, got {singularity_threshold!r}"
             )
         if not np.isfinite(damping) or damping < 0.0:
             raise FreeswingError(f"damping must be finite and >= 0, got {damping!r}")
@@ -126,24 +134,15 @@ class CartesianUnderactuatedController(LeafSystem):
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * m)
-        self._desired_acceleration_port = self.DeclareVectorInputPort(
-            "desired_acceleration", m
-        )
+        self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", m)
 
-        plant_context_model = AbstractValue.Make(plant.CreateDefaultContext())
-        self._plant_context_cache = self.DeclareCacheEntry(
-            description="plant_context",
-            value_producer=ValueProducer(
-                allocate=plant_context_model.Clone, calc=self._calc_plant_context
-            ),
-            prerequisites_of_calc={self._state_port.ticket()},
-        )
+        # One cache entry holds the scratch plant context and the paper's terms
+        # evaluated in it; it is cloned (deep-copied) with each Context.
+        scratch_model = AbstractValue.Make(_Scratch(plant.CreateDefaultContext()))
         self._terms_cache = self.DeclareCacheEntry(
-            description="decoupling_terms",
-            value_producer=ValueProducer(
-                allocate=AbstractValue.Make(None).Clone, calc=self._calc_terms
-            ),
-            prerequisites_of_calc={self._plant_context_cache.ticket()},
+            description="plant_context_and_decoupling_terms",
+            value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
+            prerequisites_of_calc={self._state_port.ticket()},
         )
 
         self._actuation_port = self.DeclareVectorOutputPort(
@@ -176,22 +175,15 @@ class CartesianUnderactuatedController(LeafSystem):
     def damping(self) -> float:
         return self._damping
 
-    def _calc_plant_context(self, context, abstract_value):
-        plant_context = abstract_value.get_mutable_value()
-        self._plant.SetPositionsAndVelocities(
-            plant_context, self._state_port.Eval(context)
-        )
-
     def _calc_terms(self, context, abstract_value):
-        plant_context = self._plant_context_cache.Eval(context)
-        abstract_value.set_value(
-            calc_decoupling_terms(
-                self._plant, plant_context, self._end_effector, self._partition
-            )
+        scratch = abstract_value.get_mutable_value()
+        self._plant.SetPositionsAndVelocities(scratch.plant_context, self._state_port.Eval(context))
+        scratch.terms = calc_decoupling_terms(
+            self._plant, scratch.plant_context, self._end_effector, self._partition
         )
 
     def _calc_actuation(self, context, output):
-        terms = self._terms_cache.Eval(context)
+        terms = self._terms_cache.Eval(context).terms
         m = self._end_effector.m
         desired = self._desired_state_port.Eval(context)
         pddot_d = self._desired_acceleration_port.Eval(context)
@@ -211,4 +203,4 @@ class CartesianUnderactuatedController(LeafSystem):
         output.SetFromVector(pseudoinverse_solve(terms.D, v - terms.b, damping))
 
     def _calc_measure(self, context, output):
-        output.SetAtIndex(0, self._terms_cache.Eval(context).measure)
+        output.SetAtIndex(0, self._terms_cache.Eval(context).terms.measure)

@@ -127,11 +127,7 @@ class EndEffector:
                 f"the end-effector point must be 3 finite numbers, got {self.p_FE!r}"
             )
         axes = tuple(int(a) for a in self.axes)
-        if (
-            not axes
-            or len(set(axes)) != len(axes)
-            or any(a not in (0, 1, 2) for a in axes)
-        ):
+        if not axes or len(set(axes)) != len(axes) or any(a not in (0, 1, 2) for a in axes):
             raise FreeswingError(
                 "axes must be distinct world coordinates among 0 (x), 1 (y), 2 (z), "
                 f"got {self.axes!r}"
@@ -217,9 +213,7 @@ def effective_inertia(M: np.ndarray, partition: ActuationPartition) -> np.ndarra
     return M_aa - M_ap @ np.linalg.solve(M_pp, M_pa)
 
 
-def effective_jacobian(
-    M: np.ndarray, J: np.ndarray, partition: ActuationPartition
-) -> np.ndarray:
+def effective_jacobian(M: np.ndarray, J: np.ndarray, partition: ActuationPartition) -> np.ndarray:
     """J~_a = J_a - J_p M_pp^-1 M_pa (eq. 9), in the active-coordinate order."""
     a, p = partition.active, partition.passive
     J_a = J[..., :, a]
@@ -231,9 +225,7 @@ def effective_jacobian(
     return J_a - J_p @ np.linalg.solve(M_pp, M_pa)
 
 
-def pseudoinverse_solve(
-    D: np.ndarray, rhs: np.ndarray, damping: float = 0.0
-) -> np.ndarray:
+def pseudoinverse_solve(D: np.ndarray, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1 (Property 1, r >= m).
 
     With damping = 0 this is the paper's pseudoinverse (eq. 12); a positive

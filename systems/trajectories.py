@@ -56,9 +56,7 @@ def quintic_blend(times, t_final: float):
 def _check_t_final(t_final) -> float:
     t_final = float(t_final)
     if not np.isfinite(t_final) or t_final <= 0.0:
-        raise FreeswingError(
-            f"t_final must be a positive number of seconds, got {t_final!r}"
-        )
+        raise FreeswingError(f"t_final must be a positive number of seconds, got {t_final!r}")
     return t_final
 
 
