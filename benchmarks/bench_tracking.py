@@ -13,7 +13,6 @@ import argparse
 import time
 
 import numpy as np
-
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.diagrams.closed_loop import DEFAULT_ACCURACY
 from freeswing.scenarios.track import make_path, run_tracking
@@ -45,7 +44,7 @@ def time_per_call(function, seconds=0.3):
 
 
 def tracking_table(repeats: int):
-    print("Tracking scenarios: simulated / wall-clock time (best of %d runs)" % repeats)
+    print(f"Tracking scenarios: simulated / wall-clock time (best of {repeats} runs)")
     header = "fig  path    plane       " + "".join(f"  acc {a:<8.0e}      " for a in ACCURACIES)
     print(header)
     for number, path, plane in SCENARIOS:

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from freeswing.diagrams.arm import preset
 from freeswing.scenarios.track import make_path, run_tracking
 
