@@ -111,3 +111,11 @@ def run(args) -> int:
     print(format_table(rows))
     print(f"reproduce: {len(rows)} figures in {wall:.1f} s -> {args.out}")
     return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from freeswing.scenarios.cli import main
+
+    sys.exit(main([COMMAND, *sys.argv[1:]]))

@@ -382,3 +382,11 @@ def run(args) -> int:
         f"-> {written[0].parent}"
     )
     return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    from freeswing.scenarios.cli import main
+
+    sys.exit(main([COMMAND, *sys.argv[1:]]))

@@ -1,0 +1,42 @@
+"""The README stays true: its example runs and its Quick start holds two commands."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def section(title: str) -> str:
+    text = README.read_text()
+    start = text.index(title)
+    end = text.find("\n## ", start + 1)
+    return text[start : end if end > 0 else None]
+
+
+def test_quick_start_holds_exactly_two_commands():
+    block = re.search(r"```bash\n(.*?)```", section("## Quick start"), re.S).group(1)
+    commands = [line for line in block.splitlines() if line.strip() and not line.startswith("#")]
+    assert len(commands) == 2
+    assert "freeswing reproduce" in commands[0]
+    assert "pytest" in commands[1]
+
+
+def test_composition_example_runs_and_tracks(tmp_path):
+    code = re.search(
+        r"```python\n(.*?)```", section("## Composing the controller"), re.S
+    ).group(1)
+    script = tmp_path / "example.py"
+    script.write_text(code)
+    result = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    tip_line = next(line for line in result.stdout.splitlines() if line.startswith("tip"))
+    tip = np.array([float(x) for x in re.findall(r"[-+0-9.e]+", tip_line.split(":")[1])])
+    np.testing.assert_allclose(tip, [0.5, 0.0], atol=1e-5)
+    measure = float(result.stdout.split("min det(D D^T):")[1])
+    assert measure > 1e-3
