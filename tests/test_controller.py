@@ -14,9 +14,7 @@ KP, KD = np.array([1000.0, 400.0]), np.array([63.2, 40.0])
 def make(params, **kwargs):
     plant, arm = make_arm_plant(params)
     ee = arm.end_effector
-    controller = CartesianUnderactuatedController(
-        plant, ee.frame, ee.p_FE, ee.axes, **kwargs
-    )
+    controller = CartesianUnderactuatedController(plant, ee.frame, ee.p_FE, ee.axes, **kwargs)
     return plant, arm, controller
 
 
@@ -28,13 +26,9 @@ def fix_inputs(controller, context, x, desired, pddot_d):
 
 def test_ports_are_named_like_drake_controllers():
     plant, _, controller = make(preset("I"))
-    inputs = [
-        controller.get_input_port(i).get_name()
-        for i in range(controller.num_input_ports())
-    ]
+    inputs = [controller.get_input_port(i).get_name() for i in range(controller.num_input_ports())]
     outputs = [
-        controller.get_output_port(i).get_name()
-        for i in range(controller.num_output_ports())
+        controller.get_output_port(i).get_name() for i in range(controller.num_output_ports())
     ]
     assert inputs == ["estimated_state", "desired_state", "desired_acceleration"]
     assert outputs == ["actuation", "singularity_measure"]
@@ -129,9 +123,7 @@ def test_a_singularity_is_never_silent():
     q = singular_configuration(params)
     plant, _, controller = make(params)
     context = controller.CreateDefaultContext()
-    fix_inputs(
-        controller, context, np.concatenate([q, np.zeros(3)]), np.zeros(4), np.zeros(2)
-    )
+    fix_inputs(controller, context, np.concatenate([q, np.zeros(3)]), np.zeros(4), np.zeros(2))
     assert controller.GetOutputPort("singularity_measure").Eval(context)[0] < 1e-20
     with pytest.raises(DynamicSingularityError, match=r"det\(D D\^T\) = .* at q = "):
         controller.GetOutputPort("actuation").Eval(context)
@@ -142,17 +134,13 @@ def test_damped_pseudoinverse_stays_bounded_at_a_singularity():
     q = singular_configuration(params)
     plant, _, controller = make(params, damping=0.05)
     context = controller.CreateDefaultContext()
-    fix_inputs(
-        controller, context, np.concatenate([q, np.zeros(3)]), [1, 0, 0, 0], np.zeros(2)
-    )
+    fix_inputs(controller, context, np.concatenate([q, np.zeros(3)]), [1, 0, 0, 0], np.zeros(2))
     tau = controller.GetOutputPort("actuation").Eval(context)
     assert np.all(np.isfinite(tau)) and np.abs(tau).max() < 1e6
 
 
 def test_construction_errors():
-    plant, arm = make_arm_plant(
-        ArmParameters(lengths=(1, 1), masses=(1, 1), passive=(2,))
-    )
+    plant, arm = make_arm_plant(ArmParameters(lengths=(1, 1), masses=(1, 1), passive=(2,)))
     ee = arm.end_effector
     with pytest.raises(FreeswingError, match="Assumption 1"):
         CartesianUnderactuatedController(plant, ee.frame, ee.p_FE, (0, 1))
@@ -164,3 +152,69 @@ def test_construction_errors():
         CartesianUnderactuatedController(plant, ee.frame, ee.p_FE, kp=[1, 2, 3])
     with pytest.raises(FreeswingError, match="kd must be positive"):
         CartesianUnderactuatedController(plant, ee.frame, ee.p_FE, kd=-1.0)
+
+
+def spatial_arm():
+    """A 4-joint spatial arm (axes z, y, y, x), joint 3 passive, tip point of link 4."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
+
+    plant = MultibodyPlant(0.0)
+    parent = plant.world_frame()
+    axes = ([0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0])
+    offsets = ([0, 0, 0.3], [0.5, 0, 0], [0.4, 0, 0], [0.3, 0, 0])
+    for i, (axis, offset) in enumerate(zip(axes, offsets), start=1):
+        body = plant.AddRigidBody(
+            f"body{i}", SpatialInertia.SolidBoxWithMass(1.0 + 0.2 * i, 0.4, 0.1, 0.08)
+        )
+        frame = plant.AddFrame(FixedOffsetFrame(f"mount{i}", parent, RigidTransform(offset)))
+        joint = plant.AddJoint(RevoluteJoint(f"joint{i}", frame, body.body_frame(), axis))
+        if i != 3:
+            plant.AddJointActuator(f"motor{i}", joint)
+        parent = body.body_frame()
+    plant.mutable_gravity_field().set_gravity_vector([0, 0, -9.81])
+    plant.Finalize()
+    return plant, parent
+
+
+@pytest.mark.parametrize(
+    "kind",
+    ["spatial, r = m = 3", "planar 4 links, r = 3 > m = 2 (pseudoinverse)"],
+)
+def test_other_plants_are_linearized(kind):
+    """Not only the paper's arm: p_ddot = v with Drake's forward dynamics (ABA)."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    if kind.startswith("spatial"):
+        plant, frame = spatial_arm()
+        point, axes = np.array([0.25, 0.0, 0.05]), (0, 1, 2)
+    else:
+        params = ArmParameters(lengths=(0.7, 0.6, 0.5, 0.4), masses=(2, 1.5, 1, 0.5), passive=(3,))
+        plant, arm = make_arm_plant(params)
+        frame, point, axes = arm.end_effector.frame, arm.end_effector.p_FE, (0, 1)
+    m = len(axes)
+    kp, kd = np.linspace(300, 900, m), np.linspace(30, 60, m)
+    controller = CartesianUnderactuatedController(plant, frame, point, axes, kp=kp, kd=kd)
+    context = controller.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    world = plant.world_frame()
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        q, v = rng.uniform(-1.5, 1.5, plant.num_positions()), rng.uniform(-1, 1, 4)
+        desired, pddot_d = rng.uniform(-1, 1, 2 * m), rng.uniform(-1, 1, m)
+        fix_inputs(controller, context, np.concatenate([q, v]), desired, pddot_d)
+        tau = controller.GetOutputPort("actuation").Eval(context)
+        plant.SetPositions(plant_context, q)
+        plant.SetVelocities(plant_context, v)
+        plant.get_actuation_input_port().FixValue(plant_context, tau)
+        vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[4:]
+        Jv = plant.CalcJacobianTranslationalVelocity(
+            plant_context, JacobianWrtVariable.kV, frame, point, world, world
+        )[list(axes)]
+        bias = plant.CalcBiasTranslationalAcceleration(
+            plant_context, JacobianWrtVariable.kV, frame, point, world, world
+        )[list(axes), 0]
+        p = plant.CalcPointsPositions(plant_context, frame, point, world)[list(axes), 0]
+        v_cmd = pddot_d - kd * (Jv @ v - desired[m:]) - kp * (p - desired[:m])
+        np.testing.assert_allclose(Jv @ vdot + bias, v_cmd, atol=1e-8)
