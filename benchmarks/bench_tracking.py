@@ -13,6 +13,7 @@ import argparse
 import time
 
 import numpy as np
+
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.diagrams.closed_loop import DEFAULT_ACCURACY
 from freeswing.scenarios.track import make_path, run_tracking
@@ -56,9 +57,7 @@ def tracking_table(repeats: int):
                 if best is None or run.summary["wall_seconds"] < best["wall_seconds"]:
                     best = run.summary
             ok = "ok" if best["max_tracking_error_m"] <= 1e-6 else "  "
-            cells.append(
-                f"{best['realtime_ratio']:5.1f}x {best['max_tracking_error_m']:.1e} {ok}"
-            )
+            cells.append(f"{best['realtime_ratio']:5.1f}x {best['max_tracking_error_m']:.1e} {ok}")
         print(f"{number:>3}  {path:<7} {plane:<11} " + "  ".join(cells))
     print(
         f"(default accuracy {DEFAULT_ACCURACY:g}; 'ok' = max tracking error <= 1e-6 m; "

@@ -14,11 +14,12 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from freeswing.systems.dynamics import EndEffector, FreeswingError
 from pydrake.geometry import Box, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
+
+from freeswing.systems.dynamics import EndEffector, FreeswingError
 
 GRAVITY = 9.81
 PLANES = ("horizontal", "vertical")
@@ -73,16 +74,12 @@ def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
     try:
         out = tuple(float(x) for x in values)
     except (TypeError, ValueError):
-        raise FreeswingError(
-            f"{name}s must be numbers in {unit}, got {values!r}"
-        ) from None
+        raise FreeswingError(f"{name}s must be numbers in {unit}, got {values!r}") from None
     if not out:
         raise FreeswingError(f"the arm needs at least one link {name}")
     for i, x in enumerate(out, start=1):
         if not np.isfinite(x) or x <= 0.0:
-            raise FreeswingError(
-                f"{name} of link {i} must be positive, got {x:g} {unit}"
-            )
+            raise FreeswingError(f"{name} of link {i} must be positive, got {x:g} {unit}")
     return out
 
 
@@ -111,13 +108,9 @@ class ArmParameters:
         lengths = _positive_tuple("length", self.lengths, "m")
         masses = _positive_tuple("mass", self.masses, "kg")
         if len(masses) != len(lengths):
-            raise FreeswingError(
-                f"got {len(lengths)} link lengths but {len(masses)} masses"
-            )
+            raise FreeswingError(f"got {len(lengths)} link lengths but {len(masses)} masses")
         if self.plane not in PLANES:
-            raise FreeswingError(
-                f"unknown plane {self.plane!r}: use 'horizontal' or 'vertical'"
-            )
+            raise FreeswingError(f"unknown plane {self.plane!r}: use 'horizontal' or 'vertical'")
         damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
         if not np.all(np.isfinite(damping)) or np.any(damping < 0):
             raise FreeswingError(f"joint damping must be >= 0, got {self.damping!r}")
@@ -282,9 +275,7 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
     return np.concatenate([zeros, points], axis=-2)
 
 
-def hanging_configuration(
-    params: ArmParameters, tip, elbow_up: bool = True
-) -> np.ndarray:
+def hanging_configuration(params: ArmParameters, tip, elbow_up: bool = True) -> np.ndarray:
     """The default initial configuration (PAPER-NOTES item 4).
 
     The links driven by passive joints hang along gravity (world -y, the
@@ -306,9 +297,7 @@ def hanging_configuration(
         )
     L = np.asarray(params.lengths)
     down = -np.pi / 2
-    hanging = sum(
-        L[i] * np.array([0.0, -1.0]) for i in range(params.n) if i not in free
-    )
+    hanging = sum(L[i] * np.array([0.0, -1.0]) for i in range(params.n) if i not in free)
     w = tip - hanging
     L1, L2 = L[free[0]], L[free[1]]
     r = float(np.hypot(*w))
@@ -320,9 +309,7 @@ def hanging_configuration(
             f"the base, the point needs {r:g} m"
         )
     delta = np.arccos(np.clip(cos_delta, -1.0, 1.0)) * (1.0 if elbow_up else -1.0)
-    phi_first = np.arctan2(w[1], w[0]) - np.arctan2(
-        L2 * np.sin(delta), L1 + L2 * np.cos(delta)
-    )
+    phi_first = np.arctan2(w[1], w[0]) - np.arctan2(L2 * np.sin(delta), L1 + L2 * np.cos(delta))
     phi = np.full(params.n, down)
     phi[free[0]] = phi_first
     phi[free[1]] = phi_first + delta

@@ -5,6 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
 from freeswing.systems.controller import (
     DEFAULT_KD,
@@ -17,10 +22,6 @@ from freeswing.systems.dynamics import (
     FreeswingError,
 )
 from freeswing.systems.trajectories import CartesianPathSource
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 # Accuracy of the error-controlled RK3 integrator; with it the paper's
 # paths are tracked to well under 1e-6 m (see benchmarks/).

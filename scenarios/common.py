@@ -12,6 +12,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.systems.dynamics import FreeswingError
 
@@ -68,9 +69,7 @@ def add_output_arguments(parser: argparse.ArgumentParser, default_out: str):
         metavar="DIR",
         help=f"folder the figure, data and summary are written to. Default: {default_out}",
     )
-    parser.add_argument(
-        "--quiet", action="store_true", help="no progress messages on stderr"
-    )
+    parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
 def progress(args, message: str):
@@ -91,9 +90,7 @@ def _jsonable(value):
     return value
 
 
-def write_outputs(
-    out_dir, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]
-):
+def write_outputs(out_dir, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]):
     """Writes every file whole or none of them.
 
     ``files`` maps a file name to its bytes or to a function that writes

@@ -36,9 +36,7 @@ def run_tracking_figures(args) -> list[dict]:
         source = track.make_path(path)
         certificate = track.certify_or_refuse(params, source, allow_semi_singular=False)
         run = track.run_tracking(params, source, name=path, certificate=certificate)
-        track.write_tracking_run(
-            run, f"{args.out}/figure{number}", f"Fig. {number}. {caption}"
-        )
+        track.write_tracking_run(run, f"{args.out}/figure{number}", f"Fig. {number}. {caption}")
         s = run.summary
         rows.append(
             {
@@ -90,15 +88,10 @@ def format_table(rows: list[dict]) -> str:
             )
         else:
             intervals = (
-                ", ".join(
-                    f"[{a:.3f}, {b:.3f}]"
-                    for a, b in row["nonsingular_radius_intervals"]
-                )
+                ", ".join(f"[{a:.3f}, {b:.3f}]" for a, b in row["nonsingular_radius_intervals"])
                 or "none"
             )
-            lines.append(
-                f"{row['figure']:>3}  {row['scenario']:<38} {'':>46}  {intervals}"
-            )
+            lines.append(f"{row['figure']:>3}  {row['scenario']:<38} {'':>46}  {intervals}")
     return "\n".join(lines)
 
 

@@ -13,10 +13,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+
 from freeswing.diagrams.arm import (
     ArmParameters,
     forward_kinematics,
     hanging_configuration,
+    make_arm_plant,
 )
 from freeswing.diagrams.closed_loop import (
     DEFAULT_ACCURACY,
@@ -38,7 +40,9 @@ from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     FreeswingError,
+    actuation_partition,
     calc_task_position,
+    check_assumption_1,
 )
 from freeswing.systems.trajectories import CartesianPathSource, paper_circle, paper_line
 
@@ -56,8 +60,7 @@ PAPER_FIGURES = {
     ),
     ("circle", "horizontal"): (
         8,
-        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
-        "circular motion.",
+        "Dynamic control results when G(q) = 0 and the desired trajectory is the circular motion.",
     ),
     ("line", "vertical"): (
         9,
@@ -66,8 +69,7 @@ PAPER_FIGURES = {
     ),
     ("circle", "vertical"): (
         10,
-        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
-        "circular motion.",
+        "Dynamic control results when G(q) != 0 and the desired trajectory is the circular motion.",
     ),
 }
 
@@ -171,17 +173,13 @@ def tracking_summary(
         "singularity_threshold": threshold,
         "singularity_margin": min_measure - threshold,
         "damping": damping,
-        "damped_steps": int(np.count_nonzero(log.measure <= threshold))
-        if damping
-        else 0,
+        "damped_steps": int(np.count_nonzero(log.measure <= threshold)) if damping else 0,
         "q_initial": log.q[0].tolist(),
         "q_final": log.q[-1].tolist(),
         "q1_max_travel_turns": float(q1_travel.max() / (2 * np.pi)),
         "sim_seconds": float(log.times[-1]),
         "wall_seconds": float(wall_seconds),
-        "realtime_ratio": float(log.times[-1] / wall_seconds)
-        if wall_seconds > 0
-        else None,
+        "realtime_ratio": float(log.times[-1] / wall_seconds) if wall_seconds > 0 else None,
         "logged_samples": int(len(log.times)),
         "integrator": "runge_kutta3",
         "accuracy": accuracy,
@@ -233,8 +231,7 @@ def draw_tracking_figure(run: TrackingRun, title: str):
         aspect="equal",
         xlabel="X (m)",
         ylabel="Y (m)",
-        title=f"(b) end-effector path, max error "
-        f"{run.summary['max_tracking_error_m']:.1e} m",
+        title=f"(b) end-effector path, max error {run.summary['max_tracking_error_m']:.1e} m",
     )
     ax.legend()
     ax = axes[1, 0]
@@ -301,9 +298,7 @@ def add_arguments(parser):
         help="initial joint angles; default: the passive link hanging, elbow up",
     )
     parser.add_argument("--kp", type=float, default=DEFAULT_KP, help="default: 1000")
-    parser.add_argument(
-        "--kd", type=float, default=DEFAULT_KD, help="default: 2 sqrt(1000)"
-    )
+    parser.add_argument("--kd", type=float, default=DEFAULT_KD, help="default: 2 sqrt(1000)")
     parser.add_argument(
         "--eps",
         type=float,
@@ -339,11 +334,11 @@ def certify_or_refuse(params, source, allow_semi_singular: bool):
     from freeswing.analysis.certify import certify_source
 
     certificate = certify_source(params, source)
-    if not certificate.certified and not allow_semi_singular:
-        raise FreeswingError(
-            f"{certificate.message}; pass --allow-semi-singular to simulate anyway"
-        )
-    return certificate
+    if certificate.certified or allow_semi_singular:
+        return certificate
+    if certificate.first_violation_region == "unreachable":
+        raise FreeswingError(certificate.message)
+    raise FreeswingError(f"{certificate.message}; pass --allow-semi-singular to simulate anyway")
 
 
 def run(args) -> int:
@@ -353,10 +348,12 @@ def run(args) -> int:
     source = make_path(args.path)
     q0 = None if args.q0 is None else np.asarray(args.q0)
     if q0 is not None and q0.shape != (params.n,):
-        raise FreeswingError(
-            f"--q0 needs {params.n} joint angles, got {len(q0)}: {args.q0!r}"
-        )
+        raise FreeswingError(f"--q0 needs {params.n} joint angles, got {len(q0)}: {args.q0!r}")
+    plant, arm = make_arm_plant(params)
+    check_assumption_1(actuation_partition(plant), arm.end_effector)
     certificate = certify_or_refuse(params, source, args.allow_semi_singular)
+    if q0 is None:
+        q0 = hanging_configuration(params, source.start_point())
     progress(args, f"track: simulating the {args.path} in the {args.plane} plane ...")
     run_ = run_tracking(
         params,
@@ -370,9 +367,7 @@ def run(args) -> int:
         accuracy=args.accuracy,
         certificate=certificate,
     )
-    written = write_tracking_run(
-        run_, args.out, scenario_title(args.path, args.plane, params)
-    )
+    written = write_tracking_run(run_, args.out, scenario_title(args.path, args.plane, params))
     s = run_.summary
     print(
         f"{args.path}/{args.plane}: max error {s['max_tracking_error_m']:.2e} m, "

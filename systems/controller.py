@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     DynamicSingularityError,
@@ -13,10 +18,6 @@ from freeswing.systems.dynamics import (
     check_assumption_1,
     pseudoinverse_solve,
 )
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame
-from pydrake.systems.framework import LeafSystem, ValueProducer
 
 DEFAULT_KP = 1000.0
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)

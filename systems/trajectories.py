@@ -10,9 +10,10 @@ x_d = alpha y_d + beta), the circle by its angle theta_d(t).
 from __future__ import annotations
 
 import numpy as np
-from freeswing.systems.dynamics import FreeswingError
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from freeswing.systems.dynamics import FreeswingError
 
 
 def quintic_coefficients(start, end, t_final: float) -> np.ndarray:

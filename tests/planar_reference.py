@@ -38,11 +38,7 @@ def mass_matrix(L, m, q):
     n = len(L)
     M = np.zeros((n, n), dtype=np.result_type(q, float))
     for i in range(n):
-        M = (
-            M
-            + m[i] * Jc[i].T @ Jc[i]
-            + (m[i] * L[i] ** 2 / 12) * np.outer(Jw[i], Jw[i])
-        )
+        M = M + m[i] * Jc[i].T @ Jc[i] + (m[i] * L[i] ** 2 / 12) * np.outer(Jw[i], Jw[i])
     return M
 
 

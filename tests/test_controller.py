@@ -2,11 +2,12 @@
 
 import numpy as np
 import pytest
+from planar_reference import mass_matrix, tip_bias, tip_jacobian
+from test_dynamics import reference
+
 from freeswing.diagrams.arm import CASES, ArmParameters, make_arm_plant, preset
 from freeswing.systems.controller import CartesianUnderactuatedController
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
-from planar_reference import mass_matrix, tip_bias, tip_jacobian
-from test_dynamics import reference
 
 KP, KD = np.array([1000.0, 400.0]), np.array([63.2, 40.0])
 

@@ -2,6 +2,16 @@
 
 import numpy as np
 import pytest
+from planar_reference import (
+    coriolis,
+    gravity,
+    mass_matrix,
+    tip,
+    tip_bias,
+    tip_jacobian,
+)
+from pydrake.multibody.plant import MultibodyPlant
+
 from freeswing.diagrams.arm import (
     CASES,
     ArmParameters,
@@ -18,15 +28,6 @@ from freeswing.systems.dynamics import (
     decoupling_matrix,
     singularity_measure,
 )
-from planar_reference import (
-    coriolis,
-    gravity,
-    mass_matrix,
-    tip,
-    tip_bias,
-    tip_jacobian,
-)
-from pydrake.multibody.plant import MultibodyPlant
 
 TOL = 1e-9
 
@@ -57,9 +58,7 @@ def reference(params: ArmParameters, q, v):
 
 def random_states(n, count, seed):
     rng = np.random.default_rng(seed)
-    return [
-        (rng.uniform(-np.pi, np.pi, n), rng.uniform(-3, 3, n)) for _ in range(count)
-    ]
+    return [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-3, 3, n)) for _ in range(count)]
 
 
 @pytest.mark.parametrize("table", ["I", "II", "III"])
@@ -105,9 +104,7 @@ def test_both_forms_of_the_decoupling_matrix_agree(case):
         terms = calc_decoupling_terms(plant, context, arm.end_effector)
         a = terms.partition.active
         B_a = terms.partition.B[a, :]
-        effective_form = terms.effective_jacobian @ np.linalg.solve(
-            terms.effective_inertia, B_a
-        )
+        effective_form = terms.effective_jacobian @ np.linalg.solve(terms.effective_inertia, B_a)
         np.testing.assert_allclose(terms.D, effective_form, atol=1e-12)
         # and against the closed form, partitioned by hand
         ref = reference(params, q, v)
@@ -185,9 +182,7 @@ def test_unfinalized_plant_is_refused():
 
 
 def test_assumption_1_is_checked():
-    plant, arm = make_arm_plant(
-        ArmParameters(lengths=(1, 1), masses=(1, 1), passive=(2,))
-    )
+    plant, arm = make_arm_plant(ArmParameters(lengths=(1, 1), masses=(1, 1), passive=(2,)))
     with pytest.raises(FreeswingError, match=r"r = 1 .* r >= m"):
         check_assumption_1(actuation_partition(plant), arm.end_effector)
 
@@ -218,9 +213,7 @@ def test_bad_arm_parameters(kwargs, message):
 
 
 def test_joint_names_are_accepted():
-    assert ArmParameters(
-        lengths=(1, 1, 1), masses=(1, 1, 1), passive=("joint2",)
-    ).passive == (2,)
+    assert ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=("joint2",)).passive == (2,)
 
 
 def test_end_effector_validation():

@@ -26,9 +26,7 @@ def test_quick_start_holds_exactly_two_commands():
 
 
 def test_composition_example_runs_and_tracks(tmp_path):
-    code = re.search(
-        r"```python\n(.*?)```", section("## Composing the controller"), re.S
-    ).group(1)
+    code = re.search(r"```python\n(.*?)```", section("## Composing the controller"), re.S).group(1)
     script = tmp_path / "example.py"
     script.write_text(code)
     result = subprocess.run(

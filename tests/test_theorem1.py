@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from freeswing.diagrams.arm import hanging_configuration, preset
 from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
 from freeswing.scenarios.track import tip_path

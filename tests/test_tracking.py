@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from freeswing.diagrams.arm import preset
 from freeswing.scenarios.track import make_path, run_tracking
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import (
     CircleSource,
@@ -15,9 +16,7 @@ from freeswing.systems.trajectories import (
 def test_line_reproduces_the_printed_coefficients():
     """Section 5.1.1: a0 = -0.5, a3 = 0.08, a4 = -0.024, a5 = 0.00192 for y_d."""
     coefficients = paper_line().coefficients
-    np.testing.assert_allclose(
-        coefficients[1], [-0.5, 0, 0, 0.08, -0.024, 0.00192], atol=1e-15
-    )
+    np.testing.assert_allclose(coefficients[1], [-0.5, 0, 0, 0.08, -0.024, 0.00192], atol=1e-15)
 
 
 def test_line_lies_on_x_equals_minus_y():
@@ -68,9 +67,7 @@ def test_ports_output_the_sample(source):
         source.GetOutputPort("desired_state").Eval(context),
         np.concatenate([p[0], pdot[0]]),
     )
-    np.testing.assert_allclose(
-        source.GetOutputPort("desired_acceleration").Eval(context), pddot[0]
-    )
+    np.testing.assert_allclose(source.GetOutputPort("desired_acceleration").Eval(context), pddot[0])
 
 
 def test_generic_quintic():
