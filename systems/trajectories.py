@@ -46,7 +46,10 @@ def quintic_blend(times, t_final: float):
 
     ``times`` may be a float or an array; the results have its shape.
     """
-    t = np.clip(times, 0.0, t_final)
+    if isinstance(times, float):  # the ports' scalar path: no array overhead
+        t = min(max(times, 0.0), t_final)
+    else:
+        t = np.clip(times, 0.0, t_final)
     tau = t / t_final
     s = tau**3 * (10 - 15 * tau + 6 * tau**2)
     sdot = 30 * tau**2 * (1 - tau) ** 2 / t_final
