@@ -1,0 +1,236 @@
+"""Certification of desired paths against the nonsingular region (Section 4, step 3).
+
+A desired end-effector path avoids the dynamic singularities for every
+configuration the arm may be in when it lies inside the nonsingular region
+of Cartesian space. ``certify_path`` checks a sampled path: every sample
+and every straight segment between consecutive samples must stay inside one
+nonsingular annulus (the distance of a segment from the base ranges from
+its closest point to its farther end point).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from freeswing.analysis.regions import (
+    NONSINGULAR,
+    SEMI_SINGULAR,
+    RegionMap,
+    region_map_for_arm,
+)
+from freeswing.diagrams.arm import ArmParameters
+from freeswing.systems.dynamics import FreeswingError
+
+DEFAULT_PATH_SAMPLES = 1001
+
+
+@dataclass(frozen=True)
+class PathCertificate:
+    """Whether a desired path lies inside the nonsingular region.
+
+    Attributes:
+        certified: True when the whole path lies inside one nonsingular annulus.
+        message: one sentence saying so, or naming the first offending point.
+        radius_range: (min, max) distance of the path from the base (m).
+        nonsingular_interval: the nonsingular [r_lo, r_hi] holding the path
+            (None when not certified).
+        first_violation_index: the sample at (or just before, for a
+            violation between samples) which the path first leaves.
+        first_violation_time: the time of the first offending point (s), or
+            the sample index when no times were given.
+        first_violation_point: the first offending point (2,) in the plane.
+        first_violation_radius: its distance from the base (m).
+        first_violation_region: "semi-singular" or "unreachable".
+        first_violation_interval: the semi-singular band (or the workspace
+            interval, when unreachable) the point lies against (m).
+    """
+
+    certified: bool
+    message: str
+    radius_range: tuple[float, float]
+    nonsingular_interval: tuple[float, float] | None = None
+    first_violation_index: int | None = None
+    first_violation_time: float | None = None
+    first_violation_point: np.ndarray | None = field(default=None, repr=False)
+    first_violation_radius: float | None = None
+    first_violation_region: str | None = None
+    first_violation_interval: tuple[float, float] | None = None
+
+    def to_dict(self) -> dict:
+        """A JSON-friendly summary."""
+        point = self.first_violation_point
+        return {
+            "certified": self.certified,
+            "message": self.message,
+            "radius_range": list(self.radius_range),
+            "nonsingular_interval": None
+            if self.nonsingular_interval is None
+            else list(self.nonsingular_interval),
+            "first_violation_index": self.first_violation_index,
+            "first_violation_time": self.first_violation_time,
+            "first_violation_point": None if point is None else [float(x) for x in point],
+            "first_violation_radius": self.first_violation_radius,
+            "first_violation_region": self.first_violation_region,
+        }
+
+
+def _exit_parameter(a, w, lo: float, hi: float) -> float:
+    """Smallest s in [0, 1] where |a + s w| leaves [lo, hi] (a inside)."""
+    ww = float(w @ w)
+    if ww == 0.0:
+        return 0.0
+    aw, aa = float(a @ w), float(a @ a)
+    roots = []
+    for bound in (lo, hi):
+        disc = aw * aw - ww * (aa - bound * bound)
+        if disc >= 0.0:
+            for s in ((-aw - np.sqrt(disc)) / ww, (-aw + np.sqrt(disc)) / ww):
+                if 0.0 <= s <= 1.0:
+                    roots.append(s)
+    return min(roots) if roots else 0.0
+
+
+def _band_of(region_map: RegionMap, radius: float):
+    for lo, hi in region_map.semi_singular:
+        if lo <= radius <= hi:
+            return (lo, hi)
+    return None
+
+
+def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
+    """Says whether a sampled path lies inside the nonsingular region.
+
+    Args:
+        region_map: the arm's regions (``region_map_for_arm``).
+        points: the path, (N, 2) coordinates in the plane of the region map
+            (world x, y for the planar arm), in time order.
+        times: (N,) sample times (s); the sample indices when omitted.
+
+    Returns:
+        A PathCertificate; when not certified its message names the first
+        offending point, its time and distance from the base.
+
+    Raises:
+        FreeswingError: on points or times of the wrong shape or not finite.
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] == 0:
+        raise FreeswingError(
+            f"the path must be an (N, 2) array of plane points, got shape {points.shape}"
+        )
+    if not np.all(np.isfinite(points)):
+        raise FreeswingError("the path has points that are not finite numbers")
+    if times is None:
+        times = np.arange(points.shape[0], dtype=float)
+        unit = ""
+        time_name = "sample"
+    else:
+        times = np.asarray(times, dtype=float).reshape(-1)
+        unit = " s"
+        time_name = "t ="
+        if times.shape[0] != points.shape[0] or not np.all(np.isfinite(times)):
+            raise FreeswingError(
+                f"the path has {points.shape[0]} points but {times.shape[0]} times "
+                "(or times that are not finite)"
+            )
+
+    rel = points - region_map.center
+    radius = np.linalg.norm(rel, axis=-1)
+    radius_range = (float(radius.min()), float(radius.max()))
+    classes = region_map.classify_radius(radius)
+
+    # First offending sample and first offending segment.
+    bad = np.flatnonzero(classes != NONSINGULAR)
+    first_bad = int(bad[0]) if bad.size else points.shape[0]
+    violation = None
+    for k in range(min(first_bad, points.shape[0] - 1)):
+        interval = region_map.nonsingular_interval_of(float(radius[k]))
+        a, w = rel[k], rel[k + 1] - rel[k]
+        s_exit = _exit_parameter(a, w, *interval)
+        lo, hi = interval
+        ww = float(w @ w)
+        s_near = 0.0 if ww == 0.0 else float(np.clip(-(a @ w) / ww, 0.0, 1.0))
+        leaves = (
+            np.linalg.norm(a + s_near * w) < lo
+            or region_map.nonsingular_interval_of(float(radius[k + 1])) != interval
+        )
+        if leaves and k + 1 <= first_bad:
+            # Step just beyond the boundary so the reported point is outside.
+            s = min(1.0, s_exit + 1e-9)
+            point = points[k] + s * (points[k + 1] - points[k])
+            violation = (k, float(times[k] + s * (times[k + 1] - times[k])), point)
+            break
+    if violation is None and bad.size:
+        violation = (first_bad, float(times[first_bad]), points[first_bad])
+
+    if violation is None:
+        interval = region_map.nonsingular_interval_of(radius_range[0])
+        return PathCertificate(
+            certified=True,
+            message=(
+                f"the path is certified: its distance from the base stays within "
+                f"{radius_range[0]:.3f}..{radius_range[1]:.3f} m, inside the "
+                f"nonsingular annulus {interval[0]:.3f}..{interval[1]:.3f} m"
+            ),
+            radius_range=radius_range,
+            nonsingular_interval=interval,
+        )
+
+    index, when, point = violation
+    r = float(region_map.radius_of(point))
+    region_class = int(region_map.classify_radius(r))
+    if region_class == SEMI_SINGULAR:
+        region = "semi-singular"
+        band = _band_of(region_map, r) or (r, r)
+        where = f"lies in the semi-singular band {band[0]:.3f}..{band[1]:.3f} m"
+    elif region_class == NONSINGULAR:  # Only on a boundary, by rounding.
+        region = "semi-singular"
+        band = (r, r)
+        where = "lies on the boundary of the nonsingular region"
+    else:
+        region = "unreachable"
+        band = region_map.workspace_radius
+        where = f"lies outside the workspace {band[0]:.3f}..{band[1]:.3f} m"
+    when_text = f"{when:.3f}{unit}" if unit else f"{when:g}"
+    message = (
+        f"the desired path leaves the nonsingular region at {time_name} {when_text}: "
+        f"point ({point[0]:.3f}, {point[1]:.3f}) m, at {r:.3f} m from the base, {where}"
+    )
+    if not region_map.nonsingular:
+        message += " (this arm has no nonsingular region)"
+    return PathCertificate(
+        certified=False,
+        message=message,
+        radius_range=radius_range,
+        first_violation_index=int(index),
+        first_violation_time=when,
+        first_violation_point=np.array(point, dtype=float),
+        first_violation_radius=r,
+        first_violation_region=region,
+        first_violation_interval=(float(band[0]), float(band[1])),
+    )
+
+
+def certify_source(
+    region_map: RegionMap | ArmParameters,
+    source,
+    *,
+    num_samples: int = DEFAULT_PATH_SAMPLES,
+) -> PathCertificate:
+    """certify_path on a path source (``CartesianPathSource.sample``) over [0, t_final].
+
+    Args:
+        region_map: the regions, or an ArmParameters whose regions are built
+            (and cached) by ``region_map_for_arm`` at its default resolution.
+        source: a path source with ``sample(times)`` and ``t_final``.
+        num_samples: number of evenly spaced times on [0, t_final].
+    """
+    if isinstance(region_map, ArmParameters):
+        region_map = region_map_for_arm(region_map)
+    if int(num_samples) < 2:
+        raise FreeswingError(f"num_samples must be at least 2, got {num_samples!r}")
+    times = np.linspace(0.0, source.t_final, int(num_samples))
+    points = source.sample(times)[0]
+    return certify_path(region_map, points, times)

@@ -1,0 +1,244 @@
+"""Semi-singular and nonsingular regions in Cartesian space (Section 4, step 2).
+
+A Cartesian point is *semi-singular* when some configuration reaching it is
+singular, *nonsingular* when every configuration reaching it is nonsingular.
+When the measure does not depend on a base joint whose axis is normal to the
+controlled plane (a planar arm, see ``singularity``), turning that joint
+turns the whole singular set rigidly about the base, so both regions are
+unions of annuli about the base: they are reported as intervals of the
+distance r of the end-effector from the base axis.
+
+Every singular cell of the joint-space map (see ``SingularityMap``) marks the
+whole range of tip radii over the cell as semi-singular: the range over its
+corners, widened on both sides by ``radius_padding`` = sum_k (step_k / 2)
+max |J_task[:, k]|, a bound on how far the tip moves from the nearest corner
+inside a cell. So a configuration anywhere in a singular cell lies in the
+semi-singular set, and the nonsingular set (the workspace minus that union)
+only holds radii all of whose configurations lie in nonsingular cells. What
+no grid can promise: a singular set that enters and leaves a cell through
+the same edge, with no corner below eps, is not seen.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from freeswing.analysis.singularity import (
+    DEFAULT_RESOLUTION_DEG,
+    SingularityMap,
+    cell_reduce,
+    check_eps,
+    check_resolution,
+    singularity_map,
+)
+from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
+from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
+
+NONSINGULAR, SEMI_SINGULAR, UNREACHABLE = 0, 1, 2
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionMap:
+    """Cartesian regions of an arm whose measure is invariant about its base.
+
+    Attributes:
+        singularity_map: the joint-space map the regions come from.
+        plane_axes: the two world coordinates of the plane (the controlled
+            axes), e.g. (0, 1) for x-y.
+        center: the base axis' point in that plane (m), the centre of the
+            annuli.
+        workspace_radius: (r_min, r_max) reachable distances from the base.
+        workspace_method: how the workspace was obtained, one sentence.
+        semi_singular: disjoint, sorted [r_lo, r_hi] intervals (m).
+        nonsingular: disjoint, sorted [r_lo, r_hi] intervals (m).
+        radius_padding: the widening of each singular cell's radius range (m).
+        params: the arm's parameters when built by ``region_map_for_arm``.
+    """
+
+    singularity_map: SingularityMap = dataclasses.field(repr=False)
+    plane_axes: tuple[int, int]
+    center: np.ndarray
+    workspace_radius: tuple[float, float]
+    workspace_method: str
+    semi_singular: tuple[tuple[float, float], ...]
+    nonsingular: tuple[tuple[float, float], ...]
+    radius_padding: float
+    params: ArmParameters | None = None
+
+    def classify_radius(self, radius) -> np.ndarray:
+        """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius."""
+        r = np.asarray(radius, dtype=float)
+        out = np.full(r.shape, UNREACHABLE, dtype=int)
+        reach_lo, reach_hi = self.workspace_radius
+        out[(r >= reach_lo) & (r <= reach_hi)] = SEMI_SINGULAR
+        for lo, hi in self.nonsingular:
+            out[(r >= lo) & (r <= hi)] = NONSINGULAR
+        return out
+
+    def radius_of(self, points) -> np.ndarray:
+        """Distance of plane points (..., 2) from the base axis."""
+        points = np.asarray(points, dtype=float)
+        return np.linalg.norm(points - self.center, axis=-1)
+
+    def nonsingular_interval_of(self, radius: float) -> tuple[float, float] | None:
+        """The nonsingular interval holding ``radius``, or None."""
+        for lo, hi in self.nonsingular:
+            if lo <= radius <= hi:
+                return (lo, hi)
+        return None
+
+
+def merge_intervals(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
+    """The union of the closed intervals [lo_i, hi_i], as sorted disjoint intervals."""
+    lo = np.asarray(lo, dtype=float).reshape(-1)
+    hi = np.asarray(hi, dtype=float).reshape(-1)
+    if lo.size == 0:
+        return []
+    order = np.argsort(lo, kind="stable")
+    lo, hi = lo[order], hi[order]
+    reach = np.maximum.accumulate(hi)
+    starts = np.flatnonzero(np.concatenate([[True], lo[1:] > reach[:-1]]))
+    ends = np.concatenate([starts[1:] - 1, [lo.size - 1]])
+    return [(float(lo[s]), float(reach[e])) for s, e in zip(starts, ends, strict=True)]
+
+
+def complement_intervals(outer: tuple[float, float], intervals) -> list[tuple[float, float]]:
+    """[outer] minus the union of sorted disjoint ``intervals`` (closures kept)."""
+    out = []
+    cursor = outer[0]
+    for lo, hi in intervals:
+        if lo > cursor:
+            out.append((cursor, min(lo, outer[1])))
+        cursor = max(cursor, hi)
+        if cursor >= outer[1]:
+            break
+    if cursor < outer[1]:
+        out.append((cursor, outer[1]))
+    return [(a, b) for a, b in out if b > a]
+
+
+def cartesian_regions(
+    smap: SingularityMap,
+    *,
+    workspace_radius: tuple[float, float] | None = None,
+    workspace_method: str | None = None,
+    params: ArmParameters | None = None,
+) -> RegionMap:
+    """Semi-singular and nonsingular radius intervals from a joint-space map.
+
+    Args:
+        smap: a map of a plant with two controlled axes whose base joint was
+            found invariant (normal to the controlled plane).
+        workspace_radius: the reachable (r_min, r_max); by default the range
+            of tip radii over the map's cells (corners +- radius_padding).
+        workspace_method: a sentence on where ``workspace_radius`` comes from.
+        params: the arm's parameters, kept in the result.
+
+    Raises:
+        FreeswingError: when the regions are not annuli (no invariant base
+            joint normal to a controlled plane).
+    """
+    if len(smap.axes) != 2 or len(smap.invariant_joints) != 1:
+        raise FreeswingError(
+            "Cartesian regions are annuli only for a planar task (two controlled axes) "
+            "whose measure does not depend on one base joint normal to that plane; "
+            f"this map controls axes {smap.axes} and has "
+            f"{len(smap.invariant_joints)} such joints"
+        )
+    base = smap.invariant_joints[0]
+    axes = list(smap.axes)
+    center = np.asarray(base.origin_W, dtype=float)[axes]
+    center.flags.writeable = False
+    radius = np.linalg.norm(smap.p_WE[..., axes] - center, axis=-1)
+    periodic = [j.periodic for j in smap.joints]
+    steps = np.array([j.step for j in smap.joints])
+    padding = float(0.5 * np.sum(steps * smap.task_speed_bound))
+    cell_lo = cell_reduce(radius, periodic, np.minimum) - padding
+    cell_hi = cell_reduce(radius, periodic, np.maximum) + padding
+    if workspace_radius is None:
+        workspace_radius = (max(0.0, float(cell_lo.min())), float(cell_hi.max()))
+        workspace_method = (
+            "range of the tip radius over the map's cells, widened by the padding"
+        )
+    reach_lo, reach_hi = (float(x) for x in workspace_radius)
+    singular = smap.singular_cells
+    merged = merge_intervals(cell_lo[singular], cell_hi[singular])
+    semi = [
+        (max(lo, reach_lo), min(hi, reach_hi))
+        for lo, hi in merged
+        if hi >= reach_lo and lo <= reach_hi
+    ]
+    nonsingular = complement_intervals((reach_lo, reach_hi), semi)
+    return RegionMap(
+        singularity_map=smap,
+        plane_axes=(axes[0], axes[1]),
+        center=center,
+        workspace_radius=(reach_lo, reach_hi),
+        workspace_method=workspace_method or "given",
+        semi_singular=tuple(semi),
+        nonsingular=tuple(nonsingular),
+        radius_padding=padding,
+        params=params,
+    )
+
+
+def planar_chain_workspace(lengths) -> tuple[float, float]:
+    """Exact reachable radii of a planar revolute chain without joint limits.
+
+    r_max = sum L, r_min = max(0, 2 max L - sum L).
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    total = float(lengths.sum())
+    return (max(0.0, 2.0 * float(lengths.max()) - total), total)
+
+
+def _normalized(params: ArmParameters) -> ArmParameters:
+    # D = J M^-1 B involves neither gravity nor damping nor the plane.
+    return dataclasses.replace(params, plane="horizontal", damping=0.0, gravity=GRAVITY)
+
+
+def region_map_for_arm(
+    params: ArmParameters,
+    *,
+    resolution_deg: float = DEFAULT_RESOLUTION_DEG,
+    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+) -> RegionMap:
+    """The Cartesian regions of a planar arm (cached per arm, resolution and eps).
+
+    The plane, gravity and joint damping do not enter D, so arms that differ
+    only in those share one map. The workspace is the exact one of a planar
+    revolute chain (``planar_chain_workspace``).
+
+    Args:
+        params: the arm.
+        resolution_deg: spacing of the joint-space samples (deg).
+        eps: the threshold of |det(D D^T)| <= eps.
+
+    Raises:
+        FreeswingError: on a bad resolution or eps, an arm without a passive
+            joint, or r < m.
+    """
+    if not isinstance(params, ArmParameters):
+        raise FreeswingError(f"expected ArmParameters, got {type(params).__name__}")
+    return _cached_region_map(_normalized(params), check_resolution(resolution_deg), check_eps(eps))
+
+
+@functools.lru_cache(maxsize=32)
+def _cached_region_map(params: ArmParameters, resolution_deg: float, eps: float) -> RegionMap:
+    if not params.passive:
+        raise FreeswingError(
+            f"the arm has no passive joint (passive = {params.passive!r}); the "
+            "dynamic singularities are those of an underactuated arm"
+        )
+    plant, arm = make_arm_plant(params)
+    smap = singularity_map(plant, arm.end_effector, resolution_deg=resolution_deg, eps=eps)
+    return cartesian_regions(
+        smap,
+        workspace_radius=planar_chain_workspace(params.lengths),
+        workspace_method="exact for a planar revolute chain: r_max = sum L, "
+        "r_min = max(0, 2 max L - sum L)",
+        params=params,
+    )

@@ -1,0 +1,399 @@
+"""Semi-singular and nonsingular regions of the planar arm (paper Figures 2-6).
+
+Samples det(D D^T) over the joint space of the arm (the base joint is not
+sampled: the measure does not depend on it), flags the singular cells --
+|det(D D^T)| <= eps or a sign change of det D between neighbouring samples --
+and maps them to Cartesian space. Draws the semi-singular and nonsingular
+annuli about the base beside the joint-space map, and writes the figure
+(PNG), the map (NPZ) and summary.json into --out.
+
+Example:
+    freeswing regions --table III --passive 3 --paths --out out/table3
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+from freeswing.analysis.certify import certify_source
+from freeswing.analysis.regions import RegionMap, region_map_for_arm
+from freeswing.analysis.singularity import (
+    DEFAULT_RESOLUTION_DEG,
+    check_eps,
+    check_resolution,
+)
+from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
+from freeswing.scenarios.common import (
+    add_arm_arguments,
+    add_output_arguments,
+    arm_from_arguments,
+    figure_writer,
+    json_bytes,
+    npz_writer,
+    progress,
+    write_outputs,
+)
+from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
+from freeswing.systems.trajectories import paper_circle, paper_line
+
+COMMAND = "regions"
+HELP = "semi-singular and nonsingular Cartesian regions of the arm (Figures 2-6)"
+DEFAULT_OUT = "out/regions"
+
+# The paper's region figures: (figure number, table, passive joint).
+PAPER_FIGURES = [(2, "I", 3), (3, "II", 3), (4, "III", 3), (5, "I", 2), (6, "I", 1)]
+# The name scenarios/reproduce.py reads.
+PAPER_FIGURES_KEYS = PAPER_FIGURES
+PAPER_CAPTIONS = {
+    number: (
+        "Semi-singular regions and nonsingular regions "
+        f"(Case {next(c for c, j in CASES.items() if j == passive)} and Table {table})."
+    )
+    for number, table, passive in PAPER_FIGURES
+}
+# Figure 2 is the arm the paper plans its line and circle for.
+_FIGURES_WITH_PATHS = (2,)
+
+SEMI_SINGULAR_COLOR = "#e8a33d"
+NONSINGULAR_COLOR = "#7cc47f"
+
+
+def add_arguments(parser: argparse.ArgumentParser):
+    add_arm_arguments(parser)
+    parser.add_argument(
+        "--resolution",
+        type=float,
+        default=DEFAULT_RESOLUTION_DEG,
+        metavar="DEG",
+        help=f"joint-space sample spacing in degrees. Default: {DEFAULT_RESOLUTION_DEG}",
+    )
+    parser.add_argument(
+        "--eps",
+        type=float,
+        default=DEFAULT_SINGULARITY_THRESHOLD,
+        help="singular when |det(D D^T)| <= EPS (paper Section 5.1). "
+        f"Default: {DEFAULT_SINGULARITY_THRESHOLD:g}",
+    )
+    parser.add_argument(
+        "--paths",
+        action="store_true",
+        help="draw the paper's line and circle and certify them against the regions",
+    )
+    add_output_arguments(parser, DEFAULT_OUT)
+
+
+def _arm_title(params: ArmParameters) -> str:
+    for table, (lengths, masses) in TABLES.items():
+        if params.lengths == lengths and params.masses == masses and len(params.passive) == 1:
+            case = next((c for c, j in CASES.items() if j == params.passive[0]), None)
+            if case is not None:
+                return f"Case {case} and Table {table}"
+    lengths = ", ".join(f"{x:g}" for x in params.lengths)
+    masses = ", ".join(f"{x:g}" for x in params.masses)
+    passive = ", ".join(str(j) for j in params.passive)
+    return f"passive joint {passive}, L = ({lengths}) m, m = ({masses}) kg"
+
+
+def _intervals_text(intervals) -> str:
+    if not intervals:
+        return "none"
+    return ", ".join(f"[{lo:.3f}, {hi:.3f}]" for lo, hi in intervals)
+
+
+def summarize(region_map: RegionMap, wall_seconds: float, certificates=None) -> dict:
+    """The headline numbers of a region map, JSON-ready."""
+    smap = region_map.singularity_map
+    params = region_map.params
+    summary = {
+        "nonsingular_radius_intervals": [list(x) for x in region_map.nonsingular],
+        "semi_singular_radius_intervals": [list(x) for x in region_map.semi_singular],
+        "workspace_radius": list(region_map.workspace_radius),
+        "workspace_method": region_map.workspace_method,
+        "radius_padding": region_map.radius_padding,
+        "samples": smap.samples,
+        "grid_shape": list(smap.shape),
+        "sampled_joints": list(smap.sampled_joint_names),
+        "sampled_joint_steps_deg": [float(np.degrees(j.step)) for j in smap.joints],
+        "invariant_joints": [
+            {"name": j.name, "reason": j.reason} for j in smap.invariant_joints
+        ],
+        "resolution_deg": float(np.degrees(smap.joints[0].step)),
+        "eps": smap.eps,
+        "singular_cells": int(smap.singular_cells.sum()),
+        "threshold_cells": int(smap.threshold_cells.sum()),
+        "cells": int(smap.singular_cells.size),
+        "measure_min": float(smap.measure.min()),
+        "measure_max": float(smap.measure.max()),
+        "map_method": smap.method,
+        "map_method_note": smap.method_note,
+        "map_seconds": smap.wall_seconds,
+        "wall_seconds": wall_seconds,
+    }
+    if params is not None:
+        summary["arm"] = {
+            "lengths": list(params.lengths),
+            "masses": list(params.masses),
+            "passive": list(params.passive),
+            "title": _arm_title(params),
+        }
+    if certificates:
+        summary["paths"] = {name: cert.to_dict() for name, cert in certificates.items()}
+    return summary
+
+
+def _map_arrays(region_map: RegionMap) -> dict:
+    smap = region_map.singularity_map
+    axes = list(region_map.plane_axes)
+    arrays = {
+        "measure": smap.measure,
+        "signed_measure": smap.signed_measure,
+        "below_threshold": smap.below_threshold,
+        "singular_cells": smap.singular_cells,
+        "tip_radius": np.linalg.norm(smap.p_WE[..., axes] - region_map.center, axis=-1)
+        .astype(np.float32),
+        "nonsingular_radius_intervals": np.array(region_map.nonsingular).reshape(-1, 2),
+        "semi_singular_radius_intervals": np.array(region_map.semi_singular).reshape(-1, 2),
+        "workspace_radius": np.array(region_map.workspace_radius),
+        "sampled_joints": np.array(smap.sampled_joint_names),
+        "q_nominal": smap.q_nominal,
+        "eps": np.array(smap.eps),
+    }
+    for joint in smap.joints:
+        arrays[f"q_{joint.name}"] = joint.values
+    return arrays
+
+
+def draw(region_map: RegionMap, title: str, paths=None):
+    """The figure: Cartesian regions (left) beside the joint-space map (right).
+
+    Args:
+        region_map: the regions to draw.
+        title: the figure's title.
+        paths: optional {label: (N, 2) points} drawn on the Cartesian plot.
+
+    Returns:
+        A matplotlib Figure (not registered with pyplot; no display needed).
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle, Patch, Wedge
+
+    smap = region_map.singularity_map
+    figure = Figure(figsize=(12.5, 5.6), layout="constrained")
+    cart, joint_ax = figure.subplots(1, 2)
+
+    # Cartesian regions: annuli about the base.
+    center = tuple(region_map.center)
+    for intervals, color, hatch in (
+        (region_map.semi_singular, SEMI_SINGULAR_COLOR, "///"),
+        (region_map.nonsingular, NONSINGULAR_COLOR, None),
+    ):
+        for lo, hi in intervals:
+            cart.add_patch(
+                Wedge(center, hi, 0, 360, width=hi - lo, facecolor=color, edgecolor="none",
+                      hatch=hatch, alpha=0.85)
+            )
+    r_min, r_max = region_map.workspace_radius
+    for r in (r_min, r_max):
+        if r > 0:
+            cart.add_patch(Circle(center, r, fill=False, color="k", lw=1.2))
+    cart.plot(*center, "k+", ms=10, mew=1.5)
+    handles = [
+        Patch(facecolor=NONSINGULAR_COLOR, label="nonsingular: "
+              + _intervals_text(region_map.nonsingular) + " m"),
+        Patch(facecolor=SEMI_SINGULAR_COLOR, hatch="///", label="semi-singular: "
+              + _intervals_text(region_map.semi_singular) + " m"),
+        Patch(facecolor="none", edgecolor="k", label="workspace boundary"),
+    ]
+    for (label, points), style in zip((paths or {}).items(), ("b-", "m--"), strict=False):
+        (line,) = cart.plot(points[:, 0], points[:, 1], style, lw=2, label=label)
+        handles.append(line)
+    cart.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    span = 1.08 * r_max
+    cart.set_xlim(center[0] - span, center[0] + span)
+    cart.set_ylim(center[1] - span, center[1] + 1.35 * span)
+    cart.set_aspect("equal")
+    names = "xyz"
+    cart.set_xlabel(f"{names[region_map.plane_axes[0]]} (m)")
+    cart.set_ylabel(f"{names[region_map.plane_axes[1]]} (m)")
+    cart.set_title("Cartesian space")
+
+    # Joint-space map: log10 det(D D^T) over the first two sampled joints
+    # (the minimum over any further ones).
+    floor = np.log10(smap.eps) - 4.0
+    log_measure = np.log10(np.maximum(smap.measure, 10.0**floor))
+    flagged = smap.singular_samples
+    below = smap.below_threshold
+    while log_measure.ndim > 2:
+        log_measure = log_measure.min(axis=-1)
+        flagged = flagged.any(axis=-1)
+        below = below.any(axis=-1)
+    degrees = [np.degrees(j.values) for j in smap.joints[:2]]
+    if log_measure.ndim == 1:
+        joint_ax.plot(degrees[0], log_measure, "k-")
+        joint_ax.axhline(np.log10(smap.eps), color="r", lw=1)
+        joint_ax.set_xlabel(f"{smap.joints[0].name} (deg)")
+        joint_ax.set_ylabel("log10 det(D D^T)")
+    else:
+        half = [0.5 * np.degrees(j.step) for j in smap.joints[:2]]
+        mesh = joint_ax.imshow(
+            log_measure.T,
+            origin="lower",
+            extent=(
+                degrees[0][0] - half[0],
+                degrees[0][-1] + half[0],
+                degrees[1][0] - half[1],
+                degrees[1][-1] + half[1],
+            ),
+            cmap="viridis",
+            interpolation="nearest",
+            aspect="equal",
+        )
+        figure.colorbar(mesh, ax=joint_ax, label="log10 det(D D^T)")
+        crossing_only = flagged & ~below
+        for mask, color, label in (
+            (crossing_only, "white", "sign change of det D to a neighbour"),
+            (below, "red", f"|det(D D^T)| <= {smap.eps:g}"),
+        ):
+            i, j = np.nonzero(mask)
+            if i.size:
+                joint_ax.scatter(degrees[0][i], degrees[1][j], s=3, c=color,
+                                 marker="s", linewidths=0, label=label)
+        if below.any() or crossing_only.any():
+            joint_ax.legend(loc="upper right", fontsize=8, markerscale=5, framealpha=0.9)
+        joint_ax.set_xlabel(f"{smap.joints[0].name} (deg)")
+        joint_ax.set_ylabel(f"{smap.joints[1].name} (deg)")
+    step = np.degrees(smap.joints[0].step)
+    skipped = ", ".join(j.name for j in smap.invariant_joints) or "none"
+    joint_ax.set_title(
+        f"joint space: {smap.samples:,} samples, step {step:g} deg "
+        f"({skipped} not sampled: invariant)",
+        fontsize=10,
+    )
+    figure.suptitle(f"Semi-singular and nonsingular regions ({title})")
+    return figure
+
+
+def _produce(
+    params: ArmParameters,
+    out_dir,
+    *,
+    stem: str,
+    summary_name: str,
+    title: str,
+    resolution_deg: float,
+    eps: float,
+    paths: bool,
+    args,
+    extra: dict | None = None,
+) -> dict:
+    start = time.perf_counter()
+    resolution_deg = check_resolution(resolution_deg)
+    eps = check_eps(eps)
+    region_map = region_map_for_arm(params, resolution_deg=resolution_deg, eps=eps)
+    smap = region_map.singularity_map
+    progress(
+        args,
+        f"regions: {title}: {smap.samples:,} samples of "
+        f"{', '.join(smap.sampled_joint_names)} at {resolution_deg:g} deg "
+        f"({smap.method}, {smap.wall_seconds:.2f} s)",
+    )
+    path_points, certificates = {}, {}
+    if paths:
+        for name, source in (("line", paper_line()), ("circle", paper_circle())):
+            certificate = certify_source(region_map, source)
+            certificates[name] = certificate
+            path_points[f"paper {name}"] = source.sample(np.linspace(0, source.t_final, 401))[0]
+            progress(args, f"regions: paper {name}: {certificate.message}")
+    figure = draw(region_map, title, path_points)
+    summary = summarize(region_map, 0.0, certificates)
+    summary.update(extra or {})
+    summary["wall_seconds"] = time.perf_counter() - start
+    write_outputs(
+        out_dir,
+        {
+            f"{stem}.png": figure_writer(figure),
+            f"{stem}.npz": npz_writer(_map_arrays(region_map)),
+            summary_name: json_bytes(summary),
+        },
+    )
+    progress(
+        args,
+        f"regions: nonsingular r: {_intervals_text(region_map.nonsingular)} (m), "
+        f"semi-singular r: {_intervals_text(region_map.semi_singular)} (m) "
+        f"({summary['wall_seconds']:.2f} s) -> {out_dir}",
+    )
+    return summary
+
+
+def run(args) -> int:
+    params = arm_from_arguments(args, plane="horizontal")
+    _produce(
+        params,
+        args.out,
+        stem="regions",
+        summary_name="summary.json",
+        title=_arm_title(params),
+        resolution_deg=args.resolution,
+        eps=args.eps,
+        paths=args.paths,
+        args=args,
+    )
+    return 0
+
+
+def run_figure(
+    number: int,
+    out_dir,
+    *,
+    resolution_deg: float = DEFAULT_RESOLUTION_DEG,
+    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    paths: bool | None = None,
+    quiet: bool = False,
+) -> dict:
+    """Writes paper Figure ``number`` (2-6) into ``out_dir``; returns its summary.
+
+    Files: figure{N}_regions.png, figure{N}_regions.npz and summary.json.
+    The paper's line and circle are drawn (and certified) on Figure 2 unless
+    ``paths`` says otherwise.
+    """
+    entry = next((f for f in PAPER_FIGURES if f[0] == number), None)
+    if entry is None:
+        known = ", ".join(str(f[0]) for f in PAPER_FIGURES)
+        raise FreeswingError(f"unknown region figure {number!r}: the paper's are {known}")
+    _, table, passive = entry
+    summary = _produce(
+        preset(table, passive=passive, plane="horizontal"),
+        out_dir,
+        stem=f"figure{number}_regions",
+        summary_name="summary.json",
+        title=f"Case {next(c for c, j in CASES.items() if j == passive)} and Table {table}",
+        resolution_deg=resolution_deg,
+        eps=eps,
+        paths=number in _FIGURES_WITH_PATHS if paths is None else paths,
+        args=SimpleNamespace(quiet=quiet),
+        extra={"figure": number, "caption": PAPER_CAPTIONS[number]},
+    )
+    return summary
+
+
+def main(argv=None) -> int:
+    """Runs this scenario as a plain script (same errors and exit codes as the CLI)."""
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except FreeswingError as error:
+        print(f"freeswing: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
