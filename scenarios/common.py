@@ -116,7 +116,10 @@ def write_outputs(out_dir, files: dict[str, Callable[[io.BufferedWriter], None] 
         for tmp, _ in staged:
             Path(tmp).unlink(missing_ok=True)
         raise
+    umask = os.umask(0)
+    os.umask(umask)
     for tmp, final in staged:
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
         os.replace(tmp, final)
     return [final for _, final in staged]
 

@@ -197,7 +197,6 @@ def draw_tracking_figure(run: TrackingRun, title: str):
     log, params = run.log, run.params
     fig, axes = plt.subplots(2, 2, figsize=(11, 9), layout="constrained")
     ax = axes[0, 0]
-    reach = sum(params.lengths)
     snapshots = np.linspace(0, len(log.times) - 1, 11).round().astype(int)
     for k, index in enumerate(snapshots):
         points = forward_kinematics(params, log.q[index])
@@ -216,6 +215,7 @@ def draw_tracking_figure(run: TrackingRun, title: str):
         ax.plot(points[:-1, 0], points[:-1, 1], "o", color="k", ms=3, alpha=shade)
     ax.plot(log.desired[:, 0], log.desired[:, 1], "k--", lw=1)
     ax.plot(0, 0, "ks", ms=6)
+    reach = 1.1 * np.abs(forward_kinematics(params, log.q[snapshots])).max()
     ax.set(
         xlim=(-reach, reach),
         ylim=(-reach, reach),
