@@ -1,0 +1,313 @@
+"""Seeing a run: a recorded Meshcat replay as one HTML page, and the diagram as SVG.
+
+Replay. A Meshcat (pydrake.geometry.Meshcat) is made only when an animation
+is asked for (``make_recording_meshcat``); it serves on localhost while it
+lives, but nothing connects to it. ``start_replay`` draws the desired path
+as a line, turns the view into a top-down 2D view of the plane the arm moves
+in, and starts recording on the MeshcatVisualizer; after the simulation
+``finish_replay`` publishes the recording and returns Drake's
+``Meshcat.StaticHtml()`` page.
+
+What that page holds (drake 1.51.1, checked): meshcat.js (three.js and
+msgpack bundled in it) is inlined in a ``<script>`` element, the scene and
+the recorded animation are inlined as ``fetch("data:...;base64,...")``
+commands, and the live-server connection block of meshcat.html is cut out,
+so the page needs no server and no network. The animation autoplays once on
+load and stays at its last frame (MeshcatAnimation defaults: autoplay,
+clamp when finished); "Open Controls" -> Animations replays it. The only
+absolute URLs in the page are inert: links in comments and console
+messages, and the CDN of WebXR controller models, which meshcat.js fetches
+only in VR controller mode, never enabled here. ``external_resources``
+checks the page for anything it would load from outside itself;
+``finish_replay`` refuses a page that has any.
+
+Diagram. ``diagram_svg`` renders ``Diagram.GetGraphvizString`` with the
+Graphviz ``dot`` program when it is installed, and returns None otherwise.
+"""
+
+from __future__ import annotations
+
+import logging
+import re
+import shutil
+import subprocess
+import warnings
+
+import numpy as np
+from pydrake.geometry import Rgba
+
+from freeswing.systems.dynamics import FreeswingError
+
+# The desired path in the replay: green, distinct from the links (blue, orange)
+# and joints (near-black, red) of diagrams/arm.py.
+PATH_RGBA = (0.05, 0.65, 0.25, 1.0)
+PATH_LINE_WIDTH = 3.0
+# Meshcat path of the desired-path line (outside /drake, which the visualizer owns).
+PATH_MESHCAT_PATH = "/freeswing/desired_path"
+# The line is drawn just above the links' top faces (links are 0.05 m boxes
+# centred on z = 0), so the top-down view shows it over the arm.
+PATH_HEIGHT = 0.03
+# Margin around the arm's reach in the top-down view, and the camera's
+# vertical field of view (narrow: little perspective on the 5 cm thick links).
+VIEW_MARGIN = 1.1
+CAMERA_FOV_DEGREES = 30.0
+
+# Default Graphviz depth: the tracking diagram's children (plant, scene graph,
+# controller, path source, loggers, visualizer) are all leaf systems at depth 1.
+DIAGRAM_MAX_DEPTH = 1
+DOT_TIMEOUT_SECONDS = 60.0
+
+
+def make_recording_meshcat():
+    """A Meshcat server used only to record an animation.
+
+    Call it only when an animation is asked for: constructing it starts a
+    web server on localhost (the first free port from 7000), which nothing
+    needs to connect to. Drake's "Meshcat listening for connections at ..."
+    line is held back (the drake logger is at WARNING while it is made), as
+    it would invite the user to a server that is only recording.
+
+    Returns:
+        pydrake.geometry.Meshcat, with the stats plot hidden.
+    """
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(logging.WARNING, logger.getEffectiveLevel()))
+    try:
+        return Meshcat(MeshcatParams(host="localhost", show_stats_plot=False))
+    finally:
+        logger.setLevel(level)
+
+
+def path_points_xy(source, count: int = 200) -> np.ndarray:
+    """(count, 2) points of a path source's desired position, from t = 0 to t_final.
+
+    Args:
+        source: a CartesianPathSource with 2 coordinates (world x, y).
+        count: number of points.
+    """
+    times = np.linspace(0.0, source.t_final, count)
+    return source.sample(times)[0]
+
+
+def draw_desired_path(meshcat, points_xy, *, height: float = PATH_HEIGHT) -> None:
+    """Draws the desired path as a line in the plane of the arm.
+
+    Args:
+        meshcat: the pydrake.geometry.Meshcat to draw in.
+        points_xy: (N, 2) or (2, N) points of the path in world x, y (m),
+            N >= 2.
+        height: world z of the line (m).
+
+    Raises:
+        FreeswingError: when the points are not N >= 2 finite (x, y) pairs.
+    """
+    points = np.asarray(points_xy, dtype=float)
+    if points.ndim == 2 and points.shape[1] != 2 and points.shape[0] == 2:
+        points = points.T
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) < 2:
+        raise FreeswingError(
+            f"the path to draw must be N >= 2 points (x, y), got an array of shape "
+            f"{np.shape(points_xy)}"
+        )
+    if not np.all(np.isfinite(points)):
+        raise FreeswingError("the path to draw has a non-finite point")
+    vertices = np.vstack([points.T, np.full(len(points), height)])
+    meshcat.SetLine(
+        PATH_MESHCAT_PATH,
+        np.asfortranarray(vertices),
+        line_width=PATH_LINE_WIDTH,
+        rgba=Rgba(*PATH_RGBA),
+    )
+
+
+def set_top_down_view(meshcat, reach: float) -> None:
+    """A view of the world x-y plane from above (+z): x to the right, y up.
+
+    Hides the background, grid and axes (as Meshcat.Set2dRenderMode does)
+    and puts a narrow perspective camera high above the origin, looking
+    down. Not Set2dRenderMode's orthographic camera: meshcat.js keeps that
+    camera's left edge fixed when the window is resized, so the arm would
+    sit left of centre in a wide window; a perspective camera stays centred
+    and keeps the whole reach in view vertically, whatever the window.
+
+    Args:
+        meshcat: the pydrake.geometry.Meshcat.
+        reach: the arm's reach (m); the view spans the disc it can reach.
+    """
+    from pydrake.geometry import Meshcat
+
+    if not np.isfinite(reach) or reach <= 0:
+        raise FreeswingError(f"the view's reach must be positive, got {reach!r} m")
+    for path in ("/Background", "/Grid", "/Axes"):
+        meshcat.SetProperty(path, "visible", False)
+    half_height = VIEW_MARGIN * reach
+    height = half_height / np.tan(np.radians(CAMERA_FOV_DEGREES / 2))
+    meshcat.SetCamera(
+        Meshcat.PerspectiveCamera(fov=CAMERA_FOV_DEGREES, near=0.1 * height, far=10.0 * height)
+    )
+    # A hair towards -y, so "up as much as +Wz" turns the picture's up to +Wy.
+    meshcat.SetCameraPose([0.0, -1e-4 * height, height], [0.0, 0.0, 0.0])
+
+
+def start_replay(meshcat, visualizer, points_xy, *, reach: float) -> None:
+    """Draws the path, sets the top-down view and starts recording.
+
+    Call before the simulation (before Simulator.Initialize, so the first
+    frame is recorded).
+
+    Args:
+        meshcat: the pydrake.geometry.Meshcat the visualizer publishes to.
+        visualizer: the MeshcatVisualizer of the diagram (e.g.
+            ``build_tracking_diagram(..., meshcat=meshcat).visualizer``).
+        points_xy: (N, 2) desired path in world x, y (m).
+        reach: the arm's reach (m), sum of its link lengths.
+    """
+    if visualizer is None:
+        raise FreeswingError("no MeshcatVisualizer: build the diagram with a meshcat")
+    draw_desired_path(meshcat, points_xy)
+    set_top_down_view(meshcat, reach)
+    visualizer.StartRecording()
+
+
+def finish_replay(meshcat, visualizer) -> str:
+    """Stops recording, publishes the animation and returns the page.
+
+    Returns:
+        One self-contained HTML page (str) that plays the recorded run in a
+        browser with no server and no network.
+
+    Raises:
+        FreeswingError: if the page would load anything from outside itself.
+    """
+    visualizer.StopRecording()
+    visualizer.PublishRecording()
+    html = meshcat.StaticHtml()
+    external = external_resources(html)
+    if external:
+        raise FreeswingError(
+            f"the animation page is not self-contained: it would load {external[:3]}"
+        )
+    return html
+
+
+_SCRIPT = re.compile(r"(<script\b[^>]*>)(.*?)(</script\s*>)", re.IGNORECASE | re.DOTALL)
+_STYLE = re.compile(r"<style\b[^>]*>(.*?)</style\s*>", re.IGNORECASE | re.DOTALL)
+_COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
+_TAG = re.compile(r"<[a-zA-Z][^>]*>", re.DOTALL)
+# Attributes whose value a browser fetches (src, href of <link>/<a> alike).
+_URL_ATTRIBUTE = re.compile(
+    r"""\s(?:src|href|data|poster|background|action|formaction|srcset)\s*=\s*"""
+    r"""(?:"([^"]*)"|'([^']*)'|([^\s>]+))""",
+    re.IGNORECASE,
+)
+_CSS_URL = re.compile(r"""url\(\s*["']?([^"')\s]+)["']?\s*\)|@import\s+["']([^"']+)["']""")
+# In script text: calls that load a literal URL at run time.
+_SCRIPT_LOAD = re.compile(
+    r"""(?:\bfetch|\bimportScripts|\bimport|new\s+(?:WebSocket|EventSource|Worker))"""
+    r"""\s*\(\s*["'`]([^"'`]+)["'`]"""
+    r"""|\.open\(\s*["'][A-Z]+["']\s*,\s*["'`]([^"'`]+)["'`]"""
+    r"""|\.src\s*=\s*["'`]([^"'`]+)["'`]""",
+)
+_INLINE_SCHEMES = ("data:", "blob:", "javascript:", "about:", "#", "mailto:")
+
+
+def external_resources(html: str) -> list[str]:
+    """Resource URLs the page would load from outside itself, in page order.
+
+    Looks where a browser loads from: URL attributes of tags (``src``,
+    ``href``, ...; a ``<script src>`` included), CSS ``url()`` and
+    ``@import``, and literal URLs given to ``fetch``, ``import``,
+    ``WebSocket``, ``XMLHttpRequest.open`` or ``.src =`` in inline scripts.
+    ``data:``, ``blob:`` and fragment URLs are inline; anything else
+    (``http(s)://``, protocol-relative ``//host``, ``ws://``, ``file:``, or a
+    relative path such as ``meshcat.js``, which a saved page cannot find)
+    is listed. URLs that only appear in text, comments or string constants
+    are not loads and are not listed.
+
+    Args:
+        html: the page.
+
+    Returns:
+        The URLs, without duplicates.
+    """
+    found = []
+
+    def add(url):
+        if url and not url.strip().lower().startswith(_INLINE_SCHEMES) and url not in found:
+            found.append(url)
+
+    without_comments = _COMMENT.sub("", html)
+    scripts = []
+
+    def keep_tag(match):
+        scripts.append(match.group(2))
+        return match.group(1) + match.group(3)
+
+    markup = _SCRIPT.sub(keep_tag, without_comments)
+    for tag in _TAG.findall(markup):
+        for groups in _URL_ATTRIBUTE.findall(tag):
+            add(next(g for g in groups if g) if any(groups) else "")
+    for css in _STYLE.findall(markup):
+        for groups in _CSS_URL.findall(css):
+            add(next((g for g in groups if g), ""))
+    for match in _TAG.finditer(markup):
+        style = re.search(r"""\sstyle\s*=\s*"([^"]*)\"""", match.group(0), re.IGNORECASE)
+        if style:
+            for groups in _CSS_URL.findall(style.group(1)):
+                add(next((g for g in groups if g), ""))
+    for script in scripts:
+        for groups in _SCRIPT_LOAD.findall(script):
+            add(next((g for g in groups if g), ""))
+    return found
+
+
+def diagram_svg(
+    diagram,
+    *,
+    max_depth: int = DIAGRAM_MAX_DEPTH,
+    timeout: float = DOT_TIMEOUT_SECONDS,
+) -> bytes | None:
+    """The diagram drawn by Graphviz as SVG, with its named ports.
+
+    The plant is split into an input node and an output node (Drake's
+    ``"plant/split": "I/O"`` option), so the feedback loop through the
+    controller reads left to right.
+
+    Args:
+        diagram: a built pydrake Diagram (e.g. ``TrackingDiagram.diagram``).
+        max_depth: depth of nested diagrams drawn.
+        timeout: seconds ``dot`` may take.
+
+    Returns:
+        The SVG document, or None when the ``dot`` program is not installed
+        (and None, with a RuntimeWarning saying why, when ``dot`` fails or
+        times out: a picture of the diagram never fails a run).
+    """
+    dot = shutil.which("dot")
+    if dot is None:
+        return None
+    source = diagram.GetGraphvizString(max_depth=max_depth, options={"plant/split": "I/O"})
+    try:
+        result = subprocess.run(
+            [dot, "-Tsvg"],
+            input=source.encode(),
+            capture_output=True,
+            timeout=timeout,
+            check=False,
+        )
+    except subprocess.TimeoutExpired:
+        warnings.warn(f"Graphviz dot took more than {timeout:g} s", RuntimeWarning, stacklevel=2)
+        return None
+    if result.returncode != 0 or b"<svg" not in result.stdout:
+        message = result.stderr.decode(errors="replace").strip().splitlines()
+        warnings.warn(
+            f"Graphviz dot failed (exit {result.returncode}): "
+            f"{message[-1] if message else 'no SVG output'}",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return None
+    return result.stdout

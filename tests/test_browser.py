@@ -1,0 +1,178 @@
+"""animation.html in a real browser: headless Chromium draws the arm, plays the
+recording, and makes no network request.
+
+Each test loads a page with ``chromium --headless --screenshot`` and a
+virtual-time budget (the page's clock and animation frames run on virtual
+time, so the frame in the picture does not depend on the machine's speed),
+with software WebGL (SwiftShader) and a net log. Skipped, with the reason,
+when no Chromium-family browser is installed; CI installs Debian's chromium.
+"""
+
+import re
+
+import numpy as np
+import pytest
+from replay_helpers import (
+    arm_pixel_counts,
+    colour_mask,
+    find_browser,
+    page_requests,
+    read_rgb,
+    record_run,
+    screenshot,
+    skip_unless,
+    world_to_pixel,
+)
+
+from freeswing.diagrams.arm import ACTIVE_LINK_RGBA, PASSIVE_LINK_RGBA, forward_kinematics
+from freeswing.diagrams.visualization import (
+    PATH_RGBA,
+    draw_desired_path,
+    external_resources,
+    make_recording_meshcat,
+    set_top_down_view,
+)
+
+# Enough to tell a drawn arm (about 700 active-link and 350 passive-link
+# pixels at 800 x 600) from stray pixels.
+MIN_ACTIVE_PIXELS = 200
+MIN_PASSIVE_PIXELS = 60
+# Virtual milliseconds: well past the 1 s recording, and just after load.
+AFTER_THE_END_MS = 5000
+JUST_AFTER_LOAD_MS = 100
+LINK_TOP_Z = 0.025  # the links are 0.05 m boxes centred on z = 0
+
+
+@pytest.fixture(scope="module")
+def browser():
+    path = find_browser()
+    skip_unless(path, "no Chromium-family browser (chromium, google-chrome) on PATH")
+    return path
+
+
+@pytest.fixture(scope="module")
+def replay(tmp_path_factory):
+    """A 1 s line traversed in 1 s: the arm swings far, so frames differ a lot."""
+    run = record_run(t_final=1.0, line_duration=1.0)
+    page = tmp_path_factory.mktemp("replay") / "animation.html"
+    page.write_text(run.html)
+    return run, page
+
+
+def link_colour(run, link: int):
+    return PASSIVE_LINK_RGBA if link + 1 in run.params.passive else ACTIVE_LINK_RGBA
+
+
+def link_masks(rgb) -> dict:
+    """Pixels of the active and of the passive link hue, by link colour."""
+    return {rgba: colour_mask(rgb, rgba) for rgba in (ACTIVE_LINK_RGBA, PASSIVE_LINK_RGBA)}
+
+
+def pose_match(masks, run, q) -> float:
+    """Fraction of points along the links of pose ``q`` drawn in their link's colour.
+
+    Points at 20 %..80 % of each link (away from the joint spheres); a point
+    counts when a pixel of the link's hue is within 2 pixels of it.
+    """
+    joints = world_to_pixel(
+        forward_kinematics(run.params, q), sum(run.params.lengths), height_z=LINK_TOP_Z
+    )
+    hits = []
+    for link, (a, b) in enumerate(zip(joints[:-1], joints[1:])):
+        mask = masks[link_colour(run, link)]
+        for s in np.linspace(0.2, 0.8, 7):
+            x, y = np.round(a + s * (b - a)).astype(int)
+            hits.append(bool(mask[y - 2 : y + 3, x - 2 : x + 3].any()))
+    return float(np.mean(hits))
+
+
+def frame_poses(run, fps: float = 32.0):
+    """(times, q) of the recorded frames: the log at t = k / fps."""
+    frames = np.arange(0.0, run.log.times[-1] + 1e-9, 1.0 / fps)
+    index = [int(np.argmin(np.abs(run.log.times - t))) for t in frames]
+    return frames, run.log.q[index]
+
+
+def test_the_browser_draws_the_arm_where_the_run_ended(browser, replay, tmp_path):
+    run, page = replay
+    png, netlog = tmp_path / "end.png", tmp_path / "netlog.json"
+    screenshot(browser, page, png, budget_ms=AFTER_THE_END_MS, netlog=netlog)
+    rgb = read_rgb(png)
+    active, passive = arm_pixel_counts(rgb)
+    assert active >= MIN_ACTIVE_PIXELS and passive >= MIN_PASSIVE_PIXELS, (active, passive)
+    masks = link_masks(rgb)
+    assert pose_match(masks, run, run.log.q[-1]) >= 0.9
+    assert pose_match(masks, run, run.log.q[0]) <= 0.5
+    # And the page asked the network for nothing.
+    assert page_requests(netlog) == []
+    assert external_resources(page.read_text()) == []
+
+
+def test_the_recording_plays_from_its_first_frames(browser, replay, tmp_path):
+    """Just after load the arm is in an early recorded pose, not the final one
+    the scene tree holds: the recorded animation, not a still, is on screen."""
+    run, page = replay
+    png = tmp_path / "start.png"
+    screenshot(browser, page, png, budget_ms=JUST_AFTER_LOAD_MS)
+    masks = link_masks(read_rgb(png))
+    times, poses = frame_poses(run)
+    matches = [pose_match(masks, run, q) for q in poses]
+    best = int(np.argmax(matches))
+    # 0.8: the frame on screen may be between two recorded ones (three.js
+    # interpolates), and the arm swings fast; the final pose scores 0.
+    assert matches[best] >= 0.8, matches
+    assert times[best] <= 0.4, (times[best], matches)
+    assert pose_match(masks, run, run.log.q[-1]) <= 0.5
+
+
+def test_the_arm_check_fails_on_a_page_without_its_script(browser, replay, tmp_path):
+    """The same check on the page with meshcat.js cut out finds no arm."""
+    run, page = replay
+    broken = re.sub(
+        r'<script type="text/javascript">.*?</script>',
+        "<script></script>",
+        run.html,
+        count=1,
+        flags=re.DOTALL,
+    )
+    assert len(broken) < len(run.html) / 10
+    path, png = tmp_path / "no_script.html", tmp_path / "no_script.png"
+    path.write_text(broken)
+    screenshot(browser, path, png, budget_ms=AFTER_THE_END_MS)
+    assert arm_pixel_counts(read_rgb(png)) == (0, 0)
+
+
+def test_the_arm_check_fails_on_a_scene_without_the_arm(browser, replay, tmp_path):
+    """A page that renders (the desired path is drawn) but has no arm: no arm found."""
+    run, _ = replay
+    meshcat = make_recording_meshcat()
+    draw_desired_path(meshcat, [[0.5, -0.5], [-0.5, 0.5]])
+    set_top_down_view(meshcat, sum(run.params.lengths))
+    path, png = tmp_path / "no_arm.html", tmp_path / "no_arm.png"
+    path.write_text(meshcat.StaticHtml())
+    del meshcat
+    screenshot(browser, path, png, budget_ms=AFTER_THE_END_MS)
+    rgb = read_rgb(png)
+    assert colour_mask(rgb, PATH_RGBA).sum() >= 50  # the page did render
+    assert arm_pixel_counts(rgb) == (0, 0)
+
+
+def test_the_network_check_sees_a_page_that_loads_from_outside(browser, tmp_path):
+    """The net log check is real: a page with an image and a fetch from the web
+    shows both requests (they fail: nothing resolves, the network is closed)."""
+    page = tmp_path / "external.html"
+    page.write_text(
+        "<!DOCTYPE html><html><body>"
+        '<img src="https://images.example.com/arm.png">'
+        '<script>fetch("http://api.example.com/data").catch(() => null);</script>'
+        "</body></html>"
+    )
+    png, netlog = tmp_path / "external.png", tmp_path / "external.json"
+    screenshot(browser, page, png, budget_ms=500, netlog=netlog)
+    requested = page_requests(netlog)
+    assert "https://images.example.com/arm.png" in requested
+    assert "http://api.example.com/data" in requested
+    assert external_resources(page.read_text()) == [
+        "https://images.example.com/arm.png",
+        "http://api.example.com/data",
+    ]

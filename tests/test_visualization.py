@@ -1,0 +1,314 @@
+"""The replay page, the diagram picture, and no Meshcat unless one is asked for."""
+
+import io
+import os
+import re
+import shutil
+import warnings
+
+import numpy as np
+import pydrake.geometry
+import pytest
+from pydrake.math import RollPitchYaw
+from replay_helpers import page_commands, record_run, skip_unless
+
+from freeswing.diagrams.arm import preset
+from freeswing.diagrams.closed_loop import build_tracking_diagram
+from freeswing.diagrams.visualization import (
+    PATH_MESHCAT_PATH,
+    PATH_RGBA,
+    diagram_svg,
+    draw_desired_path,
+    external_resources,
+    make_recording_meshcat,
+)
+from freeswing.scenarios.progress import Progress
+from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.trajectories import paper_line
+
+CONTROLLER_PORTS = (
+    "estimated_state",
+    "desired_state",
+    "desired_acceleration",
+    "actuation",
+    "singularity_measure",
+)
+
+
+@pytest.fixture(scope="module")
+def run():
+    """One second of the paper line on the Table I arm, recorded."""
+    return record_run(t_final=1.0)
+
+
+def test_replay_is_one_page_with_no_external_resources(run):
+    html = run.html
+    assert html.lstrip().lower().startswith("<!doctype html>")
+    assert len(re.findall(r"<html\b", html, re.IGNORECASE)) == 1
+    assert len(re.findall(r"</html\s*>", html, re.IGNORECASE)) == 1
+    assert external_resources(html) == []
+    # meshcat.js (about 2 MB, three.js inside) is inlined, not referenced.
+    assert not re.search(r"<script[^>]*\bsrc\s*=", html, re.IGNORECASE)
+    assert "MeshCat.Viewer" in html and len(html) > 1_000_000
+    # The live-server connection of meshcat.html is cut out.
+    assert "new WebSocket" not in html.split("</script>", 1)[1]
+    assert "make_connection" not in html
+
+
+def test_recorded_animation_is_in_the_page_and_ends_where_the_arm_ended(run):
+    commands = page_commands(run.html)
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    assert animation["options"]["play"] is True  # autoplays on load
+    tracks = {a["path"]: a["clip"] for a in animation["animations"]}
+    plant = run.tracking.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, run.log.q[-1])
+    assert run.log.times[-1] == pytest.approx(1.0)
+    for body in run.tracking.arm.bodies:
+        clip = tracks[f"/drake/visualizer/freeswing_arm/{body.name()}"]
+        assert clip["fps"] == pytest.approx(32.0)
+        by_name = {track["name"]: track["keys"] for track in clip["tracks"]}
+        position, quaternion = by_name[".position"], by_name[".quaternion"]
+        assert len(position) == 33  # frames 0..32: t = 0, 1/32, ..., 1 s
+        assert position[-1]["time"] == 32
+        X_WB = plant.EvalBodyPoseInWorld(context, body)
+        np.testing.assert_allclose(position[-1]["value"], X_WB.translation(), atol=1e-9)
+        x, y, z, w = quaternion[-1]["value"]  # three.js order
+        yaw = RollPitchYaw(X_WB.rotation()).yaw_angle()
+        assert np.angle(np.exp(1j * (2 * np.arctan2(z, w) - yaw))) == pytest.approx(0, abs=1e-9)
+        assert abs(x) < 1e-12 and abs(y) < 1e-12
+        # The arm really moves during the second.
+        assert position[0]["value"] != position[-1]["value"] or body.name() == "link1"
+
+
+def test_desired_path_is_drawn_as_a_line_in_its_colour(run):
+    (line,) = [
+        c
+        for c in page_commands(run.html)
+        if c["type"] == "set_object" and c["path"] == PATH_MESHCAT_PATH
+    ]
+    text = repr(line)
+    assert "Line" in text
+    colour = line["object"]["materials"][0]["color"]  # 0xRRGGBB
+    drawn = np.array([(colour >> 16) & 0xFF, (colour >> 8) & 0xFF, colour & 0xFF])
+    np.testing.assert_allclose(drawn, 255 * np.array(PATH_RGBA[:3]), atol=1.0)
+
+
+def test_top_down_view_hides_background_grid_and_axes(run):
+    hidden = {
+        c["path"]
+        for c in page_commands(run.html)
+        if c["type"] == "set_property" and c["property"] == "visible" and c["value"] is False
+    }
+    assert {"/Background", "/Grid", "/Axes"} <= hidden
+
+
+def test_draw_desired_path_refuses_bad_points():
+    class NoMeshcat:
+        def SetLine(self, *args, **kwargs):
+            raise AssertionError("must not draw")
+
+    with pytest.raises(FreeswingError, match="N >= 2 points"):
+        draw_desired_path(NoMeshcat(), [[0.0, 1.0, 2.0]])
+    with pytest.raises(FreeswingError, match="non-finite"):
+        draw_desired_path(NoMeshcat(), [[0.0, 0.0], [np.nan, 1.0]])
+
+
+def test_external_resources_finds_what_a_page_would_load():
+    page = """<!DOCTYPE html><html><head>
+      <script src="https://cdn.example.com/three.js"></script>
+      <link rel="stylesheet" href="//fonts.example.com/a.css">
+      <script src="meshcat.js"></script>
+      <style>body { background: url('http://img.example.com/bg.png') }</style>
+      </head><body>
+      <img src="data:image/png;base64,AAAA"> <a href="#top">top</a>
+      <!-- <script src="https://commented.example.com/x.js"></script> -->
+      <script>
+        // see https://docs.example.com/ (a comment, not a load)
+        const message = "help at https://help.example.com";
+        fetch("data:application/octet-binary;base64,AAAA");
+        fetch("https://api.example.com/data");
+        new WebSocket("ws://localhost:7000/");
+      </script></body></html>"""
+    assert external_resources(page) == [
+        "https://cdn.example.com/three.js",
+        "//fonts.example.com/a.css",
+        "meshcat.js",
+        "http://img.example.com/bg.png",
+        "https://api.example.com/data",
+        "ws://localhost:7000/",
+    ]
+
+
+def test_drakes_live_meshcat_page_is_not_self_contained():
+    """The server's page (meshcat.html) loads meshcat.js: the check must say so."""
+    page = os.path.join(os.path.dirname(pydrake.__file__), "share/drake/geometry/meshcat.html")
+    with open(page) as stream:
+        assert "meshcat.js" in external_resources(stream.read())
+
+
+# ---------------------------------------------------------------- diagram.svg
+
+
+@pytest.fixture(scope="module")
+def tracking_diagram():
+    return build_tracking_diagram(preset("I"), paper_line()).diagram
+
+
+def test_diagram_svg_names_the_controller_ports(tracking_diagram):
+    skip_unless(shutil.which("dot"), "Graphviz `dot` is not installed")
+    svg = diagram_svg(tracking_diagram)
+    assert svg is not None and svg.lstrip().startswith((b"<?xml", b"<svg"))
+    assert b"</svg>" in svg
+    text = svg.decode()
+    for port in CONTROLLER_PORTS:
+        assert port in text, port
+    for system in ("cartesian_controller", "desired_path", "plant", "scene_graph", "state_logger"):
+        assert system in text, system
+
+
+def test_diagram_svg_is_none_without_dot(tracking_diagram, monkeypatch):
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    assert diagram_svg(tracking_diagram) is None
+
+
+def test_diagram_svg_warns_and_gives_none_when_dot_fails(tracking_diagram, monkeypatch, tmp_path):
+    failing = tmp_path / "dot"
+    failing.write_text("#!/bin/sh\necho 'dot: broken' >&2\nexit 3\n")
+    failing.chmod(0o755)
+    monkeypatch.setattr(shutil, "which", lambda name: str(failing))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert diagram_svg(tracking_diagram) is None
+    assert any("exit 3" in str(w.message) and "broken" in str(w.message) for w in caught)
+
+
+# ----------------------------------------------------- no Meshcat unless asked
+
+
+def listening_sockets() -> set[int]:
+    """Inodes of the TCP sockets this process listens on (Linux /proc)."""
+    mine = set()
+    for fd in os.listdir("/proc/self/fd"):
+        try:
+            target = os.readlink(f"/proc/self/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            mine.add(int(target[len("socket:[") : -1]))
+    listening = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if not os.path.exists(table):
+            continue
+        with open(table) as stream:
+            for line in stream.readlines()[1:]:
+                fields = line.split()
+                if fields[3] == "0A" and int(fields[9]) in mine:  # 0A: TCP_LISTEN
+                    listening.add(int(fields[9]))
+    return listening
+
+
+needs_proc = pytest.mark.skipif(
+    not os.path.exists("/proc/self/fd") or not os.path.exists("/proc/net/tcp"),
+    reason="counting listening sockets needs Linux /proc",
+)
+
+
+@needs_proc
+def test_a_recording_meshcat_listens_on_localhost():
+    """The positive control of the check below: a Meshcat is a listening server."""
+    before = listening_sockets()
+    meshcat = make_recording_meshcat()
+    try:
+        assert listening_sockets() - before
+        assert meshcat.web_url().startswith("http://localhost:")
+    finally:
+        del meshcat
+
+
+@needs_proc
+def test_a_track_run_without_animate_starts_no_meshcat(monkeypatch, tmp_path):
+    """`freeswing track` without --animate: no Meshcat made, no server listening."""
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("a Meshcat was made in a run without --animate")
+
+    for name in ("Meshcat", "MeshcatVisualizer"):
+        monkeypatch.setattr(pydrake.geometry, name, forbidden)
+    before = listening_sockets()
+    from freeswing.scenarios.cli import main
+
+    assert main(["track", "--out", str(tmp_path), "--quiet"]) == 0
+    assert (tmp_path / "summary.json").exists()
+    assert not (tmp_path / "animation.html").exists()
+    assert listening_sockets() - before == set()
+
+
+def test_tracking_diagram_without_meshcat_has_no_visualizer():
+    tracking = build_tracking_diagram(preset("I"), paper_line())
+    assert tracking.visualizer is None
+    names = [type(system).__name__ for system in tracking.diagram.GetSystems()]
+    assert not [name for name in names if "Meshcat" in name], names
+
+
+# ------------------------------------------------- progress of long runs (issue 4)
+
+
+class FakeStream(io.StringIO):
+    def __init__(self, terminal: bool):
+        super().__init__()
+        self._terminal = terminal
+
+    def isatty(self):
+        return self._terminal
+
+
+def test_progress_in_a_log_is_plain_lines_one_per_step_for_short_runs():
+    stream = FakeStream(terminal=False)
+    with Progress(3, "reproduce", stream=stream) as progress:
+        for number in (7, 8, 9):
+            progress.advance(detail=f"Fig. {number}")
+    lines = stream.getvalue().splitlines()
+    assert [line.split(",")[0] for line in lines[:3]] == [
+        "reproduce: 1/3  33%",
+        "reproduce: 2/3  66%",
+        "reproduce: 3/3 100%",
+    ]
+    assert lines[0].endswith("Fig. 7") and "\r" not in stream.getvalue()
+    assert re.fullmatch(r"reproduce: done, 3/3 in \d+\.\d s", lines[3])
+    assert len(lines) == 4
+
+
+def test_progress_in_a_log_of_a_long_run_writes_about_ten_lines():
+    stream = FakeStream(terminal=False)
+    with Progress(10_000, "singularity map", stream=stream) as progress:
+        for _ in range(10_000):
+            progress.advance()
+    lines = stream.getvalue().splitlines()
+    assert 10 <= len(lines) <= 12
+    assert lines[-2].startswith("singularity map: 10000/10000 100%")
+
+
+def test_progress_on_a_terminal_is_a_bar_redrawn_in_place():
+    stream = FakeStream(terminal=True)
+    with Progress(4, "reproduce", stream=stream, redraw_seconds=0.0) as progress:
+        for _ in range(4):
+            progress.advance(detail="Fig. 7")
+    text = stream.getvalue()
+    assert text.count("\n") == 1 and text.endswith(" s\x1b[K\n")
+    assert "reproduce [" + "#" * 24 + "] 4/4 100%" in text
+    assert "[" + "#" * 6 + "." * 18 + "] 1/4  25%" in text
+
+
+def test_progress_quiet_writes_nothing_and_a_failure_says_stopped():
+    quiet = FakeStream(terminal=True)
+    with Progress(2, "x", stream=quiet, quiet=True) as progress:
+        progress.advance()
+    assert quiet.getvalue() == ""
+    stream = FakeStream(terminal=False)
+    with pytest.raises(RuntimeError), Progress(2, "track", stream=stream) as progress:
+        progress.advance()
+        raise RuntimeError("singular")
+    assert stream.getvalue().splitlines()[-1].startswith("track: stopped, 1/2 in ")
+    with pytest.raises(ValueError, match="positive whole number"):
+        Progress(0, "x")
