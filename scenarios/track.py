@@ -10,10 +10,11 @@ c: joint angles, d: control torques), data.npz and summary.json.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from freeswing.diagrams import visualization
 from freeswing.diagrams.arm import (
     ArmParameters,
     forward_kinematics,
@@ -83,6 +84,8 @@ class TrackingRun:
     log: TrackingLog
     tip: np.ndarray
     summary: dict
+    # diagram.svg (when Graphviz is installed), animation.html (when animated)
+    pictures: dict = field(default_factory=dict)
 
 
 def tip_path(plant, end_effector, q: np.ndarray) -> np.ndarray:
@@ -115,6 +118,7 @@ def run_tracking(
     accuracy: float = DEFAULT_ACCURACY,
     settle_time: float = 0.0,
     certificate=None,
+    animate: bool = False,
 ) -> TrackingRun:
     """Simulates one tracking scenario and returns its log and summary.
 
@@ -128,9 +132,12 @@ def run_tracking(
         accuracy: the integrator's accuracy (error-controlled RK3).
         settle_time: seconds simulated after the path's end.
         certificate: the path certificate to record in the summary.
+        animate: record the run with Meshcat and keep the replay page
+            (``pictures["animation.html"]``); without it no Meshcat is made.
     """
     if q0 is None:
         q0 = hanging_configuration(params, source.start_point())
+    meshcat = visualization.make_recording_meshcat() if animate else None
     tracking = build_tracking_diagram(
         params,
         source,
@@ -138,18 +145,36 @@ def run_tracking(
         kd=kd,
         singularity_threshold=singularity_threshold,
         damping=damping,
+        meshcat=meshcat,
     )
+    if meshcat is not None:
+        visualization.start_replay(
+            meshcat,
+            tracking.visualizer,
+            visualization.path_points_xy(source),
+            reach=sum(params.lengths),
+        )
     t_final = source.t_final + settle_time
     start = time.perf_counter()
     log = simulate(tracking, q0, t_final, accuracy=accuracy)
     wall = time.perf_counter() - start
+    pictures = {}
+    svg = visualization.diagram_svg(tracking.diagram)
+    if svg is not None:
+        pictures["diagram.svg"] = svg
+    if meshcat is not None:
+        html = visualization.finish_replay(meshcat, tracking.visualizer)
+        pictures["animation.html"] = html.encode("utf-8")
     tip = tip_path(tracking.plant, tracking.arm.end_effector, log.q)
     summary = tracking_summary(
         params, name, log, tip, wall, singularity_threshold, damping, accuracy
     )
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
-    return TrackingRun(params=params, path=name, log=log, tip=tip, summary=summary)
+    summary["animated"] = meshcat is not None
+    return TrackingRun(
+        params=params, path=name, log=log, tip=tip, summary=summary, pictures=pictures
+    )
 
 
 def tracking_summary(
@@ -250,8 +275,8 @@ def draw_tracking_figure(run: TrackingRun, title: str):
     return fig
 
 
-def write_tracking_run(run: TrackingRun, out_dir, title: str, extra_files=None):
-    """Writes figure.png, data.npz and summary.json (whole or not at all)."""
+def write_tracking_run(run: TrackingRun, out_dir, title: str):
+    """Writes figure.png, data.npz, summary.json and the run's pictures (whole or not at all)."""
     log = run.log
     files = {
         "figure.png": figure_writer(draw_tracking_figure(run, title)),
@@ -268,8 +293,14 @@ def write_tracking_run(run: TrackingRun, out_dir, title: str, extra_files=None):
         ),
         "summary.json": json_bytes(run.summary),
     }
-    files.update(extra_files or {})
+    files.update(run.pictures)
     return write_outputs(out_dir, files)
+
+
+def note_skipped_pictures(args, run: TrackingRun):
+    """One line on stderr when diagram.svg could not be drawn."""
+    if "diagram.svg" not in run.pictures:
+        progress(args, "track: skipped diagram.svg (the Graphviz `dot` program is not installed)")
 
 
 def scenario_title(path: str, plane: str, params: ArmParameters) -> str:
@@ -322,6 +353,11 @@ def add_arguments(parser):
         action="store_true",
         help="simulate even when the path leaves the certified nonsingular region",
     )
+    parser.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write animation.html: a Meshcat replay that plays offline in a browser",
+    )
     add_output_arguments(parser, "out/track")
 
 
@@ -366,7 +402,9 @@ def run(args) -> int:
         damping=args.damping,
         accuracy=args.accuracy,
         certificate=certificate,
+        animate=args.animate,
     )
+    note_skipped_pictures(args, run_)
     written = write_tracking_run(run_, args.out, scenario_title(args.path, args.plane, params))
     s = run_.summary
     print(

@@ -101,3 +101,17 @@ def test_bad_input_through_the_console_script(tmp_path):
     assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
     assert "unknown passive joint 7" in result.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_animate_writes_an_offline_replay_and_the_diagram(tmp_path):
+    from freeswing.diagrams.visualization import external_resources
+
+    code = main(["track", "--path", "circle", "--animate", "--out", str(tmp_path), "--quiet"])
+    assert code == 0
+    html = (tmp_path / "animation.html").read_text()
+    assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:500].lower()
+    assert external_resources(html) == []
+    assert json.loads((tmp_path / "summary.json").read_text())["animated"] is True
+    if (tmp_path / "diagram.svg").exists():  # written when Graphviz is installed
+        svg = (tmp_path / "diagram.svg").read_text()
+        assert "cartesian_controller" in svg and "singularity_measure" in svg
