@@ -99,7 +99,9 @@ def _band_of(region_map: RegionMap, radius: float):
     return None
 
 
-def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
+def certify_path(
+    region_map: RegionMap, points, times=None, *, tolerance: float = 0.0
+) -> PathCertificate:
     """Says whether a sampled path lies inside the nonsingular region.
 
     Args:
@@ -107,6 +109,10 @@ def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
         points: the path, (N, 2) coordinates in the plane of the region map
             (world x, y for the planar arm), in time order.
         times: (N,) sample times (s); the sample indices when omitted.
+        tolerance: how far (m) the true path may stray from the straight
+            chords between its samples; every sample and chord must stay
+            this far inside the nonsingular annulus (``certify_source``
+            bounds it by max|pddot| dt^2 / 8).
 
     Returns:
         A PathCertificate; when not certified its message names the first
@@ -122,6 +128,9 @@ def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
         )
     if not np.all(np.isfinite(points)):
         raise FreeswingError("the path has points that are not finite numbers")
+    tolerance = float(tolerance)
+    if not np.isfinite(tolerance) or tolerance < 0.0:
+        raise FreeswingError(f"tolerance must be a length >= 0, got {tolerance!r}")
     if times is None:
         times = np.arange(points.shape[0], dtype=float)
         unit = ""
@@ -140,6 +149,17 @@ def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
     radius = np.linalg.norm(rel, axis=-1)
     radius_range = (float(radius.min()), float(radius.max()))
     classes = region_map.classify_radius(radius)
+    if tolerance > 0.0:  # the band of width 2 tolerance about each sample stays inside
+        inner = region_map.classify_radius(np.maximum(radius - tolerance, 0.0))
+        outer = region_map.classify_radius(radius + tolerance)
+        same = np.array(
+            [
+                region_map.nonsingular_interval_of(float(max(r - tolerance, 0.0)))
+                == region_map.nonsingular_interval_of(float(r + tolerance))
+                for r in radius
+            ]
+        )
+        classes = np.where((inner == NONSINGULAR) & (outer == NONSINGULAR) & same, classes, -1)
 
     # First offending sample and first offending segment.
     bad = np.flatnonzero(classes != NONSINGULAR)
@@ -152,9 +172,12 @@ def certify_path(region_map: RegionMap, points, times=None) -> PathCertificate:
         lo, hi = interval
         ww = float(w @ w)
         s_near = 0.0 if ww == 0.0 else float(np.clip(-(a @ w) / ww, 0.0, 1.0))
+        # A chord's largest radius is at an end (checked with the samples); its
+        # smallest may lie between them.
+        nearest = float(np.linalg.norm(a + s_near * w))
+        inner_ok = lo <= 0.0 or nearest - tolerance >= lo
         leaves = (
-            np.linalg.norm(a + s_near * w) < lo
-            or region_map.nonsingular_interval_of(float(radius[k + 1])) != interval
+            not inner_ok or region_map.nonsingular_interval_of(float(radius[k + 1])) != interval
         )
         if leaves and k + 1 <= first_bad:
             # Step just beyond the boundary so the reported point is outside.
@@ -232,5 +255,7 @@ def certify_source(
     if int(num_samples) < 2:
         raise FreeswingError(f"num_samples must be at least 2, got {num_samples!r}")
     times = np.linspace(0.0, source.t_final, int(num_samples))
-    points = source.sample(times)[0]
-    return certify_path(region_map, points, times)
+    points, _, pddot = source.sample(times)
+    # A curve strays from its chord by at most max|pddot| dt^2 / 8 between samples.
+    bulge = float(np.linalg.norm(pddot, axis=1).max()) * (times[1] - times[0]) ** 2 / 8
+    return certify_path(region_map, points, times, tolerance=bulge)

@@ -305,8 +305,8 @@ def hanging_configuration(params: ArmParameters, tip, elbow_up: bool = True) -> 
     if not -1.0 - 1e-12 <= cos_delta <= 1.0 + 1e-12:
         raise FreeswingError(
             f"start point ({tip[0]:g}, {tip[1]:g}) m is out of reach with the passive "
-            f"link hanging: the active links reach {abs(L1 - L2):g}..{L1 + L2:g} m from "
-            f"the base, the point needs {r:g} m"
+            f"link hanging: the active links reach {abs(L1 - L2):g}..{L1 + L2:g} m, and "
+            f"the point less the hanging links is {r:g} m from the base"
         )
     delta = np.arccos(np.clip(cos_delta, -1.0, 1.0)) * (1.0 if elbow_up else -1.0)
     phi_first = np.arctan2(w[1], w[0]) - np.arctan2(L2 * np.sin(delta), L1 + L2 * np.cos(delta))

@@ -40,6 +40,10 @@ def main(argv=None) -> int:
     except (FreeswingError, DynamicSingularityError) as error:
         print(f"freeswing: error: {error}", file=sys.stderr)
         return 2
+    except RuntimeError as error:  # e.g. the integrator giving up; one sentence all the same
+        first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unknown"
+        print(f"freeswing: error: the simulation failed: {first_line}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("freeswing: interrupted", file=sys.stderr)
         return 130

@@ -42,8 +42,10 @@ from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     FreeswingError,
     actuation_partition,
+    calc_decoupling_terms,
     calc_task_position,
     check_assumption_1,
+    damping_schedule,
 )
 from freeswing.systems.trajectories import CartesianPathSource, paper_circle, paper_line
 
@@ -98,6 +100,20 @@ def tip_path(plant, end_effector, q: np.ndarray) -> np.ndarray:
     return tip
 
 
+def damped_samples(plant, end_effector, q: np.ndarray, damping: float) -> np.ndarray:
+    """Which logged configurations the damped inverse acted at (lambda > 0)."""
+    if damping <= 0.0:
+        return np.zeros(len(q), dtype=bool)
+    context = plant.CreateDefaultContext()
+    partition = actuation_partition(plant)
+    damped = np.empty(len(q), dtype=bool)
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        D = calc_decoupling_terms(plant, context, end_effector, partition).D
+        damped[k] = damping_schedule(D, damping) > 0.0
+    return damped
+
+
 def make_path(name: str) -> CartesianPathSource:
     """The paper's path called ``name`` ("line" or "circle")."""
     if name not in PATHS:
@@ -124,7 +140,8 @@ def run_tracking(
 
     Args:
         params: the arm.
-        source: the desired path (2 coordinates, x and y).
+        source: the desired path (2 coordinates, x and y); a Drake system
+            belongs to one diagram, so pass a new source for each run.
         name: what the summary calls the path.
         q0: initial joint angles; default: the passive link hanging, the
             tip on the path's start point (PAPER-NOTES item 4).
@@ -166,9 +183,11 @@ def run_tracking(
         html = visualization.finish_replay(meshcat, tracking.visualizer)
         pictures["animation.html"] = html.encode("utf-8")
     tip = tip_path(tracking.plant, tracking.arm.end_effector, log.q)
+    damped = damped_samples(tracking.plant, tracking.arm.end_effector, log.q, damping)
     summary = tracking_summary(
         params, name, log, tip, wall, singularity_threshold, damping, accuracy
     )
+    summary["damped_log_samples"] = int(np.count_nonzero(damped))
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
     summary["animated"] = meshcat is not None
@@ -198,7 +217,6 @@ def tracking_summary(
         "singularity_threshold": threshold,
         "singularity_margin": min_measure - threshold,
         "damping": damping,
-        "damped_steps": int(np.count_nonzero(log.measure <= threshold)) if damping else 0,
         "q_initial": log.q[0].tolist(),
         "q_final": log.q[-1].tolist(),
         "q1_max_travel_turns": float(q1_travel.max() / (2 * np.pi)),
@@ -361,33 +379,62 @@ def add_arguments(parser):
     add_output_arguments(parser, "out/track")
 
 
-def certify_or_refuse(params, source, allow_semi_singular: bool):
-    """Certifies the path against the nonsingular region (Section 4).
+def certify_or_refuse(
+    params,
+    source,
+    allow_semi_singular: bool,
+    *,
+    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    start_tip=None,
+):
+    """Certifies the path against the nonsingular region at ``eps`` (Section 4).
 
-    Returns the certificate; raises FreeswingError naming the first point
-    outside the region unless ``allow_semi_singular``.
+    With ``start_tip`` (the tip at an explicit initial configuration), the
+    start point is certified too: the arm begins there, not on the path.
+    Returns the path's certificate; raises FreeswingError naming the first
+    point outside the region unless ``allow_semi_singular`` (an unreachable
+    point is refused either way).
     """
-    from freeswing.analysis.certify import certify_source
+    from freeswing.analysis.certify import certify_path, certify_source
+    from freeswing.analysis.regions import region_map_for_arm
 
-    certificate = certify_source(params, source)
-    if certificate.certified or allow_semi_singular:
-        return certificate
-    if certificate.first_violation_region == "unreachable":
-        raise FreeswingError(certificate.message)
-    raise FreeswingError(f"{certificate.message}; pass --allow-semi-singular to simulate anyway")
+    regions = region_map_for_arm(params, eps=eps)
+    certificates = [certify_source(regions, source)]
+    if start_tip is not None:
+        start = certify_path(regions, np.asarray(start_tip, dtype=float)[None, :], [0.0])
+        certificates.insert(0, start)
+    for certificate in certificates:
+        if certificate.certified:
+            continue
+        if certificate.first_violation_region == "unreachable":
+            raise FreeswingError(certificate.message)
+        if not allow_semi_singular:
+            raise FreeswingError(
+                f"{certificate.message}; pass --allow-semi-singular to simulate anyway"
+            )
+    return certificates[-1]
 
 
 def run(args) -> int:
     params = arm_from_arguments(args, plane=args.plane)
     if not np.isfinite(args.accuracy) or args.accuracy <= 0:
         raise FreeswingError(f"--accuracy must be positive, got {args.accuracy!r}")
+    if not np.isfinite(args.eps) or args.eps <= 0:
+        raise FreeswingError(f"--eps must be a positive threshold, got {args.eps!r}")
     source = make_path(args.path)
-    q0 = None if args.q0 is None else np.asarray(args.q0)
-    if q0 is not None and q0.shape != (params.n,):
-        raise FreeswingError(f"--q0 needs {params.n} joint angles, got {len(q0)}: {args.q0!r}")
     plant, arm = make_arm_plant(params)
     check_assumption_1(actuation_partition(plant), arm.end_effector)
-    certificate = certify_or_refuse(params, source, args.allow_semi_singular)
+    q0, start_tip = None, None
+    if args.q0 is not None:
+        q0 = np.asarray(args.q0, dtype=float)
+        if q0.shape != (params.n,) or not np.all(np.isfinite(q0)):
+            raise FreeswingError(
+                f"--q0 needs {params.n} finite joint angles, got {len(q0)}: {args.q0!r}"
+            )
+        start_tip = tip_path(plant, arm.end_effector, q0[None, :])[0]
+    certificate = certify_or_refuse(
+        params, source, args.allow_semi_singular, eps=args.eps, start_tip=start_tip
+    )
     if q0 is None:
         q0 = hanging_configuration(params, source.start_point())
     progress(args, f"track: simulating the {args.path} in the {args.plane} plane ...")

@@ -16,6 +16,7 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     calc_decoupling_terms,
     check_assumption_1,
+    damping_schedule,
     pseudoinverse_solve,
 )
 
@@ -81,7 +82,10 @@ class CartesianUnderactuatedController(LeafSystem):
     When det(D D^T) <= ``singularity_threshold`` the actuation output raises
     DynamicSingularityError (time, q, measure), which stops a simulation,
     unless ``damping`` > 0: then the damped least-squares inverse
-    D^T (D D^T + damping^2 I)^-1 is used at those states instead.
+    D^T (D D^T + lambda^2 I)^-1 is used instead, with lambda rising smoothly
+    from 0 as the smallest singular value of D falls below ``damping``
+    (``damping_schedule``); it stays bounded at singular states and is the
+    paper's exact inverse elsewhere.
 
     The scratch plant context and the evaluated terms live in cache entries
     of this system's Context, so one controller can serve several
@@ -96,7 +100,8 @@ class CartesianUnderactuatedController(LeafSystem):
         kp: proportional gain, a scalar or one value per axis.
         kd: derivative gain, a scalar or one value per axis.
         singularity_threshold: the paper's eps (Remark 4).
-        damping: damping of the pseudoinverse at singular states (0 = stop).
+        damping: largest damping of the pseudoinverse near singular states,
+            also the singular value below which it acts (0 = stop instead).
     """
 
     def __init__(
@@ -191,16 +196,17 @@ class CartesianUnderactuatedController(LeafSystem):
         e = terms.p - desired[:m]
         e_dot = terms.pdot - desired[m:]
         v = pddot_d - self._kd * e_dot - self._kp * e
-        damping = 0.0
-        if terms.measure <= self._threshold:
-            if self._damping == 0.0:
-                raise DynamicSingularityError(
-                    context.get_time(),
-                    self._state_port.Eval(context)[: self._nq],
-                    terms.measure,
-                    self._threshold,
-                )
-            damping = self._damping
+        if self._damping > 0.0:
+            damping = damping_schedule(terms.D, self._damping)
+        elif terms.measure <= self._threshold:
+            raise DynamicSingularityError(
+                context.get_time(),
+                self._state_port.Eval(context)[: self._nq],
+                terms.measure,
+                self._threshold,
+            )
+        else:
+            damping = 0.0
         output.SetFromVector(pseudoinverse_solve(terms.D, v - terms.b, damping))
 
     def _calc_measure(self, context, output):

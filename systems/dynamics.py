@@ -15,6 +15,9 @@ Notation (paper -> code):
 - B: the plant's actuation matrix (nv x nu). A joint without an actuator is
   passive; its rows of B are zero. tau_a is ordered like the plant's
   ``actuation`` input port.
+- F covers what the plant's force elements and joint damping apply; it does
+  not see the plant's applied-force input ports or joint-limit penalty forces
+  (a plant that uses those is not exactly linearized).
 - J = [J_a J_p]: Jacobian of the controlled coordinates (a subset of the
   world position of an end-effector point) with respect to v.
 - M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), J~_a = J_a - J_p M_pp^-1 M_pa
@@ -202,7 +205,12 @@ def signed_singularity_measure(D: np.ndarray) -> np.ndarray:
 
 
 def effective_inertia(M: np.ndarray, partition: ActuationPartition) -> np.ndarray:
-    """M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), in the active-coordinate order."""
+    """M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), in the active-coordinate order.
+
+    The order is that of v (``partition.active``), while D's columns follow the
+    actuation port: D = J~_a M~_aa^-1 B_a with B_a = B[active, :] (the paper
+    numbers actuators like joints, so there B_a = I).
+    """
     a, p = partition.active, partition.passive
     M_aa = M[..., a[:, None], a]
     if p.size == 0:
@@ -238,6 +246,25 @@ def pseudoinverse_solve(D: np.ndarray, rhs: np.ndarray, damping: float = 0.0) ->
     if damping > 0.0:
         DDt = DDt + damping**2 * np.eye(DDt.shape[0])
     return D.T @ np.linalg.solve(DDt, rhs)
+
+
+def damping_schedule(D: np.ndarray, damping: float) -> float:
+    """The damping lambda of the damped least-squares inverse at D.
+
+    Zero while the smallest singular value sigma of D is at least
+    ``damping``, then rising smoothly as sigma falls:
+    lambda^2 = damping^2 (1 - (sigma / damping)^2) (Maciejewski and Klein's
+    schedule, with the window equal to the largest damping). Continuous in
+    the state, so an error-controlled integrator can cross the band where
+    damping switches on; away from the singular set the paper's exact
+    inverse is used.
+    """
+    if damping <= 0.0:
+        return 0.0
+    sigma = float(np.linalg.svd(D, compute_uv=False)[-1])
+    if sigma >= damping:
+        return 0.0
+    return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
 # ---------------------------------------------------------------------------

@@ -71,7 +71,11 @@ BAD_INPUT = [
         "start point (0.5, -0.5) m is out of reach with the passive link hanging",
     ),
     (["track", "--accuracy", "0"], "--accuracy must be positive, got 0"),
-    (["track", "--q0", "0.1", "0.2"], "--q0 needs 3 joint angles, got 2"),
+    (["track", "--q0", "0.1", "0.2"], "--q0 needs 3 finite joint angles, got 2"),
+    (["track", "--q0", "0", "0", "nan"], "--q0 needs 3 finite joint angles"),
+    (["track", "--q0", "0.3", "0.2", "0.1"], "semi-singular"),
+    (["track", "--eps", "0"], "--eps must be a positive threshold, got 0"),
+    (["track", "--eps", "0.1"], "semi-singular"),
     (["track", "--kp", "-5"], "kp must be positive"),
 ]
 

@@ -222,3 +222,38 @@ def test_end_effector_validation():
         EndEffector(arm.end_effector.frame, [1, 0, 0], axes=(0, 3))
     with pytest.raises(FreeswingError, match="3 finite numbers"):
         EndEffector(arm.end_effector.frame, [1, 0], axes=(0, 1))
+
+
+def test_actuators_declared_out_of_joint_order():
+    """D's columns follow the actuation port: D = J~_a M~_aa^-1 B_a, B_a a permutation."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
+
+    params = preset("II", passive=2)
+    plant = MultibodyPlant(0.0)
+    parent, offset, joints = plant.world_frame(), RigidTransform(), []
+    for i, (L, mass) in enumerate(zip(params.lengths, params.masses), start=1):
+        body = plant.AddRigidBody(
+            f"link{i}", SpatialInertia.ThinRodWithMassAboutEnd(mass, L, [1, 0, 0])
+        )
+        frame = plant.AddFrame(FixedOffsetFrame(f"f{i}", parent, offset))
+        joints.append(
+            plant.AddJoint(RevoluteJoint(f"joint{i}", frame, body.body_frame(), [0, 0, 1]))
+        )
+        parent, offset = body.body_frame(), RigidTransform([L, 0, 0])
+    plant.AddJointActuator("motor3", joints[2])  # declared first
+    plant.AddJointActuator("motor1", joints[0])
+    plant.Finalize()
+    ee = EndEffector(parent, [params.lengths[-1], 0, 0])
+    context = plant.CreateDefaultContext()
+    q, v = np.array([0.3, 1.2, -0.7]), np.array([0.5, -1.0, 2.0])
+    plant.SetPositions(context, q)
+    plant.SetVelocities(context, v)
+    terms = calc_decoupling_terms(plant, context, ee)
+    ref = reference(params, q, v)
+    assert terms.partition.active.tolist() == [0, 2]
+    B_a = terms.partition.B[terms.partition.active, :]
+    np.testing.assert_array_equal(B_a, [[0, 1], [1, 0]])
+    D_effective = terms.effective_jacobian @ np.linalg.inv(terms.effective_inertia)
+    np.testing.assert_allclose(terms.D, D_effective @ B_a, atol=1e-12)
+    np.testing.assert_allclose(terms.D, ref["D"][:, ::-1], atol=TOL)  # motor3 first

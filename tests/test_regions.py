@@ -121,6 +121,26 @@ def test_segment_between_samples_is_checked():
     assert certificate.first_violation_time == pytest.approx((1.5 - lo) / 3.0, abs=1e-6)
 
 
+def test_chords_keep_a_margin_for_the_curve_between_samples():
+    """A circle hugging the nonsingular bound: its samples are inside, but the
+    curve between them may stray by the tolerance, which must then fit too."""
+    from freeswing.systems.trajectories import CircleSource
+
+    region_map = region_map_for_arm(preset("I", passive=3))
+    bound = region_map.nonsingular[0][1]
+    circle = CircleSource(center=(0.0, 0.0), radius=bound - 0.004, t_final=5.0)
+    times = np.linspace(0, 5, 201)
+    points = circle.sample(times)[0]
+    assert certify_path(region_map, points, times).certified
+    refused = certify_path(region_map, points, times, tolerance=0.01)
+    assert not refused.certified
+    assert refused.first_violation_index == 0
+    # certify_source bounds the bulge by max|pddot| dt^2 / 8: tiny for 1001 samples
+    assert certify_source(region_map, circle).certified
+    with pytest.raises(FreeswingError, match="tolerance must be a length >= 0"):
+        certify_path(region_map, points, times, tolerance=-1.0)
+
+
 def test_unreachable_and_table_iii_paths_are_refused():
     certificate = certify_path(region_map_for_arm(preset("I", 3)), [[0.1, 0.0], [3.5, 0.0]])
     assert not certificate.certified

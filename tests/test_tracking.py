@@ -34,7 +34,7 @@ def test_paper_paths_are_tracked(runs, path, plane):
 
 @pytest.mark.parametrize("path", ["line", "circle"])
 def test_vertical_plane_needs_much_larger_torques(runs, path):
-    """Section 5.2.2. Measured: line 415 vs 3.9 N m peak, circle 167 vs 44 N m."""
+    """Section 5.2.2. Measured: line 408 vs 3.9 N m peak, circle 165 vs 44 N m."""
 
     def peak_and_rms(log):
         dt = np.gradient(log.times)[:, None]
@@ -56,3 +56,21 @@ def test_first_joint_turns_more_than_a_round_in_the_vertical_plane(runs, path):
 def test_horizontal_line_torques_are_small(runs):
     """Section 5.2.1: small torques when G(q) = 0."""
     assert np.abs(runs[("line", "horizontal")].log.actuation).max() < 10.0
+
+
+def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
+    """Links (1, 0.6, 1): the paper's line crosses the semi-singular band (r >= 0.4)."""
+    from freeswing.systems.dynamics import DynamicSingularityError
+
+    params = preset("I", 3, "horizontal", lengths=(1.0, 0.6, 1.0))
+    with pytest.raises(DynamicSingularityError) as stopped:
+        run_tracking(params, make_path("line"), name="line")
+    assert 0.0 < stopped.value.time < 5.0
+    assert stopped.value.measure <= 1e-7
+    # The configuration it names is singular: links 1 and 2 aligned (sin q2 = 0).
+    assert abs(np.sin(stopped.value.q[1])) < 1e-2
+    damped = run_tracking(params, make_path("line"), name="line", damping=0.1)
+    assert damped.log.times[-1] == pytest.approx(5.0)
+    assert damped.summary["damped_log_samples"] > 0
+    assert np.all(np.isfinite(damped.log.actuation))
+    assert damped.log.measure.min() < 1e-3  # it really went near the singular set
