@@ -213,12 +213,15 @@ def simulate(
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     q0 = np.asarray(q0, dtype=float)
-    if q0.shape != (plant.num_positions(),):
-        raise FreeswingError(
-            f"q0 must have {plant.num_positions()} joint angles, got {q0.tolist()!r}"
-        )
+    v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
+    for name, value, size in (
+        ("q0", q0, plant.num_positions()),
+        ("v0", v0, plant.num_velocities()),
+    ):
+        if value.shape != (size,) or not np.all(np.isfinite(value)):
+            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
     plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, np.zeros(plant.num_velocities()) if v0 is None else v0)
+    plant.SetVelocities(plant_context, v0)
     simulator.Initialize()
     simulator.AdvanceTo(t_final)
     loop = tracking.loop

@@ -47,3 +47,14 @@ def test_error_follows_the_exact_solution(plane, path, kp, kd):
         np.testing.assert_allclose(e[:, axis], expected, rtol=0, atol=1e-6)
     # The error really decays (the check is not vacuous).
     assert np.abs(e[-1]).max() < 1e-3 * np.abs(offset).max()
+
+
+def test_simulate_refuses_a_bad_initial_state():
+    from freeswing.systems.dynamics import FreeswingError
+
+    params = preset("I")
+    tracking = build_tracking_diagram(params, paper_line())
+    with pytest.raises(FreeswingError, match=r"q0 must be 3 finite numbers, got \[0.0, nan, 1.0\]"):
+        simulate(tracking, [0.0, np.nan, 1.0], 1.0)
+    with pytest.raises(FreeswingError, match="v0 must be 3 finite numbers"):
+        simulate(tracking, [0.0, 1.0, 1.0], 1.0, v0=[0.0, 0.0])
