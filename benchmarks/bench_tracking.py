@@ -13,6 +13,8 @@ import argparse
 import time
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector
 
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.diagrams.closed_loop import DEFAULT_ACCURACY
@@ -36,12 +38,13 @@ ACCURACIES = [1e-4, 5e-5, DEFAULT_ACCURACY, 1e-5]
 
 
 def time_per_call(function, seconds=0.3):
-    count, start = 0, time.perf_counter()
-    while time.perf_counter() - start < seconds:
+    """Process CPU time per call (less sensitive to other load than wall time)."""
+    count, start = 0, time.process_time()
+    while time.process_time() - start < seconds:
         for _ in range(100):
             function()
         count += 100
-    return (time.perf_counter() - start) / count
+    return (time.process_time() - start) / count
 
 
 def tracking_table(repeats: int):
@@ -78,20 +81,27 @@ def controller_cost():
     controller.GetInputPort("desired_acceleration").FixValue(context, np.zeros(2))
     actuation = controller.GetOutputPort("actuation")
 
-    from pydrake.systems.framework import BasicVector
+    vectors = [BasicVector(x), BasicVector(x + 1e-3)]
+    which = [0]
 
     def evaluate():
-        state.GetMutableData().set_value(BasicVector(x))  # invalidates the caches
+        which[0] ^= 1
+        state.GetMutableData().set_value(vectors[which[0]])  # a new state: caches invalid
         actuation.Eval(context)
 
+    # The floor: the plant calls the controller makes, each from a fresh state (the
+    # plant's kinematics caches invalid, as in a simulation step).
     plant_context = plant.CreateDefaultContext()
-    plant.SetPositionsAndVelocities(plant_context, x)
     partition = actuation_partition(plant)
     world = plant.world_frame()
-    from pydrake.multibody.tree import JacobianWrtVariable
+    states = [x, x + 1e-3]
+    flip = [0]
+
+    def fresh():
+        flip[0] ^= 1
+        plant.SetPositionsAndVelocities(plant_context, states[flip[0]])
 
     calls = {
-        "SetPositionsAndVelocities": lambda: plant.SetPositionsAndVelocities(plant_context, x),
         "CalcMassMatrix": lambda: plant.CalcMassMatrix(plant_context),
         "F (inverse dynamics at vdot = 0)": lambda: calc_nonactuation_forces(plant, plant_context),
         "J (CalcJacobianTranslationalVelocity)": lambda: calc_task_jacobian(
@@ -104,14 +114,27 @@ def controller_cost():
         ),
         "p (CalcPointsPositions)": lambda: calc_task_position(plant, plant_context, ee),
     }
-    costs = {name: time_per_call(f) for name, f in calls.items()}
-    floor = sum(costs.values())
+    set_cost = time_per_call(fresh)
+
+    def all_calls():
+        fresh()
+        for call in calls.values():
+            call()
+
+    floor = time_per_call(all_calls)
+    costs = {}
+    for name, call in calls.items():
+        costs[name] = time_per_call(lambda call=call: (fresh(), call())) - set_cost
+    terms = time_per_call(
+        lambda: (fresh(), calc_decoupling_terms(plant, plant_context, ee, partition))
+    )
     total = time_per_call(evaluate)
-    terms = time_per_call(lambda: calc_decoupling_terms(plant, plant_context, ee, partition))
-    print("\nController cost per evaluation of `actuation` (3-link arm, vertical plane)")
+    print("\nController cost per evaluation of `actuation` (3-link arm, vertical plane),")
+    print("each call after a new state, as in a simulation step (process CPU time)")
+    print(f"  {'SetPositionsAndVelocities':<45} {set_cost * 1e6:7.1f} us")
     for name, cost in costs.items():
         print(f"  {name:<45} {cost * 1e6:7.1f} us")
-    print(f"  {'plant calls, sum (the floor)':<45} {floor * 1e6:7.1f} us")
+    print(f"  {'all plant calls in sequence (the floor)':<45} {floor * 1e6:7.1f} us")
     print(f"  {'calc_decoupling_terms (plant calls + numpy)':<45} {terms * 1e6:7.1f} us")
     print(f"  {'controller actuation, full (caches, ports)':<45} {total * 1e6:7.1f} us")
     print(f"  ratio full / floor: {total / floor:.1f}x")
