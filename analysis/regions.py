@@ -22,7 +22,6 @@ the same edge, with no corner below eps, is not seen.
 from __future__ import annotations
 
 import dataclasses
-import functools
 
 import numpy as np
 
@@ -160,9 +159,7 @@ def cartesian_regions(
     cell_hi = cell_reduce(radius, periodic, np.maximum) + padding
     if workspace_radius is None:
         workspace_radius = (max(0.0, float(cell_lo.min())), float(cell_hi.max()))
-        workspace_method = (
-            "range of the tip radius over the map's cells, widened by the padding"
-        )
+        workspace_method = "range of the tip radius over the map's cells, widened by the padding"
     reach_lo, reach_hi = (float(x) for x in workspace_radius)
     singular = smap.singular_cells
     merged = merge_intervals(cell_lo[singular], cell_hi[singular])
@@ -205,6 +202,7 @@ def region_map_for_arm(
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    progress=None,
 ) -> RegionMap:
     """The Cartesian regions of a planar arm (cached per arm, resolution and eps).
 
@@ -216,6 +214,8 @@ def region_map_for_arm(
         params: the arm.
         resolution_deg: spacing of the joint-space samples (deg).
         eps: the threshold of |det(D D^T)| <= eps.
+        progress: passed to ``singularity_map`` when the map is computed
+            (not when it comes from the cache).
 
     Raises:
         FreeswingError: on a bad resolution or eps, an arm without a passive
@@ -223,18 +223,31 @@ def region_map_for_arm(
     """
     if not isinstance(params, ArmParameters):
         raise FreeswingError(f"expected ArmParameters, got {type(params).__name__}")
-    return _cached_region_map(_normalized(params), check_resolution(resolution_deg), check_eps(eps))
+    key = (_normalized(params), check_resolution(resolution_deg), check_eps(eps))
+    if key not in _REGION_MAPS:
+        if len(_REGION_MAPS) >= _REGION_MAPS_KEPT:
+            _REGION_MAPS.pop(next(iter(_REGION_MAPS)))  # the oldest
+        _REGION_MAPS[key] = _compute_region_map(*key, progress=progress)
+    return _REGION_MAPS[key]
 
 
-@functools.lru_cache(maxsize=32)
-def _cached_region_map(params: ArmParameters, resolution_deg: float, eps: float) -> RegionMap:
+# Region maps already computed, per (arm, resolution, eps); read-only values.
+_REGION_MAPS: dict = {}
+_REGION_MAPS_KEPT = 32
+
+
+def _compute_region_map(
+    params: ArmParameters, resolution_deg: float, eps: float, progress=None
+) -> RegionMap:
     if not params.passive:
         raise FreeswingError(
             f"the arm has no passive joint (passive = {params.passive!r}); the "
             "dynamic singularities are those of an underactuated arm"
         )
     plant, arm = make_arm_plant(params)
-    smap = singularity_map(plant, arm.end_effector, resolution_deg=resolution_deg, eps=eps)
+    smap = singularity_map(
+        plant, arm.end_effector, resolution_deg=resolution_deg, eps=eps, progress=progress
+    )
     return cartesian_regions(
         smap,
         workspace_radius=planar_chain_workspace(params.lengths),

@@ -184,9 +184,7 @@ class SingularityMap:
     def singular_samples(self) -> np.ndarray:
         """Samples below the threshold or at an end of a sign-changing edge."""
         flags = self.below_threshold.copy()
-        for axis, (joint, crossing) in enumerate(
-            zip(self.joints, self.crossings, strict=True)
-        ):
+        for axis, (joint, crossing) in enumerate(zip(self.joints, self.crossings, strict=True)):
             flags |= _edge_to_samples(crossing, axis, joint.periodic)
         return flags
 
@@ -271,8 +269,7 @@ def _invariance_reason(plant: MultibodyPlant, joint, axes) -> InvariantJoint | N
         if abs(abs(axis_W @ normal) - 1.0) > tol:
             return None
         reason = (
-            "its world axis is normal to the controlled plane, so it rotates that "
-            "plane rigidly"
+            "its world axis is normal to the controlled plane, so it rotates that plane rigidly"
         )
     else:
         unit = np.zeros(3)
@@ -304,8 +301,10 @@ def _sampled_joint(joint, resolution_rad: float, prismatic_step: float, ranges):
     name = joint.name()
     lower = float(joint.position_lower_limits()[0])
     upper = float(joint.position_upper_limits()[0])
-    kind = "revolute" if isinstance(joint, RevoluteJoint) else (
-        "prismatic" if isinstance(joint, PrismaticJoint) else joint.type_name()
+    kind = (
+        "revolute"
+        if isinstance(joint, RevoluteJoint)
+        else ("prismatic" if isinstance(joint, PrismaticJoint) else joint.type_name())
     )
     step = resolution_rad if kind == "revolute" else prismatic_step
     if name in ranges:
@@ -506,7 +505,7 @@ def singularity_map(
     sample_invariant_joints: bool = False,
     max_samples: int = DEFAULT_MAX_SAMPLES,
     chunk_samples: int = DEFAULT_CHUNK_SAMPLES,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> SingularityMap:
     """Samples det(D D^T) over joint space and flags the singular cells.
 
@@ -528,7 +527,8 @@ def singularity_map(
             provably does not depend on.
         max_samples: refuse grids with more samples than this.
         chunk_samples: samples evaluated at once (bounds memory).
-        progress: called with a short message now and then.
+        progress: called as progress(rows_done, rows_total) after each chunk
+            of the first sampled joint's values.
 
     Raises:
         FreeswingError: on a bad resolution or eps, a plant with no passive
@@ -638,13 +638,11 @@ def singularity_map(
             np.linalg.norm(J[..., :, sampled_columns], axis=-2).reshape(-1, len(shape)).max(0),
         )
         if progress is not None:
-            progress(f"singularity map: {rows.stop}/{shape[0]} rows")
+            progress(rows.stop, shape[0])
 
     periodic = [j.periodic for j in sampled_joints]
     below = np.abs(measure) <= eps
-    crossings = tuple(
-        _sign_changes(signed, axis, wrap) for axis, wrap in enumerate(periodic)
-    )
+    crossings = tuple(_sign_changes(signed, axis, wrap) for axis, wrap in enumerate(periodic))
     threshold_cells = cell_reduce(below, periodic)
     singular_cells = threshold_cells.copy()
     for axis, crossing in enumerate(crossings):

@@ -38,8 +38,32 @@ from freeswing.scenarios.common import (
     progress,
     write_outputs,
 )
+from freeswing.scenarios.progress import Progress
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
+
+
+class MapProgress:
+    """Adapts singularity_map's progress(rows_done, rows_total) to a Progress bar."""
+
+    def __init__(self, quiet: bool):
+        self._quiet = quiet
+        self._bar = None
+        self._done = 0
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._bar is None:
+            self._bar = Progress(total, "regions: singularity map", quiet=self._quiet)
+        self._bar.advance(done - self._done, detail="rows of the first sampled joint")
+        self._done = done
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if self._bar is not None:
+            self._bar.close(failed=exc_type is not None)
+
 
 COMMAND = "regions"
 HELP = "semi-singular and nonsingular Cartesian regions of the arm (Figures 2-6)"
@@ -119,9 +143,7 @@ def summarize(region_map: RegionMap, wall_seconds: float, certificates=None) -> 
         "grid_shape": list(smap.shape),
         "sampled_joints": list(smap.sampled_joint_names),
         "sampled_joint_steps_deg": [float(np.degrees(j.step)) for j in smap.joints],
-        "invariant_joints": [
-            {"name": j.name, "reason": j.reason} for j in smap.invariant_joints
-        ],
+        "invariant_joints": [{"name": j.name, "reason": j.reason} for j in smap.invariant_joints],
         "resolution_deg": float(np.degrees(smap.joints[0].step)),
         "eps": smap.eps,
         "singular_cells": int(smap.singular_cells.sum()),
@@ -154,8 +176,9 @@ def _map_arrays(region_map: RegionMap) -> dict:
         "signed_measure": smap.signed_measure,
         "below_threshold": smap.below_threshold,
         "singular_cells": smap.singular_cells,
-        "tip_radius": np.linalg.norm(smap.p_WE[..., axes] - region_map.center, axis=-1)
-        .astype(np.float32),
+        "tip_radius": np.linalg.norm(smap.p_WE[..., axes] - region_map.center, axis=-1).astype(
+            np.float32
+        ),
         "nonsingular_radius_intervals": np.array(region_map.nonsingular).reshape(-1, 2),
         "semi_singular_radius_intervals": np.array(region_map.semi_singular).reshape(-1, 2),
         "workspace_radius": np.array(region_map.workspace_radius),
@@ -194,8 +217,17 @@ def draw(region_map: RegionMap, title: str, paths=None):
     ):
         for lo, hi in intervals:
             cart.add_patch(
-                Wedge(center, hi, 0, 360, width=hi - lo, facecolor=color, edgecolor="none",
-                      hatch=hatch, alpha=0.85)
+                Wedge(
+                    center,
+                    hi,
+                    0,
+                    360,
+                    width=hi - lo,
+                    facecolor=color,
+                    edgecolor="none",
+                    hatch=hatch,
+                    alpha=0.85,
+                )
             )
     r_min, r_max = region_map.workspace_radius
     for r in (r_min, r_max):
@@ -203,10 +235,15 @@ def draw(region_map: RegionMap, title: str, paths=None):
             cart.add_patch(Circle(center, r, fill=False, color="k", lw=1.2))
     cart.plot(*center, "k+", ms=10, mew=1.5)
     handles = [
-        Patch(facecolor=NONSINGULAR_COLOR, label="nonsingular: "
-              + _intervals_text(region_map.nonsingular) + " m"),
-        Patch(facecolor=SEMI_SINGULAR_COLOR, hatch="///", label="semi-singular: "
-              + _intervals_text(region_map.semi_singular) + " m"),
+        Patch(
+            facecolor=NONSINGULAR_COLOR,
+            label="nonsingular: " + _intervals_text(region_map.nonsingular) + " m",
+        ),
+        Patch(
+            facecolor=SEMI_SINGULAR_COLOR,
+            hatch="///",
+            label="semi-singular: " + _intervals_text(region_map.semi_singular) + " m",
+        ),
         Patch(facecolor="none", edgecolor="k", label="workspace boundary"),
     ]
     for (label, points), style in zip((paths or {}).items(), ("b-", "m--"), strict=False):
@@ -261,8 +298,15 @@ def draw(region_map: RegionMap, title: str, paths=None):
         ):
             i, j = np.nonzero(mask)
             if i.size:
-                joint_ax.scatter(degrees[0][i], degrees[1][j], s=3, c=color,
-                                 marker="s", linewidths=0, label=label)
+                joint_ax.scatter(
+                    degrees[0][i],
+                    degrees[1][j],
+                    s=3,
+                    c=color,
+                    marker="s",
+                    linewidths=0,
+                    label=label,
+                )
         if below.any() or crossing_only.any():
             joint_ax.legend(loc="upper right", fontsize=8, markerscale=5, framealpha=0.9)
         joint_ax.set_xlabel(f"{smap.joints[0].name} (deg)")
@@ -294,7 +338,10 @@ def _produce(
     start = time.perf_counter()
     resolution_deg = check_resolution(resolution_deg)
     eps = check_eps(eps)
-    region_map = region_map_for_arm(params, resolution_deg=resolution_deg, eps=eps)
+    with MapProgress(quiet=getattr(args, "quiet", False)) as map_progress:
+        region_map = region_map_for_arm(
+            params, resolution_deg=resolution_deg, eps=eps, progress=map_progress
+        )
     smap = region_map.singularity_map
     progress(
         args,

@@ -4,7 +4,8 @@ Section 5.2 of Shin & Lee: the 3-link arm of Table I with joint 3 passive
 follows a quintic-timed straight line or circle, in the horizontal plane
 (G = 0, Figures 7 and 8) or the vertical plane (Figures 9 and 10). The run
 writes figure.png (a: snapshots of the arm, b: actual and desired path,
-c: joint angles, d: control torques), data.npz and summary.json.
+c: joint angles, d: control torques), data.npz, summary.json, diagram.svg
+(when Graphviz is installed) and, with --animate, animation.html.
 """
 
 from __future__ import annotations
@@ -358,7 +359,9 @@ def add_arguments(parser):
         "--damping",
         type=float,
         default=0.0,
-        help="damped pseudoinverse at singular states instead of stopping. Default: 0",
+        help="largest damping of a damped pseudoinverse that takes over smoothly where "
+        "the smallest singular value of D falls below it, instead of stopping at a "
+        "singularity. Default: 0 (stop)",
     )
     parser.add_argument(
         "--accuracy",
