@@ -277,3 +277,14 @@ def test_paper_figures_and_run_figure(tmp_path):
     ]
     with pytest.raises(FreeswingError, match="unknown region figure 7"):
         regions_scenario.run_figure(7, tmp_path)
+
+
+def test_cli_reports_progress_unless_quiet(tmp_path, capsys):
+    from freeswing.scenarios.cli import main
+
+    # A resolution no other test uses, so the map is computed (not cached) here.
+    assert main(["regions", "--resolution", "3.7", "--out", str(tmp_path / "a")]) == 0
+    err = capsys.readouterr().err
+    assert "regions: singularity map: done" in err and "100%" in err
+    assert main(["regions", "--resolution", "3.9", "--quiet", "--out", str(tmp_path / "b")]) == 0
+    assert capsys.readouterr().err == ""
