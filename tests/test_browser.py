@@ -53,7 +53,7 @@ def browser():
 @pytest.fixture(scope="module")
 def replay(tmp_path_factory):
     """A 1 s line traversed in 1 s: the arm swings far, so frames differ a lot."""
-    run = record_run(t_final=1.0, line_duration=1.0)
+    run = record_run(t_final=2.0, line_duration=2.0)
     page = tmp_path_factory.mktemp("replay") / "animation.html"
     page.write_text(run.html)
     return run, page
@@ -121,7 +121,10 @@ def test_the_recording_plays_from_its_first_frames(browser, replay, tmp_path):
     # 0.8: the frame on screen may be between two recorded ones (three.js
     # interpolates), and the arm swings fast; the final pose scores 0.
     assert matches[best] >= 0.8, matches
-    assert times[best] <= 0.4, (times[best], matches)
+    # Early in the run. How early depends a little on the machine's load (the
+    # page's 2 MB of script is parsed before the clock starts; seen: 0.53 s of
+    # a 1 s run on a loaded machine), so the bound is 60 % of the run.
+    assert times[best] <= 0.6 * times[-1], (times[best], matches)
     assert pose_match(masks, run, run.log.q[-1]) <= 0.5
 
 
