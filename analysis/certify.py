@@ -208,7 +208,7 @@ def certify_path(
         region = "semi-singular"
         band = _band_of(region_map, r) or (r, r)
         where = f"lies in the semi-singular band {band[0]:.3f}..{band[1]:.3f} m"
-    elif region_class == NONSINGULAR:  # Only on a boundary, by rounding.
+    elif region_class == NONSINGULAR:  # within the tolerance of a boundary, or by rounding
         region = "semi-singular"
         band = (r, r)
         where = "lies on the boundary of the nonsingular region"
@@ -255,7 +255,9 @@ def certify_source(
     if int(num_samples) < 2:
         raise FreeswingError(f"num_samples must be at least 2, got {num_samples!r}")
     times = np.linspace(0.0, source.t_final, int(num_samples))
-    points, _, pddot = source.sample(times)
-    # A curve strays from its chord by at most max|pddot| dt^2 / 8 between samples.
+    points = source.sample(times)[0]
+    # A curve strays from its chord by at most max|pddot| dt^2 / 8 between samples;
+    # the max over each interval is taken on a grid 4 times finer.
+    pddot = source.sample(np.linspace(0.0, source.t_final, 4 * int(num_samples)))[2]
     bulge = float(np.linalg.norm(pddot, axis=1).max()) * (times[1] - times[0]) ** 2 / 8
     return certify_path(region_map, points, times, tolerance=bulge)

@@ -41,6 +41,8 @@ from freeswing.systems.dynamics import FreeswingError
 # The desired path in the replay: green, distinct from the links (blue, orange)
 # and joints (near-black, red) of diagrams/arm.py.
 PATH_RGBA = (0.05, 0.65, 0.25, 1.0)
+# Meshcat's line width; WebGL draws lines 1 px wide whatever it says, so the
+# line is thin in a browser. Kept for viewers that honour it.
 PATH_LINE_WIDTH = 3.0
 # Meshcat path of the desired-path line (outside /drake, which the visualizer owns).
 PATH_MESHCAT_PATH = "/freeswing/desired_path"
@@ -66,6 +68,10 @@ def make_recording_meshcat():
     needs to connect to. Drake's "Meshcat listening for connections at ..."
     line is held back (the drake logger is at WARNING while it is made), as
     it would invite the user to a server that is only recording.
+
+    The server keeps its port until the process exits once a diagram holds
+    a MeshcatVisualizer of it (pydrake keeps it alive), so a long-lived
+    process that animates many runs uses a port per run of Meshcat's range.
 
     Returns:
         pydrake.geometry.Meshcat, with the stats plot hidden.

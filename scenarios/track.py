@@ -55,6 +55,9 @@ HELP = "track the paper's line or circle (Figures 7-10)"
 
 PATHS = {"line": paper_line, "circle": paper_circle}
 
+# Files a tracking run writes only when it can (dot installed) or is asked (--animate).
+OPTIONAL_PICTURES = {"diagram.svg", "animation.html"}
+
 # (path, plane) -> the paper's figure number and caption.
 PAPER_FIGURES = {
     ("line", "horizontal"): (
@@ -313,13 +316,17 @@ def write_tracking_run(run: TrackingRun, out_dir, title: str):
         "summary.json": json_bytes(run.summary),
     }
     files.update(run.pictures)
-    return write_outputs(out_dir, files)
+    written = write_outputs(out_dir, files)
+    # A picture this run did not make must not be left from an earlier run.
+    for name in OPTIONAL_PICTURES - run.pictures.keys():
+        (written[0].parent / name).unlink(missing_ok=True)
+    return written
 
 
 def note_skipped_pictures(args, run: TrackingRun):
     """One line on stderr when diagram.svg could not be drawn."""
     if "diagram.svg" not in run.pictures:
-        progress(args, "track: skipped diagram.svg (the Graphviz `dot` program is not installed)")
+        progress(args, "track: skipped diagram.svg (Graphviz `dot` is not installed, or it failed)")
 
 
 def scenario_title(path: str, plane: str, params: ArmParameters) -> str:

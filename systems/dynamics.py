@@ -252,12 +252,12 @@ def damping_schedule(D: np.ndarray, damping: float) -> float:
     """The damping lambda of the damped least-squares inverse at D.
 
     Zero while the smallest singular value sigma of D is at least
-    ``damping``, then rising smoothly as sigma falls:
+    ``damping``, then rising continuously as sigma falls:
     lambda^2 = damping^2 (1 - (sigma / damping)^2) (Maciejewski and Klein's
-    schedule, with the window equal to the largest damping). Continuous in
-    the state, so an error-controlled integrator can cross the band where
-    damping switches on; away from the singular set the paper's exact
-    inverse is used.
+    schedule, with the window equal to the largest damping). Continuous (and
+    Lipschitz, though not smooth at sigma = damping) in the state, so an
+    error-controlled integrator can cross the band where damping switches on;
+    away from the singular set the paper's exact inverse is used.
     """
     if damping <= 0.0:
         return 0.0

@@ -1,6 +1,7 @@
 """The `freeswing` command: outputs of a run, and bad input as one clear sentence."""
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -116,6 +117,11 @@ def test_animate_writes_an_offline_replay_and_the_diagram(tmp_path):
     assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:500].lower()
     assert external_resources(html) == []
     assert json.loads((tmp_path / "summary.json").read_text())["animated"] is True
-    if (tmp_path / "diagram.svg").exists():  # written when Graphviz is installed
+    assert (tmp_path / "diagram.svg").exists() == bool(shutil.which("dot"))
+    if shutil.which("dot"):  # CI installs Graphviz
         svg = (tmp_path / "diagram.svg").read_text()
         assert "cartesian_controller" in svg and "singularity_measure" in svg
+    # A second run into the same folder without --animate leaves no stale replay.
+    assert main(["track", "--out", str(tmp_path), "--quiet"]) == 0
+    assert not (tmp_path / "animation.html").exists()
+    assert json.loads((tmp_path / "summary.json").read_text())["animated"] is False

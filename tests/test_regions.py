@@ -77,7 +77,7 @@ def test_regions_differ_between_tables_and_cases():
 
 def test_equal_unit_links_have_a_nonsingular_disc_holding_both_paths():
     region_map = region_map_for_arm(preset("I", 3))
-    (lo, hi), = region_map.nonsingular
+    ((lo, hi),) = region_map.nonsingular
     assert lo == 0.0 and 0.95 <= hi < 1.0  # closed form: [0, 1)
     for source in (paper_line(), paper_circle()):
         certificate = certify_source(region_map, source)
@@ -113,7 +113,7 @@ def test_path_through_the_semi_singular_region_is_refused():
 
 def test_segment_between_samples_is_checked():
     region_map = region_map_for_arm(preset("II", 3))
-    (lo, hi), = region_map.nonsingular
+    ((lo, hi),) = region_map.nonsingular
     # Both samples are nonsingular, but the segment between passes the base.
     certificate = certify_path(region_map, [[1.5, 0.0], [-1.5, 0.0]], [0.0, 1.0])
     assert not certificate.certified
@@ -240,9 +240,7 @@ def test_cli_writes_figure_data_and_summary(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     expected = region_map_for_arm(preset("II", 3), resolution_deg=2.0)
     assert summary["nonsingular_radius_intervals"] == [list(x) for x in expected.nonsingular]
-    assert summary["semi_singular_radius_intervals"] == [
-        list(x) for x in expected.semi_singular
-    ]
+    assert summary["semi_singular_radius_intervals"] == [list(x) for x in expected.semi_singular]
     assert summary["workspace_radius"] == [0.0, 3.0]
     assert summary["sampled_joints"] == ["joint2", "joint3"]
     assert summary["samples"] == 180 * 180 and summary["resolution_deg"] == 2.0

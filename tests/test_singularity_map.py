@@ -255,9 +255,7 @@ def test_no_passive_joint_and_r_less_than_m():
     plant, arm = make_arm_plant(ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=()))
     with pytest.raises(FreeswingError, match="no passive joint"):
         singularity_map(plant, arm.end_effector)
-    plant, arm = make_arm_plant(
-        ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(2, 3))
-    )
+    plant, arm = make_arm_plant(ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(2, 3)))
     with pytest.raises(FreeswingError, match="r = 1"):
         singularity_map(plant, arm.end_effector)
 

@@ -312,3 +312,35 @@ def test_progress_quiet_writes_nothing_and_a_failure_says_stopped():
     assert stream.getvalue().splitlines()[-1].startswith("track: stopped, 1/2 in ")
     with pytest.raises(ValueError, match="positive whole number"):
         Progress(0, "x")
+
+
+def test_passive_link_and_joint_have_colours_of_their_own(run):
+    """The replay colours the passive link and its joint apart from the active ones."""
+    from freeswing.diagrams.arm import (
+        ACTIVE_JOINT_RGBA,
+        ACTIVE_LINK_RGBA,
+        PASSIVE_JOINT_RGBA,
+        PASSIVE_LINK_RGBA,
+    )
+
+    def rgb(colour):
+        return np.array([(colour >> 16) & 0xFF, (colour >> 8) & 0xFF, colour & 0xFF])
+
+    drawn = {
+        c["path"].rsplit("/", 1)[-1]: rgb(c["object"]["materials"][0]["color"])
+        for c in page_commands(run.html)
+        if c["type"] == "set_object" and c["path"].startswith("/drake/visualizer/freeswing_arm")
+    }
+    passive = run.tracking.arm.params.passive
+    assert passive == (3,)
+    for i in (1, 2, 3):
+        link, joint = (
+            (PASSIVE_LINK_RGBA, PASSIVE_JOINT_RGBA)
+            if i in passive
+            else (ACTIVE_LINK_RGBA, ACTIVE_JOINT_RGBA)
+        )
+        np.testing.assert_allclose(drawn[f"link{i}_visual"], 255 * np.array(link[:3]), atol=1.0)
+        np.testing.assert_allclose(
+            drawn[f"link{i}_joint_visual"], 255 * np.array(joint[:3]), atol=1.0
+        )
+    assert np.abs(drawn["link3_joint_visual"] - drawn["link2_joint_visual"]).max() > 100
