@@ -26,6 +26,7 @@ from freeswing.systems.trajectories import CartesianPathSource
 # Accuracy of the error-controlled RK3 integrator; with it the paper's
 # paths are tracked to well under 1e-6 m (see benchmarks/).
 DEFAULT_ACCURACY = 2e-5
+DEFAULT_INTEGRATOR = "runge_kutta3"
 
 # The loggers sample every 10 ms. Logging every integration step (period 0)
 # costs a third of the run: each publish evaluates the controller again.
@@ -197,7 +198,7 @@ def simulate(
     *,
     v0=None,
     accuracy: float = DEFAULT_ACCURACY,
-    integrator: str = "runge_kutta3",
+    integrator: str = DEFAULT_INTEGRATOR,
 ) -> TrackingLog:
     """Runs the closed loop from (q0, v0) to ``t_final`` and returns the logs.
 

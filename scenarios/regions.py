@@ -71,8 +71,6 @@ DEFAULT_OUT = "out/regions"
 
 # The paper's region figures: (figure number, table, passive joint).
 PAPER_FIGURES = [(2, "I", 3), (3, "II", 3), (4, "III", 3), (5, "I", 2), (6, "I", 1)]
-# The name scenarios/reproduce.py reads.
-PAPER_FIGURES_KEYS = PAPER_FIGURES
 PAPER_CAPTIONS = {
     number: (
         "Semi-singular regions and nonsingular regions "

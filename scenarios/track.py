@@ -24,6 +24,7 @@ from freeswing.diagrams.arm import (
 )
 from freeswing.diagrams.closed_loop import (
     DEFAULT_ACCURACY,
+    DEFAULT_INTEGRATOR,
     TrackingLog,
     build_tracking_diagram,
     simulate,
@@ -228,7 +229,7 @@ def tracking_summary(
         "wall_seconds": float(wall_seconds),
         "realtime_ratio": float(log.times[-1] / wall_seconds) if wall_seconds > 0 else None,
         "logged_samples": int(len(log.times)),
-        "integrator": "runge_kutta3",
+        "integrator": DEFAULT_INTEGRATOR,
         "accuracy": accuracy,
     }
     return summary
