@@ -1,9 +1,10 @@
 """Drake LeafSystems of freeswing and the one implementation of the paper's math."""
 
-from freeswing.systems.controller import CartesianUnderactuatedController
+from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     ActuationPartition,
+    DecouplingEvaluator,
     DecouplingTerms,
     DynamicSingularityError,
     EndEffector,
@@ -25,6 +26,8 @@ __all__ = [
     "CartesianPathSource",
     "CartesianUnderactuatedController",
     "CircleSource",
+    "ControllerConfig",
+    "DecouplingEvaluator",
     "DecouplingTerms",
     "DynamicSingularityError",
     "EndEffector",

@@ -1,6 +1,11 @@
 """The paper's Cartesian feedback-linearizing controller, eqs. (15)-(16)."""
 
-from __future__ import annotations
+# No `from __future__ import annotations` here: pydrake's yaml_dump_typed
+# reads ControllerConfig's field types, which must be types, not strings.
+
+import dataclasses
+import math
+from dataclasses import field
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -10,13 +15,15 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
+    DecouplingEvaluator,
     DynamicSingularityError,
     EndEffector,
     FreeswingError,
     actuation_partition,
-    calc_decoupling_terms,
+    apply_pseudoinverse,
     check_assumption_1,
     damping_schedule,
+    pseudoinverse_factors,
     pseudoinverse_solve,
 )
 
@@ -24,27 +31,126 @@ DEFAULT_KP = 1000.0
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
-def _per_axis_gain(name: str, value, m: int) -> np.ndarray:
-    gain = np.asarray(value, dtype=float).reshape(-1)
-    if gain.size == 1:
-        gain = np.full(m, gain.item())
-    if gain.size != m:
+def _number_list(name: str, value) -> list[float]:
+    """``value`` (a number or a sequence of numbers) as a list of Python floats."""
+    try:
+        values = np.asarray(value, dtype=float).reshape(-1).tolist()
+    except (TypeError, ValueError):
+        raise FreeswingError(f"{name} must be numbers, got {value!r}") from None
+    return values
+
+
+def _finite_number(name: str, value) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(number) or number < 0.0:
+        raise FreeswingError(f"{name} must be a finite number >= 0, got {value!r}")
+    return number
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the CartesianUnderactuatedController, as plain data.
+
+    Plain Python types only, so pydrake's ``yaml_dump_typed`` writes it and
+    a scenario can carry it. Each value is checked once, here.
+
+    Attributes:
+        kp: proportional gain; one value for every controlled axis, or one
+            per axis. Each > 0.
+        kd: derivative gain, like kp.
+        singularity_threshold: the paper's eps: the controller stops at
+            det(D D^T) <= eps (unless damped). Finite, >= 0.
+        damping: largest damping of the damped pseudoinverse, also the
+            smallest singular value of D below which it acts; 0 = stop at a
+            singularity instead. Finite, >= 0.
+        torque_limits: |tau| bounds (N m or N), empty for none, one value
+            for every actuator or one per actuator; each > 0. The controller
+            does not saturate; a diagram applies them.
+    """
+
+    kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])
+    kd: list[float] = field(default_factory=lambda: [DEFAULT_KD])
+    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
+    damping: float = 0.0
+    torque_limits: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        for name in ("kp", "kd"):
+            gains = _number_list(name, getattr(self, name))
+            if not gains:
+                raise FreeswingError(f"{name} needs at least one value, got []")
+            if not all(math.isfinite(g) and g > 0.0 for g in gains):
+                raise FreeswingError(
+                    f"{name} must be positive and finite, got {getattr(self, name)!r}"
+                )
+            object.__setattr__(self, name, gains)
+        threshold = _finite_number("singularity_threshold", self.singularity_threshold)
+        object.__setattr__(self, "singularity_threshold", threshold)
+        damping = _finite_number("damping", self.damping)
+        if not math.isfinite(damping * damping):
+            raise FreeswingError(
+                f"damping must be small enough that damping**2 is finite, got {self.damping!r}"
+            )
+        object.__setattr__(self, "damping", damping)
+        limits = _number_list("torque_limits", self.torque_limits)
+        if not all(math.isfinite(x) and x > 0.0 for x in limits):
+            raise FreeswingError(
+                f"torque_limits must be positive and finite, got {self.torque_limits!r}"
+            )
+        object.__setattr__(self, "torque_limits", limits)
+
+    def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+        """(kp, kd) as arrays of the m controlled axes."""
+        return _per_axis(self.kp, "kp", m), _per_axis(self.kd, "kd", m)
+
+    def torque_limit_vector(self, num_actuators: int) -> np.ndarray | None:
+        """The limits as one value per actuator, or None when there are none."""
+        if not self.torque_limits:
+            return None
+        limits = self.torque_limits
+        if len(limits) == 1:
+            return np.full(num_actuators, limits[0])
+        if len(limits) != num_actuators:
+            raise FreeswingError(
+                f"torque_limits must be one value or {num_actuators} (one per actuator), "
+                f"got {limits!r}"
+            )
+        return np.array(limits)
+
+
+def _per_axis(values: list[float], name: str, m: int) -> np.ndarray:
+    if len(values) == 1:
+        return np.full(m, values[0])
+    if len(values) != m:
         raise FreeswingError(
-            f"{name} must be a scalar or {m} values (one per controlled axis), got {value!r}"
+            f"{name} must be a scalar or {m} values (one per controlled axis), got {values!r}"
         )
-    if not np.all(np.isfinite(gain)) or np.any(gain <= 0.0):
-        raise FreeswingError(f"{name} must be positive and finite, got {value!r}")
-    return gain
+    return np.array(values)
 
 
 class _Scratch:
-    """Per-Context scratch of the controller: a plant context and its terms."""
+    """Per-Context work space and results of the controller's state-only terms.
 
-    __slots__ = ("plant_context", "terms")
+    Attributes:
+        plant_context: the scratch plant context the state is written into.
+        forces: a MultibodyForces work space for F.
+        x: the state the terms were computed at.
+        p, pdot, b: controlled coordinates, their rates J v, the drift b.
+        D: the live columns of the decoupling matrix.
+        inverse: D^-1 (r = m) or (D D^T)^-1 (r > m), undamped.
+        measure: det(D D^T).
+    """
 
-    def __init__(self, plant_context):
+    __slots__ = ("plant_context", "forces", "x", "p", "pdot", "b", "D", "inverse", "measure")
+
+    def __init__(self, plant_context, forces):
         self.plant_context = plant_context
-        self.terms = None
+        self.forces = forces
+        self.x = self.p = self.pdot = self.b = self.D = self.inverse = None
+        self.measure = 0.0
 
 
 class CartesianUnderactuatedController(LeafSystem):
@@ -57,7 +163,8 @@ class CartesianUnderactuatedController(LeafSystem):
 
     which gives the closed loop e_ddot + Kd e_dot + Kp e = 0 (eq. 17) while
     D has full row rank. The passive joints are the plant's joints without
-    actuators; nothing assumes a planar arm or a number of links.
+    actuators, plus any listed in ``passive_joints``; nothing assumes a
+    planar arm or a number of links.
 
     .. pydrake_system::
 
@@ -76,7 +183,8 @@ class CartesianUnderactuatedController(LeafSystem):
             coordinates of the end-effector and their rates.
         desired_acceleration: pddot_d (m).
         actuation: tau_a (nu), in the order of the plant's ``actuation``
-            input port, to which it connects directly.
+            input port, to which it connects directly; exactly 0 for the
+            actuators of ``passive_joints``.
         singularity_measure: det(D D^T) (1), Assumption 2's monitor.
 
     When det(D D^T) <= ``singularity_threshold`` the actuation output raises
@@ -87,64 +195,97 @@ class CartesianUnderactuatedController(LeafSystem):
     (``damping_schedule``); it stays bounded at singular states and is the
     paper's exact inverse elsewhere.
 
-    The scratch plant context and the evaluated terms live in cache entries
-    of this system's Context, so one controller can serve several
+    Everything that depends on the state alone (the plant calls, D, b, the
+    inverse and the measure) is computed once per state in a cache entry of
+    this system's Context, with its scratch plant context and MultibodyForces,
+    and both output ports read it; so one controller can serve several
     simulators at once.
 
     Args:
         plant: a finalized MultibodyPlant (float).
-        frame: the frame the end-effector point is fixed in.
-        point: position of the end-effector point in ``frame``.
+        end_effector: an EndEffector, or the Frame the end-effector point is
+            fixed in (then ``point`` and ``axes`` complete it).
+        config: a ControllerConfig (its defaults when omitted).
+        point: position of the end-effector point in the frame; (0, 0, 0)
+            by default.
         axes: which world coordinates of the point are controlled
-            (0 = x, 1 = y, 2 = z); the paper uses (0, 1).
-        kp: proportional gain, a scalar or one value per axis.
-        kd: derivative gain, a scalar or one value per axis.
-        singularity_threshold: the paper's eps (Remark 4).
-        damping: largest damping of the pseudoinverse near singular states,
-            also the singular value below which it acts (0 = stop instead).
+            (0 = x, 1 = y, 2 = z); the paper's (0, 1) by default.
+        kp, kd, singularity_threshold, damping: override the config's value
+            (see ControllerConfig).
+        passive_joints: names (or Joint objects) of joints to treat as
+            passive although the plant has actuators on them (failed
+            motors); their actuators get exactly zero torque.
+
+    The older call form ``CartesianUnderactuatedController(plant, frame,
+    point, axes, kp=..., kd=...)`` still works.
     """
 
     def __init__(
         self,
         plant: MultibodyPlant,
-        frame: Frame,
-        point=(0.0, 0.0, 0.0),
-        axes=(0, 1),
-        kp=DEFAULT_KP,
-        kd=DEFAULT_KD,
-        singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
-        damping: float = 0.0,
+        end_effector: EndEffector | Frame,
+        config: ControllerConfig | None = None,
+        point=None,
+        axes=None,
+        *,
+        kp=None,
+        kd=None,
+        singularity_threshold: float | None = None,
+        damping: float | None = None,
+        passive_joints=None,
     ):
         super().__init__()
-        partition = actuation_partition(plant)
-        end_effector = EndEffector(frame=frame, p_FE=point, axes=axes)
+        if config is not None and not isinstance(config, ControllerConfig):
+            # The call form (plant, frame, point[, axes]): shift the positionals.
+            if not isinstance(end_effector, Frame) or (point is not None and axes is not None):
+                raise FreeswingError(
+                    f"config must be a ControllerConfig, got {type(config).__name__} {config!r}"
+                )
+            config, point, axes = None, config, point if point is not None else axes
+        end_effector = _make_end_effector(end_effector, point, axes)
+        overrides = {
+            name: value
+            for name, value in (
+                ("kp", kp),
+                ("kd", kd),
+                ("singularity_threshold", singularity_threshold),
+                ("damping", damping),
+            )
+            if value is not None
+        }
+        config = dataclasses.replace(config or ControllerConfig(), **overrides)
+        partition = actuation_partition(plant, passive_joints)
         check_assumption_1(partition, end_effector)
         m = end_effector.m
-        if not np.isfinite(singularity_threshold) or singularity_threshold < 0.0:
-            raise FreeswingError(
-                f"singularity_threshold must be a finite number >= 0, got {singularity_threshold!r}"
-            )
-        if not np.isfinite(damping) or damping < 0.0:
-            raise FreeswingError(f"damping must be finite and >= 0, got {damping!r}")
+        kp_axes, kd_axes = config.gains(m)
+        config.torque_limit_vector(partition.nu)  # checks their number
 
         # Constant configuration, set once here and never mutated.
         self._plant = plant
+        self._config = config
         self._end_effector = end_effector
         self._partition = partition
-        self._kp = _per_axis_gain("kp", kp, m)
-        self._kd = _per_axis_gain("kd", kd, m)
-        self._threshold = float(singularity_threshold)
-        self._damping = float(damping)
+        self._evaluator = DecouplingEvaluator(plant, end_effector, partition)
+        self._kp, self._kd = kp_axes, kd_axes
+        self._threshold = config.singularity_threshold
+        self._damping = config.damping
+        self._m = m
         self._nq = plant.num_positions()
+        self._all_live = partition.r == partition.nu
+        self._live = partition.live
+        self._zero_actuation = np.zeros(partition.nu)
 
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * m)
         self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", m)
 
-        # One cache entry holds the scratch plant context and the paper's terms
-        # evaluated in it; it is cloned (deep-copied) with each Context.
-        scratch_model = AbstractValue.Make(_Scratch(plant.CreateDefaultContext()))
+        # One cache entry holds the scratch plant context and forces, and the
+        # state-only terms evaluated with them; it is cloned (deep-copied)
+        # with each Context.
+        scratch_model = AbstractValue.Make(
+            _Scratch(plant.CreateDefaultContext(), self._evaluator.make_forces())
+        )
         self._terms_cache = self.DeclareCacheEntry(
             description="plant_context_and_decoupling_terms",
             value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
@@ -153,7 +294,7 @@ class CartesianUnderactuatedController(LeafSystem):
 
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation",
-            plant.num_actuators(),
+            partition.nu,
             self._calc_actuation,
             prerequisites_of_calc={
                 self._terms_cache.ticket(),
@@ -169,9 +310,19 @@ class CartesianUnderactuatedController(LeafSystem):
         )
 
     @property
+    def config(self) -> ControllerConfig:
+        """The settings in use (the config with the keyword overrides applied)."""
+        return self._config
+
+    @property
     def end_effector(self) -> EndEffector:
         """The controlled point and axes."""
         return self._end_effector
+
+    @property
+    def partition(self):
+        """The active/passive split the controller uses (dead actuators zeroed)."""
+        return self._partition
 
     @property
     def singularity_threshold(self) -> float:
@@ -183,31 +334,59 @@ class CartesianUnderactuatedController(LeafSystem):
 
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
-        self._plant.SetPositionsAndVelocities(scratch.plant_context, self._state_port.Eval(context))
-        scratch.terms = calc_decoupling_terms(
-            self._plant, scratch.plant_context, self._end_effector, self._partition
-        )
+        x = self._state_port.Eval(context)
+        self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
+        p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
+        scratch.x, scratch.p, scratch.pdot, scratch.b, scratch.D = x, p, J @ x[self._nq :], b, D
+        scratch.measure, scratch.inverse = pseudoinverse_factors(D)
 
     def _calc_actuation(self, context, output):
-        terms = self._terms_cache.Eval(context).terms
-        m = self._end_effector.m
+        scratch = self._terms_cache.Eval(context)
+        m = self._m
         desired = self._desired_state_port.Eval(context)
-        pddot_d = self._desired_acceleration_port.Eval(context)
-        e = terms.p - desired[:m]
-        e_dot = terms.pdot - desired[m:]
-        v = pddot_d - self._kd * e_dot - self._kp * e
+        rhs = (
+            self._desired_acceleration_port.Eval(context)
+            - self._kd * (scratch.pdot - desired[m:])
+            - self._kp * (scratch.p - desired[:m])
+            - scratch.b
+        )
+        D = scratch.D
+        damping = 0.0
         if self._damping > 0.0:
-            damping = damping_schedule(terms.D, self._damping)
-        elif terms.measure <= self._threshold:
+            damping = damping_schedule(D, self._damping, scratch.measure)
+        elif scratch.measure <= self._threshold:
             raise DynamicSingularityError(
-                context.get_time(),
-                self._state_port.Eval(context)[: self._nq],
-                terms.measure,
-                self._threshold,
+                context.get_time(), scratch.x[: self._nq], scratch.measure, self._threshold
             )
+        if damping > 0.0:
+            tau = pseudoinverse_solve(D, rhs, damping)
         else:
-            damping = 0.0
-        output.SetFromVector(pseudoinverse_solve(terms.D, v - terms.b, damping))
+            tau = apply_pseudoinverse(D, scratch.inverse, rhs)
+        if self._all_live:
+            output.SetFromVector(tau)
+        else:
+            full = self._zero_actuation.copy()
+            full[self._live] = tau
+            output.SetFromVector(full)
 
     def _calc_measure(self, context, output):
-        output.SetAtIndex(0, self._terms_cache.Eval(context).terms.measure)
+        output.SetAtIndex(0, self._terms_cache.Eval(context).measure)
+
+
+def _make_end_effector(end_effector, point, axes) -> EndEffector:
+    if isinstance(end_effector, EndEffector):
+        if point is not None or axes is not None:
+            raise FreeswingError(
+                "point and axes come with the EndEffector; pass either an EndEffector "
+                "or a Frame with point and axes"
+            )
+        return end_effector
+    if not isinstance(end_effector, Frame):
+        raise FreeswingError(
+            f"end_effector must be an EndEffector or a Frame, got {type(end_effector).__name__}"
+        )
+    return EndEffector(
+        frame=end_effector,
+        p_FE=(0.0, 0.0, 0.0) if point is None else point,
+        axes=(0, 1) if axes is None else axes,
+    )

@@ -35,8 +35,9 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from pydrake.math import inv as drake_inverse
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame, JacobianWrtVariable, MultibodyForces
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, MultibodyForces
 
 # The paper's default singularity criterion |det(D D^T)| <= eps (Section 5.1).
 DEFAULT_SINGULARITY_THRESHOLD = 1e-7
@@ -68,44 +69,116 @@ class ActuationPartition:
     """Which generalized velocities are active (actuated) and which passive.
 
     Attributes:
-        B: the plant's actuation matrix, nv x nu (eq. 3).
+        B: the actuation matrix, nv x nu (eq. 3): the plant's, with the
+            columns of the actuators on joints treated as passive (a failed
+            motor, see ``actuation_partition``) set to zero.
         active: indices into v of the actuated coordinates (rows of B that
             are not zero), in increasing order.
         passive: indices into v of the passive coordinates.
+        live: indices into the actuation vector (columns of B) of the
+            actuators that act; the others are dead and get zero torque.
     """
 
     B: np.ndarray
     active: np.ndarray
     passive: np.ndarray
+    live: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.live is None:
+            object.__setattr__(self, "live", np.flatnonzero(np.any(self.B != 0.0, axis=0)))
 
     @property
     def r(self) -> int:
-        """Number of actuators (the paper's r)."""
-        return self.B.shape[1]
+        """Number of live actuators (the paper's r)."""
+        return int(self.live.size)
 
     @property
     def n(self) -> int:
         """Number of generalized velocities (the paper's n)."""
         return self.B.shape[0]
 
+    @property
+    def nu(self) -> int:
+        """Number of actuators of the plant, dead ones included (size of its actuation)."""
+        return self.B.shape[1]
 
-def actuation_partition(plant: MultibodyPlant) -> ActuationPartition:
-    """Reads the active/passive split from a finalized plant's actuators."""
+    @cached_property
+    def B_live(self) -> np.ndarray:
+        """The columns of B of the live actuators, nv x r."""
+        return np.ascontiguousarray(self.B[:, self.live])
+
+
+def _resolve_joints(plant: MultibodyPlant, joints) -> list:
+    """The plant's Joint objects named (or given) in ``joints``."""
+    if isinstance(joints, str | Joint):
+        joints = [joints]
+    all_joints = [plant.get_joint(index) for index in plant.GetJointIndices()]
+    names = [joint.name() for joint in all_joints]
+    resolved = []
+    for item in joints:
+        if isinstance(item, Joint):
+            index = item.index()
+            if int(index) >= plant.num_joints() or plant.get_joint(index).name() != item.name():
+                raise FreeswingError(
+                    f"joint {item.name()!r} does not belong to this plant; its joints are "
+                    f"{', '.join(names)}"
+                )
+            resolved.append(plant.get_joint(index))
+            continue
+        matches = [joint for joint in all_joints if joint.name() == item]
+        if not matches:
+            raise FreeswingError(
+                f"unknown joint {item!r}: this plant's joints are {', '.join(names)}"
+            )
+        if len(matches) > 1:
+            raise FreeswingError(
+                f"the joint name {item!r} is used in {len(matches)} model instances; "
+                "pass the Joint object instead"
+            )
+        resolved.append(matches[0])
+    return resolved
+
+
+def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> ActuationPartition:
+    """Reads the active/passive split from a finalized plant's actuators.
+
+    Args:
+        plant: a finalized MultibodyPlant.
+        passive_joints: joints (names or Joint objects) to treat as passive
+            even though the plant has actuators on them, e.g. a failed
+            motor whose torque a fault system zeroes: their actuators' columns
+            of B become zero (so D = J M^-1 B has zero columns there and r
+            counts only the live actuators) and their velocities join
+            ``passive``.
+    """
     if not plant.is_finalized():
         raise FreeswingError(
             "the MultibodyPlant must be finalized (call plant.Finalize()) before "
             "the controller or the analysis can read its actuators"
         )
-    B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
+    B = np.array(plant.MakeActuationMatrix(), dtype=float)
+    if passive_joints is not None:
+        for joint in _resolve_joints(plant, passive_joints):
+            if joint.num_velocities() == 0:
+                raise FreeswingError(
+                    f"joint {joint.name()!r} has no degrees of freedom to leave passive"
+                )
+            for index in plant.GetJointActuatorIndices():
+                actuator = plant.get_joint_actuator(index)
+                if actuator.joint().index() == joint.index():
+                    start = actuator.input_start()
+                    B[:, start : start + actuator.num_inputs()] = 0.0
     actuated = np.any(B != 0.0, axis=1)
     active = np.flatnonzero(actuated)
     passive = np.flatnonzero(~actuated)
-    if active.size != B.shape[1]:
+    live = np.flatnonzero(np.any(B != 0.0, axis=0))
+    if active.size != live.size:
         raise FreeswingError(
             "each actuator must drive its own generalized velocity; this plant has "
-            f"{B.shape[1]} actuators on {active.size} coordinates"
+            f"{live.size} actuators on {active.size} coordinates"
         )
-    return ActuationPartition(B=B, active=active, passive=passive)
+    return ActuationPartition(B=B, active=active, passive=passive, live=live)
 
 
 @dataclass(frozen=True)
@@ -168,15 +241,19 @@ def decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
 
     Batched: M (..., n, n), J (..., m, n), B (n, r), F (..., n), Jdot_v (..., m).
     Returns (D, b), b None when F is not given. One factorization of M
-    serves both.
+    serves both. A single state (M of shape (n, n)) takes a path with few
+    numpy calls: J M^-1 is formed once (Eigen's LU through pydrake) and
+    multiplies B and F.
     """
+    if M.ndim == 2:
+        J_Minv = J @ inverse(M)
+        if F is None:
+            return J_Minv @ B, None
+        return J_Minv @ B, Jdot_v - J_Minv @ F
     if F is None:
         return J @ np.linalg.solve(M, B), None
-    if M.ndim == 2:
-        rhs = np.column_stack((B, F))
-    else:
-        B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
-        rhs = np.concatenate([B_stack, F[..., None]], axis=-1)
+    B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
+    rhs = np.concatenate([B_stack, F[..., None]], axis=-1)
     X = J @ np.linalg.solve(M, rhs)
     return X[..., :-1], Jdot_v - X[..., -1]
 
@@ -188,7 +265,31 @@ def decoupling_matrix(M: np.ndarray, J: np.ndarray, B: np.ndarray) -> np.ndarray
 
 def singularity_measure(D: np.ndarray) -> np.ndarray:
     """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0."""
+    if D.ndim == 2:
+        return determinant(D @ D.T)
     return np.linalg.det(D @ np.swapaxes(D, -1, -2))
+
+
+def determinant(A: np.ndarray) -> float:
+    """det(A) of one square matrix; the expansion by minors up to 3 x 3.
+
+    np.linalg.det costs several microseconds of call overhead on a tiny
+    matrix, more than the arithmetic; the controller evaluates this at every
+    step.
+    """
+    size = A.shape[0]
+    if size > 3:
+        return float(np.linalg.det(A))
+    a = A.tolist()
+    if size == 1:
+        return a[0][0]
+    if size == 2:
+        return a[0][0] * a[1][1] - a[0][1] * a[1][0]
+    return (
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    )
 
 
 def signed_singularity_measure(D: np.ndarray) -> np.ndarray:
@@ -233,22 +334,49 @@ def effective_jacobian(M: np.ndarray, J: np.ndarray, partition: ActuationPartiti
     return J_a - J_p @ np.linalg.solve(M_pp, M_pa)
 
 
+def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """(det(D D^T), the inverse D# applies) for one D of full-rank rows.
+
+    The inverse is D^-1 when D is square (r = m, Property 1 case 3: D# =
+    D^-1, and det(D D^T) = det(D)^2), else (D D^T)^-1; None when the measure
+    is exactly zero. ``apply_pseudoinverse`` uses it, so the controller
+    factors once per state and applies it to any right-hand side. A square D
+    must not have zero columns (pass the live columns only).
+    """
+    if D.shape[0] == D.shape[1]:
+        det = determinant(D)
+        return det * det, (inverse(D) if det != 0.0 else None)
+    gram = D @ D.T
+    measure = determinant(gram)
+    return measure, (inverse(gram) if measure != 0.0 else None)
+
+
+def apply_pseudoinverse(D: np.ndarray, factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """D# rhs from the inverse of ``pseudoinverse_factors``."""
+    if D.shape[0] == D.shape[1]:
+        return factor @ rhs
+    return D.T @ (factor @ rhs)
+
+
 def pseudoinverse_solve(D: np.ndarray, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1 (Property 1, r >= m).
 
     With damping = 0 this is the paper's pseudoinverse (eq. 12); a positive
     damping gives the damped least-squares inverse, which stays bounded at
-    dynamic singularities at the price of exact decoupling.
+    dynamic singularities at the price of exact decoupling. D must not have
+    zero columns when it is square (pass the live columns only).
     """
-    if damping == 0.0 and D.shape[0] == D.shape[1]:
-        return np.linalg.solve(D, rhs)  # r = m: D# = D^-1 (Property 1, case 3)
-    DDt = D @ D.T
-    if damping > 0.0:
-        DDt = DDt + damping**2 * np.eye(DDt.shape[0])
-    return D.T @ np.linalg.solve(DDt, rhs)
+    if damping == 0.0:
+        measure, factor = pseudoinverse_factors(D)
+        if factor is None:
+            raise FreeswingError("D D^T is singular (det = 0): use a damping > 0")
+        return apply_pseudoinverse(D, factor, rhs)
+    gram = D @ D.T
+    gram.flat[:: gram.shape[0] + 1] += damping * damping
+    return D.T @ (inverse(gram) @ rhs)
 
 
-def damping_schedule(D: np.ndarray, damping: float) -> float:
+def damping_schedule(D: np.ndarray, damping: float, measure: float | None = None) -> float:
     """The damping lambda of the damped least-squares inverse at D.
 
     Zero while the smallest singular value sigma of D is at least
@@ -258,18 +386,44 @@ def damping_schedule(D: np.ndarray, damping: float) -> float:
     Lipschitz, though not smooth at sigma = damping) in the state, so an
     error-controlled integrator can cross the band where damping switches on;
     away from the singular set the paper's exact inverse is used.
+
+    ``measure`` (det(D D^T), when the caller has it) lets the SVD be skipped
+    where sigma >= damping is certain: the product of the m eigenvalues
+    sigma_i^2 of D D^T is the measure and each is at most trace(D D^T), so
+    sigma_min^2 >= measure / trace^(m - 1).
     """
     if damping <= 0.0:
         return 0.0
+    if measure is not None and D.shape[0] > 0:
+        trace = float(np.einsum("ij,ij->", D, D))
+        if trace > 0.0 and measure >= damping * damping * trace ** (D.shape[0] - 1):
+            return 0.0
     sigma = float(np.linalg.svd(D, compute_uv=False)[-1])
     if sigma >= damping:
         return 0.0
     return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
+def inverse(A: np.ndarray) -> np.ndarray:
+    """A^-1 of one square matrix, by Eigen's partial-pivoting LU (pydrake.math.inv).
+
+    About 1 us against 4-5 us for np.linalg.inv or solve on a 3 x 3 matrix,
+    whose call overhead exceeds the arithmetic.
+    """
+    return drake_inverse(A)
+
+
 # ---------------------------------------------------------------------------
 # Plant evaluation.
 # ---------------------------------------------------------------------------
+
+
+def _axis_rows(end_effector: EndEffector):
+    """An index for the controlled rows of a 3-row array: a slice when contiguous."""
+    axes = end_effector.axes
+    if list(axes) == list(range(axes[0], axes[0] + len(axes))):
+        return slice(axes[0], axes[0] + len(axes))
+    return np.array(axes)
 
 
 def calc_task_jacobian(plant: MultibodyPlant, context, end_effector: EndEffector):
@@ -282,7 +436,7 @@ def calc_task_jacobian(plant: MultibodyPlant, context, end_effector: EndEffector
         plant.world_frame(),
         plant.world_frame(),
     )
-    return Jv[list(end_effector.axes), :]
+    return Jv[_axis_rows(end_effector), :]
 
 
 def calc_task_position(plant: MultibodyPlant, context, end_effector: EndEffector):
@@ -290,19 +444,111 @@ def calc_task_position(plant: MultibodyPlant, context, end_effector: EndEffector
     p_WE = plant.CalcPointsPositions(
         context, end_effector.frame, end_effector.p_FE, plant.world_frame()
     )
-    return p_WE[list(end_effector.axes), 0]
+    return p_WE[_axis_rows(end_effector), 0]
 
 
-def calc_nonactuation_forces(plant: MultibodyPlant, context) -> np.ndarray:
+def calc_nonactuation_forces(plant: MultibodyPlant, context, forces=None) -> np.ndarray:
     """F = C(q, v) v + G(q) + (damping and other force elements), eq. (4).
 
     Computed as the inverse dynamics at zero acceleration with the plant's
     force elements (gravity, joint damping, ...) as the applied forces, so
     that M vdot + F = B u holds for the plant as Drake simulates it.
+    ``forces`` is an optional MultibodyForces of the plant to work in
+    (overwritten), so hot loops need not allocate one per call.
     """
-    forces = MultibodyForces(plant)
+    if forces is None:
+        forces = MultibodyForces(plant)
     plant.CalcForceElementsContribution(context, forces)
     return plant.CalcInverseDynamics(context, np.zeros(plant.num_velocities()), forces)
+
+
+class DecouplingEvaluator:
+    """Evaluates eqs. (4)-(11) at plant states, all constant work done once.
+
+    Holds only constants (the plant, the end-effector, the actuation
+    partition and index arrays derived from them), so one evaluator serves
+    any number of contexts; the mutable work space, a MultibodyForces, is
+    passed in by the caller (``make_forces``), who keeps one per context.
+
+    Args:
+        plant: a finalized MultibodyPlant.
+        end_effector: the controlled point and coordinates.
+        partition: the actuation partition (``actuation_partition(plant)``
+            when omitted).
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        end_effector: EndEffector,
+        partition: ActuationPartition | None = None,
+    ):
+        self.plant = plant
+        self.end_effector = end_effector
+        self.partition = actuation_partition(plant) if partition is None else partition
+        self._rows = _axis_rows(end_effector)
+        self._frame = end_effector.frame
+        self._p_FE = end_effector.p_FE
+        self._world = plant.world_frame()
+        self._zero_vdot = np.zeros(plant.num_velocities())
+        self._B_live = self.partition.B_live
+        self._live = self.partition.live
+        self._all_live = self.partition.r == self.partition.nu
+
+    def make_forces(self) -> MultibodyForces:
+        """A MultibodyForces work space for ``evaluate``."""
+        return MultibodyForces(self.plant)
+
+    def evaluate(self, context, forces: MultibodyForces):
+        """(p, J, M, F, Jdot_v, D_live, b) at the state in the plant ``context``.
+
+        D_live = J M^-1 B_live holds the live actuators' columns of D only
+        (all of D when no joint is treated as passive).
+        """
+        plant, rows, frame, p_FE, world = (
+            self.plant,
+            self._rows,
+            self._frame,
+            self._p_FE,
+            self._world,
+        )
+        M = plant.CalcMassMatrix(context)
+        plant.CalcForceElementsContribution(context, forces)
+        F = plant.CalcInverseDynamics(context, self._zero_vdot, forces)
+        J = plant.CalcJacobianTranslationalVelocity(
+            context, JacobianWrtVariable.kV, frame, p_FE, world, world
+        )[rows]
+        Jdot_v = plant.CalcBiasTranslationalAcceleration(
+            context, JacobianWrtVariable.kV, frame, p_FE, world, world
+        )[rows, 0]
+        p = plant.CalcPointsPositions(context, frame, p_FE, world)[rows, 0]
+        D_live, b = decoupling_matrix_and_drift(M, J, self._B_live, F, Jdot_v)
+        return p, J, M, F, Jdot_v, D_live, b
+
+    def full_columns(self, D_live: np.ndarray) -> np.ndarray:
+        """D (m x nu) from its live columns: zero columns for the dead actuators."""
+        if self._all_live:
+            return D_live
+        D = np.zeros((D_live.shape[0], self.partition.nu))
+        D[:, self._live] = D_live
+        return D
+
+    def terms(self, context, forces: MultibodyForces | None = None) -> DecouplingTerms:
+        """The DecouplingTerms at the state in the plant ``context``."""
+        if forces is None:
+            forces = self.make_forces()
+        p, J, M, F, Jdot_v, D_live, b = self.evaluate(context, forces)
+        return DecouplingTerms(
+            p=p,
+            pdot=J @ self.plant.GetVelocities(context),
+            M=M,
+            F=F,
+            J=J,
+            Jdot_v=Jdot_v,
+            D=self.full_columns(D_live),
+            b=b,
+            partition=self.partition,
+        )
 
 
 @dataclass(frozen=True)
@@ -316,7 +562,8 @@ class DecouplingTerms:
         F: non-actuation generalized forces C v + G (+ damping) (n,).
         J: task Jacobian (m x n).
         Jdot_v: Jdot v (m,).
-        D: decoupling matrix J M^-1 B (m x r), eq. (10).
+        D: decoupling matrix J M^-1 B (m x nu), eq. (10); the columns of
+            dead actuators (joints treated as passive) are zero.
         b: drift Jdot v - J M^-1 F (m,), eq. (11).
         partition: the active/passive split and B.
     """
@@ -365,26 +612,6 @@ def calc_decoupling_terms(
         context: a context of ``plant`` (positions and velocities are read).
         end_effector: the controlled point and coordinates.
         partition: the plant's actuation partition; computed when omitted
-            (pass it in hot loops).
+            (in hot loops keep a DecouplingEvaluator instead).
     """
-    if partition is None:
-        partition = actuation_partition(plant)
-    axes = list(end_effector.axes)
-    world = plant.world_frame()
-    M = plant.CalcMassMatrix(context)
-    F = calc_nonactuation_forces(plant, context)
-    J = calc_task_jacobian(plant, context, end_effector)
-    Jdot_v = plant.CalcBiasTranslationalAcceleration(
-        context,
-        JacobianWrtVariable.kV,
-        end_effector.frame,
-        end_effector.p_FE,
-        world,
-        world,
-    )[axes, 0]
-    p = calc_task_position(plant, context, end_effector)
-    v = plant.GetVelocities(context)
-    D, b = decoupling_matrix_and_drift(M, J, partition.B, F, Jdot_v)
-    return DecouplingTerms(
-        p=p, pdot=J @ v, M=M, F=F, J=J, Jdot_v=Jdot_v, D=D, b=b, partition=partition
-    )
+    return DecouplingEvaluator(plant, end_effector, partition).terms(context)

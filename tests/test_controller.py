@@ -6,7 +6,12 @@ from planar_reference import mass_matrix, tip_bias, tip_jacobian
 from test_dynamics import reference
 
 from freeswing.diagrams.arm import CASES, ArmParameters, make_arm_plant, preset
-from freeswing.systems.controller import CartesianUnderactuatedController
+from freeswing.systems.controller import (
+    DEFAULT_KD,
+    DEFAULT_KP,
+    CartesianUnderactuatedController,
+    ControllerConfig,
+)
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
 
 KP, KD = np.array([1000.0, 400.0]), np.array([63.2, 40.0])
@@ -219,3 +224,173 @@ def test_other_plants_are_linearized(kind):
         p = plant.CalcPointsPositions(plant_context, frame, point, world)[list(axes), 0]
         v_cmd = pddot_d - kd * (Jv @ v - desired[m:]) - kp * (p - desired[:m])
         np.testing.assert_allclose(Jv @ vdot + bias, v_cmd, atol=1e-8)
+
+
+# ---------------------------------------------------------------------------
+# ControllerConfig, the call forms, and joints treated as passive.
+# ---------------------------------------------------------------------------
+
+
+def test_config_defaults_are_the_papers():
+    config = ControllerConfig()
+    assert config.kp == [1000.0] and config.kd == [pytest.approx(2 * np.sqrt(1000.0))]
+    assert config.singularity_threshold == 1e-7
+    assert config.damping == 0.0 and config.torque_limits == []
+    kp, kd = config.gains(3)
+    np.testing.assert_array_equal(kp, [1000.0] * 3)
+    assert kd.shape == (3,)
+    assert ControllerConfig(kp=[1.0, 2.0]).gains(2)[0].tolist() == [1.0, 2.0]
+    assert ControllerConfig(torque_limits=[5.0]).torque_limit_vector(3).tolist() == [5.0] * 3
+    assert ControllerConfig().torque_limit_vector(3) is None
+
+
+def test_config_is_plain_data_for_yaml():
+    from pydrake.common.yaml import yaml_dump_typed, yaml_load_data
+
+    config = ControllerConfig(kp=np.array([900.0, 400.0]), damping=0.05, torque_limits=(50, 60))
+    assert type(config.kp) is list and all(type(x) is float for x in config.kp)
+    text = yaml_dump_typed(config)
+    assert "torque_limits: [50.0, 60.0]" in text
+    # yaml_load_typed assigns fields one by one, which a frozen dataclass
+    # refuses; construct from the loaded mapping instead.
+    assert ControllerConfig(**yaml_load_data(text)) == config
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(kp=[]), r"kp needs at least one value, got \[\]"),
+        (dict(kp=[1000.0, -1.0]), r"kp must be positive and finite, got \[1000.0, -1.0\]"),
+        (dict(kd=[float("nan")]), "kd must be positive and finite"),
+        (dict(kd="fast"), "kd must be numbers, got 'fast'"),
+        (dict(singularity_threshold=-1e-3), "singularity_threshold must be a finite number >= 0"),
+        (dict(singularity_threshold=float("inf")), "singularity_threshold must be a finite"),
+        (dict(damping=-0.1), r"damping must be a finite number >= 0, got -0.1"),
+        (dict(damping=1e200), "damping must be small enough that damping\\*\\*2 is finite"),
+        (dict(torque_limits=[10.0, 0.0]), r"torque_limits must be positive and finite"),
+    ],
+)
+def test_config_refuses_bad_values(kwargs, message):
+    with pytest.raises(FreeswingError, match=message):
+        ControllerConfig(**kwargs)
+
+
+def test_config_gains_and_limits_are_checked_against_the_plant():
+    with pytest.raises(FreeswingError, match=r"kp must be a scalar or 2 values"):
+        ControllerConfig(kp=[1.0, 2.0, 3.0]).gains(2)
+    plant, arm = make_arm_plant(preset("I"))
+    with pytest.raises(FreeswingError, match=r"torque_limits must be one value or 2"):
+        CartesianUnderactuatedController(
+            plant, arm.end_effector, ControllerConfig(torque_limits=[1.0, 2.0, 3.0])
+        )
+
+
+def test_call_forms_agree():
+    """EndEffector + config, Frame + point/axes, the older positional form, overrides."""
+    plant, arm = make_arm_plant(preset("I", plane="vertical"))
+    ee = arm.end_effector
+    config = ControllerConfig(kp=[900.0, 500.0], kd=[60.0, 45.0])
+    controllers = [
+        CartesianUnderactuatedController(plant, ee, config),
+        CartesianUnderactuatedController(plant, ee.frame, config, ee.p_FE, (0, 1)),
+        CartesianUnderactuatedController(
+            plant, ee.frame, ee.p_FE, (0, 1), kp=[900, 500], kd=[60, 45]
+        ),
+        CartesianUnderactuatedController(
+            plant, ee.frame, ee.p_FE, axes=(0, 1), kp=[900, 500], kd=[60, 45]
+        ),
+        CartesianUnderactuatedController(plant, ee, kp=[900.0, 500.0], kd=[60.0, 45.0]),
+    ]
+    x = np.array([0.3, 1.1, -0.4, 0.5, -1.0, 2.0])
+    results = []
+    for controller in controllers:
+        assert controller.config.kp == [900.0, 500.0]
+        assert controller.end_effector.axes == (0, 1)
+        context = controller.CreateDefaultContext()
+        fix_inputs(controller, context, x, [0.1, 0.2, 0.0, 0.1], [0.3, -0.2])
+        results.append(controller.GetOutputPort("actuation").Eval(context).copy())
+    for tau in results[1:]:
+        np.testing.assert_array_equal(tau, results[0])
+    # A Frame alone means the frame's origin, world x and y.
+    default = CartesianUnderactuatedController(plant, ee.frame)
+    np.testing.assert_array_equal(default.end_effector.p_FE, [0.0, 0.0, 0.0])
+    assert default.end_effector.axes == (0, 1)
+    # Keyword settings override the config's, and are checked the same way.
+    damped = CartesianUnderactuatedController(plant, ee, config, damping=0.1)
+    assert damped.config.damping == 0.1 and damped.config.kp == [900.0, 500.0]
+    with pytest.raises(FreeswingError, match="damping must be a finite number >= 0"):
+        CartesianUnderactuatedController(plant, ee, config, damping=-1.0)
+    with pytest.raises(FreeswingError, match="point and axes come with the EndEffector"):
+        CartesianUnderactuatedController(plant, ee, None, ee.p_FE)
+
+
+def passive_test_states(params, count, seed):
+    rng = np.random.default_rng(seed)
+    states = []
+    while len(states) < count:
+        q, v = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-2, 2, 3)
+        ref = reference(params, q, v)
+        if np.linalg.det(ref["D"] @ ref["D"].T) > 1e-3:
+            states.append(np.concatenate([q, v]))
+    return states
+
+
+@pytest.mark.parametrize("joint", [3, 2, 1])
+@pytest.mark.parametrize("plane", ["horizontal", "vertical"])
+def test_a_failed_motor_is_a_passive_joint(joint, plane):
+    """passive_joints on a fully actuated arm = the arm built with that joint passive."""
+    full = ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(), plane=plane)
+    assert full.active == (1, 2, 3)
+    plant, arm = make_arm_plant(full)
+    assert plant.num_actuators() == 3
+    ee = arm.end_effector
+    failed = CartesianUnderactuatedController(plant, ee, passive_joints=[f"joint{joint}"])
+    assert failed.partition.r == 2 and failed.partition.passive.tolist() == [joint - 1]
+    assert failed.GetOutputPort("actuation").size() == 3
+    built = preset("I", passive=joint, plane=plane)
+    _, _, reference_controller = make(built)
+    live = [j - 1 for j in built.active]  # motor i drives joint i
+    c_failed = failed.CreateDefaultContext()
+    c_built = reference_controller.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(joint)
+    L = np.array(full.lengths)
+    for x in passive_test_states(built, 4, seed=joint):
+        desired, pddot_d = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
+        fix_inputs(failed, c_failed, x, desired, pddot_d)
+        fix_inputs(reference_controller, c_built, x, desired, pddot_d)
+        tau = failed.GetOutputPort("actuation").Eval(c_failed)
+        tau_built = reference_controller.GetOutputPort("actuation").Eval(c_built)
+        np.testing.assert_array_equal(tau[live], tau_built)
+        assert tau[joint - 1] == 0.0
+        np.testing.assert_array_equal(
+            failed.GetOutputPort("singularity_measure").Eval(c_failed),
+            reference_controller.GetOutputPort("singularity_measure").Eval(c_built),
+        )
+        # Applied to the fully actuated plant, the tip follows v (eq. 13).
+        q, v = x[:3], x[3:]
+        plant.SetPositionsAndVelocities(plant_context, x)
+        plant.get_actuation_input_port().FixValue(plant_context, tau)
+        vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
+        p_ddot = tip_jacobian(L, q) @ vdot + tip_bias(L, q, v)
+        ref = reference(built, q, v)
+        e = ref["p"] - desired[:2]
+        e_dot = tip_jacobian(L, q) @ v - desired[2:]
+        v_cmd = pddot_d - DEFAULT_KD * e_dot - DEFAULT_KP * e
+        np.testing.assert_allclose(p_ddot, v_cmd, atol=1e-8)
+
+
+def test_passive_joints_accept_joint_objects_and_name_the_valid_ones():
+    plant, arm = make_arm_plant(ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=()))
+    ee = arm.end_effector
+    by_object = CartesianUnderactuatedController(plant, ee, passive_joints=[arm.joints[1]])
+    assert by_object.partition.passive.tolist() == [1]
+    assert by_object.partition.live.tolist() == [0, 2]
+    with pytest.raises(FreeswingError, match=r"unknown joint 'elbow': .* joint1, joint2, joint3"):
+        CartesianUnderactuatedController(plant, ee, passive_joints=["elbow"])
+    with pytest.raises(FreeswingError, match="Assumption 1"):
+        CartesianUnderactuatedController(plant, ee, passive_joints=["joint1", "joint2"])
+    # A joint that already has no actuator is simply passive.
+    plant3, arm3 = make_arm_plant(preset("I", passive=3))
+    same = CartesianUnderactuatedController(plant3, arm3.end_effector, passive_joints=["joint3"])
+    assert same.partition.r == 2 and same.partition.live.tolist() == [0, 1]

@@ -257,3 +257,74 @@ def test_actuators_declared_out_of_joint_order():
     D_effective = terms.effective_jacobian @ np.linalg.inv(terms.effective_inertia)
     np.testing.assert_allclose(terms.D, D_effective @ B_a, atol=1e-12)
     np.testing.assert_allclose(terms.D, ref["D"][:, ::-1], atol=TOL)  # motor3 first
+
+
+def test_joints_treated_as_passive_zero_their_columns_of_B():
+    """A failed motor: the actuator stays in the plant, its column of B is zero."""
+    full = ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(), plane="vertical")
+    plant, arm = make_arm_plant(full)
+    partition = actuation_partition(plant, passive_joints=["joint2"])
+    assert partition.nu == 3 and partition.r == 2
+    assert partition.active.tolist() == [0, 2] and partition.passive.tolist() == [1]
+    assert partition.live.tolist() == [0, 2]
+    np.testing.assert_array_equal(partition.B[:, 1], 0.0)
+    np.testing.assert_array_equal(partition.B_live, [[1, 0], [0, 0], [0, 1]])
+    # D gets a zero column there; its live columns are those of the arm
+    # built with joint 2 passive.
+    built = preset("I", passive=2, plane="vertical")
+    context = plant.CreateDefaultContext()
+    for q, v in random_states(3, 3, seed=21):
+        plant.SetPositionsAndVelocities(context, np.concatenate([q, v]))
+        terms = calc_decoupling_terms(plant, context, arm.end_effector, partition)
+        ref = reference(built, q, v)
+        assert terms.D.shape == (2, 3)
+        np.testing.assert_array_equal(terms.D[:, 1], 0.0)
+        np.testing.assert_allclose(terms.D[:, [0, 2]], ref["D"], atol=TOL)
+        np.testing.assert_allclose(terms.b, ref["b"], atol=TOL)
+        assert terms.measure == pytest.approx(np.linalg.det(ref["D"] @ ref["D"].T), rel=1e-9)
+    with pytest.raises(FreeswingError, match=r"unknown joint 'joint4': .*joint1, joint2, joint3"):
+        actuation_partition(plant, passive_joints=["joint4"])
+    # Without the argument nothing changes.
+    assert actuation_partition(plant).r == 3
+
+
+def test_single_state_math_matches_the_batched_form():
+    """The one-state path (pydrake's inverse, minors) agrees with the batched numpy path."""
+    from freeswing.systems.dynamics import (
+        decoupling_matrix_and_drift,
+        determinant,
+        pseudoinverse_factors,
+        pseudoinverse_solve,
+    )
+
+    rng = np.random.default_rng(5)
+    for n, m, r in [(3, 2, 2), (4, 2, 3), (5, 3, 3), (6, 4, 5)]:
+        A = rng.normal(size=(n, n))
+        M = A @ A.T + n * np.eye(n)
+        J, B = rng.normal(size=(m, n)), rng.normal(size=(n, r))
+        F, Jdot_v = rng.normal(size=n), rng.normal(size=m)
+        D, b = decoupling_matrix_and_drift(M, J, B, F, Jdot_v)
+        D_batch, b_batch = decoupling_matrix_and_drift(M[None], J[None], B, F[None], Jdot_v[None])
+        np.testing.assert_allclose(D, D_batch[0], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(b, b_batch[0], rtol=1e-12, atol=1e-14)
+        assert determinant(M) == pytest.approx(np.linalg.det(M), rel=1e-12)
+        measure, _ = pseudoinverse_factors(D)
+        assert measure == pytest.approx(singularity_measure(D[None])[0], rel=1e-10)
+        rhs = rng.normal(size=m)
+        np.testing.assert_allclose(
+            pseudoinverse_solve(D, rhs), np.linalg.pinv(D) @ rhs, rtol=1e-10, atol=1e-12
+        )
+        damped = pseudoinverse_solve(D, rhs, 0.3)
+        expected = D.T @ np.linalg.solve(D @ D.T + 0.09 * np.eye(m), rhs)
+        np.testing.assert_allclose(damped, expected, rtol=1e-10, atol=1e-12)
+
+
+def test_damping_schedule_skips_the_svd_only_where_it_may():
+    from freeswing.systems.dynamics import damping_schedule
+
+    rng = np.random.default_rng(6)
+    for scale in [1.0, 0.3, 0.1, 0.03, 0.01]:
+        for _ in range(20):
+            D = rng.normal(size=(2, 3)) * [[1.0], [scale]]
+            measure = float(np.linalg.det(D @ D.T))
+            assert damping_schedule(D, 0.1, measure) == damping_schedule(D, 0.1)
