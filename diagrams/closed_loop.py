@@ -8,13 +8,14 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
 from freeswing.systems.controller import (
     DEFAULT_KD,
     DEFAULT_KP,
     CartesianUnderactuatedController,
+    ControllerConfig,
 )
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
@@ -35,7 +36,12 @@ DEFAULT_LOG_PERIOD = 0.01
 
 @dataclass(frozen=True)
 class ControllerLoop:
-    """Handles to the systems ``add_cartesian_controller`` added."""
+    """Handles to the systems ``add_cartesian_controller`` added.
+
+    ``saturation`` is None without torque limits; then the commanded and the
+    applied actuation are the same signal and ``commanded_logger`` is the
+    ``actuation_logger``.
+    """
 
     controller: CartesianUnderactuatedController
     source: CartesianPathSource
@@ -43,6 +49,28 @@ class ControllerLoop:
     actuation_logger: VectorLogSink
     desired_logger: VectorLogSink
     measure_logger: VectorLogSink
+    saturation: Saturation | None = None
+    commanded_logger: VectorLogSink | None = None
+
+    def read_log(self, root_context, nq: int) -> TrackingLog:
+        """The logged signals as arrays, one row per sample."""
+        state = self.state_logger.FindLog(root_context)
+        x = state.data().T
+        actuation = self.actuation_logger.FindLog(root_context).data().T.copy()
+        commanded = (
+            actuation
+            if self.commanded_logger is None
+            else self.commanded_logger.FindLog(root_context).data().T.copy()
+        )
+        return TrackingLog(
+            times=state.sample_times().copy(),
+            q=x[:, :nq].copy(),
+            v=x[:, nq:].copy(),
+            actuation=actuation,
+            desired=self.desired_logger.FindLog(root_context).data().T.copy(),
+            measure=self.measure_logger.FindLog(root_context).data()[0].copy(),
+            commanded=commanded,
+        )
 
 
 def add_cartesian_controller(
@@ -51,10 +79,9 @@ def add_cartesian_controller(
     end_effector: EndEffector,
     source: CartesianPathSource,
     *,
-    kp=DEFAULT_KP,
-    kd=DEFAULT_KD,
-    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
-    damping: float = 0.0,
+    config: ControllerConfig | None = None,
+    control_plant: MultibodyPlant | None = None,
+    control_end_effector: EndEffector | None = None,
     log: bool = True,
     log_period: float = DEFAULT_LOG_PERIOD,
 ) -> ControllerLoop:
@@ -62,28 +89,27 @@ def add_cartesian_controller(
 
     Connects plant ``state`` -> controller ``estimated_state``, the source's
     ``desired_state`` and ``desired_acceleration`` -> the controller's, and the
-    controller's ``actuation`` -> the plant's ``actuation`` input. With
-    ``log``, VectorLogSinks record the plant state, the actuation, the desired
-    state and the singularity measure every ``log_period`` seconds (0: at
-    every integration step).
+    controller's ``actuation`` -> the plant's ``actuation`` input, through a
+    Drake ``Saturation`` when ``config.torque_limits`` is set. With ``log``,
+    VectorLogSinks record the plant state, the applied (and, when saturated,
+    the commanded) actuation, the desired state and the singularity measure
+    every ``log_period`` seconds (0: at every integration step).
+
+    ``control_plant`` (with ``control_end_effector``) is the model the
+    controller believes, when it differs from the simulated ``plant`` (same
+    joints and actuators): Drake's control-plant pattern.
     """
+    config = ControllerConfig() if config is None else config
     if source.m != end_effector.m:
         raise FreeswingError(
             f"the path has {source.m} coordinates but the controller controls "
             f"{end_effector.m} ({end_effector.axis_names})"
         )
+    if control_plant is None:
+        control_plant, control_end_effector = plant, end_effector
     controller = builder.AddNamedSystem(
         "cartesian_controller",
-        CartesianUnderactuatedController(
-            plant,
-            end_effector.frame,
-            end_effector.p_FE,
-            end_effector.axes,
-            kp=kp,
-            kd=kd,
-            singularity_threshold=singularity_threshold,
-            damping=damping,
-        ),
+        CartesianUnderactuatedController(control_plant, control_end_effector, config),
     )
     if not source.get_name():
         source.set_name("desired_path")
@@ -94,21 +120,34 @@ def add_cartesian_controller(
         source.GetOutputPort("desired_acceleration"),
         controller.GetInputPort("desired_acceleration"),
     )
-    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    limits = config.torque_limit_vector(plant.num_actuators())
+    saturation = None
+    applied = controller.GetOutputPort("actuation")
+    if limits is not None:
+        saturation = builder.AddNamedSystem("torque_saturation", Saturation(-limits, limits))
+        builder.Connect(applied, saturation.get_input_port())
+        applied = saturation.get_output_port()
+    builder.Connect(applied, plant.get_actuation_input_port())
     loggers = [None] * 4
+    commanded_logger = None
     if log:
         loggers = [
             LogVectorOutput(port, builder, publish_period=log_period)
             for port in (
                 plant.get_state_output_port(),
-                controller.GetOutputPort("actuation"),
+                applied,
                 source.GetOutputPort("desired_state"),
                 controller.GetOutputPort("singularity_measure"),
             )
         ]
         for logger, name in zip(loggers, ("state", "actuation", "desired", "measure")):
             logger.set_name(f"{name}_logger")
-    return ControllerLoop(controller, source, *loggers)
+        if saturation is not None:
+            commanded_logger = LogVectorOutput(
+                controller.GetOutputPort("actuation"), builder, publish_period=log_period
+            )
+            commanded_logger.set_name("commanded_logger")
+    return ControllerLoop(controller, source, *loggers, saturation, commanded_logger)
 
 
 @dataclass(frozen=True)
@@ -145,16 +184,14 @@ def build_tracking_diagram(
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     arm = add_planar_arm(plant, params)
     plant.Finalize()
-    loop = add_cartesian_controller(
-        builder,
-        plant,
-        arm.end_effector,
-        source,
-        kp=kp,
-        kd=kd,
+    config = ControllerConfig(
+        kp=np.atleast_1d(np.asarray(kp, dtype=float)).tolist(),
+        kd=np.atleast_1d(np.asarray(kd, dtype=float)).tolist(),
         singularity_threshold=singularity_threshold,
         damping=damping,
-        log_period=log_period,
+    )
+    loop = add_cartesian_controller(
+        builder, plant, arm.end_effector, source, config=config, log_period=log_period
     )
     visualizer = None
     if meshcat is not None:
@@ -178,9 +215,10 @@ class TrackingLog:
     Attributes:
         times: (N,) seconds.
         q, v: (N, n) joint angles (rad) and rates (rad/s).
-        actuation: (N, r) active joint torques (N m).
+        actuation: (N, nu) applied actuator torques (N m).
         desired: (N, 2m) desired [p_d, pdot_d].
         measure: (N,) det(D D^T).
+        commanded: (N, nu) the controller's torques before saturation.
     """
 
     times: np.ndarray
@@ -189,6 +227,7 @@ class TrackingLog:
     actuation: np.ndarray
     desired: np.ndarray
     measure: np.ndarray
+    commanded: np.ndarray | None = None
 
 
 def simulate(
@@ -225,15 +264,4 @@ def simulate(
     plant.SetVelocities(plant_context, v0)
     simulator.Initialize()
     simulator.AdvanceTo(t_final)
-    loop = tracking.loop
-    state = loop.state_logger.FindLog(context)
-    nq = plant.num_positions()
-    x = state.data().T
-    return TrackingLog(
-        times=state.sample_times().copy(),
-        q=x[:, :nq].copy(),
-        v=x[:, nq:].copy(),
-        actuation=loop.actuation_logger.FindLog(context).data().T.copy(),
-        desired=loop.desired_logger.FindLog(context).data().T.copy(),
-        measure=loop.measure_logger.FindLog(context).data()[0].copy(),
-    )
+    return tracking.loop.read_log(context, plant.num_positions())

@@ -1,0 +1,298 @@
+"""The arm of a scenario as a MultibodyPlant: the planar preset or any model file.
+
+``add_model`` adds the model a ``Scenario`` names to a DiagramBuilder (or
+``make_model_plant`` makes a standalone plant) and returns handles: the
+plant, the end-effector, which joints are passive, and notes on anything it
+skipped. A model file is read by Drake's Parser; the joints the scenario makes
+passive lose their actuators at load time (``RemoveJointActuator``), so one
+file serves the intact and the failed arm. Geometry Drake cannot load into a
+SceneGraph (e.g. STL collision meshes in Drake 1.51) does not stop a dynamics
+run: the plant is built without a SceneGraph and the note says so.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
+from pydrake.multibody.tree import JointIndex
+from pydrake.systems.framework import DiagramBuilder
+
+from freeswing.diagrams.arm import PlanarArm, add_planar_arm
+from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, axis_indices
+from freeswing.systems.dynamics import EndEffector, FreeswingError
+
+
+@dataclass(frozen=True)
+class ModelHandles:
+    """What ``add_model`` added.
+
+    Attributes:
+        plant: the finalized plant.
+        scene_graph: its SceneGraph, or None when built without one.
+        end_effector: the controlled point and axes.
+        passive_joints: names of the joints without actuator.
+        arm: the planar preset's handles (None for a model file).
+        notes: sentences on what was skipped while loading.
+    """
+
+    plant: MultibodyPlant
+    scene_graph: object | None
+    end_effector: EndEffector
+    passive_joints: tuple[str, ...]
+    arm: PlanarArm | None = None
+    notes: tuple[str, ...] = field(default_factory=tuple)
+
+
+def resolve_package_folder(name: str, folder: str) -> str:
+    """A package_map value as a folder: a path, or ``pip:DISTRIBUTION``."""
+    if not folder.startswith("pip:"):
+        path = Path(folder).expanduser()
+        if not path.is_dir():
+            raise FreeswingError(f"model.package_map.{name}: {folder!r} is not a folder")
+        return str(path.resolve())
+    distribution = folder[len("pip:") :]
+    try:
+        dist = importlib.metadata.distribution(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        raise FreeswingError(
+            f"model.package_map.{name} needs the Python distribution {distribution!r}, "
+            f"which is not installed (pip install {distribution})"
+        ) from None
+    for entry in dist.files or ():
+        if entry.name == "package.xml" and entry.parent.name == name:
+            return str(Path(dist.locate_file(entry)).parent)
+    raise FreeswingError(
+        f"the Python distribution {distribution!r} holds no package.xml of package {name!r}"
+    )
+
+
+def _first_line(error) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _parse(plant: MultibodyPlant, model: ModelFile):
+    parser = Parser(plant)
+    for name, folder in model.package_map.items():
+        parser.package_map().Add(name, resolve_package_folder(name, folder))
+    try:
+        if "://" in model.file:
+            return parser.AddModels(url=model.file)
+        if not Path(model.file).is_file():
+            raise FreeswingError(f"model.file {model.file!r} is not a file")
+        return parser.AddModels(file_name=model.file)
+    except RuntimeError as error:
+        raise FreeswingError(
+            f"the model file {model.file!r} does not parse: {_first_line(error)}"
+        ) from None
+
+
+def _single_dof_joints(plant: MultibodyPlant):
+    joints = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
+    return [j for j in joints if j.num_velocities() > 0]
+
+
+def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ...]:
+    """Welds the base, removes the passive joints' actuators, sets gravity."""
+    if model.base_frame:
+        if not plant.HasFrameNamed(model.base_frame):
+            raise FreeswingError(
+                f"model.base_frame {model.base_frame!r} is not a frame of the model; "
+                f"its bodies are {', '.join(_body_names(plant))}"
+            )
+        try:
+            plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(model.base_frame))
+        except RuntimeError as error:
+            raise FreeswingError(
+                f"model.base_frame {model.base_frame!r} cannot be welded to the world: "
+                f"{_first_line(error)}"
+            ) from None
+    joints = {j.name(): j for j in _single_dof_joints(plant)}
+    unknown = [name for name in model.passive_joints if name not in joints]
+    if unknown:
+        raise FreeswingError(
+            f"model.passive_joints names {unknown[0]!r}, which is not a joint of the model; "
+            f"its joints are {', '.join(joints)}"
+        )
+    for index in list(plant.GetJointActuatorIndices()):
+        actuator = plant.get_joint_actuator(index)
+        if actuator.joint().name() in model.passive_joints:
+            plant.RemoveJointActuator(actuator)
+    plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, dtype=float))
+    plant.Finalize()
+    if plant.num_positions() != plant.num_velocities():
+        floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]
+        raise FreeswingError(
+            f"the model has a free-floating base ({', '.join(floating)}); set model.base_frame "
+            "to the frame to weld to the world"
+        )
+    return tuple(
+        name
+        for name, joint in joints.items()
+        if not any(
+            plant.get_joint_actuator(i).joint().index() == joint.index()
+            for i in plant.GetJointActuatorIndices()
+        )
+    )
+
+
+def _body_names(plant: MultibodyPlant) -> list[str]:
+    from pydrake.multibody.tree import BodyIndex
+
+    return [plant.get_body(BodyIndex(i)).name() for i in range(1, plant.num_bodies())]
+
+
+def _model_file_end_effector(plant: MultibodyPlant, model: ModelFile) -> EndEffector:
+    if not plant.HasFrameNamed(model.end_effector_frame):
+        frames = sorted({plant.get_frame(i).name() for i in _frame_indices(plant)})
+        raise FreeswingError(
+            f"model.end_effector_frame {model.end_effector_frame!r} is not a frame of the "
+            f"model; its frames are {', '.join(frames)}"
+        )
+    return EndEffector(
+        frame=plant.GetFrameByName(model.end_effector_frame),
+        p_FE=model.end_effector_point,
+        axes=axis_indices(model.axes),
+    )
+
+
+def _frame_indices(plant: MultibodyPlant):
+    from pydrake.multibody.tree import FrameIndex
+
+    return [FrameIndex(i) for i in range(plant.num_frames())]
+
+
+def _geometry_loads(model: ModelFile) -> str | None:
+    """None when the model's geometry loads into a SceneGraph, else the reason."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    try:
+        _parse(plant, model)
+    except FreeswingError as error:
+        return str(error).split(": ", 1)[-1]
+    return None
+
+
+def add_model(builder: DiagramBuilder, model, *, scene_graph: bool = False) -> ModelHandles:
+    """Adds a scenario's model to ``builder`` as a finalized continuous-time plant.
+
+    Args:
+        builder: the diagram builder.
+        model: a ``PlanarArmModel`` or a ``ModelFile``.
+        scene_graph: add a SceneGraph (for visualization). A model file
+            whose geometry a SceneGraph cannot hold gets none, with a note.
+    """
+    notes = []
+    if isinstance(model, ModelFile) and scene_graph:
+        reason = _geometry_loads(model)
+        if reason is not None:
+            _parse(MultibodyPlant(time_step=0.0), model)  # a dynamics-only parse must work
+            notes.append(f"skipped all geometry of {model.file} (no SceneGraph): {reason}")
+            scene_graph = False
+    if scene_graph:
+        plant, graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    else:
+        plant, graph = builder.AddNamedSystem("plant", MultibodyPlant(time_step=0.0)), None
+    return _fill(plant, graph, model, notes)
+
+
+def make_model_plant(model) -> ModelHandles:
+    """A standalone finalized plant of the model, without geometry."""
+    return _fill(MultibodyPlant(time_step=0.0), None, model, [])
+
+
+def _fill(plant, graph, model, notes) -> ModelHandles:
+    if isinstance(model, PlanarArmModel):
+        arm = add_planar_arm(plant, model.arm_parameters())
+        plant.Finalize()
+        passive = tuple(arm.joints[i - 1].name() for i in arm.params.passive)
+        return ModelHandles(plant, graph, arm.end_effector, passive, arm, tuple(notes))
+    if not isinstance(model, ModelFile):
+        raise FreeswingError(f"unknown model type {type(model).__name__}")
+    _parse(plant, model)
+    passive = _finish_model_file(plant, model)
+    end_effector = _model_file_end_effector(plant, model)
+    return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes))
+
+
+def actuator_effort_limits(plant: MultibodyPlant) -> np.ndarray:
+    """Each actuator's effort limit (inf where none), in actuation-port order."""
+    limits = np.full(plant.num_actuators(), np.inf)
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        limits[actuator.input_start()] = actuator.effort_limit()
+    return limits
+
+
+def actuator_names(plant: MultibodyPlant) -> list[str]:
+    """Actuator names in actuation-port order."""
+    names = [""] * plant.num_actuators()
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        names[actuator.input_start()] = actuator.name()
+    return names
+
+
+def position_names(plant: MultibodyPlant) -> list[str]:
+    """The joint owning each position coordinate, in q order."""
+    names = [""] * plant.num_positions()
+    for joint in _single_dof_joints(plant):
+        for k in range(joint.num_positions()):
+            names[joint.position_start() + k] = joint.name()
+    return names
+
+
+def chain_joints(plant: MultibodyPlant, end_effector: EndEffector) -> list:
+    """The joints with coordinates between the world and the end-effector, base first."""
+    body = end_effector.frame.body()
+    ancestors = []
+    for joint in _single_dof_joints(plant):
+        moved = plant.GetBodiesKinematicallyAffectedBy([joint.index()])
+        if body.index() in moved:
+            ancestors.append(joint)
+    return sorted(
+        ancestors,
+        key=lambda j: len(plant.GetBodiesKinematicallyAffectedBy([j.index()])),
+        reverse=True,
+    )
+
+
+def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+    """World positions of the chain's joints and the end-effector, (N, k + 2, 3).
+
+    For each configuration in ``q`` (N, nq): the first joint's parent frame
+    origin (the base), each joint's child frame origin, then the controlled
+    point. What the figures draw, from the plant's own kinematics.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    joints = chain_joints(plant, end_effector)
+    context = plant.CreateDefaultContext()
+    world = plant.world_frame()
+    frames = [joints[0].frame_on_parent()] + [j.frame_on_child() for j in joints]
+    out = np.empty((len(q), len(frames) + 1, 3))
+    zero = np.zeros(3)
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        for i, frame in enumerate(frames):
+            out[k, i] = plant.CalcPointsPositions(context, frame, zero, world)[:, 0]
+        out[k, -1] = plant.CalcPointsPositions(
+            context, end_effector.frame, end_effector.p_FE, world
+        )[:, 0]
+    return out
+
+
+__all__ = [
+    "ModelHandles",
+    "actuator_effort_limits",
+    "actuator_names",
+    "add_model",
+    "chain_points",
+    "make_model_plant",
+    "position_names",
+    "resolve_package_folder",
+]

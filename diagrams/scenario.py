@@ -1,0 +1,733 @@
+"""A tracking run as a value: the typed, frozen scenario and its YAML form.
+
+A ``Scenario`` says everything one run needs: the model (the paper's planar
+thin-rod arm, or any model file Drake's Parser reads), the desired path, the
+initial state, the controller's settings and the simulator's. It is loaded
+from and saved to YAML with pydrake's ``yaml_load_typed`` /
+``yaml_dump_typed``, as Drake's ``hardware_sim`` example does; unions of
+dataclasses carry a YAML tag (``model: !ModelFile {...}``).
+
+Values are checked once, where they enter: every dataclass checks its own
+fields in ``__post_init__``, and ``load_scenario`` / ``scenario_from_yaml``
+rebuild the loaded tree through those constructors, so a scenario object that
+exists is a valid one. Errors are one ``FreeswingError`` sentence naming the
+key (``path.radius``) and what was expected.
+"""
+
+import contextlib
+import dataclasses
+import math
+import re
+import threading
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+
+from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.dynamics import FreeswingError
+
+PLANES = ("horizontal", "vertical")
+INITIAL_RULES = ("auto", "hanging", "ik")
+CERTIFY_POLICIES = ("refuse", "record", "skip")
+_AXIS_LETTERS = "xyz"
+
+
+def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"{key} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise FreeswingError(f"{key} must be a finite number, got {value!r}")
+    if positive and x <= 0.0:
+        raise FreeswingError(f"{key} must be positive, got {value!r}")
+    if nonnegative and x < 0.0:
+        raise FreeswingError(f"{key} must be >= 0, got {value!r}")
+    return x
+
+
+def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> list[float]:
+    out = [_finite(f"{key}[{i}]", v) for i, v in enumerate(values)]
+    allowed = sizes if sizes is not None else ((size,) if size is not None else None)
+    if allowed is not None and len(out) not in allowed:
+        wanted = " or ".join(str(s) for s in allowed)
+        raise FreeswingError(f"{key} must hold {wanted} numbers, got {len(out)}: {values!r}")
+    return out
+
+
+def _one_of(key: str, value, choices) -> str:
+    if value not in choices:
+        raise FreeswingError(f"{key} must be one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
+# ---------------------------------------------------------------------------
+# Models.
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class PlanarArmModel:
+    """The paper's arm: n uniform thin rods, revolute joints about z.
+
+    Attributes:
+        lengths: link lengths (m), base first; default our Table I.
+        masses: link masses (kg).
+        passive_joints: the paper's joint numbers (1 = base) without actuator.
+        plane: "horizontal" (G = 0) or "vertical" (gravity along -y).
+        damping: viscous joint damping (N m s / rad), every joint.
+    """
+
+    lengths: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
+    masses: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0])
+    passive_joints: list[int] = field(default_factory=lambda: [3])
+    plane: str = "horizontal"
+    damping: float = 0.0
+
+    def __post_init__(self):
+        # ArmParameters holds the one rule for each of these; build it to check.
+        self.arm_parameters()
+
+    def arm_parameters(self):
+        from freeswing.diagrams.arm import ArmParameters
+
+        return ArmParameters(
+            lengths=tuple(self.lengths),
+            masses=tuple(self.masses),
+            passive=tuple(self.passive_joints),
+            plane=self.plane,
+            damping=self.damping,
+        )
+
+    @property
+    def axes(self) -> str:
+        return "xy"
+
+
+@dataclass(frozen=True)
+class ModelFile:
+    """Any model Drake's Parser reads (URDF, SDFormat, MJCF).
+
+    Attributes:
+        file: a path (relative ones are taken from the scenario file's folder)
+            or a ``package://`` URL.
+        package_map: package name -> folder, or ``pip:DISTRIBUTION`` for the
+            folder holding that package's package.xml inside an installed
+            Python distribution (e.g. example-robot-data).
+        passive_joints: joints made passive: their actuators are removed at
+            load time, so one file serves the intact and the failed arm.
+        base_frame: a frame welded to the world, for models whose base is
+            free (empty: the model must already be welded).
+        end_effector_frame: the frame the controlled point is fixed in.
+        end_effector_point: that point in the frame (m).
+        axes: the controlled world coordinates, letters of "xyz".
+        gravity: the world's gravity vector (m/s^2).
+    """
+
+    file: str = ""
+    package_map: dict[str, str] = field(default_factory=dict)
+    passive_joints: list[str] = field(default_factory=list)
+    base_frame: str = ""
+    end_effector_frame: str = ""
+    end_effector_point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    axes: str = "xy"
+    gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])
+
+    def __post_init__(self):
+        if not self.file:
+            raise FreeswingError("model.file must name a model file (URDF, SDFormat or MJCF)")
+        if not self.end_effector_frame:
+            raise FreeswingError("model.end_effector_frame must name a frame of the model")
+        _finite_list("model.end_effector_point", self.end_effector_point, size=3)
+        _finite_list("model.gravity", self.gravity, size=3)
+        axes = self.axes
+        if not axes or any(a not in _AXIS_LETTERS for a in axes) or len(set(axes)) != len(axes):
+            raise FreeswingError(
+                f"model.axes must be distinct letters among x, y, z, got {self.axes!r}"
+            )
+        if len(set(self.passive_joints)) != len(self.passive_joints):
+            raise FreeswingError(f"model.passive_joints lists a joint twice: {self.passive_joints}")
+
+
+Model = PlanarArmModel | ModelFile
+
+
+def axis_indices(axes: str) -> tuple[int, ...]:
+    """ "xz" -> (0, 2)."""
+    return tuple(_AXIS_LETTERS.index(a) for a in axes)
+
+
+# ---------------------------------------------------------------------------
+# Paths.
+# ---------------------------------------------------------------------------
+
+
+def _check_t_final(t_final) -> float:
+    return _finite("path.t_final", t_final, positive=True)
+
+
+@dataclass(frozen=True)
+class LinePath:
+    """A straight line with a rest-to-rest quintic time law; default the paper's.
+
+    ``start`` and ``end`` have one coordinate per controlled axis (1, 2 or 3).
+    """
+
+    start: list[float] = field(default_factory=lambda: [0.5, -0.5])
+    end: list[float] = field(default_factory=lambda: [-0.5, 0.5])
+    t_final: float = 5.0
+
+    def __post_init__(self):
+        start = _finite_list("path.start", self.start, sizes=(1, 2, 3))
+        _finite_list("path.end", self.end, size=len(start))
+        _check_t_final(self.t_final)
+
+    @property
+    def m(self) -> int:
+        return len(self.start)
+
+
+@dataclass(frozen=True)
+class CirclePath:
+    """A circle (or arc) with a quintic time law on its angle; default the paper's.
+
+    ``center`` has 2 coordinates (a circle in the plane of the two controlled
+    axes) or 3 (a circle in space, in the plane normal to ``normal``).
+    """
+
+    center: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    radius: float = 0.5
+    normal: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    start_angle: float = 0.0
+    sweep: float = 2 * math.pi
+    t_final: float = 5.0
+
+    def __post_init__(self):
+        _finite_list("path.center", self.center, sizes=(2, 3))
+        _finite("path.radius", self.radius, positive=True)
+        normal = _finite_list("path.normal", self.normal, size=3)
+        if math.hypot(*normal) == 0.0:
+            raise FreeswingError("path.normal must not be the zero vector")
+        _finite("path.start_angle", self.start_angle)
+        _finite("path.sweep", self.sweep)
+        _check_t_final(self.t_final)
+
+    @property
+    def m(self) -> int:
+        return len(self.center)
+
+
+@dataclass(frozen=True)
+class WaypointsPath:
+    """Waypoints joined by straight rest-to-rest quintic segments.
+
+    Segment durations are proportional to their lengths and add up to
+    ``t_final``.
+    """
+
+    points: list[list[float]] = field(
+        default_factory=lambda: [[0.5, -0.5], [0.0, 0.5], [-0.5, -0.5]]
+    )
+    t_final: float = 5.0
+
+    def __post_init__(self):
+        if len(self.points) < 2:
+            raise FreeswingError(f"path.points needs at least two waypoints, got {self.points!r}")
+        first = _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
+        for i, point in enumerate(self.points[1:], start=1):
+            _finite_list(f"path.points[{i}]", point, size=len(first))
+        _check_t_final(self.t_final)
+
+    @property
+    def m(self) -> int:
+        return len(self.points[0])
+
+
+Path_ = LinePath | CirclePath | WaypointsPath
+
+
+# ---------------------------------------------------------------------------
+# Initial state, simulator, scenario.
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """Where the arm starts.
+
+    Attributes:
+        q0: explicit joint positions (empty: use ``rule``).
+        v0: joint velocities (empty: at rest).
+        rule: "hanging" (the planar preset's passive links hang along
+            gravity, PAPER-NOTES item 4), "ik" (inverse kinematics puts the
+            tip on the path's start from ``seed``, passive joints at rest
+            under gravity where possible), or "auto" (hanging where it
+            applies, else ik).
+        seed: the nominal configuration IK starts from (empty: the model's
+            default positions).
+    """
+
+    q0: list[float] = field(default_factory=list)
+    v0: list[float] = field(default_factory=list)
+    rule: str = "auto"
+    seed: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        _finite_list("initial.q0", self.q0)
+        _finite_list("initial.v0", self.v0)
+        _finite_list("initial.seed", self.seed)
+        _one_of("initial.rule", self.rule, INITIAL_RULES)
+
+
+@dataclass(frozen=True)
+class SimulatorSettings:
+    """The integrator, in the field names of Drake's SimulatorConfig.
+
+    A subset of SimulatorConfig is kept here (not SimulatorConfig itself) so
+    that scenario files stay loadable on Drake versions that drop a field.
+
+    Attributes:
+        integration_scheme: a Drake integrator name (runge_kutta3, ...).
+        accuracy: the error-controlled integrator's target accuracy.
+        max_step_size: the largest step (s).
+        use_error_control: error control on (True) or fixed steps.
+        log_period: seconds between logged samples (0: every step).
+    """
+
+    integration_scheme: str = "runge_kutta3"
+    accuracy: float = 2e-5
+    max_step_size: float = 0.1
+    use_error_control: bool = True
+    log_period: float = 0.01
+
+    def __post_init__(self):
+        from pydrake.systems.analysis import GetIntegrationSchemes
+
+        _one_of("simulator.integration_scheme", self.integration_scheme, GetIntegrationSchemes())
+        _finite("simulator.accuracy", self.accuracy, positive=True)
+        if self.accuracy >= 1.0:
+            raise FreeswingError(f"simulator.accuracy must be below 1, got {self.accuracy!r}")
+        _finite("simulator.max_step_size", self.max_step_size, positive=True)
+        _finite("simulator.log_period", self.log_period, nonnegative=True)
+
+    def simulator_config(self):
+        from pydrake.systems.analysis import SimulatorConfig
+
+        return SimulatorConfig(
+            integration_scheme=self.integration_scheme,
+            accuracy=self.accuracy,
+            max_step_size=self.max_step_size,
+            use_error_control=self.use_error_control,
+        )
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One tracking run, as data.
+
+    Attributes:
+        name: what outputs call the run.
+        model: the simulated arm.
+        path: the desired end-effector path.
+        hold_time: seconds simulated after the path ends (the tip held at
+            its end point).
+        initial: the initial state.
+        controller: the controller's settings.
+        controller_model: the model the controller believes (default: the
+            simulated one); it must have the same joints, in the same order.
+        simulator: the integrator.
+        certify: "refuse" (a path that leaves the certified nonsingular
+            region is refused before simulating), "record" (certify, record,
+            simulate anyway) or "skip".
+    """
+
+    name: str = "scenario"
+    model: Model = field(default_factory=PlanarArmModel)
+    path: Path_ = field(default_factory=LinePath)
+    hold_time: float = 0.0
+    initial: InitialState = field(default_factory=InitialState)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller_model: Model | None = None
+    simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
+    certify: str = "refuse"
+
+    def __post_init__(self):
+        if not isinstance(self.name, str) or not self.name:
+            raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
+        _finite("hold_time", self.hold_time, nonnegative=True)
+        _one_of("certify", self.certify, CERTIFY_POLICIES)
+        m = len(self.model.axes)
+        if self.path.m != m:
+            raise FreeswingError(
+                f"the path has {self.path.m} coordinates but the model controls {m} "
+                f"({self.model.axes})"
+            )
+        if isinstance(self.path, CirclePath) and self.path.m == 3 and m != 3:
+            raise FreeswingError("a circle with a 3-coordinate centre needs three controlled axes")
+        if self.controller_model is not None and type(self.controller_model) is not type(
+            self.model
+        ):
+            raise FreeswingError(
+                "controller_model must be the same kind of model as model "
+                f"({type(self.model).__name__})"
+            )
+
+    @property
+    def duration(self) -> float:
+        """Simulated seconds: the path, then the hold."""
+        return float(self.path.t_final) + float(self.hold_time)
+
+
+# ---------------------------------------------------------------------------
+# YAML.
+# ---------------------------------------------------------------------------
+
+# yaml_load_typed assigns the fields of a default-constructed object; frozen
+# dataclasses refuse that, so their __setattr__ is lifted while it loads (one
+# load at a time) and the loaded tree is then rebuilt through the
+# constructors, which check every value.
+_THAW_LOCK = threading.Lock()
+_THAWED = {"__setattr__": object.__setattr__, "__post_init__": lambda self: None}
+
+
+def _dataclasses_in(schema, seen=None) -> set:
+    seen = set() if seen is None else seen
+    if dataclasses.is_dataclass(schema) and isinstance(schema, type):
+        if schema in seen:
+            return seen
+        seen.add(schema)
+        for f in dataclasses.fields(schema):
+            _dataclasses_in(_resolved_type(schema, f.name), seen)
+    for argument in typing.get_args(schema):
+        _dataclasses_in(argument, seen)
+    return seen
+
+
+def _resolved_type(cls, name: str):
+    return typing.get_type_hints(cls)[name]
+
+
+@contextlib.contextmanager
+def _thawed(classes):
+    with _THAW_LOCK:
+        saved = [
+            (c, name, c.__dict__[name]) for c in classes for name in _THAWED if name in c.__dict__
+        ]
+        for c, name, _ in saved:
+            setattr(c, name, _THAWED[name])
+        try:
+            yield
+        finally:
+            for c, name, original in saved:
+                setattr(c, name, original)
+
+
+def _rebuild(value):
+    """A copy of a loaded tree made through the constructors (which validate)."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return type(value)(
+            **{f.name: _rebuild(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        )
+    if isinstance(value, list):
+        return [_rebuild(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _rebuild(v) for k, v in value.items()}
+    return value
+
+
+def _type_name(schema) -> str:
+    if schema is float:
+        return "a number"
+    if schema is int:
+        return "a whole number"
+    if schema is str:
+        return "a string"
+    if schema is bool:
+        return "true or false"
+    origin = typing.get_origin(schema)
+    if origin is list:
+        return f"a list of {_type_name(typing.get_args(schema)[0]).removeprefix('a ')}s"
+    if origin is dict:
+        return "a mapping"
+    if origin in (typing.Union, types.UnionType):
+        names = [_type_name(a) for a in typing.get_args(schema) if a is not type(None)]
+        return " or ".join(names)
+    if dataclasses.is_dataclass(schema):
+        return f"a {schema.__name__} mapping"
+    return str(schema)
+
+
+def _check_yaml(node, schema, key: str):
+    """Names an unknown key or a value of the wrong type before pydrake reads it."""
+    origin = typing.get_origin(schema)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(schema) if a is not type(None)]
+        if node is None:
+            if type(None) in typing.get_args(schema):
+                return
+            raise FreeswingError(f"{key} must be {_type_name(schema)}, got nothing")
+        if len(options) == 1:
+            return _check_yaml(node, options[0], key)
+        tag = getattr(node, "_tag", None)
+        chosen = options[0]
+        if isinstance(node, dict) and "_tag" in node:
+            tag = node["_tag"]
+        if tag is not None:
+            names = {a.__name__: a for a in options}
+            name = tag.lstrip("!")
+            if name not in names:
+                raise FreeswingError(
+                    f"{key} has the tag !{name}; use one of " + ", ".join(f"!{n}" for n in names)
+                )
+            chosen = names[name]
+        return _check_yaml(node, chosen, key)
+    if dataclasses.is_dataclass(schema):
+        if not isinstance(node, dict):
+            raise FreeswingError(f"{key or 'the scenario'} must be {_type_name(schema)}")
+        hints = typing.get_type_hints(schema)
+        for name, child in node.items():
+            if name == "_tag":
+                continue
+            child_key = f"{key}.{name}" if key else name
+            if name not in hints:
+                raise FreeswingError(
+                    f"{child_key} is not a field of {schema.__name__}; its fields are "
+                    + ", ".join(hints)
+                )
+            _check_yaml(child, hints[name], child_key)
+        return
+    if origin is list:
+        if not isinstance(node, list):
+            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+        (item,) = typing.get_args(schema)
+        for i, child in enumerate(node):
+            _check_yaml(child, item, f"{key}[{i}]")
+        return
+    if origin is dict:
+        if not isinstance(node, dict):
+            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+        _, item = typing.get_args(schema)
+        for name, child in node.items():
+            _check_yaml(child, item, f"{key}.{name}")
+        return
+    ok = {
+        float: lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+        int: lambda v: isinstance(v, int) and not isinstance(v, bool),
+        str: lambda v: isinstance(v, str),
+        bool: lambda v: isinstance(v, bool),
+    }.get(schema)
+    if ok is not None and not ok(node):
+        raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+
+
+def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
+    """Parses and checks a scenario from YAML text.
+
+    Relative model file names are resolved against ``base_dir``.
+    """
+    try:
+        document = yaml_load_data(text)
+    except Exception as error:  # the YAML parser's own exception types
+        raise FreeswingError(f"the scenario is not valid YAML: {_first_line(error)}") from None
+    if document is None:
+        document = {}
+    _check_yaml(document, Scenario, "")
+    try:
+        with _thawed(_dataclasses_in(Scenario)):
+            loaded = yaml_load_typed(schema=Scenario, data=text)
+    except FreeswingError:
+        raise
+    except Exception as error:
+        raise FreeswingError(f"the scenario could not be read: {_first_line(error)}") from None
+    scenario = _rebuild(loaded)
+    if base_dir is not None:
+        scenario = _resolve_model_files(scenario, Path(base_dir))
+    return scenario
+
+
+def shipped_scenario_names() -> list[str]:
+    """The scenario files shipped with freeswing (figure7 ... figure10, acrobot, ur5_...)."""
+    from importlib import resources
+
+    folder = resources.files("freeswing") / "data"
+    return sorted(p.name[: -len(".yaml")] for p in folder.iterdir() if p.name.endswith(".yaml"))
+
+
+def shipped_scenario(name: str) -> Scenario:
+    """A scenario file shipped with freeswing, by name (``"figure9"``)."""
+    from importlib import resources
+
+    names = shipped_scenario_names()
+    if name not in names:
+        raise FreeswingError(f"no shipped scenario {name!r}; there are {', '.join(names)}")
+    text = (resources.files("freeswing") / "data" / f"{name}.yaml").read_text()
+    return scenario_from_yaml(text)
+
+
+def load_scenario(filename) -> Scenario:
+    """Reads and checks a scenario file (YAML)."""
+    path = Path(filename)
+    try:
+        text = path.read_text()
+    except OSError as error:
+        raise FreeswingError(
+            f"cannot read the scenario file {str(path)!r}: {error.strerror}"
+        ) from None
+    return scenario_from_yaml(text, base_dir=path.resolve().parent)
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML text; ``scenario_from_yaml`` reads it back equal."""
+    return yaml_dump_typed(scenario)
+
+
+def _first_line(error) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _resolve_model_files(scenario: Scenario, base_dir: Path) -> Scenario:
+    def resolve(model):
+        if not isinstance(model, ModelFile) or "://" in model.file:
+            return model
+        path = Path(model.file)
+        if path.is_absolute():
+            return model
+        return dataclasses.replace(model, file=str((base_dir / path).resolve()))
+
+    return dataclasses.replace(
+        scenario,
+        model=resolve(scenario.model),
+        controller_model=(
+            None if scenario.controller_model is None else resolve(scenario.controller_model)
+        ),
+    )
+
+
+# ---------------------------------------------------------------------------
+# Overrides: KEY=VALUE, KEY a dotted path with [i] for list items.
+# ---------------------------------------------------------------------------
+
+_KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
+
+
+def parse_key(key: str) -> list:
+    """ "initial.q0[2]" -> ["initial", "q0", 2]."""
+    parts = []
+    for piece in key.split("."):
+        match = _KEY_PART.match(piece)
+        if not match:
+            raise FreeswingError(f"{key!r} is not a scenario key (like path.radius or q0[2])")
+        parts.append(match.group(1))
+        parts.extend(int(i) for i in re.findall(r"\[(\d+)\]", match.group(2)))
+    return parts
+
+
+def scenario_fields(scenario: Scenario) -> list[str]:
+    """The dotted keys of every leaf field of the scenario, as YAML prints them."""
+    keys = []
+
+    def walk(value, prefix):
+        if dataclasses.is_dataclass(value):
+            for f in dataclasses.fields(value):
+                walk(getattr(value, f.name), f"{prefix}.{f.name}" if prefix else f.name)
+        elif isinstance(value, list) and value and not isinstance(value[0], list):
+            keys.append(prefix)
+            keys.extend(f"{prefix}[{i}]" for i in range(len(value)))
+        elif isinstance(value, list):
+            keys.append(prefix)
+            for i, item in enumerate(value):
+                walk(item, f"{prefix}[{i}]")
+        else:
+            keys.append(prefix)
+
+    walk(scenario, "")
+    return keys
+
+
+def with_value(scenario: Scenario, key: str, value) -> Scenario:
+    """A copy of ``scenario`` with the field at ``key`` set to ``value``.
+
+    ``value`` is a Python value or a YAML string (``"0.5"``, ``"[1, 2]"``,
+    ``"!CirclePath {radius: 1}"``). The result is checked like a loaded
+    scenario.
+    """
+    parts = parse_key(key)
+    if isinstance(value, str):
+        try:
+            value = yaml_load_data(f"value: {value}")["value"]
+        except Exception as error:
+            raise FreeswingError(f"the value of {key} is not YAML: {_first_line(error)}") from None
+    data = _to_plain(scenario)
+    node = data
+    for part in parts:
+        parent = node
+        node = _child(node, part, key, scenario)
+    parent[parts[-1]] = value
+    _check_yaml(data, Scenario, "")
+    return _rebuild(_from_plain(data, Scenario))
+
+
+def _child(node, part, key, scenario):
+    if isinstance(part, int):
+        if not isinstance(node, list) or not 0 <= part < len(node):
+            size = len(node) if isinstance(node, list) else 0
+            raise FreeswingError(f"{key}: index [{part}] is out of range (the list holds {size})")
+        return node[part]
+    if not isinstance(node, dict) or part not in node or part == "_tag":
+        valid = ", ".join(scenario_fields(scenario))
+        raise FreeswingError(f"{key} is not a field of the scenario; valid keys: {valid}")
+    return node[part]
+
+
+def _to_plain(value):
+    """A scenario as plain data; each dataclass mapping has its "_tag" ("!Name")."""
+    if dataclasses.is_dataclass(value):
+        out = {f.name: _to_plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        out["_tag"] = f"!{type(value).__name__}"
+        return out
+    if isinstance(value, list):
+        return [_to_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _to_plain(v) for k, v in value.items()}
+    return value
+
+
+def _blank(schema):
+    """An instance holding the field defaults, made without __post_init__."""
+    obj = schema.__new__(schema)
+    for f in dataclasses.fields(schema):
+        has_factory = f.default_factory is not dataclasses.MISSING
+        object.__setattr__(obj, f.name, f.default_factory() if has_factory else f.default)
+    return obj
+
+
+def _from_plain(node, schema):
+    """Plain data (checked by _check_yaml) to objects, without validation."""
+    origin = typing.get_origin(schema)
+    if origin in (typing.Union, types.UnionType):
+        if node is None:
+            return None
+        options = [a for a in typing.get_args(schema) if a is not type(None)]
+        tag = node.get("_tag", f"!{options[0].__name__}") if isinstance(node, dict) else None
+        chosen = next((a for a in options if f"!{a.__name__}" == tag), options[0])
+        return _from_plain(node, chosen)
+    if dataclasses.is_dataclass(schema):
+        hints = typing.get_type_hints(schema)
+        obj = _blank(schema)
+        for name, child in node.items():
+            if name != "_tag":
+                object.__setattr__(obj, name, _from_plain(child, hints[name]))
+        return obj
+    if origin is list:
+        (item,) = typing.get_args(schema)
+        return [_from_plain(v, item) for v in node]
+    if origin is dict:
+        _, item = typing.get_args(schema)
+        return {k: _from_plain(v, item) for k, v in node.items()}
+    if schema is float:
+        return float(node)
+    return node

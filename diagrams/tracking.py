@@ -1,0 +1,363 @@
+"""One library call runs a scenario: ``run_tracking(scenario=...)``.
+
+It builds the closed loop the scenario describes (model, path source,
+controller, optional torque saturation, loggers), picks the initial state,
+simulates it with Drake's Simulator, and returns a ``TrackingRun``: the log,
+the actual tip path, the arm's chain at snapshot times (from the plant's own
+kinematics, for any model) and a summary whose keys are the same for every
+model. A run always ends with a named ``outcome``:
+
+- ``completed``: the whole duration was simulated;
+- ``singularity``: D lost rank (det(D D^T) <= the threshold) and the
+  controller stopped the run, with t, q and the measure in ``message``;
+- ``integrator_failure``: Drake's integrator gave up (e.g. the step size
+  collapsed), with t and the message.
+
+The log and summary hold the run up to its stop. Certification against the
+nonsingular region is an analysis step (``freeswing.analysis.certify``) done
+before this call; its certificate can be passed in to be recorded.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from freeswing.diagrams import visualization
+from freeswing.diagrams.closed_loop import TrackingLog, add_cartesian_controller
+from freeswing.diagrams.initial import initial_state
+from freeswing.diagrams.models import (
+    ModelHandles,
+    actuator_effort_limits,
+    actuator_names,
+    add_model,
+    chain_joints,
+    chain_points,
+    make_model_plant,
+    position_names,
+)
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    LinePath,
+    PlanarArmModel,
+    Scenario,
+    WaypointsPath,
+)
+from freeswing.systems import trajectories
+from freeswing.systems.dynamics import (
+    DynamicSingularityError,
+    FreeswingError,
+    calc_decoupling_terms,
+    calc_task_position,
+    damping_schedule,
+)
+
+OUTCOMES = ("completed", "singularity", "integrator_failure")
+PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
+SNAPSHOTS = 11
+
+
+@dataclass(frozen=True)
+class TrackingRun:
+    """A finished (or stopped) run of a scenario.
+
+    Attributes:
+        scenario: what was run.
+        outcome: one of OUTCOMES.
+        message: one sentence on how the run ended.
+        stop: where a stopped run stopped (time_s; for a singularity also q,
+            singularity_measure and threshold), None when completed.
+        log: the logged signals up to the end or the stop.
+        tip: (N, m) actual controlled coordinates at the log times.
+        snapshot_indices: log samples the chain is drawn at.
+        chain: (S, k + 2, 3) world positions of the base, the chain's k
+            joints and the end-effector at those samples.
+        chain_passive: for each segment of ``chain`` (k + 1), whether the
+            joint that moves it is passive (the first, base, segment is fixed).
+        axes: the controlled world axes (0 = x, 1 = y, 2 = z).
+        summary: the headline numbers (see ``tracking_summary``).
+        pictures: extra files the run made (``animation.html`` when
+            recorded), name -> bytes.
+        diagram: the simulated Diagram (for ``diagram_svg``).
+    """
+
+    scenario: Scenario
+    outcome: str
+    message: str
+    stop: dict | None
+    log: TrackingLog
+    tip: np.ndarray
+    snapshot_indices: np.ndarray
+    chain: np.ndarray
+    chain_passive: tuple[bool, ...]
+    axes: tuple[int, ...]
+    summary: dict
+    pictures: dict = field(default_factory=dict)
+    diagram: object = field(default=None, repr=False)
+
+
+def make_source(path):
+    """The Drake source of a scenario's path."""
+    if isinstance(path, LinePath):
+        return trajectories.StraightLineSource(start=path.start, end=path.end, t_final=path.t_final)
+    if isinstance(path, CirclePath):
+        return trajectories.CircleSource(
+            center=path.center,
+            radius=path.radius,
+            t_final=path.t_final,
+            theta_start=path.start_angle,
+            theta_end=path.start_angle + path.sweep,
+            **({"normal": path.normal} if len(path.center) == 3 else {}),
+        )
+    if isinstance(path, WaypointsPath):
+        return trajectories.WaypointsSource(points=path.points, t_final=path.t_final)
+    raise FreeswingError(f"unknown path type {type(path).__name__}")
+
+
+def _control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
+    """The plant the controller believes: the simulated one unless given."""
+    if scenario.controller_model is None:
+        return simulated
+    believed = make_model_plant(scenario.controller_model)
+    a, b = simulated.plant, believed.plant
+    sizes = lambda p: (p.num_positions(), p.num_velocities(), p.num_actuators())  # noqa: E731
+    if sizes(a) != sizes(b) or position_names(a) != position_names(b):
+        raise FreeswingError(
+            "controller_model must have the simulated model's joints and actuators, in the "
+            f"same order: (nq, nv, nu) = {sizes(b)} against {sizes(a)}"
+        )
+    return believed
+
+
+def run_tracking(*, scenario: Scenario, meshcat=None, certificate=None) -> TrackingRun:
+    """Builds, initializes and simulates ``scenario``; returns its TrackingRun.
+
+    Args:
+        scenario: the run, as data.
+        meshcat: a pydrake Meshcat to visualize in (a SceneGraph and a
+            MeshcatVisualizer are added); None builds no visualization.
+        certificate: a path certificate (``freeswing.analysis.certify``) to
+            record in the summary.
+
+    Raises:
+        FreeswingError: a value the scenario holds cannot be run (an unknown
+            frame, an unreachable start, ...), in one sentence.
+    """
+    if not isinstance(scenario, Scenario):
+        raise FreeswingError(f"run_tracking needs a Scenario, got {type(scenario).__name__}")
+    builder = DiagramBuilder()
+    model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
+    control = _control_model(scenario, model)
+    source = make_source(scenario.path)
+    loop = add_cartesian_controller(
+        builder,
+        model.plant,
+        model.end_effector,
+        source,
+        config=scenario.controller,
+        control_plant=control.plant,
+        control_end_effector=control.end_effector,
+        log_period=scenario.simulator.log_period,
+    )
+    visualizer = None
+    if meshcat is not None and model.scene_graph is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+
+        visualizer = MeshcatVisualizer.AddToBuilder(
+            builder,
+            model.scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32),
+        )
+    diagram = builder.Build()
+    diagram.set_name(f"freeswing_{scenario.name}")
+
+    q0, v0, q0_rule = initial_state(scenario, model, source.start_point())
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(scenario.simulator.simulator_config(), simulator)
+    context = simulator.get_mutable_context()
+    plant_context = model.plant.GetMyMutableContextFromRoot(context)
+    model.plant.SetPositions(plant_context, q0)
+    model.plant.SetVelocities(plant_context, v0)
+
+    outcome, message, stop = "completed", f"simulated {scenario.duration:g} s", None
+    if visualizer is not None:
+        if model.arm is not None:  # the planar preset: the top-down view with the path
+            points = source.sample(np.linspace(0.0, source.t_final, 200))[0]
+            reach = sum(model.arm.params.lengths)
+            visualization.start_replay(meshcat, visualizer, points, reach=reach)
+        else:
+            visualizer.StartRecording()
+    start = time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(scenario.duration)
+    except DynamicSingularityError as error:
+        outcome, message = "singularity", str(error)
+        stop = {
+            "time_s": error.time,
+            "q": error.q.tolist(),
+            "singularity_measure": error.measure,
+            "threshold": error.threshold,
+        }
+    except RuntimeError as error:
+        text = str(error).strip().splitlines()[0] if str(error).strip() else "unknown error"
+        outcome = "integrator_failure"
+        message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"
+        stop = {"time_s": context.get_time()}
+    wall = time.perf_counter() - start
+    pictures = {}
+    if visualizer is not None:
+        html = visualization.finish_replay(meshcat, visualizer)
+        pictures["animation.html"] = html.encode("utf-8")
+
+    log = loop.read_log(context, model.plant.num_positions())
+    plant = model.plant
+    tip = tip_positions(plant, model.end_effector, log.q)
+    snapshots = np.unique(np.linspace(0, len(log.times) - 1, SNAPSHOTS).round().astype(int))
+    chain = chain_points(plant, model.end_effector, log.q[snapshots])
+    chain_passive = (False,) + tuple(
+        joint.name() in model.passive_joints for joint in chain_joints(plant, model.end_effector)
+    )
+    summary = tracking_summary(
+        scenario,
+        model,
+        log,
+        tip,
+        wall_seconds=wall,
+        outcome=outcome,
+        message=message,
+        q0_rule=q0_rule,
+        evaluations=simulator.get_num_steps_taken(),
+    )
+    summary["stop"] = stop
+    summary["damped_log_samples"] = damped_samples(
+        control.plant, control.end_effector, log.q, log.v, scenario.controller.damping
+    )
+    summary["notes"] = list(model.notes)
+    if certificate is not None:
+        summary["path_certified_nonsingular"] = bool(certificate.certified)
+        summary["certificate"] = certificate.message
+    return TrackingRun(
+        scenario=scenario,
+        outcome=outcome,
+        message=message,
+        stop=stop,
+        log=log,
+        tip=tip,
+        snapshot_indices=snapshots,
+        chain=chain,
+        chain_passive=chain_passive,
+        axes=model.end_effector.axes,
+        summary=summary,
+        pictures=pictures,
+        diagram=diagram,
+    )
+
+
+def tip_positions(plant, end_effector, q: np.ndarray) -> np.ndarray:
+    """Controlled coordinates of the end-effector at each configuration of ``q``."""
+    context = plant.CreateDefaultContext()
+    tip = np.empty((len(q), end_effector.m))
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        tip[k] = calc_task_position(plant, context, end_effector)
+    return tip
+
+
+def damped_samples(plant, end_effector, q, v, damping: float) -> int:
+    """How many logged states the damped inverse acted at (lambda > 0)."""
+    if damping <= 0.0:
+        return 0
+    context = plant.CreateDefaultContext()
+    count = 0
+    for q_k, v_k in zip(q, v):
+        plant.SetPositionsAndVelocities(context, np.concatenate([q_k, v_k]))
+        D = calc_decoupling_terms(plant, context, end_effector).D
+        count += damping_schedule(D, damping) > 0.0
+    return int(count)
+
+
+def _finite_or_none(x):
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def tracking_summary(
+    scenario: Scenario,
+    model: ModelHandles,
+    log: TrackingLog,
+    tip: np.ndarray,
+    *,
+    wall_seconds: float,
+    outcome: str,
+    message: str,
+    q0_rule: str,
+    evaluations: int,
+) -> dict:
+    """The headline numbers of a run; the same keys for every model."""
+    plant = model.plant
+    m = tip.shape[1]
+    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
+    names = position_names(plant)
+    travel = np.abs(log.q - log.q[0]).max(axis=0) if len(log.q) else np.zeros(len(names))
+    torque = np.abs(log.actuation).max(axis=0) if len(log.actuation) else np.zeros(0)
+    ratings = actuator_effort_limits(plant)
+    passive_index = [names.index(j) for j in model.passive_joints if j in names]
+    limits = scenario.controller.torque_limits
+    saturated = (
+        (np.abs(log.commanded) > np.broadcast_to(np.asarray(limits, dtype=float), torque.shape))
+        .sum(axis=0)
+        .tolist()
+        if limits
+        else [0] * len(torque)
+    )
+    min_measure = float(log.measure.min()) if len(log.measure) else float("nan")
+    sim_seconds = float(log.times[-1]) if len(log.times) else 0.0
+    summary = {
+        "scenario": scenario.name,
+        "outcome": outcome,
+        "message": message,
+        "model": type(scenario.model).__name__,
+        "path": PATH_KINDS[type(scenario.path)],
+        "path_parameters": dataclasses.asdict(scenario.path),
+        "controlled_axes": model.end_effector.axis_names,
+        "joint_names": names,
+        "actuator_names": actuator_names(plant),
+        "passive_joints": list(model.passive_joints),
+        "max_tracking_error_m": float(error.max()) if len(error) else None,
+        "final_tracking_error_m": float(error[-1]) if len(error) else None,
+        "max_abs_torque_Nm": float(torque.max()) if torque.size else 0.0,
+        "max_abs_torque_per_actuator_Nm": torque.tolist(),
+        "torque_ratings_Nm": [_finite_or_none(x) for x in ratings],
+        "saturated_log_samples_per_actuator": saturated,
+        "min_singularity_measure": _finite_or_none(min_measure),
+        "singularity_threshold": scenario.controller.singularity_threshold,
+        "singularity_margin": _finite_or_none(
+            min_measure - scenario.controller.singularity_threshold
+        ),
+        "damping": scenario.controller.damping,
+        "q_initial_rule": q0_rule,
+        "q_initial": log.q[0].tolist() if len(log.q) else None,
+        "q_final": log.q[-1].tolist() if len(log.q) else None,
+        "joint_max_travel_rad": travel.tolist(),
+        "q1_max_travel_turns": float(travel[0] / (2 * np.pi)) if travel.size else 0.0,
+        "passive_joint_max_travel_rad": [float(travel[i]) for i in passive_index],
+        "sim_seconds": sim_seconds,
+        "wall_seconds": float(wall_seconds),
+        "realtime_ratio": sim_seconds / wall_seconds if wall_seconds > 0 else None,
+        "integrator_steps": int(evaluations),
+        "logged_samples": int(len(log.times)),
+        "integrator": scenario.simulator.integration_scheme,
+        "accuracy": scenario.simulator.accuracy,
+    }
+    if isinstance(scenario.model, PlanarArmModel):
+        summary["plane"] = scenario.model.plane
+        summary["lengths_m"] = list(scenario.model.lengths)
+        summary["masses_kg"] = list(scenario.model.masses)
+    return summary

@@ -1,0 +1,38 @@
+# Figure 8 of Shin & Lee: Dynamic control results when G(q) = 0 and the desired trajectory is the circular motion.
+# The paper's circle (README, "The paper's choices", items 2-3), Table I arm (item 1), joint 3 passive,
+# horizontal plane (item 5); the tip starts on the path with the passive link hanging (item 4).
+# Run it: freeswing run package/data/figure8.yaml
+name: figure8
+model:
+  lengths: [1.0, 1.0, 1.0]
+  masses: [1.0, 1.0, 1.0]
+  passive_joints: [3]
+  plane: horizontal
+  damping: 0.0
+path: !CirclePath
+  center: [0.0, 0.0]
+  radius: 0.5
+  normal: [0.0, 0.0, 1.0]
+  start_angle: 0.0
+  sweep: 6.283185307179586
+  t_final: 5.0
+hold_time: 0.0
+initial:
+  q0: []
+  v0: []
+  rule: auto
+  seed: []
+controller:
+  kp: [1000.0]
+  kd: [63.245553203367585]
+  singularity_threshold: 1.0e-07
+  damping: 0.0
+  torque_limits: []
+controller_model: null
+simulator:
+  integration_scheme: runge_kutta3
+  accuracy: 2.0e-05
+  max_step_size: 0.1
+  use_error_control: true
+  log_period: 0.01
+certify: refuse
