@@ -261,3 +261,250 @@ def certify_source(
     pddot = source.sample(np.linspace(0.0, source.t_final, 4 * int(num_samples)))[2]
     bulge = float(np.linalg.norm(pddot, axis=1).max()) * (times[1] - times[0]) ** 2 / 8
     return certify_path(region_map, points, times, tolerance=bulge)
+
+
+# ---------------------------------------------------------------------------
+# Scenarios: the grid certificate where it exists, sampled evidence elsewhere.
+# ---------------------------------------------------------------------------
+
+# Paths whose map would sample more joints than this are checked by sampling.
+MAX_GRID_JOINTS = 2
+DEFAULT_EVIDENCE_POINTS = 21
+DEFAULT_EVIDENCE_SEEDS = 24
+
+
+@dataclass(frozen=True)
+class SamplingEvidence:
+    """Configurations reaching path points, sampled by IK from random seeds.
+
+    Evidence, not a certificate: no singular configuration among those found
+    says nothing of the ones not found.
+
+    Attributes:
+        points: path points checked, (K, m).
+        configurations_per_point: IK solutions found at each point.
+        min_measure: the smallest det(D D^T) among them.
+        min_q: the configuration it was found at.
+        min_point_index: which point that configuration reaches.
+        unreachable_point_index: a point no seed reached (None: all reached).
+    """
+
+    points: np.ndarray = field(repr=False)
+    configurations_per_point: tuple[int, ...]
+    min_measure: float
+    min_q: np.ndarray = field(repr=False)
+    min_point_index: int
+    unreachable_point_index: int | None = None
+
+
+@dataclass(frozen=True)
+class ScenarioCertificate:
+    """What certification says of a scenario's path (and explicit start).
+
+    Attributes:
+        method: "regions" (the grid certificate of Section 4), "sampling"
+            (SamplingEvidence) or "skipped".
+        certified: regions: the path lies in the nonsingular region;
+            sampling: no singular configuration was found at any point.
+        refused: the path must not be run: it leaves the nonsingular region
+            (semi-singular or unreachable), or a sampled configuration is
+            singular, or a point cannot be reached.
+        message: one sentence, naming the first offending point.
+        path: the grid certificate of the path (regions method).
+        evidence: the sampled evidence (sampling method).
+    """
+
+    method: str
+    certified: bool
+    refused: bool
+    message: str
+    path: PathCertificate | None = None
+    evidence: SamplingEvidence | None = None
+
+    def to_dict(self) -> dict:
+        out = {"method": self.method, "certified": self.certified, "message": self.message}
+        if self.evidence is not None:
+            out["configurations_per_point"] = list(self.evidence.configurations_per_point)
+            out["min_measure"] = self.evidence.min_measure
+        return out
+
+
+def sample_path_evidence(
+    plant,
+    end_effector,
+    points,
+    *,
+    eps: float,
+    seeds: int = DEFAULT_EVIDENCE_SEEDS,
+    rng=None,
+) -> SamplingEvidence:
+    """Samples configurations reaching each point (IK from random seeds) and their measure.
+
+    D comes from ``freeswing.systems.dynamics.calc_decoupling_terms``, the one
+    implementation. Seeds are uniform over each joint's limits (a full turn
+    for unlimited revolute joints).
+    """
+    from freeswing.diagrams.initial import ik_configuration
+    from freeswing.systems.dynamics import actuation_partition, calc_decoupling_terms
+
+    rng = np.random.default_rng(0) if rng is None else rng
+    points = np.atleast_2d(np.asarray(points, dtype=float))
+    lower = np.nan_to_num(np.asarray(plant.GetPositionLowerLimits()), neginf=-np.pi)
+    upper = np.nan_to_num(np.asarray(plant.GetPositionUpperLimits()), posinf=np.pi)
+    lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
+    context = plant.CreateDefaultContext()
+    partition = actuation_partition(plant)
+    counts = []
+    best = (np.inf, None, 0)
+    unreachable = None
+    for k, point in enumerate(points):
+        found = 0
+        for _ in range(int(seeds)):
+            seed = rng.uniform(lower, upper)
+            try:
+                q = ik_configuration(plant, end_effector, point, seed=seed, equilibrium=False)
+            except FreeswingError:
+                continue
+            found += 1
+            plant.SetPositions(context, q)
+            measure = calc_decoupling_terms(plant, context, end_effector, partition).measure
+            if measure < best[0]:
+                best = (measure, q, k)
+        counts.append(found)
+        if found == 0 and unreachable is None:
+            unreachable = k
+    return SamplingEvidence(
+        points=points,
+        configurations_per_point=tuple(counts),
+        min_measure=float(best[0]),
+        min_q=np.array(best[1] if best[1] is not None else [], dtype=float),
+        min_point_index=int(best[2]),
+        unreachable_point_index=unreachable,
+    )
+
+
+def certify_scenario(
+    scenario,
+    *,
+    cache=None,
+    resolution_deg: float | None = None,
+    evidence_points: int = DEFAULT_EVIDENCE_POINTS,
+    evidence_seeds: int = DEFAULT_EVIDENCE_SEEDS,
+) -> ScenarioCertificate:
+    """Certifies a scenario's path, and its explicit start, at its threshold (Section 4).
+
+    The grid certificate (nonsingular annuli, ``certify_source``) where the
+    task is planar and the map samples at most MAX_GRID_JOINTS joints;
+    elsewhere sampled evidence (``sample_path_evidence``) at
+    ``evidence_points`` path points. The scenario's ``certify`` policy is not
+    applied here (see ``check_scenario``).
+    """
+    from freeswing.analysis.regions import region_map_for_arm, region_map_for_plant
+    from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, joints_to_sample
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.diagrams.scenario import PlanarArmModel
+    from freeswing.diagrams.tracking import make_source, tip_positions
+
+    resolution = DEFAULT_RESOLUTION_DEG if resolution_deg is None else resolution_deg
+    eps = scenario.controller.singularity_threshold
+    handles = make_model_plant(scenario.model)
+    plant, ee = handles.plant, handles.end_effector
+    source = make_source(scenario.path)
+    start_tip = None
+    if scenario.initial.q0:
+        q0 = np.asarray(scenario.initial.q0, dtype=float)
+        if q0.shape != (plant.num_positions(),):
+            raise FreeswingError(
+                f"initial.q0 needs {plant.num_positions()} joint positions, got {q0.size}"
+            )
+        start_tip = tip_positions(plant, ee, q0[None, :])[0]
+    if not handles.passive_joints:
+        return ScenarioCertificate(
+            "skipped", True, False, "the arm has no passive joint: nothing to certify"
+        )
+    grid = ee.m == 2 and len(joints_to_sample(plant, ee)) <= MAX_GRID_JOINTS
+    if grid:
+        try:
+            if isinstance(scenario.model, PlanarArmModel):
+                regions = region_map_for_arm(
+                    scenario.model.arm_parameters(),
+                    resolution_deg=resolution,
+                    eps=eps,
+                    cache=cache,
+                )
+            else:
+                regions = region_map_for_plant(plant, ee, resolution_deg=resolution, eps=eps)
+        except FreeswingError as error:
+            if "annuli" not in str(error):
+                raise
+            grid = False
+    if grid:
+        certificates = [certify_source(regions, source)]
+        if start_tip is not None:
+            start = certify_path(regions, start_tip[None, :], [0.0])
+            certificates.insert(0, start)
+        for certificate in certificates:
+            if not certificate.certified:
+                return ScenarioCertificate(
+                    "regions", False, True, certificate.message, path=certificates[-1]
+                )
+        return ScenarioCertificate(
+            "regions", True, False, certificates[-1].message, path=certificates[-1]
+        )
+    times = np.linspace(0.0, source.t_final, int(evidence_points))
+    points = source.sample(times)[0]
+    if start_tip is not None:
+        points = np.vstack([start_tip, points])
+    evidence = sample_path_evidence(plant, ee, points, eps=eps, seeds=evidence_seeds)
+    total = sum(evidence.configurations_per_point)
+    if evidence.unreachable_point_index is not None:
+        k = evidence.unreachable_point_index
+        text = ", ".join(f"{x:.3f}" for x in points[k])
+        return ScenarioCertificate(
+            "sampling",
+            False,
+            True,
+            f"the desired path point ({text}) m was reached by none of {evidence_seeds} "
+            "inverse-kinematics seeds: it is out of reach",
+            evidence=evidence,
+        )
+    if evidence.min_measure <= eps:
+        k = evidence.min_point_index
+        text = ", ".join(f"{x:.3f}" for x in points[k])
+        q_text = ", ".join(f"{x:.3f}" for x in evidence.min_q)
+        return ScenarioCertificate(
+            "sampling",
+            False,
+            True,
+            f"the desired path is semi-singular: the configuration q = [{q_text}] reaches "
+            f"its point ({text}) m with det(D D^T) = {evidence.min_measure:.3e} <= {eps:g}",
+            evidence=evidence,
+        )
+    return ScenarioCertificate(
+        "sampling",
+        True,
+        False,
+        f"evidence, not a certificate: no singular configuration among {total} sampled at "
+        f"{len(points)} path points (at least {min(evidence.configurations_per_point)} per "
+        f"point); the smallest det(D D^T) is {evidence.min_measure:.3e}",
+        evidence=evidence,
+    )
+
+
+def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | None:
+    """Applies the scenario's ``certify`` policy before a run.
+
+    "skip": returns None. "record": certifies and returns the certificate;
+    only an unreachable point is refused. "refuse": also refuses a path that
+    is not certified. A refusal is a FreeswingError naming the first
+    offending point.
+    """
+    if scenario.certify == "skip":
+        return None
+    certificate = certify_scenario(scenario, cache=cache, **kwargs)
+    unreachable = "out of reach" in certificate.message or "outside the workspace" in (
+        certificate.message
+    )
+    if certificate.refused and (scenario.certify == "refuse" or unreachable):
+        raise FreeswingError(certificate.message)
+    return certificate

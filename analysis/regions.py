@@ -197,18 +197,39 @@ def _normalized(params: ArmParameters) -> ArmParameters:
     return dataclasses.replace(params, plane="horizontal", damping=0.0, gravity=GRAVITY)
 
 
+class RegionCache:
+    """Region maps already computed, per (arm, resolution, eps); an explicit object.
+
+    Pass one to ``region_map_for_arm`` (or ``freeswing.analysis.certify``) to
+    share maps between calls, e.g. across the figures of ``freeswing
+    reproduce``; nothing is cached between calls without one.
+    """
+
+    def __init__(self, kept: int = 32):
+        self._maps: dict = {}
+        self._kept = int(kept)
+
+    def get(self, key, compute):
+        if key not in self._maps:
+            if len(self._maps) >= self._kept:
+                self._maps.pop(next(iter(self._maps)))  # the oldest
+            self._maps[key] = compute()
+        return self._maps[key]
+
+
 def region_map_for_arm(
     params: ArmParameters,
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
     progress=None,
+    cache: RegionCache | None = None,
 ) -> RegionMap:
-    """The Cartesian regions of a planar arm (cached per arm, resolution and eps).
+    """The Cartesian regions of a planar thin-rod arm.
 
     The plane, gravity and joint damping do not enter D, so arms that differ
-    only in those share one map. The workspace is the exact one of a planar
-    revolute chain (``planar_chain_workspace``).
+    only in those share one map (in a ``cache``). The workspace is the exact
+    one of a planar revolute chain (``planar_chain_workspace``).
 
     Args:
         params: the arm.
@@ -216,6 +237,7 @@ def region_map_for_arm(
         eps: the threshold of |det(D D^T)| <= eps.
         progress: passed to ``singularity_map`` when the map is computed
             (not when it comes from the cache).
+        cache: a RegionCache to look the map up in and keep it.
 
     Raises:
         FreeswingError: on a bad resolution or eps, an arm without a passive
@@ -224,16 +246,32 @@ def region_map_for_arm(
     if not isinstance(params, ArmParameters):
         raise FreeswingError(f"expected ArmParameters, got {type(params).__name__}")
     key = (_normalized(params), check_resolution(resolution_deg), check_eps(eps))
-    if key not in _REGION_MAPS:
-        if len(_REGION_MAPS) >= _REGION_MAPS_KEPT:
-            _REGION_MAPS.pop(next(iter(_REGION_MAPS)))  # the oldest
-        _REGION_MAPS[key] = _compute_region_map(*key, progress=progress)
-    return _REGION_MAPS[key]
+    if cache is None:
+        return _compute_region_map(*key, progress=progress)
+    return cache.get(key, lambda: _compute_region_map(*key, progress=progress))
 
 
-# Region maps already computed, per (arm, resolution, eps); read-only values.
-_REGION_MAPS: dict = {}
-_REGION_MAPS_KEPT = 32
+def region_map_for_plant(
+    plant,
+    end_effector,
+    *,
+    resolution_deg: float = DEFAULT_RESOLUTION_DEG,
+    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    progress=None,
+    max_samples: int | None = None,
+) -> RegionMap:
+    """The Cartesian regions of any planar-task plant (e.g. a URDF arm).
+
+    The plant's base joint must leave the measure invariant (a revolute
+    joint on the world, or on a body welded to it, with its axis normal to
+    the two controlled axes); the workspace is the range of tip radii over
+    the map's cells.
+    """
+    kwargs = {} if max_samples is None else {"max_samples": max_samples}
+    smap = singularity_map(
+        plant, end_effector, resolution_deg=resolution_deg, eps=eps, progress=progress, **kwargs
+    )
+    return cartesian_regions(smap)
 
 
 def _compute_region_map(

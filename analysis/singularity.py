@@ -37,6 +37,7 @@ stacks of M and J. Two ways produce those stacks:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
@@ -60,6 +61,8 @@ from freeswing.systems.dynamics import (
 DEFAULT_RESOLUTION_DEG = 0.5
 DEFAULT_PRISMATIC_STEP = 0.01  # m
 DEFAULT_MAX_SAMPLES = 20_000_000
+# Memory the map keeps per sample: measure, signed measure, p_WE (3), flags.
+_BYTES_PER_SAMPLE = 8 + 8 + 24 + 4
 DEFAULT_CHUNK_SAMPLES = 1 << 17
 METHODS = ("auto", "trig", "loop")
 
@@ -254,9 +257,13 @@ def _invariance_reason(plant: MultibodyPlant, joint, axes) -> InvariantJoint | N
     if not isinstance(joint, RevoluteJoint):
         return None
     parent = joint.frame_on_parent()
-    if parent.body().index() != plant.world_body().index():
+    world = plant.world_body()
+    welded_to_world = {b.index() for b in plant.GetBodiesWeldedTo(world)}
+    if parent.body().index() not in welded_to_world:
         return None
-    X_WF = parent.GetFixedPoseInBodyFrame()  # The world body's frame is W.
+    # The parent is the world or welded to it (the usual URDF base link), so its
+    # pose in W is the same in every configuration: read it at the default one.
+    X_WF = plant.CalcRelativeTransform(plant.CreateDefaultContext(), plant.world_frame(), parent)
     axis_W = X_WF.rotation().multiply(np.asarray(joint.revolute_axis(), dtype=float))
     axis_W = axis_W / np.linalg.norm(axis_W)
     m = len(axes)
@@ -286,18 +293,40 @@ def _invariance_reason(plant: MultibodyPlant, joint, axes) -> InvariantJoint | N
     )
 
 
-def _revolute_samples(resolution_rad: float):
-    count = max(4, int(np.ceil(2 * np.pi / resolution_rad - 1e-9)))
+def joints_to_sample(plant: MultibodyPlant, end_effector: EndEffector) -> list[str]:
+    """Names of the joints a map would sample (those the measure may depend on)."""
+    return [
+        joint.name()
+        for joint in _joints_by_position(plant)
+        if _invariance_reason(plant, joint, end_effector.axes) is None
+    ]
+
+
+def _sample_count(name: str, span: float, step: float, max_samples: int, wraps: bool) -> int:
+    """Samples over ``span`` at ``step``, refused above ``max_samples`` before allocating."""
+    ratio = span / step
+    if not np.isfinite(ratio) or ratio > max_samples:
+        raise FreeswingError(
+            f"sampling {name} over {span:.3g} at steps of {step:.3g} needs more than "
+            f"max_samples = {max_samples:,} samples; use a coarser resolution or a range"
+        )
+    if wraps:
+        return max(4, int(np.ceil(ratio - 1e-9)))
+    return max(2, int(np.ceil(ratio - 1e-9)) + 1)
+
+
+def _revolute_samples(name: str, resolution_rad: float, max_samples: int):
+    count = _sample_count(name, 2 * np.pi, resolution_rad, max_samples, wraps=True)
     step = 2 * np.pi / count
     return -np.pi + step * np.arange(count), step
 
 
-def _interval_samples(lo: float, hi: float, step: float):
-    count = max(2, int(np.ceil((hi - lo) / step - 1e-9)) + 1)
+def _interval_samples(name: str, lo: float, hi: float, step: float, max_samples: int):
+    count = _sample_count(name, hi - lo, step, max_samples, wraps=False)
     return np.linspace(lo, hi, count), (hi - lo) / (count - 1)
 
 
-def _sampled_joint(joint, resolution_rad: float, prismatic_step: float, ranges):
+def _sampled_joint(joint, resolution_rad: float, prismatic_step: float, ranges, max_samples: int):
     name = joint.name()
     lower = float(joint.position_lower_limits()[0])
     upper = float(joint.position_upper_limits()[0])
@@ -314,13 +343,15 @@ def _sampled_joint(joint, resolution_rad: float, prismatic_step: float, ranges):
                 f"the sampling range of {name} must be two finite increasing values, "
                 f"got {ranges[name]!r}"
             )
-        values, step = _interval_samples(lo, hi, step)
+        values, step = _interval_samples(name, lo, hi, step, max_samples)
         periodic = False
-    elif kind == "revolute" and not (np.isfinite(lower) and np.isfinite(upper)):
-        values, step = _revolute_samples(resolution_rad)
+    elif kind == "revolute" and not (upper - lower < 2 * np.pi):
+        # No limits, or limits a full turn apart or more (URDF's +-2 pi, or +-1e10):
+        # the angle wraps, and one turn holds every configuration.
+        values, step = _revolute_samples(name, resolution_rad, max_samples)
         periodic = True
     elif np.isfinite(lower) and np.isfinite(upper):
-        values, step = _interval_samples(lower, upper, step)
+        values, step = _interval_samples(name, lower, upper, step, max_samples)
         periodic = False
     else:
         raise FreeswingError(
@@ -563,16 +594,18 @@ def singularity_map(
             invariant.append(found)
         else:
             sampled_joints.append(
-                _sampled_joint(joint, np.radians(resolution), prismatic_step, ranges)
+                _sampled_joint(joint, np.radians(resolution), prismatic_step, ranges, max_samples)
             )
     if not sampled_joints:
         raise FreeswingError("every joint leaves the measure invariant; nothing to sample")
     shape = tuple(j.values.size for j in sampled_joints)
-    total = int(np.prod(shape, dtype=np.int64))
+    total = math.prod(shape)  # a Python int: no overflow
     if total > max_samples:
+        gigabytes = total * _BYTES_PER_SAMPLE / 1e9
         raise FreeswingError(
             f"resolution {resolution:g} deg over {len(shape)} joints needs {total:,} "
-            f"samples, more than max_samples = {max_samples:,}; use a coarser resolution"
+            f"samples (about {gigabytes:,.1f} GB), more than max_samples = {max_samples:,}; "
+            "use a coarser resolution"
         )
 
     context = plant.CreateDefaultContext()
