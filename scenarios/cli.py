@@ -2,7 +2,16 @@
 
 Reproduces and extends Shin & Lee, "Dynamic Control of Underactuated
 Manipulators with Free-Swinging Passive Joints in Cartesian Space".
-Each command writes a figure (PNG), its data (NPZ) and summary.json.
+Each command writes a figure (PNG and SVG), its data (NPZ, CSV) and
+summary.json into its --out folder, replaced whole at the end.
+
+exit codes:
+  0    completed
+  2    bad input (one sentence on stderr, nothing written)
+  3    the run was stopped by a dynamic singularity or lost the path
+  4    the integrator failed
+  5    the operating system refused (disk full, permission, broken pipe)
+  130  interrupted (Ctrl-C; nothing written)
 """
 
 from __future__ import annotations
@@ -11,7 +20,17 @@ import argparse
 import sys
 
 from freeswing.scenarios import regions, reproduce, track
-from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
+from freeswing.scenarios import run as run_command
+from freeswing.systems.dynamics import FreeswingError
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("freeswing")
+    except PackageNotFoundError:
+        return "unknown"
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -20,8 +39,9 @@ def build_parser() -> argparse.ArgumentParser:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    parser.add_argument("--version", action="version", version=f"freeswing {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (track, regions, reproduce):
+    for module in (run_command, track, regions, reproduce):
         sub = commands.add_parser(
             module.COMMAND,
             help=module.HELP,
@@ -37,16 +57,20 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.run(args)
-    except (FreeswingError, DynamicSingularityError) as error:
+    except FreeswingError as error:
         print(f"freeswing: error: {error}", file=sys.stderr)
         return 2
-    except RuntimeError as error:  # e.g. the integrator giving up; one sentence all the same
-        first_line = str(error).strip().splitlines()[0] if str(error).strip() else "unknown"
-        print(f"freeswing: error: the simulation failed: {first_line}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
-        print("freeswing: interrupted", file=sys.stderr)
+        print("freeswing: interrupted; nothing was written", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`): say nothing more on that stream.
+        sys.stdout = None
+        return 5
+    except OSError as error:
+        where = f" ({error.filename})" if error.filename else ""
+        print(f"freeswing: error: {error.strerror or error}{where}", file=sys.stderr)
+        return 5
 
 
 if __name__ == "__main__":

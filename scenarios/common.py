@@ -1,20 +1,11 @@
-"""What the scenario scripts share: arm options, output writing, progress."""
+"""What the scenario scripts share: arm options, output options, progress lines."""
 
 from __future__ import annotations
 
 import argparse
-import io
-import json
-import os
 import sys
-import tempfile
-from collections.abc import Callable
-from pathlib import Path
-
-import numpy as np
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
-from freeswing.systems.dynamics import FreeswingError
 
 
 def add_arm_arguments(parser: argparse.ArgumentParser, *, default_passive: int = 3):
@@ -67,7 +58,8 @@ def add_output_arguments(parser: argparse.ArgumentParser, default_out: str):
         "--out",
         default=default_out,
         metavar="DIR",
-        help=f"folder the figure, data and summary are written to. Default: {default_out}",
+        help=f"folder the figure, data and summary are written to (replaced whole). "
+        f"Default: {default_out}",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
@@ -78,67 +70,20 @@ def progress(args, message: str):
         print(message, file=sys.stderr, flush=True)
 
 
-def _jsonable(value):
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+def progress_bar(total: int, label: str, *, quiet: bool = False, unit: str = "step"):
+    """A tqdm progress bar on stderr (rate, ETA); silent with ``quiet``.
 
-
-def write_outputs(out_dir, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]):
-    """Writes every file whole or none of them.
-
-    ``files`` maps a file name to its bytes or to a function that writes
-    them into an open binary file. Each file is written to a temporary file
-    in ``out_dir`` first; only when all are written are they renamed into
-    place, so a failure leaves no partial file behind.
+    On a terminal it is redrawn in place; in a log (CI, a pipe) it writes a
+    line at most every 10 seconds.
     """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise FreeswingError(f"--out {str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
-    staged = []
-    try:
-        for name, content in files.items():
-            fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=out)
-            staged.append((tmp, out / name))
-            with os.fdopen(fd, "wb") as stream:
-                if isinstance(content, bytes):
-                    stream.write(content)
-                else:
-                    content(stream)
-    except BaseException:
-        for tmp, _ in staged:
-            Path(tmp).unlink(missing_ok=True)
-        raise
-    umask = os.umask(0)
-    os.umask(umask)
-    for tmp, final in staged:
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual mode
-        os.replace(tmp, final)
-    return [final for _, final in staged]
+    from tqdm import tqdm
 
-
-def json_bytes(summary: dict) -> bytes:
-    return (json.dumps(_jsonable(summary), indent=2, sort_keys=False) + "\n").encode()
-
-
-def npz_writer(arrays: dict[str, np.ndarray]):
-    return lambda stream: np.savez_compressed(stream, **arrays)
-
-
-def figure_writer(figure, dpi: int = 110):
-    """Saves a matplotlib figure as PNG into a stream, then closes it."""
-
-    def write(stream):
-        import matplotlib.pyplot as plt
-
-        figure.savefig(stream, format="png", dpi=dpi)
-        plt.close(figure)
-
-    return write
+    return tqdm(
+        total=total,
+        desc=label,
+        unit=unit,
+        disable=quiet,
+        file=sys.stderr,
+        mininterval=0.2 if sys.stderr.isatty() else 10.0,
+        dynamic_ncols=True,
+    )

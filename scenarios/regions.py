@@ -32,19 +32,22 @@ from freeswing.scenarios.common import (
     add_arm_arguments,
     add_output_arguments,
     arm_from_arguments,
+    progress,
+    progress_bar,
+)
+from freeswing.scenarios.output import (
+    MARKER_KEY,
+    OutputFolder,
     figure_writer,
     json_bytes,
     npz_writer,
-    progress,
-    write_outputs,
 )
-from freeswing.scenarios.progress import Progress
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
 
 class MapProgress:
-    """Adapts singularity_map's progress(rows_done, rows_total) to a Progress bar."""
+    """Adapts singularity_map's progress(rows_done, rows_total) to a tqdm bar."""
 
     def __init__(self, quiet: bool):
         self._quiet = quiet
@@ -53,8 +56,8 @@ class MapProgress:
 
     def __call__(self, done: int, total: int) -> None:
         if self._bar is None:
-            self._bar = Progress(total, "regions: singularity map", quiet=self._quiet)
-        self._bar.advance(done - self._done, detail="rows of the first sampled joint")
+            self._bar = progress_bar(total, "regions: singularity map", quiet=self._quiet)
+        self._bar.update(done - self._done)
         self._done = done
 
     def __enter__(self):
@@ -62,7 +65,7 @@ class MapProgress:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if self._bar is not None:
-            self._bar.close(failed=exc_type is not None)
+            self._bar.close()
 
 
 COMMAND = "regions"
@@ -322,23 +325,23 @@ def draw(region_map: RegionMap, title: str, paths=None):
 
 def _produce(
     params: ArmParameters,
-    out_dir,
     *,
-    stem: str,
-    summary_name: str,
     title: str,
     resolution_deg: float,
     eps: float,
     paths: bool,
     args,
+    command: str,
     extra: dict | None = None,
-) -> dict:
+    cache=None,
+) -> tuple[dict, dict]:
+    """Computes one region figure; returns (summary, files of its folder)."""
     start = time.perf_counter()
     resolution_deg = check_resolution(resolution_deg)
     eps = check_eps(eps)
     with MapProgress(quiet=getattr(args, "quiet", False)) as map_progress:
         region_map = region_map_for_arm(
-            params, resolution_deg=resolution_deg, eps=eps, progress=map_progress
+            params, resolution_deg=resolution_deg, eps=eps, progress=map_progress, cache=cache
         )
     smap = region_map.singularity_map
     progress(
@@ -355,55 +358,54 @@ def _produce(
             path_points[f"paper {name}"] = source.sample(np.linspace(0, source.t_final, 401))[0]
             progress(args, f"regions: paper {name}: {certificate.message}")
     figure = draw(region_map, title, path_points)
-    summary = summarize(region_map, 0.0, certificates)
+    summary = {MARKER_KEY: command, **summarize(region_map, 0.0, certificates)}
     summary.update(extra or {})
     summary["wall_seconds"] = time.perf_counter() - start
-    write_outputs(
-        out_dir,
-        {
-            f"{stem}.png": figure_writer(figure),
-            f"{stem}.npz": npz_writer(_map_arrays(region_map)),
-            summary_name: json_bytes(summary),
-        },
-    )
+    files = {
+        "figure.png": figure_writer(figure, "png"),
+        "figure.svg": figure_writer(figure, "svg"),
+        "data.npz": npz_writer(_map_arrays(region_map)),
+        "summary.json": json_bytes(summary),
+    }
     progress(
         args,
         f"regions: nonsingular r: {_intervals_text(region_map.nonsingular)} (m), "
         f"semi-singular r: {_intervals_text(region_map.semi_singular)} (m) "
-        f"({summary['wall_seconds']:.2f} s) -> {out_dir}",
+        f"({summary['wall_seconds']:.2f} s)",
     )
-    return summary
+    return summary, files
 
 
 def run(args) -> int:
+    out = OutputFolder(args.out, COMMAND)
     params = arm_from_arguments(args, plane="horizontal")
-    _produce(
+    _, files = _produce(
         params,
-        args.out,
-        stem="regions",
-        summary_name="summary.json",
         title=_arm_title(params),
         resolution_deg=args.resolution,
         eps=args.eps,
         paths=args.paths,
         args=args,
+        command=COMMAND,
     )
+    progress(args, f"regions: -> {out.write(files)}")
     return 0
 
 
 def run_figure(
     number: int,
-    out_dir,
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
     paths: bool | None = None,
     quiet: bool = False,
-) -> dict:
-    """Writes paper Figure ``number`` (2-6) into ``out_dir``; returns its summary.
+    command: str = COMMAND,
+    cache=None,
+) -> tuple[dict, dict]:
+    """Paper Figure ``number`` (2-6): returns (summary, files of its folder).
 
-    Files: figure{N}_regions.png, figure{N}_regions.npz and summary.json.
-    The paper's line and circle are drawn (and certified) on Figure 2 unless
+    Files: figure.png, figure.svg, data.npz (the map) and summary.json. The
+    paper's line and circle are drawn (and certified) on Figure 2 unless
     ``paths`` says otherwise.
     """
     entry = next((f for f in PAPER_FIGURES if f[0] == number), None)
@@ -411,19 +413,17 @@ def run_figure(
         known = ", ".join(str(f[0]) for f in PAPER_FIGURES)
         raise FreeswingError(f"unknown region figure {number!r}: the paper's are {known}")
     _, table, passive = entry
-    summary = _produce(
+    return _produce(
         preset(table, passive=passive, plane="horizontal"),
-        out_dir,
-        stem=f"figure{number}_regions",
-        summary_name="summary.json",
         title=f"Case {next(c for c, j in CASES.items() if j == passive)} and Table {table}",
         resolution_deg=resolution_deg,
         eps=eps,
         paths=number in _FIGURES_WITH_PATHS if paths is None else paths,
         args=SimpleNamespace(quiet=quiet),
+        command=command,
         extra={"figure": number, "caption": PAPER_CAPTIONS[number]},
+        cache=cache,
     )
-    return summary
 
 
 def main(argv=None) -> int:

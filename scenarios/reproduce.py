@@ -1,21 +1,38 @@
 """Reproduce every figure of the paper: regions (Figures 2-6) and tracking (7-10).
 
-Writes one folder per figure into --out (figure PNG, data NPZ, summary.json)
-and a summary.json of the headline numbers of all of them, and prints them as
-a table.
+The tracking figures run the scenario files shipped with freeswing
+(package/data/figure7.yaml ... figure10.yaml in the repository; `freeswing run` runs each
+one alone). Writes one folder per figure into --out (figure PNG and SVG, data,
+summary.json; each folder replaced whole), a summary.json of the headline
+numbers of all of them, and prints them as a table. By default --out is
+out/reproduce, so the checkout stays clean; --update-figures refreshes the
+committed figures/ folder instead, leaving out the wall-clock timings so that
+nothing machine-dependent is committed.
 """
 
 from __future__ import annotations
 
+import os
+import tempfile
 import time
+from pathlib import Path
 
-from freeswing.diagrams.arm import preset
+from freeswing.analysis.certify import check_scenario
+from freeswing.analysis.regions import RegionCache
+from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.diagrams.tracking import run_tracking
 from freeswing.scenarios import regions, track
-from freeswing.scenarios.common import add_output_arguments, json_bytes, write_outputs
-from freeswing.scenarios.progress import Progress
+from freeswing.scenarios.common import progress_bar
+from freeswing.scenarios.output import MARKER_KEY, OutputFolder, json_bytes
+from freeswing.scenarios.run import run_files
+from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
 HELP = "reproduce Figures 2-10 of the paper into one folder"
+DEFAULT_OUT = "out/reproduce"
+COMMITTED_FIGURES = "figures"
+# Keys that differ from machine to machine: left out of the committed figures.
+TIMING_KEYS = ("wall_seconds", "realtime_ratio")
 
 
 def add_arguments(parser):
@@ -24,23 +41,38 @@ def add_arguments(parser):
         action="store_true",
         help="also write animation.html (offline Meshcat replay) for Figures 7-10",
     )
-    add_output_arguments(parser, "figures")
-
-
-def tracking_figure(args, number: int, path: str, plane: str, caption: str) -> dict:
-    """Figure 7-10: one tracking scenario, certified first."""
-    params = preset("I", passive=3, plane=plane)
-    source = track.make_path(path)
-    certificate = track.certify_or_refuse(params, source, allow_semi_singular=False)
-    run = track.run_tracking(
-        params, source, name=path, certificate=certificate, animate=args.animate
+    parser.add_argument(
+        "--update-figures",
+        action="store_true",
+        help=f"write into the committed {COMMITTED_FIGURES}/ folder (instead of --out), "
+        "without timings",
     )
-    track.write_tracking_run(run, f"{args.out}/figure{number}", f"Fig. {number}. {caption}")
-    track.note_skipped_pictures(args, run)
+    parser.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help=f"folder the figures are written to. Default: {DEFAULT_OUT}",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+
+
+def tracking_figure(args, number: int, caption: str, cache) -> tuple[dict, dict]:
+    """Figure 7-10: one tracking scenario file, certified first."""
+    scenario = shipped_scenario(f"figure{number}")
+    certificate = check_scenario(scenario, cache=cache)
+    meshcat = None
+    if args.animate:
+        from freeswing.diagrams.visualization import make_recording_meshcat
+
+        meshcat = make_recording_meshcat()
+    run = run_tracking(scenario=scenario, meshcat=meshcat, certificate=certificate)
+    if run.outcome != "completed":
+        raise FreeswingError(f"Figure {number} did not complete: {run.message}")
+    files = run_files(run, f"Fig. {number}. {caption}", COMMAND)
     s = run.summary
-    return {
+    row = {
         "figure": number,
-        "scenario": f"{path}, {plane}",
+        "scenario": scenario.name,
         "max_tracking_error_m": s["max_tracking_error_m"],
         "max_abs_torque_Nm": s["max_abs_torque_Nm"],
         "min_singularity_measure": s["min_singularity_measure"],
@@ -48,29 +80,29 @@ def tracking_figure(args, number: int, path: str, plane: str, caption: str) -> d
         "realtime_ratio": s["realtime_ratio"],
         "wall_seconds": s["wall_seconds"],
     }
+    return row, files
 
 
-def region_figure(args, number: int, table: str, passive: int) -> dict:
+def region_figure(args, number: int, table: str, passive: int, cache) -> tuple[dict, dict]:
     """Figures 2-6: the regions of one arm and passive joint."""
-    s = regions.run_figure(number, f"{args.out}/figure{number}", quiet=True)
-    return {
+    s, files = regions.run_figure(number, quiet=True, command=COMMAND, cache=cache)
+    row = {
         "figure": number,
         "scenario": f"regions, Table {table}, joint {passive} passive",
         "nonsingular_radius_intervals": s["nonsingular_radius_intervals"],
         "wall_seconds": s["wall_seconds"],
     }
+    return row, files
 
 
 def figure_jobs():
-    """(figure number, description, job(args) -> row), in the paper's order."""
+    """(figure number, description, job, arguments), in the paper's order."""
     jobs = [
         (number, f"Table {table}, joint {passive} passive", region_figure, (number, table, passive))
         for number, table, passive in regions.PAPER_FIGURES
     ]
     for (path, plane), (number, caption) in track.PAPER_FIGURES.items():
-        jobs.append(
-            (number, f"{path}, {plane} plane", tracking_figure, (number, path, plane, caption))
-        )
+        jobs.append((number, f"{path}, {plane} plane", tracking_figure, (number, caption)))
     return sorted(jobs, key=lambda job: job[0])
 
 
@@ -81,10 +113,12 @@ def format_table(rows: list[dict]) -> str:
     ]
     for row in sorted(rows, key=lambda r: r["figure"]):
         if "max_tracking_error_m" in row:
+            realtime = row.get("realtime_ratio")
             lines.append(
                 f"{row['figure']:>3}  {row['scenario']:<38} "
                 f"{row['max_tracking_error_m']:>11.2e} {row['max_abs_torque_Nm']:>13.1f} "
-                f"{row['q1_max_travel_turns']:>8.2f} {row['realtime_ratio']:>10.1f}"
+                f"{row['q1_max_travel_turns']:>8.2f} "
+                + (f"{realtime:>10.1f}" if realtime else f"{'':>10}")
             )
         else:
             intervals = (
@@ -95,19 +129,56 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _without_timings(files: dict) -> dict:
+    import json
+
+    summary = json.loads(files["summary.json"])
+    for key in TIMING_KEYS:
+        summary.pop(key, None)
+    return {**files, "summary.json": json_bytes(summary)}
+
+
+def _write_index(out: Path, summary: dict):
+    """The top-level summary.json, replaced in one rename."""
+    out.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".summary.json.", dir=out)
+    try:
+        with os.fdopen(fd, "wb") as stream:
+            stream.write(json_bytes(summary))
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out / "summary.json")
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
 def run(args) -> int:
     start = time.perf_counter()
+    out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
+    # Every folder is checked before any work.
+    index = OutputFolder(out, COMMAND)
+    folders = {number: OutputFolder(out / f"figure{number}", COMMAND) for number, *_ in jobs}
+    del index
+    cache = RegionCache()
     rows = []
-    with Progress(len(jobs), "reproduce", quiet=args.quiet) as bar:
+    with progress_bar(len(jobs), "reproduce", quiet=args.quiet) as bar:
         for number, description, job, job_args in jobs:
-            rows.append(job(args, *job_args))
-            bar.advance(detail=f"Fig. {number} ({description})")
+            row, files = job(args, *job_args, cache)
+            if args.update_figures:
+                files = _without_timings(files)
+                row = {k: v for k, v in row.items() if k not in TIMING_KEYS}
+            folders[number].write(files)
+            rows.append(row)
+            bar.set_postfix_str(f"Fig. {number} ({description})")
+            bar.update()
     wall = time.perf_counter() - start
-    summary = {"figures": sorted(rows, key=lambda r: r["figure"]), "wall_seconds": wall}
-    write_outputs(args.out, {"summary.json": json_bytes(summary)})
+    summary = {MARKER_KEY: COMMAND, "figures": sorted(rows, key=lambda r: r["figure"])}
+    if not args.update_figures:
+        summary["wall_seconds"] = wall
+    _write_index(out, summary)
     print(format_table(rows))
-    print(f"reproduce: {len(rows)} figures in {wall:.1f} s -> {args.out}")
+    print(f"reproduce: {len(rows)} figures in {wall:.1f} s -> {out}")
     return 0
 
 

@@ -1,4 +1,7 @@
-"""The `freeswing` command: outputs of a run, and bad input as one clear sentence."""
+"""The `freeswing` command: outputs of a run, and bad input as one clear sentence.
+
+Every test runs the console script as a subprocess, as a user would.
+"""
 
 import json
 import shutil
@@ -8,24 +11,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from freeswing.scenarios.cli import main
+from cli_helpers import FREESWING, assert_one_sentence, freeswing
 
 ROOT = Path(__file__).resolve().parents[1]
-# The console script installed beside this interpreter (the venv may not be on PATH).
-FREESWING = str(Path(sys.executable).with_name("freeswing"))
+RUN_FILES = {"figure.png", "figure.svg", "data.npz", "data.csv", "summary.json", "scenario.yaml"}
 
 
-def test_track_writes_figure_data_and_summary(tmp_path):
+def test_track_writes_figure_data_summary_and_scenario(tmp_path):
     out = tmp_path / "run"
-    result = subprocess.run(
-        [FREESWING, "track", "--path", "circle", "--plane", "vertical", "--out", str(out)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert result.returncode == 0, result.stderr
-    assert {"figure.png", "data.npz", "summary.json"} <= {p.name for p in out.iterdir()}
+    result = freeswing("track", "--path", "circle", "--plane", "vertical", "--out", out)
+    assert result.code == 0, result.err
+    assert RUN_FILES <= {p.name for p in out.iterdir()}
     summary = json.loads((out / "summary.json").read_text())
     for key in (
         "max_tracking_error_m",
@@ -34,18 +30,73 @@ def test_track_writes_figure_data_and_summary(tmp_path):
         "q_final",
         "sim_seconds",
         "wall_seconds",
+        "outcome",
     ):
         assert key in summary
+    assert summary["outcome"] == "completed"
+    assert summary["freeswing_command"] == "track"
     assert summary["max_tracking_error_m"] <= 1e-6
     assert summary["sim_seconds"] == pytest.approx(5.0)
     assert summary["path_certified_nonsingular"] is True
     data = np.load(out / "data.npz")
     np.testing.assert_allclose(data["q"][-1], summary["q_final"])
     assert data["actuation"].shape[1] == 2
+    header = (out / "data.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["t_s", "q_joint1_rad", "q_joint2_rad", "q_joint3_rad"]
+    assert "tau_motor1_Nm" in header and "det_DDt" in header
     png = (out / "figure.png").read_bytes()
     assert png.startswith(b"\x89PNG") and len(png) > 20_000
-    # no temporary files left behind
+    assert (out / "figure.svg").read_text().lstrip().startswith("<?xml")
+    # no temporary files left behind, beside or inside
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_dump_scenario_piped_to_run_gives_the_same_summary(tmp_path):
+    dumped = freeswing("track", "--path", "circle", "--plane", "vertical", "--dump-scenario")
+    assert dumped.code == 0 and dumped.err == ""
+    assert "path: !CirclePath" in dumped.out
+    (tmp_path / "s.yaml").write_text(dumped.out)
+    a = freeswing("track", "--path", "circle", "--plane", "vertical", "--out", tmp_path / "a")
+    b = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "b", "--quiet")
+    assert a.code == b.code == 0, (a.err, b.err)
+    assert b.err == ""
+    sa = json.loads((tmp_path / "a" / "summary.json").read_text())
+    sb = json.loads((tmp_path / "b" / "summary.json").read_text())
+    different = {k for k in sa if sa[k] != sb[k]}
+    assert different == {"freeswing_command", "wall_seconds", "realtime_ratio"}
+    # The scenario the run wrote runs again to the same result.
+    c = freeswing("run", tmp_path / "b" / "scenario.yaml", "--out", tmp_path / "c", "--quiet")
+    assert c.code == 0
+    sc = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert sc["q_final"] == sb["q_final"]
+
+
+def test_run_with_set_overrides(tmp_path):
+    """Table II's safe annulus (1.0-2.0 m) from the command line: a circle of radius 1.5."""
+    dumped = freeswing(
+        "track",
+        "--table",
+        "II",
+        "--path",
+        "circle",
+        "--dump-scenario",
+        "--set",
+        "path.radius=1.5",
+        "--set",
+        "path.start_angle=0",
+    )
+    assert dumped.code == 0, dumped.err
+    (tmp_path / "s.yaml").write_text(dumped.out)
+    result = freeswing(
+        "run", tmp_path / "s.yaml", "--set", "hold_time=0.5", "--out", tmp_path / "o", "--quiet"
+    )
+    assert result.code == 0, result.err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["path_parameters"]["radius"] == 1.5
+    assert summary["sim_seconds"] == pytest.approx(5.5)
+    assert summary["max_tracking_error_m"] <= 1e-6
+    assert summary["path_certified_nonsingular"] is True
 
 
 def test_scenario_runs_as_a_plain_script(tmp_path):
@@ -58,6 +109,16 @@ def test_scenario_runs_as_a_plain_script(tmp_path):
     assert result.returncode == 0, result.stderr
     assert result.stderr == ""
     assert json.loads((tmp_path / "summary.json").read_text())["path"] == "line"
+
+
+def test_python_dash_m_and_version():
+    result = subprocess.run(
+        [sys.executable, "-m", "freeswing", "--version"], capture_output=True, text=True
+    )
+    assert result.returncode == 0 and result.stdout.startswith("freeswing ")
+    assert freeswing("--version").out == result.stdout
+    helped = freeswing("run", "--help")
+    assert helped.code == 0 and "Exit codes" in helped.out
 
 
 BAD_INPUT = [
@@ -73,55 +134,122 @@ BAD_INPUT = [
     ),
     (["track", "--accuracy", "0"], "--accuracy must be positive, got 0"),
     (["track", "--q0", "0.1", "0.2"], "--q0 needs 3 finite joint angles, got 2"),
-    (["track", "--q0", "0", "0", "nan"], "--q0 needs 3 finite joint angles"),
+    (["track", "--q0", "0", "0", "nan"], "initial.q0[2] must be a finite number"),
     (["track", "--q0", "0.3", "0.2", "0.1"], "semi-singular"),
     (["track", "--eps", "0"], "--eps must be a positive threshold, got 0"),
     (["track", "--eps", "0.1"], "semi-singular"),
     (["track", "--kp", "-5"], "kp must be positive"),
+    (["track", "--set", "path.radius=2"], "path.radius is not a field of the scenario"),
+    (["track", "--set", "model.masses[7]=2"], "model.masses[7]: index [7] is out of range"),
+    (["track", "--set", "hold_time=-1"], "hold_time must be >= 0, got -1"),
+    (["track", "--set", "simulator.integration_scheme=rk99"], "simulator.integration_scheme"),
+    (["track", "--set", "nonsense"], "--set takes KEY=VALUE, got 'nonsense'"),
+    (["run", "missing.yaml"], "cannot read the scenario file 'missing.yaml'"),
 ]
 
 
 @pytest.mark.parametrize("argv, needle", BAD_INPUT, ids=[" ".join(a) for a, _ in BAD_INPUT])
-def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, capsys, argv, needle):
+def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, argv, needle):
     out = tmp_path / "out"
-    code = main([*argv, "--out", str(out), "--quiet"])
-    captured = capsys.readouterr()
-    assert code == 2
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1, captured.err
-    assert lines[0].startswith("freeswing: error: ")
-    assert needle in lines[0]
-    assert "Traceback" not in captured.err
-    assert not out.exists() or not any(out.iterdir())
+    result = freeswing(*argv, "--out", out, "--quiet", cwd=tmp_path)
+    assert_one_sentence(result, needle)
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []
 
 
-def test_bad_input_through_the_console_script(tmp_path):
-    result = subprocess.run(
-        [FREESWING, "track", "--passive", "7", "--out", str(tmp_path / "x")],
-        capture_output=True,
-        text=True,
-        timeout=120,
+BAD_SCENARIOS = [
+    ("modl: 1\n", "modl is not a field of Scenario; its fields are name, model, path"),
+    ("path: !CirclePath {radius: abc}\n", "path.radius must be a number, got 'abc'"),
+    ("model: !Foo {}\n", "model has the tag !Foo; use one of !PlanarArmModel, !ModelFile"),
+    ("model: {lengths: [1, 1]}\n", "got 2 link lengths but 3 masses"),
+    ("name: [\n", "the scenario is not valid YAML"),
+    (
+        "model: !ModelFile {file: nowhere.urdf, end_effector_frame: tip}\npath: {start: [0, 0],"
+        " end: [1, 1]}\n",
+        "model.file",
+    ),
+    (
+        "model: !ModelFile {file: package://drake/examples/acrobot/Acrobot.urdf,"
+        " end_effector_frame: hand, axes: z, passive_joints: [wrist]}\n"
+        "path: {start: [-2.9], end: [-2.0]}\n",
+        "model.passive_joints names 'wrist', which is not a joint of the model; its joints are"
+        " shoulder, elbow",
+    ),
+    (
+        "model: !ModelFile {file: package://drake/examples/acrobot/Acrobot.urdf,"
+        " end_effector_frame: palm, axes: z}\npath: {start: [-2.9], end: [-2.0]}\n",
+        "model.end_effector_frame 'palm' is not a frame of the model; its frames are",
+    ),
+    (
+        "model: !ModelFile {file: package://drake/examples/acrobot/Acrobot.urdf,"
+        " end_effector_frame: hand, axes: z, passive_joints: [shoulder]}\n"
+        "path: {start: [-3.5], end: [-2.0]}\n",
+        "out of reach",
+    ),
+]
+
+
+@pytest.mark.parametrize("text, needle", BAD_SCENARIOS, ids=[t for t, _ in BAD_SCENARIOS])
+def test_bad_scenario_files_are_one_sentence(tmp_path, text, needle):
+    (tmp_path / "s.yaml").write_text(text)
+    out = tmp_path / "out"
+    result = freeswing("run", tmp_path / "s.yaml", "--out", out, "--quiet")
+    assert_one_sentence(result, needle)
+    assert not out.exists()
+
+
+def test_a_bad_model_file_gives_the_parsers_reason(tmp_path):
+    (tmp_path / "arm.urdf").write_text("<robot name='x'><link name='a'></robot>")
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: a, axes: z}\n"
+        "path: {start: [0], end: [1]}\n"
     )
-    assert result.returncode == 2
-    assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr
-    assert "unknown passive joint 7" in result.stderr
-    assert not (tmp_path / "x").exists()
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "out", "--quiet")
+    assert_one_sentence(result, "does not parse")
+
+
+def test_an_out_folder_of_someone_elses_files_is_refused(tmp_path):
+    (tmp_path / "mine.txt").write_text("keep me")
+    result = freeswing("track", "--out", tmp_path, "--quiet")
+    assert_one_sentence(result, "holds files that are not a freeswing run")
+    assert (tmp_path / "mine.txt").read_text() == "keep me"
+
+
+def test_a_file_as_out_is_refused_before_any_work(tmp_path):
+    (tmp_path / "f").write_text("x")
+    result = freeswing("track", "--out", tmp_path / "f" / "run", "--quiet")
+    assert_one_sentence(result, "is a file, not a folder")
+
+
+def test_a_singularity_exits_3_and_writes_the_stopped_run(tmp_path):
+    out = tmp_path / "run"
+    result = freeswing(
+        "track", "--lengths", "1", "0.6", "1", "--allow-semi-singular", "--out", out, "--quiet"
+    )
+    assert result.code == 3, result.err
+    assert "singularity" in result.err and "Traceback" not in result.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "singularity"
+    assert 0 < summary["stop"]["time_s"] < 5 and summary["stop"]["singularity_measure"] <= 1e-7
 
 
 def test_animate_writes_an_offline_replay_and_the_diagram(tmp_path):
     from freeswing.diagrams.visualization import external_resources
 
-    code = main(["track", "--path", "circle", "--animate", "--out", str(tmp_path), "--quiet"])
-    assert code == 0
-    html = (tmp_path / "animation.html").read_text()
+    result = freeswing("track", "--path", "circle", "--animate", "--out", tmp_path / "r", "--quiet")
+    assert result.code == 0, result.err
+    html = (tmp_path / "r" / "animation.html").read_text()
     assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:500].lower()
     assert external_resources(html) == []
-    assert json.loads((tmp_path / "summary.json").read_text())["animated"] is True
-    assert (tmp_path / "diagram.svg").exists() == bool(shutil.which("dot"))
+    assert (tmp_path / "r" / "diagram.svg").exists() == bool(shutil.which("dot"))
     if shutil.which("dot"):  # CI installs Graphviz
-        svg = (tmp_path / "diagram.svg").read_text()
+        svg = (tmp_path / "r" / "diagram.svg").read_text()
         assert "cartesian_controller" in svg and "singularity_measure" in svg
-    # A second run into the same folder without --animate leaves no stale replay.
-    assert main(["track", "--out", str(tmp_path), "--quiet"]) == 0
-    assert not (tmp_path / "animation.html").exists()
-    assert json.loads((tmp_path / "summary.json").read_text())["animated"] is False
+    # A second run into the same folder without --animate replaces the whole set.
+    assert freeswing("track", "--out", tmp_path / "r", "--quiet").code == 0
+    assert not (tmp_path / "r" / "animation.html").exists()
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["path"] == "line"
+
+
+def test_the_console_script_is_the_installed_one():
+    assert Path(FREESWING).exists()

@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from cli_helpers import assert_one_sentence, freeswing
 
 from freeswing.analysis import certify_path, certify_source, region_map_for_arm
-from freeswing.analysis.regions import merge_intervals, planar_chain_workspace
+from freeswing.analysis.regions import RegionCache, merge_intervals, planar_chain_workspace
 from freeswing.diagrams.arm import TABLES, ArmParameters, preset
-from freeswing.scenarios import regions as regions_scenario
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import StraightLineSource, paper_circle, paper_line
 
@@ -160,10 +160,12 @@ def test_certify_path_bad_input():
 
 
 def test_region_map_cache_is_per_arm():
-    a = region_map_for_arm(preset("I", 3))
-    assert region_map_for_arm(preset("I", 3, "vertical")) is a  # D has no gravity.
-    assert region_map_for_arm(preset("I", 3), resolution_deg=2.0) is not a
-    b = region_map_for_arm(preset("I", 3, lengths=(1.0, 1.0, 0.5)))
+    cache = RegionCache()
+    a = region_map_for_arm(preset("I", 3), cache=cache)
+    assert region_map_for_arm(preset("I", 3, "vertical"), cache=cache) is a  # D has no gravity.
+    assert region_map_for_arm(preset("I", 3), resolution_deg=2.0, cache=cache) is not a
+    assert region_map_for_arm(preset("I", 3)) is not a  # no cache: no module-global one
+    b = region_map_for_arm(preset("I", 3, lengths=(1.0, 1.0, 0.5)), cache=cache)
     assert b.nonsingular != a.nonsingular
     assert b.workspace_radius == planar_chain_workspace((1.0, 1.0, 0.5)) == (0.0, 2.5)
     assert planar_chain_workspace((0.5, 2.0, 0.5)) == (1.0, 3.0)
@@ -189,52 +191,35 @@ def test_region_map_bad_numbers(resolution, eps):
         region_map_for_arm(preset("I", 3), resolution_deg=resolution, eps=eps)
 
 
-def cli_mains():
-    mains = [regions_scenario.main]
-    try:
-        from freeswing.scenarios import cli
-    except ImportError:  # The lead's other commands may not be there yet.
-        return mains
-    return mains + [lambda argv: cli.main(["regions", *argv])]
-
-
-@pytest.mark.parametrize("which", [0, 1])
 @pytest.mark.parametrize(
     "argv, named",
     [
         (["--resolution", "0"], "0"),
         (["--resolution", "-3"], "-3"),
         (["--resolution", "nan"], "nan"),
+        (["--resolution", "1e-6"], "max_samples"),
         (["--eps", "0"], "0"),
         (["--eps=-1e-7"], "-1e-07"),
         (["--lengths", "1", "1", "--masses", "1", "1", "--passive", "2"], "r = 1"),
         (["--passive", "4"], "4"),
     ],
 )
-def test_cli_bad_input(which, argv, named, tmp_path, capsys):
-    mains = cli_mains()
-    if which >= len(mains):
-        pytest.skip("freeswing.scenarios.cli is not importable yet")
+def test_cli_bad_input(argv, named, tmp_path):
     out = tmp_path / "out"
-    code = mains[which]([*argv, "--out", str(out)])
-    captured = capsys.readouterr()
-    assert code == 2
-    lines = captured.err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("freeswing: error: ")
-    assert named in lines[0] and "Traceback" not in captured.err
+    assert_one_sentence(freeswing("regions", *argv, "--out", out), named)
     assert not out.exists()
 
 
-def test_cli_writes_figure_data_and_summary(tmp_path, capsys):
+def test_cli_writes_figure_data_and_summary(tmp_path):
     out = tmp_path / "table2"
-    code = regions_scenario.main(
-        ["--table", "II", "--resolution", "2", "--paths", "--out", str(out), "--quiet"]
+    result = freeswing(
+        "regions", "--table", "II", "--resolution", "2", "--paths", "--out", out, "--quiet"
     )
-    assert code == 0
-    assert capsys.readouterr().err == ""
+    assert result.code == 0 and result.err == ""
     assert sorted(p.name for p in out.iterdir()) == [
-        "regions.npz",
-        "regions.png",
+        "data.npz",
+        "figure.png",
+        "figure.svg",
         "summary.json",
     ]
     summary = json.loads((out / "summary.json").read_text())
@@ -246,43 +231,85 @@ def test_cli_writes_figure_data_and_summary(tmp_path, capsys):
     assert summary["samples"] == 180 * 180 and summary["resolution_deg"] == 2.0
     assert summary["eps"] == 1e-7 and summary["wall_seconds"] > 0
     assert summary["paths"]["circle"]["certified"] is False  # r = 0.5 is semi-singular.
-    data = np.load(out / "regions.npz")
+    data = np.load(out / "data.npz")
     assert data["measure"].shape == (180, 180)
     np.testing.assert_array_equal(data["singular_cells"], expected.singularity_map.singular_cells)
 
 
-def test_paper_figures_and_run_figure(tmp_path):
-    assert regions_scenario.PAPER_FIGURES == [
-        (2, "I", 3),
-        (3, "II", 3),
-        (4, "III", 3),
-        (5, "I", 2),
-        (6, "I", 1),
-    ]
-    assert regions_scenario.PAPER_CAPTIONS[2] == (
-        "Semi-singular regions and nonsingular regions (Case 1 and Table I)."
-    )
-    assert regions_scenario.PAPER_CAPTIONS[6] == (
-        "Semi-singular regions and nonsingular regions (Case 3 and Table I)."
-    )
-    summary = regions_scenario.run_figure(2, tmp_path, resolution_deg=2.0, quiet=True)
-    assert summary["figure"] == 2 and summary["caption"].endswith("(Case 1 and Table I).")
-    assert summary["paths"]["line"]["certified"] and summary["paths"]["circle"]["certified"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "figure2_regions.npz",
-        "figure2_regions.png",
-        "summary.json",
-    ]
-    with pytest.raises(FreeswingError, match="unknown region figure 7"):
-        regions_scenario.run_figure(7, tmp_path)
+def test_cli_reports_progress_unless_quiet(tmp_path):
+    loud = freeswing("regions", "--resolution", "3.7", "--out", tmp_path / "a")
+    assert loud.code == 0 and "regions: singularity map" in loud.err and "100%" in loud.err
+    quiet = freeswing("regions", "--resolution", "3.9", "--quiet", "--out", tmp_path / "b")
+    assert quiet.code == 0 and quiet.err == ""
 
 
-def test_cli_reports_progress_unless_quiet(tmp_path, capsys):
-    from freeswing.scenarios.cli import main
+def test_a_welded_urdf_arm_has_the_presets_regions(tmp_path):
+    """The usual URDF pattern: a base link welded to the world, then the joints.
 
-    # A resolution no other test uses, so the map is computed (not cached) here.
-    assert main(["regions", "--resolution", "3.7", "--out", str(tmp_path / "a")]) == 0
-    err = capsys.readouterr().err
-    assert "regions: singularity map: done" in err and "100%" in err
-    assert main(["regions", "--resolution", "3.9", "--quiet", "--out", str(tmp_path / "b")]) == 0
-    assert capsys.readouterr().err == ""
+    The base joint sits on a body welded to the world, not on the world
+    itself; it is still found invariant, and the regions equal the preset's.
+    """
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from freeswing.analysis.regions import region_map_for_plant
+    from freeswing.systems.dynamics import EndEffector
+
+    (tmp_path / "arm.urdf").write_text(THREE_LINK_URDF)
+    plant = MultibodyPlant(time_step=0.0)
+    Parser(plant).AddModels(str(tmp_path / "arm.urdf"))
+    plant.Finalize()
+    ee = EndEffector(plant.GetFrameByName("link3"), [1.0, 0.0, 0.0], (0, 1))
+    from_urdf = region_map_for_plant(plant, ee, resolution_deg=2.0)
+    preset_map = region_map_for_arm(preset("I", 3), resolution_deg=2.0)
+    assert [j.name for j in from_urdf.singularity_map.joints] == ["joint2", "joint3"]
+    assert from_urdf.singularity_map.invariant_joints[0].name == "joint1"
+    np.testing.assert_allclose(from_urdf.nonsingular, preset_map.nonsingular, atol=1e-9)
+
+
+def _rod(name: str) -> str:
+    # A uniform thin rod of 1 kg and 1 m along its link's x axis.
+    return f"""
+  <link name="{name}">
+    <inertial>
+      <origin xyz="0.5 0 0"/>
+      <mass value="1"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0.0833333333333333" iyz="0"
+               izz="0.0833333333333333"/>
+    </inertial>
+  </link>"""
+
+
+def _revolute(name: str, parent: str, child: str, x: float, actuated: bool) -> str:
+    joint = f"""
+  <joint name="{name}" type="continuous">
+    <parent link="{parent}"/>
+    <child link="{child}"/>
+    <origin xyz="{x} 0 0"/>
+    <axis xyz="0 0 1"/>
+  </joint>"""
+    if actuated:  # joint3 has no transmission: it is passive
+        joint += f"""
+  <transmission type="SimpleTransmission" name="{name}_trans">
+    <actuator name="motor_{name}"/>
+    <joint name="{name}"/>
+    <mechanicalReduction>1</mechanicalReduction>
+  </transmission>"""
+    return joint
+
+
+THREE_LINK_URDF = (
+    '<?xml version="1.0"?>\n<robot name="three_link">\n  <link name="base_link"/>'
+    + _rod("link1")
+    + _rod("link2")
+    + _rod("link3")
+    + """
+  <joint name="base_weld" type="fixed">
+    <parent link="world"/>
+    <child link="base_link"/>
+  </joint>"""
+    + _revolute("joint1", "base_link", "link1", 0.0, True)
+    + _revolute("joint2", "link1", "link2", 1.0, True)
+    + _revolute("joint3", "link2", "link3", 1.0, False)
+    + "\n</robot>\n"
+)

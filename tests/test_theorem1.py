@@ -5,7 +5,7 @@ import pytest
 
 from freeswing.diagrams.arm import hanging_configuration, preset
 from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
-from freeswing.scenarios.track import tip_path
+from freeswing.diagrams.tracking import tip_positions as tip_path
 from freeswing.systems.trajectories import paper_circle, paper_line
 
 

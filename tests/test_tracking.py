@@ -1,26 +1,37 @@
-"""The four tracking scenarios of Section 5.2 (Figures 7-10), end to end."""
+"""The four tracking scenarios of Section 5.2 (Figures 7-10), end to end.
+
+Each runs from its shipped scenario file through the one library call,
+``run_tracking(scenario=...)``.
+"""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
-from freeswing.diagrams.arm import preset
-from freeswing.scenarios.track import make_path, run_tracking
+from freeswing.diagrams.scenario import LinePath, PlanarArmModel, Scenario, shipped_scenario
+from freeswing.diagrams.tracking import make_source, run_tracking
+from freeswing.systems.controller import ControllerConfig
+
+FIGURES = {("line", "horizontal"): 7, ("circle", "horizontal"): 8}
+FIGURES.update({("line", "vertical"): 9, ("circle", "vertical"): 10})
+
+
+def shipped(number: int) -> Scenario:
+    return shipped_scenario(f"figure{number}")
 
 
 @pytest.fixture(scope="module")
 def runs():
-    return {
-        (path, plane): run_tracking(preset("I", 3, plane), make_path(path), name=path)
-        for path in ("line", "circle")
-        for plane in ("horizontal", "vertical")
-    }
+    return {key: run_tracking(scenario=shipped(number)) for key, number in FIGURES.items()}
 
 
 @pytest.mark.parametrize("path", ["line", "circle"])
 @pytest.mark.parametrize("plane", ["horizontal", "vertical"])
 def test_paper_paths_are_tracked(runs, path, plane):
     run = runs[(path, plane)]
-    desired = make_path(path).sample(run.log.times)[0]
+    assert run.outcome == "completed" and run.stop is None
+    desired = make_source(run.scenario.path).sample(run.log.times)[0]
     # The tip (from the plant's kinematics) against the path evaluated anew.
     error = np.linalg.norm(run.tip - desired, axis=1)
     assert error.max() <= 1e-6
@@ -30,6 +41,10 @@ def test_paper_paths_are_tracked(runs, path, plane):
     # Nothing singular on the way, and the passive joint really swings.
     assert run.log.measure.min() > 1e-3
     assert np.ptp(run.log.q[:, 2]) > 0.5
+    assert run.summary["path"] == path and run.summary["plane"] == plane
+    assert run.summary["q_initial_rule"] == "hanging"
+    # The passive joint receives no torque: only motor1 and motor2 exist.
+    assert run.summary["actuator_names"] == ["motor1", "motor2"]
 
 
 @pytest.mark.parametrize("path", ["line", "circle"])
@@ -58,19 +73,65 @@ def test_horizontal_line_torques_are_small(runs):
     assert np.abs(runs[("line", "horizontal")].log.actuation).max() < 10.0
 
 
-def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
-    """Links (1, 0.6, 1): the paper's line crosses the semi-singular band (r >= 0.4)."""
-    from freeswing.systems.dynamics import DynamicSingularityError
+def test_the_chain_drawn_is_the_plant_kinematics(runs):
+    """The figure's snapshots: base, joints and tip from the plant, for any model."""
+    from freeswing.diagrams.arm import ArmParameters, forward_kinematics
 
-    params = preset("I", 3, "horizontal", lengths=(1.0, 0.6, 1.0))
-    with pytest.raises(DynamicSingularityError) as stopped:
-        run_tracking(params, make_path("line"), name="line")
-    assert 0.0 < stopped.value.time < 5.0
-    assert stopped.value.measure <= 1e-7
+    run = runs[("circle", "vertical")]
+    params = ArmParameters(lengths=(1.0, 1.0, 1.0), masses=(1.0, 1.0, 1.0))
+    expected = forward_kinematics(params, run.log.q[run.snapshot_indices])  # (S, 4, 2)
+    # chain = base, joint1 child frame (at the base), joint2, joint3, tip.
+    np.testing.assert_allclose(run.chain[:, 1:, :2], expected, atol=1e-12)
+    np.testing.assert_allclose(run.chain[:, :, 2], 0.0, atol=1e-12)
+    assert run.chain_passive == (False, False, False, True)
+
+
+def singular_line_scenario(**controller) -> Scenario:
+    """Links (1, 0.6, 1): the paper's line crosses the semi-singular band (r >= 0.4)."""
+    return Scenario(
+        model=PlanarArmModel(lengths=[1.0, 0.6, 1.0]),
+        path=LinePath(),
+        controller=ControllerConfig(**controller),
+        certify="record",
+    )
+
+
+def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
+    stopped = run_tracking(scenario=singular_line_scenario())
+    assert stopped.outcome == "singularity"
+    assert 0.0 < stopped.stop["time_s"] < 5.0
+    assert stopped.stop["singularity_measure"] <= 1e-7
     # The configuration it names is singular: links 1 and 2 aligned (sin q2 = 0).
-    assert abs(np.sin(stopped.value.q[1])) < 1e-2
-    damped = run_tracking(params, make_path("line"), name="line", damping=0.1)
+    assert abs(np.sin(stopped.stop["q"][1])) < 1e-2
+    # The log holds the run up to the stop.
+    assert stopped.log.times[-1] <= stopped.stop["time_s"] + 1e-9
+    assert stopped.summary["outcome"] == "singularity"
+    damped = run_tracking(scenario=singular_line_scenario(damping=0.1))
+    assert damped.outcome == "completed"
     assert damped.log.times[-1] == pytest.approx(5.0)
     assert damped.summary["damped_log_samples"] > 0
     assert np.all(np.isfinite(damped.log.actuation))
     assert damped.log.measure.min() < 1e-3  # it really went near the singular set
+
+
+def test_torque_limits_saturate_and_are_counted():
+    scenario = dataclasses.replace(
+        shipped(9), controller=ControllerConfig(torque_limits=[150.0]), certify="skip"
+    )
+    run = run_tracking(scenario=scenario)
+    assert np.abs(run.log.actuation).max() <= 150.0 + 1e-9
+    assert np.abs(run.log.commanded).max() > 150.0  # the law asked for more
+    counted = run.summary["saturated_log_samples_per_actuator"]
+    expected = (np.abs(run.log.commanded) > 150.0).sum(axis=0)
+    assert counted == expected.tolist() and sum(counted) > 0
+
+
+def test_controller_model_error_is_felt():
+    """A controller that believes link 3 is 30 % heavier no longer tracks exactly."""
+    base = shipped(9)
+    wrong = dataclasses.replace(
+        base, controller_model=PlanarArmModel(masses=[1.0, 1.0, 1.3], plane="vertical")
+    )
+    exact = run_tracking(scenario=base).summary["max_tracking_error_m"]
+    off = run_tracking(scenario=wrong).summary["max_tracking_error_m"]
+    assert exact <= 1e-6 and off > 100 * exact

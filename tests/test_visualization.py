@@ -1,6 +1,5 @@
 """The replay page, the diagram picture, and no Meshcat unless one is asked for."""
 
-import io
 import os
 import re
 import shutil
@@ -22,7 +21,6 @@ from freeswing.diagrams.visualization import (
     external_resources,
     make_recording_meshcat,
 )
-from freeswing.scenarios.progress import Progress
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import paper_line
 
@@ -227,8 +225,10 @@ def test_a_recording_meshcat_listens_on_localhost():
 
 
 @needs_proc
-def test_a_track_run_without_animate_starts_no_meshcat(monkeypatch, tmp_path):
-    """`freeswing track` without --animate: no Meshcat made, no server listening."""
+def test_a_run_without_meshcat_starts_no_meshcat(monkeypatch):
+    """run_tracking without a meshcat (the CLI without --animate): none made, none listening."""
+    from freeswing.diagrams.scenario import Scenario
+    from freeswing.diagrams.tracking import run_tracking
 
     def forbidden(*args, **kwargs):
         raise AssertionError("a Meshcat was made in a run without --animate")
@@ -236,11 +236,10 @@ def test_a_track_run_without_animate_starts_no_meshcat(monkeypatch, tmp_path):
     for name in ("Meshcat", "MeshcatVisualizer"):
         monkeypatch.setattr(pydrake.geometry, name, forbidden)
     before = listening_sockets()
-    from freeswing.scenarios.cli import main
-
-    assert main(["track", "--out", str(tmp_path), "--quiet"]) == 0
-    assert (tmp_path / "summary.json").exists()
-    assert not (tmp_path / "animation.html").exists()
+    run = run_tracking(scenario=Scenario())
+    assert run.outcome == "completed" and "animation.html" not in run.pictures
+    names = [type(system).__name__ for system in run.diagram.GetSystems()]
+    assert not [name for name in names if "Meshcat" in name or "SceneGraph" in name], names
     assert listening_sockets() - before == set()
 
 
@@ -249,69 +248,6 @@ def test_tracking_diagram_without_meshcat_has_no_visualizer():
     assert tracking.visualizer is None
     names = [type(system).__name__ for system in tracking.diagram.GetSystems()]
     assert not [name for name in names if "Meshcat" in name], names
-
-
-# ------------------------------------------------- progress of long runs (issue 4)
-
-
-class FakeStream(io.StringIO):
-    def __init__(self, terminal: bool):
-        super().__init__()
-        self._terminal = terminal
-
-    def isatty(self):
-        return self._terminal
-
-
-def test_progress_in_a_log_is_plain_lines_one_per_step_for_short_runs():
-    stream = FakeStream(terminal=False)
-    with Progress(3, "reproduce", stream=stream) as progress:
-        for number in (7, 8, 9):
-            progress.advance(detail=f"Fig. {number}")
-    lines = stream.getvalue().splitlines()
-    assert [line.split(",")[0] for line in lines[:3]] == [
-        "reproduce: 1/3  33%",
-        "reproduce: 2/3  66%",
-        "reproduce: 3/3 100%",
-    ]
-    assert lines[0].endswith("Fig. 7") and "\r" not in stream.getvalue()
-    assert re.fullmatch(r"reproduce: done, 3/3 in \d+\.\d s", lines[3])
-    assert len(lines) == 4
-
-
-def test_progress_in_a_log_of_a_long_run_writes_about_ten_lines():
-    stream = FakeStream(terminal=False)
-    with Progress(10_000, "singularity map", stream=stream) as progress:
-        for _ in range(10_000):
-            progress.advance()
-    lines = stream.getvalue().splitlines()
-    assert 10 <= len(lines) <= 12
-    assert lines[-2].startswith("singularity map: 10000/10000 100%")
-
-
-def test_progress_on_a_terminal_is_a_bar_redrawn_in_place():
-    stream = FakeStream(terminal=True)
-    with Progress(4, "reproduce", stream=stream, redraw_seconds=0.0) as progress:
-        for _ in range(4):
-            progress.advance(detail="Fig. 7")
-    text = stream.getvalue()
-    assert text.count("\n") == 1 and text.endswith(" s\x1b[K\n")
-    assert "reproduce [" + "#" * 24 + "] 4/4 100%" in text
-    assert "[" + "#" * 6 + "." * 18 + "] 1/4  25%" in text
-
-
-def test_progress_quiet_writes_nothing_and_a_failure_says_stopped():
-    quiet = FakeStream(terminal=True)
-    with Progress(2, "x", stream=quiet, quiet=True) as progress:
-        progress.advance()
-    assert quiet.getvalue() == ""
-    stream = FakeStream(terminal=False)
-    with pytest.raises(RuntimeError), Progress(2, "track", stream=stream) as progress:
-        progress.advance()
-        raise RuntimeError("singular")
-    assert stream.getvalue().splitlines()[-1].startswith("track: stopped, 1/2 in ")
-    with pytest.raises(ValueError, match="positive whole number"):
-        Progress(0, "x")
 
 
 def test_passive_link_and_joint_have_colours_of_their_own(run):

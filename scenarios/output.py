@@ -1,0 +1,191 @@
+"""Output folders that hold one complete run: checked first, replaced whole at the end.
+
+``OutputFolder(path, command)`` checks the folder before any work: its parent
+must be (or become) a writable folder, and an existing folder must be empty
+or hold an earlier freeswing run (its summary.json names the command that
+wrote it), so a run never deletes a user's files. ``write(files)`` writes every
+file into a fresh hidden sibling folder, then swaps it in for the old one:
+with Linux's renameat2(RENAME_EXCHANGE) the swap is one atomic step, so a kill
+at any instant leaves the old complete set or the new one; elsewhere two
+renames, the window between them recovered by the next run. Hidden siblings a
+killed run left behind are removed when the next run checks the folder.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import ctypes.util
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from freeswing.systems.dynamics import FreeswingError
+
+MARKER_KEY = "freeswing_command"
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _renameat2():
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        function = libc.renameat2
+    except (OSError, AttributeError):
+        return None
+    function.argtypes = [
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_int,
+        ctypes.c_char_p,
+        ctypes.c_uint,
+    ]
+    function.restype = ctypes.c_int
+    return function
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically swaps two existing paths; False when the system cannot."""
+    function = _renameat2()
+    if function is None:
+        return False
+    result = function(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE)
+    if result == 0:
+        return True
+    errno = ctypes.get_errno()
+    if errno in (22, 38, 95):  # EINVAL, ENOSYS, EOPNOTSUPP: not supported here
+        return False
+    raise OSError(errno, os.strerror(errno), str(b))
+
+
+def strict_json(value):
+    """``value`` with NaN and infinities as None, numpy as Python: strict JSON."""
+    if isinstance(value, dict):
+        return {str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return strict_json(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def json_bytes(summary: dict) -> bytes:
+    return (json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n").encode()
+
+
+def npz_writer(arrays: dict[str, np.ndarray]):
+    return lambda stream: np.savez_compressed(stream, **arrays)
+
+
+def figure_writer(figure, fmt: str = "png", dpi: int = 200):
+    """Saves a matplotlib Figure into a stream (PNG at 200 dpi, or SVG)."""
+
+    def write(stream):
+        metadata = {"Date": None} if fmt == "svg" else {"Software": None}
+        figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
+
+    return write
+
+
+class OutputFolder:
+    """The folder one command's run is written to, whole or not at all.
+
+    Args:
+        path: the folder.
+        command: the command writing it (recorded in summary.json as
+            ``freeswing_command``).
+
+    Raises:
+        FreeswingError: when the folder cannot hold the run (a file, not
+            writable, or a folder of someone else's files).
+    """
+
+    def __init__(self, path, command: str):
+        self.path = Path(path)
+        self.command = command
+        self._check()
+
+    def _siblings(self):
+        parent = self.path.parent
+        if not parent.is_dir():
+            return []
+        prefix = f".{self.path.name}."
+        return [p for p in parent.iterdir() if p.name.startswith(prefix) and p.is_dir()]
+
+    def _check(self):
+        out = self.path
+        text = str(out)
+        for parent in [out, *out.parents]:
+            if parent.exists():
+                if not parent.is_dir():
+                    raise FreeswingError(f"--out {text!r}: {str(parent)!r} is a file, not a folder")
+                break
+        existing = parent
+        if not os.access(existing, os.W_OK | os.X_OK):
+            raise FreeswingError(f"--out {text!r}: the folder {str(existing)!r} is not writable")
+        # A run killed between the two renames of the fallback swap left the old
+        # set in a hidden sibling: put it back. Then drop stale staging folders.
+        siblings = self._siblings()
+        if not out.exists():
+            old = [p for p in siblings if p.name.endswith(".old")]
+            if old:
+                old[0].rename(out)
+                siblings.remove(old[0])
+        for stale in siblings:
+            shutil.rmtree(stale, ignore_errors=True)
+        if out.is_dir():
+            entries = [p.name for p in out.iterdir()]
+            if entries and not self._is_freeswing_run(out):
+                raise FreeswingError(
+                    f"--out {text!r} holds files that are not a freeswing run "
+                    f"({', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''}); "
+                    "give an empty or new folder"
+                )
+
+    @staticmethod
+    def _is_freeswing_run(folder: Path) -> bool:
+        try:
+            summary = json.loads((folder / "summary.json").read_text())
+        except (OSError, ValueError):
+            return False
+        return isinstance(summary, dict) and MARKER_KEY in summary
+
+    def write(self, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]) -> Path:
+        """Writes ``files`` (name -> bytes or writer) as the folder's whole content."""
+        out = self.path
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".new", dir=out.parent))
+        try:
+            umask = os.umask(0)
+            os.umask(umask)
+            os.chmod(staging, 0o777 & ~umask)
+            for name, content in files.items():
+                with open(staging / name, "wb") as stream:
+                    if isinstance(content, bytes):
+                        stream.write(content)
+                    else:
+                        content(stream)
+            if not out.exists():
+                os.rename(staging, out)
+                return out
+            if _exchange(staging, out):
+                shutil.rmtree(staging)  # now the old set
+                return out
+            old = out.parent / f".{out.name}.{os.getpid()}.old"
+            os.rename(out, old)
+            os.rename(staging, out)
+            shutil.rmtree(old, ignore_errors=True)
+            return out
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise
