@@ -16,6 +16,7 @@ from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
     StraightLineSource,
+    WaypointsSource,
     paper_circle,
     paper_line,
 )
@@ -33,6 +34,7 @@ __all__ = [
     "EndEffector",
     "FreeswingError",
     "StraightLineSource",
+    "WaypointsSource",
     "actuation_partition",
     "calc_decoupling_terms",
     "paper_circle",

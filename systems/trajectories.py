@@ -1,17 +1,29 @@
-"""The paper's desired paths (Section 5.1) as Drake trajectory sources.
+"""The paper's desired paths (Section 5.1), and others, as Drake trajectory sources.
 
-Both paths are timed by a rest-to-rest quintic: a path parameter goes from its
-start to its end value in t_final seconds with zero velocity and acceleration
-at both ends, and holds its end value afterwards. The straight line is
-parameterized by the point's coordinates (the paper's y_d(t), with
-x_d = alpha y_d + beta), the circle by its angle theta_d(t).
+Every path is timed by rest-to-rest quintics: a path parameter goes from its
+start to its end value with zero velocity and acceleration at both ends, and
+holds its end value afterwards. The straight line (the paper's y_d(t), with
+x_d = alpha y_d + beta) and the waypoint path are parameterized by the
+point's coordinates, the circle by its angle theta_d(t).
+
+Each source is a small Diagram. The polynomial paths (line, waypoints) are
+Drake's C++ systems only, evaluated without calling Python: a
+TrajectorySource of a PiecewisePolynomial gives [p; pdot]
+(``output_derivative_order=1``) and a second one pddot; a constant segment
+after the motion holds the end point exactly, with zero rates. The circle
+is not polynomial in time: one Python output computes [p; pdot; pddot] and
+a C++ Demultiplexer splits it into the two ports.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.polynomial import Polynomial
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from freeswing.systems.dynamics import FreeswingError
 
@@ -46,7 +58,7 @@ def quintic_blend(times, t_final: float):
 
     ``times`` may be a float or an array; the results have its shape.
     """
-    if isinstance(times, float):  # the ports' scalar path: no array overhead
+    if isinstance(times, float):
         t = min(max(times, 0.0), t_final)
     else:
         t = np.clip(times, 0.0, t_final)
@@ -64,15 +76,32 @@ def _check_t_final(t_final) -> float:
     return t_final
 
 
-def _check_point(name: str, value, m: int | None = None) -> np.ndarray:
+def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np.ndarray:
     point = np.asarray(value, dtype=float).reshape(-1)
-    if not np.all(np.isfinite(point)) or (m is not None and point.size != m):
-        size = f"{m} " if m is not None else ""
+    sizes = (m,) if isinstance(m, int) else m
+    if not np.all(np.isfinite(point)) or (sizes is not None and point.size not in sizes):
+        size = " or ".join(str(s) for s in sizes) + " " if sizes is not None else ""
         raise FreeswingError(f"{name} must be {size}finite coordinates, got {value!r}")
     return point
 
 
-class CartesianPathSource(LeafSystem):
+def _quintic_segments(points: np.ndarray, breaks: np.ndarray) -> PiecewisePolynomial:
+    """Rest-to-rest quintics from points[i] at breaks[i] to points[i + 1] at breaks[i + 1].
+
+    One row per coordinate; each segment is a polynomial in the time since
+    the segment's start, as Drake's PiecewisePolynomial keeps them. The last
+    segment (as long as the motion) is the constant end point, so the end is
+    held exactly, with rates exactly zero, from the motion's end time on.
+    """
+    segments = []
+    for start, end, duration in zip(points[:-1], points[1:], np.diff(breaks)):
+        coefficients = quintic_coefficients(start, end, duration)
+        segments.append(np.array([[Polynomial(c)] for c in coefficients], dtype=object))
+    segments.append(np.array([[Polynomial([x])] for x in points[-1]], dtype=object))
+    return PiecewisePolynomial(segments, [*breaks.tolist(), 2.0 * breaks[-1]])
+
+
+class CartesianPathSource(Diagram):
     """Base of the path sources: outputs a desired end-effector motion in time.
 
     .. pydrake_system::
@@ -86,36 +115,21 @@ class CartesianPathSource(LeafSystem):
         desired_state: [p_d; pdot_d] (2m).
         desired_acceleration: pddot_d (m).
 
-    Subclasses implement ``_evaluate(t)``, which returns p, pdot, pddot as
-    lists of m coordinates, each a float for a float ``t`` or an array for an
-    array of times; the ports evaluate it at the context's time and
-    ``sample`` (what path certification reads) on many times at once.
+    A Diagram, of Drake's C++ systems where they exist (see the module
+    docstring). Subclasses add their systems to a DiagramBuilder and call
+    ``_export_and_build`` with the two ports to export. ``sample`` (what
+    path certification reads) evaluates those same ports.
     """
 
     def __init__(self, m: int, t_final: float):
         super().__init__()
         self._m = int(m)
         self._t_final = _check_t_final(t_final)
-        # Both ports read one evaluation of the path per time.
-        self._sample_cache = self.DeclareCacheEntry(
-            description="path_sample",
-            value_producer=ValueProducer(
-                allocate=AbstractValue.Make(None).Clone, calc=self._calc_sample
-            ),
-            prerequisites_of_calc={self.time_ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "desired_state",
-            2 * self._m,
-            self._calc_desired_state,
-            prerequisites_of_calc={self._sample_cache.ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "desired_acceleration",
-            self._m,
-            self._calc_desired_acceleration,
-            prerequisites_of_calc={self._sample_cache.ticket()},
-        )
+
+    def _export_and_build(self, builder: DiagramBuilder, state_port, acceleration_port):
+        builder.ExportOutput(state_port, "desired_state")
+        builder.ExportOutput(acceleration_port, "desired_acceleration")
+        builder.BuildInto(self)
 
     @property
     def m(self) -> int:
@@ -127,29 +141,46 @@ class CartesianPathSource(LeafSystem):
         """Time at which the path reaches its end point (held afterwards)."""
         return self._t_final
 
-    def _evaluate(self, t):
-        raise NotImplementedError
-
     def sample(self, times):
-        """Returns p, pdot, pddot, each of shape (len(times), m)."""
+        """Returns p, pdot, pddot, each of shape (len(times), m), from the ports."""
         t = np.asarray(times, dtype=float).reshape(-1)
-        return tuple(np.column_stack(part) for part in self._evaluate(t))
+        context = self.CreateDefaultContext()
+        state_port = self.GetOutputPort("desired_state")
+        acceleration_port = self.GetOutputPort("desired_acceleration")
+        out = np.empty((t.size, 3 * self._m))
+        for k, time in enumerate(t.tolist()):
+            context.SetTime(time)
+            out[k, : 2 * self._m] = state_port.Eval(context)
+            out[k, 2 * self._m :] = acceleration_port.Eval(context)
+        m = self._m
+        return out[:, :m], out[:, m : 2 * m], out[:, 2 * m :]
 
     def start_point(self) -> np.ndarray:
         return self.sample([0.0])[0][0]
 
-    def _calc_sample(self, context, abstract_value):
-        p, pdot, pddot = self._evaluate(context.get_time())
-        abstract_value.set_value(np.array(p + pdot + pddot, dtype=float))
 
-    def _calc_desired_state(self, context, output):
-        output.SetFromVector(self._sample_cache.Eval(context)[: 2 * self._m])
+class _PiecewiseQuinticSource(CartesianPathSource):
+    """A path whose coordinates are a piecewise polynomial in time."""
 
-    def _calc_desired_acceleration(self, context, output):
-        output.SetFromVector(self._sample_cache.Eval(context)[2 * self._m :])
+    def __init__(self, trajectory: PiecewisePolynomial, t_final: float):
+        super().__init__(trajectory.rows(), t_final)
+        self._trajectory = trajectory
+        builder = DiagramBuilder()
+        state = builder.AddNamedSystem(
+            "state_trajectory", TrajectorySource(trajectory, output_derivative_order=1)
+        )
+        acceleration = builder.AddNamedSystem(
+            "acceleration_trajectory", TrajectorySource(trajectory.derivative(2))
+        )
+        self._export_and_build(builder, state.get_output_port(), acceleration.get_output_port())
+
+    @property
+    def trajectory(self) -> PiecewisePolynomial:
+        """The path p_d(t) as a PiecewisePolynomial (its last segment holds the end)."""
+        return self._trajectory
 
 
-class StraightLineSource(CartesianPathSource):
+class StraightLineSource(_PiecewiseQuinticSource):
     """A straight line from ``start`` to ``end`` with a quintic time law.
 
     The paper's line (Section 5.1.1) is x_d = alpha y_d + beta with
@@ -173,7 +204,10 @@ class StraightLineSource(CartesianPathSource):
     def __init__(self, start, end, t_final: float):
         start = _check_point("start", start)
         end = _check_point("end", end, start.size)
-        super().__init__(start.size, t_final)
+        t_final = _check_t_final(t_final)
+        super().__init__(
+            _quintic_segments(np.stack([start, end]), np.array([0.0, t_final])), t_final
+        )
         self._start = start
         self._end = end
 
@@ -182,22 +216,76 @@ class StraightLineSource(CartesianPathSource):
         """Quintic coefficients (m, 6) of each coordinate, c0 first."""
         return quintic_coefficients(self._start, self._end, self.t_final)
 
-    def _evaluate(self, t):
-        s, sdot, sddot = quintic_blend(t, self.t_final)
-        pairs = list(zip(self._start.tolist(), (self._end - self._start).tolist()))
-        return (
-            [a + s * d for a, d in pairs],
-            [sdot * d for _, d in pairs],
-            [sddot * d for _, d in pairs],
-        )
+
+class WaypointsSource(_PiecewiseQuinticSource):
+    """Straight segments through waypoints, each a rest-to-rest quintic.
+
+    The point stops at every waypoint (zero velocity and acceleration), and
+    each segment's duration is proportional to its length, so the motion
+    takes ``t_final`` in all; the last point is held afterwards.
+
+    .. pydrake_system::
+
+        name: WaypointsSource
+        output_ports:
+        - desired_state
+        - desired_acceleration
+
+    Args:
+        points: the waypoints, k x m (k >= 2), in order.
+        t_final: duration of the whole motion in seconds.
+    """
+
+    def __init__(self, points, t_final: float):
+        try:
+            points = np.array(points, dtype=float)
+        except (TypeError, ValueError):
+            raise FreeswingError(
+                f"waypoints must be a k x m array of numbers, got {points!r}"
+            ) from None
+        if points.ndim != 2 or points.shape[0] < 2 or points.shape[1] < 1:
+            raise FreeswingError(
+                f"waypoints must be a k x m array with k >= 2, got shape {points.shape}"
+            )
+        if not np.all(np.isfinite(points)):
+            raise FreeswingError("waypoints must be finite coordinates")
+        t_final = _check_t_final(t_final)
+        lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
+        if np.any(lengths == 0.0):
+            k = int(np.flatnonzero(lengths == 0.0)[0])
+            raise FreeswingError(
+                f"waypoints {k} and {k + 1} are the same point {points[k].tolist()}: "
+                "a segment must have a length"
+            )
+        times = np.concatenate([[0.0], np.cumsum(t_final * lengths / lengths.sum())])
+        times[-1] = t_final
+        super().__init__(_quintic_segments(points, times), t_final)
+        self._points = points
+        self._times = times
+
+    @property
+    def points(self) -> np.ndarray:
+        """The waypoints (k x m)."""
+        return self._points.copy()
+
+    @property
+    def times(self) -> np.ndarray:
+        """The times (k,) at which the point is at each waypoint, 0 first."""
+        return self._times.copy()
 
 
 class CircleSource(CartesianPathSource):
-    """A circle (or arc) in the plane with a quintic time law on its angle.
+    """A circle (or arc) with a quintic time law on its angle, in the plane or in 3-D.
 
-    x_d = R cos(theta_d) + x_c, y_d = R sin(theta_d) + y_c, theta_d(t) the
-    rest-to-rest quintic from ``theta_start`` to ``theta_end`` (Section
-    5.1.1: R = 0.5, centre (0, 0), 0 -> 2 pi in 5 s).
+    p_d = c + R (cos(theta_d) u + sin(theta_d) w), theta_d(t) the
+    rest-to-rest quintic from ``theta_start`` to ``theta_end``. With a
+    2-coordinate centre the circle lies in the x-y plane (u = x, w = y;
+    Section 5.1.1: R = 0.5, centre (0, 0), 0 -> 2 pi in 5 s). With a
+    3-coordinate centre it lies in the plane through c normal to
+    ``normal`` (default z): u is ``reference`` (default world x, or y
+    when x is parallel to the normal) projected onto that plane and
+    normalized, w = normal x u, so theta turns about the normal by the
+    right-hand rule.
 
     .. pydrake_system::
 
@@ -207,11 +295,14 @@ class CircleSource(CartesianPathSource):
         - desired_acceleration
 
     Args:
-        center: (x_c, y_c).
+        center: (x_c, y_c), or (x_c, y_c, z_c) for a circle in 3-D.
         radius: R > 0.
         t_final: duration of the motion in seconds.
         theta_start: initial angle (rad).
         theta_end: final angle (rad); one full turn by default.
+        normal: the circle's axis (3-D only); normalized here.
+        reference: the direction of theta = 0 (3-D only), any vector not
+            parallel to the normal.
     """
 
     def __init__(
@@ -221,35 +312,127 @@ class CircleSource(CartesianPathSource):
         t_final: float,
         theta_start: float = 0.0,
         theta_end: float = 2 * np.pi,
+        normal=None,
+        reference=None,
     ):
-        center = _check_point("center", center, 2)
+        center = _check_point("center", center, (2, 3))
         radius = float(radius)
         if not np.isfinite(radius) or radius <= 0.0:
             raise FreeswingError(f"radius must be a positive length, got {radius!r}")
-        super().__init__(2, t_final)
+        theta = (float(theta_start), float(theta_end))
+        if not np.all(np.isfinite(theta)):
+            raise FreeswingError(f"the angles must be finite, got {theta!r}")
+        t_final = _check_t_final(t_final)
+        if center.size == 2:
+            if normal is not None or reference is not None:
+                raise FreeswingError(
+                    "normal and reference place a circle in 3-D: give a 3-coordinate center"
+                )
+            u, w, n = np.array([1.0, 0.0]), np.array([0.0, 1.0]), None
+        else:
+            u, w, n = _circle_axes(normal, reference)
+        super().__init__(center.size, t_final)
         self._center = center
         self._radius = radius
-        self._theta = (float(theta_start), float(theta_end))
+        self._theta = theta
+        self._axes = (u, w, n)
+
+        builder = DiagramBuilder()
+        point = builder.AddNamedSystem(
+            "circle_point", _CirclePoint(center, radius, u, w, theta, t_final)
+        )
+        split = builder.AddNamedSystem("split", Demultiplexer([2 * self.m, self.m]))
+        builder.Connect(point.get_output_port(), split.get_input_port())
+        self._export_and_build(builder, split.get_output_port(0), split.get_output_port(1))
 
     @property
     def angle_coefficients(self) -> np.ndarray:
         """Quintic coefficients b0..b5 of theta_d(t)."""
         return quintic_coefficients(*self._theta, self.t_final)
 
-    def _evaluate(self, t):
-        s, sdot, sddot = quintic_blend(t, self.t_final)
-        sweep = self._theta[1] - self._theta[0]
-        theta = self._theta[0] + s * sweep
-        w = sdot * sweep
-        w_dot = sddot * sweep
-        c, si = np.cos(theta), np.sin(theta)
-        R = self._radius
-        xc, yc = self._center.tolist()
-        return (
-            [xc + R * c, yc + R * si],
-            [-R * w * si, R * w * c],
-            [R * (-w_dot * si - w**2 * c), R * (w_dot * c - w**2 * si)],
+    @property
+    def center(self) -> np.ndarray:
+        return self._center.copy()
+
+    @property
+    def radius(self) -> float:
+        return self._radius
+
+    @property
+    def normal(self) -> np.ndarray | None:
+        """The unit normal of a 3-D circle (None for a planar one)."""
+        return None if self._axes[2] is None else self._axes[2].copy()
+
+    @property
+    def in_plane_axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(u, w): the unit directions of theta = 0 and theta = pi / 2."""
+        return self._axes[0].copy(), self._axes[1].copy()
+
+
+class _CirclePoint(LeafSystem):
+    """[p; pdot; pddot] (3m) of the circle at the context's time, in one Python call.
+
+    The one Python system of the path sources: cos and sin of a signal have
+    no stateless C++ primitive in Drake 1.51 (a SymbolicVectorSystem without
+    state aborts in a continuous-time Diagram's CalcTimeDerivatives), so the
+    circle's point is computed here, with Python floats (numpy's per-call
+    cost exceeds the arithmetic on 2 or 3 coordinates).
+    """
+
+    def __init__(self, center, radius, u, w, theta, t_final):
+        super().__init__()
+        self._t_final = t_final
+        self._theta_start = theta[0]
+        self._sweep = theta[1] - theta[0]
+        self._axes = list(zip(center.tolist(), (radius * u).tolist(), (radius * w).tolist()))
+        self.DeclareVectorOutputPort(
+            "point_rate_acceleration",
+            3 * center.size,
+            self._calc,
+            prerequisites_of_calc={self.time_ticket()},
         )
+
+    def _calc(self, context, output):
+        t_final = self._t_final
+        tau = min(max(context.get_time(), 0.0), t_final) / t_final
+        one_minus = 1.0 - tau
+        sweep = self._sweep
+        theta = self._theta_start + sweep * tau * tau * tau * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        rate = sweep * 30.0 * tau * tau * one_minus * one_minus / t_final
+        acceleration = sweep * 60.0 * tau * one_minus * (1.0 - 2.0 * tau) / (t_final * t_final)
+        c, s = math.cos(theta), math.sin(theta)
+        rate_squared = rate * rate
+        point, velocity, accel = [], [], []
+        for center, Ru, Rw in self._axes:
+            radial = Ru * c + Rw * s  # R (u cos + w sin)
+            tangent = Rw * c - Ru * s  # R (w cos - u sin)
+            point.append(center + radial)
+            velocity.append(rate * tangent)
+            accel.append(acceleration * tangent - rate_squared * radial)
+        output.SetFromVector(point + velocity + accel)
+
+
+def _circle_axes(normal, reference):
+    """(u, w, n) of a 3-D circle; see CircleSource."""
+    n = _check_point("normal", (0.0, 0.0, 1.0) if normal is None else normal, 3)
+    length = float(np.linalg.norm(n))
+    if length == 0.0:
+        raise FreeswingError("normal must be a nonzero vector, got (0, 0, 0)")
+    n = n / length
+    if reference is None:
+        candidates = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])]
+    else:
+        candidates = [_check_point("reference", reference, 3)]
+    for candidate in candidates:
+        in_plane = candidate - (candidate @ n) * n
+        size = float(np.linalg.norm(in_plane))
+        if size > 1e-9 * float(np.linalg.norm(candidate)):
+            u = in_plane / size
+            return u, np.cross(n, u), n
+    raise FreeswingError(
+        f"reference {np.asarray(reference).tolist()} is parallel to the normal "
+        f"{n.tolist()}: it cannot give the direction of theta = 0"
+    )
 
 
 def paper_line(t_final: float = 5.0) -> StraightLineSource:

@@ -7,8 +7,10 @@ from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import (
     CircleSource,
     StraightLineSource,
+    WaypointsSource,
     paper_circle,
     paper_line,
+    quintic_blend,
     quintic_coefficients,
 )
 
@@ -83,9 +85,159 @@ def test_generic_quintic():
         (lambda: StraightLineSource((0, 0), (1, 1), 0.0), "t_final must be a positive"),
         (lambda: StraightLineSource((0, 0), (1, 1, 1), 1.0), "end must be 2 finite"),
         (lambda: CircleSource((0, 0), -0.5, 5.0), "radius must be a positive"),
-        (lambda: CircleSource((0, 0, 0), 0.5, 5.0), "center must be 2 finite"),
+        (lambda: CircleSource((0, 0, 0, 0), 0.5, 5.0), "center must be 2 or 3 finite"),
     ],
 )
 def test_bad_paths(make, message):
     with pytest.raises(FreeswingError, match=message):
         make()
+
+
+@pytest.mark.parametrize("source", [paper_line(), paper_circle()])
+def test_end_is_held_exactly(source):
+    """From t_final on: the end point, zero rates, exactly (a constant segment)."""
+    end = source.sample([source.t_final])[0][0]
+    p, v, a = source.sample([source.t_final, source.t_final + 1e-9, 6.0, 50.0])
+    np.testing.assert_array_equal(p, np.tile(end, (4, 1)))
+    np.testing.assert_array_equal(v, 0.0)
+    np.testing.assert_array_equal(a, 0.0)
+    np.testing.assert_array_equal(source.sample([-1.0])[0][0], source.start_point())
+
+
+def test_line_sources_are_drake_trajectory_sources():
+    """No Python in the line's evaluation: only Drake's C++ TrajectorySource."""
+    names = [type(system).__name__ for system in paper_line().GetSystems()]
+    assert names == ["TrajectorySource", "TrajectorySource"]
+    line = StraightLineSource((0.1, 0.2, 0.3), (0.4, -0.2, 0.9), 2.0)
+    assert line.m == 3 and line.GetOutputPort("desired_state").size() == 6
+    t = np.linspace(0, 2, 11)
+    s, sdot, sddot = quintic_blend(t, 2.0)
+    p, v, a = line.sample(t)
+    delta = np.array([0.3, -0.4, 0.6])
+    np.testing.assert_allclose(p, [0.1, 0.2, 0.3] + s[:, None] * delta, atol=1e-15)
+    np.testing.assert_allclose(v, sdot[:, None] * delta, atol=1e-14)
+    np.testing.assert_allclose(a, sddot[:, None] * delta, atol=1e-13)
+
+
+@pytest.mark.parametrize(
+    "normal, reference",
+    [(None, None), ((0, 0, 1), None), ((1, 2, 2), None), ((1, 0, 0), None), ((0, 1, 1), (0, 0, 1))],
+)
+def test_circle_in_3d(normal, reference):
+    center = np.array([0.2, -0.1, 0.4])
+    source = CircleSource(
+        center, 0.3, 4.0, theta_start=0.5, theta_end=-2.0, normal=normal, reference=reference
+    )
+    assert source.m == 3
+    n = (
+        np.array([0.0, 0.0, 1.0])
+        if normal is None
+        else np.asarray(normal, dtype=float) / np.linalg.norm(normal)
+    )
+    np.testing.assert_allclose(source.normal, n, atol=1e-15)
+    u, w = source.in_plane_axes
+    np.testing.assert_allclose([u @ n, w @ n, u @ w], 0.0, atol=1e-15)
+    np.testing.assert_allclose(np.cross(u, w), n, atol=1e-15)  # theta turns about n
+    if reference is not None:
+        ref = np.asarray(reference, dtype=float)
+        ref_in_plane = ref - (ref @ n) * n
+        np.testing.assert_allclose(u, ref_in_plane / np.linalg.norm(ref_in_plane), atol=1e-15)
+    t = np.linspace(0.0, 4.0, 81)
+    p, pdot, pddot = source.sample(t)
+    rel = p - center
+    np.testing.assert_allclose(np.linalg.norm(rel, axis=1), 0.3, atol=1e-15)
+    np.testing.assert_allclose(rel @ n, 0.0, atol=1e-15)
+    # The angle follows the quintic: p = c + R (cos theta u + sin theta w).
+    s, _, _ = quintic_blend(t, 4.0)
+    theta = 0.5 + s * (-2.5)
+    np.testing.assert_allclose(
+        p, center + 0.3 * (np.cos(theta)[:, None] * u + np.sin(theta)[:, None] * w), atol=1e-15
+    )
+    # Rates match finite differences.
+    inner = np.linspace(0.05, 3.95, 40)
+    h = 1e-6
+    p_plus, v_plus, _ = source.sample(inner + h)
+    p_minus, v_minus, _ = source.sample(inner - h)
+    _, v, a = source.sample(inner)
+    np.testing.assert_allclose((p_plus - p_minus) / (2 * h), v, atol=1e-8)
+    np.testing.assert_allclose((v_plus - v_minus) / (2 * h), a, atol=1e-7)
+
+
+def test_a_3d_circle_normal_to_z_is_the_planar_circle():
+    flat = paper_circle()
+    spatial = CircleSource((0.0, 0.0, 0.7), 0.5, 5.0)
+    t = np.linspace(0, 6, 37)
+    for planar_part, spatial_part in zip(flat.sample(t), spatial.sample(t)):
+        np.testing.assert_allclose(spatial_part[:, :2], planar_part, atol=1e-15)
+    np.testing.assert_allclose(spatial.sample(t)[0][:, 2], 0.7)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(center=(0, 0), normal=(0, 0, 1)), "normal and reference place a circle in 3-D"),
+        (dict(center=(0, 0, 0), normal=(0, 0, 0)), "normal must be a nonzero vector"),
+        (dict(center=(0, 0, 0), normal=(0, 0, 2), reference=(0, 0, -1)), "parallel to the normal"),
+        (dict(center=(0, 0, 0), normal=(1, 0)), "normal must be 3 finite"),
+    ],
+)
+def test_bad_circles(kwargs, message):
+    with pytest.raises(FreeswingError, match=message):
+        CircleSource(radius=0.5, t_final=5.0, **kwargs)
+
+
+def test_waypoints_are_reached_at_rest_at_their_times():
+    points = np.array([[0.0, 0.0], [0.3, 0.4], [0.3, -0.2], [-0.1, -0.2]])
+    source = WaypointsSource(points, 6.0)
+    lengths = np.array([0.5, 0.6, 0.4])
+    expected_times = np.concatenate([[0.0], np.cumsum(6.0 * lengths / lengths.sum())])
+    np.testing.assert_allclose(source.times, expected_times, atol=1e-15)
+    assert source.times[-1] == 6.0
+    p, v, a = source.sample(source.times)
+    np.testing.assert_allclose(p, points, atol=1e-15)
+    np.testing.assert_allclose(v, 0.0, atol=1e-14)
+    np.testing.assert_allclose(a, 0.0, atol=1e-13)
+    # Between waypoints: on the segment, with the quintic time law.
+    t = np.linspace(expected_times[1], expected_times[2], 9)
+    s, sdot, sddot = quintic_blend(t - expected_times[1], expected_times[2] - expected_times[1])
+    p, v, _ = source.sample(t)
+    np.testing.assert_allclose(p, points[1] + s[:, None] * (points[2] - points[1]), atol=1e-14)
+    np.testing.assert_allclose(v, sdot[:, None] * (points[2] - points[1]), atol=1e-13)
+    # Holds the last point.
+    p, v, a = source.sample([6.0, 9.0])
+    np.testing.assert_array_equal(p, [points[-1]] * 2)
+    np.testing.assert_array_equal(v, 0.0)
+    # Rates match finite differences across a waypoint.
+    inner = np.linspace(0.1, 5.9, 30)
+    h = 1e-6
+    np.testing.assert_allclose(
+        (source.sample(inner + h)[0] - source.sample(inner - h)[0]) / (2 * h),
+        source.sample(inner)[1],
+        atol=1e-8,
+    )
+
+
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        ([[0.0, 0.0]], r"k >= 2, got shape \(1, 2\)"),
+        ([[0.0, 0.0], [1.0, 1.0], [1.0, 1.0]], "waypoints 1 and 2 are the same point"),
+        ([[0.0, 0.0], [np.nan, 1.0]], "finite"),
+        ([0.0, 1.0], "k x m array"),
+    ],
+)
+def test_bad_waypoints(points, message):
+    with pytest.raises(FreeswingError, match=message):
+        WaypointsSource(points, 5.0)
+
+
+def test_waypoints_source_in_3d_ports():
+    source = WaypointsSource([[0, 0, 0], [0, 0, 1], [1, 0, 1]], 2.0)
+    assert source.m == 3
+    context = source.CreateDefaultContext()
+    context.SetTime(0.75)
+    p, v, a = source.sample([0.75])
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_state").Eval(context), np.concatenate([p[0], v[0]])
+    )
+    np.testing.assert_array_equal(source.GetOutputPort("desired_acceleration").Eval(context), a[0])
