@@ -48,7 +48,6 @@ from freeswing.diagrams.scenario import (
     Scenario,
     WaypointsPath,
 )
-from freeswing.systems import trajectories
 from freeswing.systems.dynamics import (
     DynamicSingularityError,
     FreeswingError,
@@ -56,6 +55,7 @@ from freeswing.systems.dynamics import (
     calc_task_position,
     damping_schedule,
 )
+from freeswing.systems.trajectories import CircleSource, StraightLineSource, WaypointsSource
 
 OUTCOMES = ("completed", "singularity", "integrator_failure")
 PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
@@ -104,18 +104,18 @@ class TrackingRun:
 def make_source(path):
     """The Drake source of a scenario's path."""
     if isinstance(path, LinePath):
-        return trajectories.StraightLineSource(start=path.start, end=path.end, t_final=path.t_final)
+        return StraightLineSource(start=path.start, end=path.end, t_final=path.t_final)
     if isinstance(path, CirclePath):
-        return trajectories.CircleSource(
+        return CircleSource(
             center=path.center,
             radius=path.radius,
             t_final=path.t_final,
             theta_start=path.start_angle,
             theta_end=path.start_angle + path.sweep,
-            **({"normal": path.normal} if len(path.center) == 3 else {}),
+            normal=path.normal if len(path.center) == 3 else None,
         )
     if isinstance(path, WaypointsPath):
-        return trajectories.WaypointsSource(points=path.points, t_final=path.t_final)
+        return WaypointsSource(points=path.points, t_final=path.t_final)
     raise FreeswingError(f"unknown path type {type(path).__name__}")
 
 

@@ -270,6 +270,25 @@ def external_resources(html: str) -> list[str]:
     return found
 
 
+def _sorted_edges(dot_source: str) -> str:
+    """The same graph with each run of edge lines sorted, so the SVG is the same every time.
+
+    Drake lists a diagram's edges in an order that can change from run to run;
+    Graphviz numbers them in the order it reads them.
+    """
+    lines = dot_source.splitlines()
+    out, run = [], []
+    for line in lines:
+        if "->" in line:
+            run.append(line)
+            continue
+        out.extend(sorted(run))
+        run = []
+        out.append(line)
+    out.extend(sorted(run))
+    return "\n".join(out) + "\n"
+
+
 def diagram_svg(
     diagram,
     *,
@@ -295,7 +314,9 @@ def diagram_svg(
     dot = shutil.which("dot")
     if dot is None:
         return None
-    source = diagram.GetGraphvizString(max_depth=max_depth, options={"plant/split": "I/O"})
+    source = _sorted_edges(
+        diagram.GetGraphvizString(max_depth=max_depth, options={"plant/split": "I/O"})
+    )
     try:
         result = subprocess.run(
             [dot, "-Tsvg"],

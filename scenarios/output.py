@@ -91,8 +91,12 @@ def figure_writer(figure, fmt: str = "png", dpi: int = 200):
     """Saves a matplotlib Figure into a stream (PNG at 200 dpi, or SVG)."""
 
     def write(stream):
+        import matplotlib
+
         metadata = {"Date": None} if fmt == "svg" else {"Software": None}
-        figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
+        # A fixed salt makes the SVG's element ids the same from run to run.
+        with matplotlib.rc_context({"svg.hashsalt": "freeswing"}):
+            figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
 
     return write
 

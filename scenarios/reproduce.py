@@ -32,7 +32,7 @@ HELP = "reproduce Figures 2-10 of the paper into one folder"
 DEFAULT_OUT = "out/reproduce"
 COMMITTED_FIGURES = "figures"
 # Keys that differ from machine to machine: left out of the committed figures.
-TIMING_KEYS = ("wall_seconds", "realtime_ratio")
+TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds")
 
 
 def add_arguments(parser):

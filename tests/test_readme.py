@@ -38,3 +38,26 @@ def test_composition_example_runs_and_tracks(tmp_path):
     np.testing.assert_allclose(tip, [0.5, 0.0], atol=1e-5)
     measure = float(result.stdout.split("min det(D D^T):")[1])
     assert measure > 1e-3
+
+
+def test_scenario_example_runs_and_its_yaml_loads(tmp_path):
+    """The 'A run is a value' section: the Python example and the YAML form agree."""
+    from freeswing.diagrams.scenario import CirclePath, PlanarArmModel, Scenario, scenario_from_yaml
+
+    text = section("## A run is a value")
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    script = tmp_path / "example.py"
+    script.write_text(code)
+    result = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    first = result.stdout.splitlines()[0].split()
+    assert first[0] == "completed" and float(first[3]) <= 1e-6
+    yaml_text = re.search(r"```yaml\n(.*?)```", text, re.S).group(1)
+    expected = Scenario(
+        name="table2_circle",
+        model=PlanarArmModel(lengths=[1.5, 1.0, 0.5], masses=[3.0, 2.0, 1.0], plane="vertical"),
+        path=CirclePath(center=[0.0, 0.0], radius=1.5, t_final=5.0),
+    )
+    assert scenario_from_yaml(yaml_text) == expected
