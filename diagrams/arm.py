@@ -275,13 +275,17 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
     return np.concatenate([zeros, points], axis=-2)
 
 
-def hanging_configuration(params: ArmParameters, tip, elbow_up: bool = True) -> np.ndarray:
+def hanging_configuration(
+    params: ArmParameters, tip, elbow_up: bool = True, passive_angle: float = -np.pi / 2
+) -> np.ndarray:
     """The default initial configuration (PAPER-NOTES item 4).
 
     The links driven by passive joints hang along gravity (world -y, the
     gravitational equilibrium of a passive last link), and the two remaining
     links close the chain to put the tip at ``tip``, elbow-up (relative
     angle between them > 0). The same configuration is used in both planes.
+    ``passive_angle`` (rad, from world +x) points the passive links another
+    way: -pi/2 hangs them, pi/2 holds them up.
 
     Raises FreeswingError when the tip cannot be reached this way, or when
     the arm does not leave exactly two links free (give q0 explicitly then).
@@ -296,16 +300,20 @@ def hanging_configuration(params: ArmParameters, tip, elbow_up: bool = True) -> 
             f"has {len(free)}; give the initial configuration q0 explicitly"
         )
     L = np.asarray(params.lengths)
-    down = -np.pi / 2
-    hanging = sum(L[i] * np.array([0.0, -1.0]) for i in range(params.n) if i not in free)
+    down = float(passive_angle)
+    if not np.isfinite(down):
+        raise FreeswingError(f"the passive links' angle must be finite, got {passive_angle!r}")
+    pointing = np.array([np.cos(down), np.sin(down)])
+    hanging = sum(L[i] * pointing for i in range(params.n) if i not in free)
     w = tip - hanging
     L1, L2 = L[free[0]], L[free[1]]
     r = float(np.hypot(*w))
     cos_delta = (r**2 - L1**2 - L2**2) / (2 * L1 * L2)
     if not -1.0 - 1e-12 <= cos_delta <= 1.0 + 1e-12:
+        pose = "hanging" if down == -np.pi / 2 else f"at {np.degrees(down):g} deg"
         raise FreeswingError(
             f"start point ({tip[0]:g}, {tip[1]:g}) m is out of reach with the passive "
-            f"link hanging: the active links reach {abs(L1 - L2):g}..{L1 + L2:g} m, and "
+            f"link {pose}: the active links reach {abs(L1 - L2):g}..{L1 + L2:g} m, and "
             f"the point less the hanging links is {r:g} m from the base"
         )
     delta = np.arccos(np.clip(cos_delta, -1.0, 1.0)) * (1.0 if elbow_up else -1.0)

@@ -139,7 +139,8 @@ def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, n
     if planar and rule in ("auto", "hanging"):
         params = model.arm.params
         if rule == "hanging" or len(params.active) == 2:
-            return hanging_configuration(params, start_point), v0, "hanging"
+            angle = np.radians(initial.passive_angle_deg)
+            return hanging_configuration(params, start_point, passive_angle=angle), v0, "hanging"
     seed = initial.seed or None
     q0 = ik_configuration(
         plant, model.end_effector, start_point, seed=seed, passive_joints=model.passive_joints

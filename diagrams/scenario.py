@@ -268,18 +268,23 @@ class InitialState:
             applies, else ik).
         seed: the nominal configuration IK starts from (empty: the model's
             default positions).
+        passive_angle_deg: with the hanging rule, the world angle (deg, from
+            +x) the passive links point at; -90 hangs them along gravity
+            (the default), 90 holds them up.
     """
 
     q0: list[float] = field(default_factory=list)
     v0: list[float] = field(default_factory=list)
     rule: str = "auto"
     seed: list[float] = field(default_factory=list)
+    passive_angle_deg: float = -90.0
 
     def __post_init__(self):
         _finite_list("initial.q0", self.q0)
         _finite_list("initial.v0", self.v0)
         _finite_list("initial.seed", self.seed)
         _one_of("initial.rule", self.rule, INITIAL_RULES)
+        _finite("initial.passive_angle_deg", self.passive_angle_deg)
 
 
 @dataclass(frozen=True)
