@@ -52,6 +52,13 @@ class ControllerLoop:
     saturation: Saturation | None = None
     commanded_logger: VectorLogSink | None = None
 
+    @property
+    def applied_actuation_port(self):
+        """The torques the plant receives (after the saturation, when there is one)."""
+        if self.saturation is not None:
+            return self.saturation.get_output_port()
+        return self.controller.GetOutputPort("actuation")
+
     def read_log(self, root_context, nq: int) -> TrackingLog:
         """The logged signals as arrays, one row per sample."""
         state = self.state_logger.FindLog(root_context)

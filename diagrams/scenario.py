@@ -300,6 +300,8 @@ class SimulatorSettings:
         max_step_size: the largest step (s).
         use_error_control: error control on (True) or fixed steps.
         log_period: seconds between logged samples (0: every step).
+        max_wall_seconds: the run's budget of wall-clock time; a run that
+            overruns it ends with the outcome "limit" (0: no budget).
     """
 
     integration_scheme: str = "runge_kutta3"
@@ -307,6 +309,7 @@ class SimulatorSettings:
     max_step_size: float = 0.1
     use_error_control: bool = True
     log_period: float = 0.01
+    max_wall_seconds: float = 600.0
 
     def __post_init__(self):
         from pydrake.systems.analysis import GetIntegrationSchemes
@@ -317,6 +320,7 @@ class SimulatorSettings:
             raise FreeswingError(f"simulator.accuracy must be below 1, got {self.accuracy!r}")
         _finite("simulator.max_step_size", self.max_step_size, positive=True)
         _finite("simulator.log_period", self.log_period, nonnegative=True)
+        _finite("simulator.max_wall_seconds", self.max_wall_seconds, nonnegative=True)
 
     def simulator_config(self):
         from pydrake.systems.analysis import SimulatorConfig

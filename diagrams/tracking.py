@@ -10,6 +10,9 @@ model. A run always ends with a named ``outcome``:
 - ``completed``: the whole duration was simulated;
 - ``singularity``: D lost rank (det(D D^T) <= the threshold) and the
   controller stopped the run, with t, q and the measure in ``message``;
+- ``tracking_lost``: it completed, but the tip strayed more than
+  TRACKING_LOST_M beyond its initial error;
+- ``limit``: it overran its wall-clock budget (``simulator.max_wall_seconds``);
 - ``integrator_failure``: Drake's integrator gave up (e.g. the step size
   collapsed), with t and the message.
 
@@ -57,7 +60,7 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.trajectories import CircleSource, StraightLineSource, WaypointsSource
 
-OUTCOMES = ("completed", "singularity", "integrator_failure")
+OUTCOMES = ("completed", "tracking_lost", "singularity", "limit", "integrator_failure")
 PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
 SNAPSHOTS = 11
 
@@ -134,7 +137,46 @@ def _control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
     return believed
 
 
-def run_tracking(*, scenario: Scenario, meshcat=None, certificate=None) -> TrackingRun:
+class _StepMonitor:
+    """Called by the Simulator after every accepted step (not on trial states).
+
+    Keeps the largest actuator torque over every step (the 10 ms log can
+    miss a peak), ends the run when it overruns its wall-clock budget, and
+    reports progress in simulated time.
+    """
+
+    def __init__(self, actuation_port, scenario: Scenario, progress):
+        self._port = actuation_port
+        self._budget = scenario.simulator.max_wall_seconds
+        self._duration = scenario.duration
+        self._progress = progress
+        self._start = time.perf_counter()
+        self._last_report = self._start
+        self.peak = None
+        self.limit = None
+
+    def __call__(self, root_context):
+        from pydrake.systems.framework import EventStatus
+
+        system = self._port.get_system()
+        tau = np.abs(self._port.Eval(system.GetMyContextFromRoot(root_context)))
+        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
+        now = time.perf_counter()
+        if self._progress is not None and now - self._last_report >= 1.0:
+            self._last_report = now
+            self._progress(root_context.get_time(), self._duration)
+        if self._budget > 0 and now - self._start > self._budget:
+            self.limit = (
+                f"the run overran its budget of {self._budget:g} s of wall-clock time at "
+                f"t = {root_context.get_time():.4f} s (simulator.max_wall_seconds)"
+            )
+            return EventStatus.ReachedTermination(None, self.limit)
+        return EventStatus.Succeeded()
+
+
+def run_tracking(
+    *, scenario: Scenario, meshcat=None, certificate=None, progress=None
+) -> TrackingRun:
     """Builds, initializes and simulates ``scenario``; returns its TrackingRun.
 
     Args:
@@ -143,6 +185,8 @@ def run_tracking(*, scenario: Scenario, meshcat=None, certificate=None) -> Track
             MeshcatVisualizer are added); None builds no visualization.
         certificate: a path certificate (``freeswing.analysis.certify``) to
             record in the summary.
+        progress: called as progress(t, duration) about once a second of
+            wall-clock time while the run simulates.
 
     Raises:
         FreeswingError: a value the scenario holds cannot be run (an unknown
@@ -193,10 +237,15 @@ def run_tracking(*, scenario: Scenario, meshcat=None, certificate=None) -> Track
             visualization.start_replay(meshcat, visualizer, points, reach=reach)
         else:
             visualizer.StartRecording()
+    monitor = _StepMonitor(loop.applied_actuation_port, scenario, progress)
+    simulator.set_monitor(monitor)
     start = time.perf_counter()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(scenario.duration)
+        if monitor.limit is not None:
+            outcome, message = "limit", monitor.limit
+            stop = {"time_s": context.get_time()}
     except DynamicSingularityError as error:
         outcome, message = "singularity", str(error)
         stop = {
@@ -235,6 +284,15 @@ def run_tracking(*, scenario: Scenario, meshcat=None, certificate=None) -> Track
         q0_rule=q0_rule,
         evaluations=simulator.get_num_steps_taken(),
     )
+    if outcome == "completed" and len(log.times):
+        lost = _lost_tracking(log, tip)
+        if lost is not None:
+            outcome, message = "tracking_lost", lost[0]
+            stop = {"time_s": lost[1]}
+            summary["outcome"], summary["message"] = outcome, message
+    per_step = monitor.peak if monitor.peak is not None else np.zeros(0)
+    summary["max_abs_torque_Nm"] = float(per_step.max()) if per_step.size else 0.0
+    summary["max_abs_torque_per_actuator_Nm"] = per_step.tolist()
     summary["stop"] = stop
     summary["damped_log_samples"] = damped_samples(
         control.plant, control.end_effector, log.q, log.v, scenario.controller.damping
@@ -268,6 +326,27 @@ def tip_positions(plant, end_effector, q: np.ndarray) -> np.ndarray:
         plant.SetPositions(context, q_k)
         tip[k] = calc_task_position(plant, context, end_effector)
     return tip
+
+
+# A completed run whose tip strays this far (m) beyond its initial error has lost
+# the path: the paper's premise (exact decoupling) is gone.
+TRACKING_LOST_M = 1e-3
+
+
+def _lost_tracking(log: TrackingLog, tip: np.ndarray):
+    """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error."""
+    m = tip.shape[1]
+    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
+    bound = TRACKING_LOST_M + error[0]
+    beyond = np.flatnonzero(error > bound)
+    if beyond.size == 0:
+        return None
+    k = int(beyond[0])
+    return (
+        f"the tip lost the path: its error reached {error.max():.3g} m (first above "
+        f"{bound:.3g} m at t = {log.times[k]:.3f} s)",
+        float(log.times[k]),
+    )
 
 
 def damped_samples(plant, end_effector, q, v, damping: float) -> int:

@@ -25,7 +25,7 @@ from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams import visualization
 from freeswing.diagrams.scenario import dump_scenario, load_scenario, with_value
 from freeswing.diagrams.tracking import TrackingRun, run_tracking
-from freeswing.scenarios.common import progress
+from freeswing.scenarios.common import progress, progress_bar
 from freeswing.scenarios.figures import draw_tracking_figure
 from freeswing.scenarios.output import (
     MARKER_KEY,
@@ -163,8 +163,16 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
     if certificate is not None and not certificate.certified:
         progress(args, f"{command}: warning: {certificate.message}")
     meshcat = visualization.make_recording_meshcat() if args.animate else None
-    progress(args, f"{command}: simulating {scenario.name} ({scenario.duration:g} s) ...")
-    run = run_tracking(scenario=scenario, meshcat=meshcat, certificate=certificate)
+    with progress_bar(
+        round(scenario.duration, 6), f"{command}: {scenario.name}", quiet=args.quiet, unit="s"
+    ) as bar:
+
+        def advance(t, duration):
+            bar.update(round(t - bar.n, 6))
+
+        run = run_tracking(
+            scenario=scenario, meshcat=meshcat, certificate=certificate, progress=advance
+        )
     files = run_files(run, title or scenario.name, command)
     if "diagram.svg" not in files:
         progress(

@@ -107,11 +107,22 @@ def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
     assert stopped.log.times[-1] <= stopped.stop["time_s"] + 1e-9
     assert stopped.summary["outcome"] == "singularity"
     damped = run_tracking(scenario=singular_line_scenario(damping=0.1))
-    assert damped.outcome == "completed"
+    # The damped inverse gets through, but it gives up exact decoupling: the tip
+    # strays from the path by more than a millimetre, and the outcome says so.
+    assert damped.outcome == "tracking_lost"
+    assert damped.summary["max_tracking_error_m"] > 1e-3
     assert damped.log.times[-1] == pytest.approx(5.0)
     assert damped.summary["damped_log_samples"] > 0
     assert np.all(np.isfinite(damped.log.actuation))
     assert damped.log.measure.min() < 1e-3  # it really went near the singular set
+
+
+def test_the_peak_torque_is_taken_over_every_step_not_only_the_log(runs):
+    """The 10 ms log can miss a peak; the summary's comes from every accepted step."""
+    run = runs[("line", "vertical")]
+    logged = np.abs(run.log.actuation).max()
+    assert run.summary["max_abs_torque_Nm"] >= logged
+    assert run.summary["max_abs_torque_Nm"] < 1.05 * logged  # measured: 415.4 vs 408.5 N m
 
 
 def test_torque_limits_saturate_and_are_counted():
