@@ -132,6 +132,9 @@ def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, n
         return q0, v0, "given"
     rule = initial.rule
     planar = isinstance(scenario.model, PlanarArmModel)
+    start_point = np.asarray(start_point, dtype=float)
+    if initial.tip_offset:
+        start_point = start_point + np.asarray(initial.tip_offset, dtype=float)
     if rule == "hanging" and not planar:
         raise FreeswingError(
             "initial.rule 'hanging' applies to the planar preset only; use 'ik' or give q0"

@@ -271,6 +271,9 @@ class InitialState:
         passive_angle_deg: with the hanging rule, the world angle (deg, from
             +x) the passive links point at; -90 hangs them along gravity
             (the default), 90 holds them up.
+        tip_offset: start the tip this far (m, one value per controlled
+            axis) from the path's start point, to exercise the error
+            dynamics of Theorem 1 (empty: on the path).
     """
 
     q0: list[float] = field(default_factory=list)
@@ -278,6 +281,7 @@ class InitialState:
     rule: str = "auto"
     seed: list[float] = field(default_factory=list)
     passive_angle_deg: float = -90.0
+    tip_offset: list[float] = field(default_factory=list)
 
     def __post_init__(self):
         _finite_list("initial.q0", self.q0)
@@ -285,6 +289,7 @@ class InitialState:
         _finite_list("initial.seed", self.seed)
         _one_of("initial.rule", self.rule, INITIAL_RULES)
         _finite("initial.passive_angle_deg", self.passive_angle_deg)
+        _finite_list("initial.tip_offset", self.tip_offset)
 
 
 @dataclass(frozen=True)
@@ -373,6 +378,11 @@ class Scenario:
             raise FreeswingError(
                 f"the path has {self.path.m} coordinates but the model controls {m} "
                 f"({self.model.axes})"
+            )
+        if self.initial.tip_offset and len(self.initial.tip_offset) != m:
+            raise FreeswingError(
+                f"initial.tip_offset needs {m} values (one per controlled axis), got "
+                f"{len(self.initial.tip_offset)}"
             )
         if isinstance(self.path, CirclePath) and self.path.m == 3 and m != 3:
             raise FreeswingError("a circle with a 3-coordinate centre needs three controlled axes")

@@ -83,6 +83,8 @@ class TrackingRun:
         chain_passive: for each segment of ``chain`` (k + 1), whether the
             joint that moves it is passive (the first, base, segment is fixed).
         axes: the controlled world axes (0 = x, 1 = y, 2 = z).
+        hold: ``hold_summary`` of the hold after the path (with its times and
+            kinetic energy arrays), empty without a hold.
         summary: the headline numbers (see ``tracking_summary``).
         pictures: extra files the run made (``animation.html`` when
             recorded), name -> bytes.
@@ -99,6 +101,7 @@ class TrackingRun:
     chain: np.ndarray
     chain_passive: tuple[bool, ...]
     axes: tuple[int, ...]
+    hold: dict
     summary: dict
     pictures: dict = field(default_factory=dict)
     diagram: object = field(default=None, repr=False)
@@ -294,6 +297,12 @@ def run_tracking(
     summary["max_abs_torque_Nm"] = float(per_step.max()) if per_step.size else 0.0
     summary["max_abs_torque_per_actuator_Nm"] = per_step.tolist()
     summary["stop"] = stop
+    hold = {}
+    if scenario.hold_time > 0:
+        names = position_names(plant)
+        passive_index = [names.index(j) for j in model.passive_joints if j in names]
+        hold = hold_summary(plant, log, scenario.path.t_final, passive_index)
+        summary["hold"] = {k: v for k, v in hold.items() if not isinstance(v, np.ndarray)}
     summary["damped_log_samples"] = damped_samples(
         control.plant, control.end_effector, log.q, log.v, scenario.controller.damping
     )
@@ -312,6 +321,7 @@ def run_tracking(
         chain=chain,
         chain_passive=chain_passive,
         axes=model.end_effector.axes,
+        hold=hold,
         summary=summary,
         pictures=pictures,
         diagram=diagram,
@@ -362,6 +372,58 @@ def damped_samples(plant, end_effector, q, v, damping: float) -> int:
     return int(count)
 
 
+def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Time-weighted RMS of each column over the log (trapezoidal weights)."""
+    if len(times) < 2:
+        return np.abs(values).max(axis=0) if len(values) else np.zeros(values.shape[1])
+    weights = np.gradient(times)
+    return np.sqrt((values**2 * weights[:, None]).sum(axis=0) / weights.sum())
+
+
+def hold_summary(plant, log: TrackingLog, t_final: float, passive_index: list[int]) -> dict:
+    """What the arm does while its tip is held at the path's end (t > t_final).
+
+    The Cartesian law controls the tip only: the motion that remains is the
+    internal (zero) dynamics. Its kinetic energy 1/2 v^T M(q) v is all of the
+    arm's, since the tip is still. The period is the mean time between
+    upward zero crossings of the first passive joint's rate; ``growth`` is the
+    peak torque of the last third of the hold over that of the first third.
+    """
+    hold = log.times > t_final
+    if np.count_nonzero(hold) < 3:
+        return {}
+    times, q, v, tau = log.times[hold], log.q[hold], log.v[hold], log.actuation[hold]
+    context = plant.CreateDefaultContext()
+    energy = np.empty(len(times))
+    for k in range(len(times)):
+        plant.SetPositions(context, q[k])
+        energy[k] = 0.5 * v[k] @ plant.CalcMassMatrix(context) @ v[k]
+    period = None
+    if passive_index:
+        rate = v[:, passive_index[0]]
+        up = np.flatnonzero((rate[:-1] < 0.0) & (rate[1:] >= 0.0))
+        if up.size >= 2:
+            crossing = times[up] - rate[up] * (times[up + 1] - times[up]) / (
+                rate[up + 1] - rate[up]
+            )
+            period = float(np.mean(np.diff(crossing)))
+    third = max(1, len(times) // 3)
+    first = float(np.abs(tau[:third]).max()) if tau.size else 0.0
+    last = float(np.abs(tau[-third:]).max()) if tau.size else 0.0
+    return {
+        "hold_seconds": float(times[-1] - t_final),
+        "peak_abs_torque_Nm": float(np.abs(tau).max()) if tau.size else 0.0,
+        "rms_torque_per_actuator_Nm": _rms(times, tau).tolist(),
+        "kinetic_energy_max_J": float(energy.max()),
+        "kinetic_energy_mean_J": float(energy.mean()),
+        "passive_period_s": period,
+        "peak_torque_growth": last / first if first > 0 else None,
+        "q1_travel_turns": float(np.ptp(q[:, 0]) / (2 * np.pi)),
+        "times": times,
+        "kinetic_energy_J": energy,
+    }
+
+
 def _finite_or_none(x):
     x = float(x)
     return x if np.isfinite(x) else None
@@ -406,6 +468,7 @@ def tracking_summary(
         "path": PATH_KINDS[type(scenario.path)],
         "path_parameters": dataclasses.asdict(scenario.path),
         "controlled_axes": model.end_effector.axis_names,
+        "gravity_m_per_s2": np.asarray(plant.gravity_field().gravity_vector()).tolist(),
         "joint_names": names,
         "actuator_names": actuator_names(plant),
         "passive_joints": list(model.passive_joints),
@@ -434,6 +497,24 @@ def tracking_summary(
         "logged_samples": int(len(log.times)),
         "integrator": scenario.simulator.integration_scheme,
         "accuracy": scenario.simulator.accuracy,
+    }
+    if len(log.times):
+        rates = np.abs(log.v)
+        k = np.unravel_index(int(np.argmax(rates)), rates.shape)
+        summary["max_abs_joint_rate_rad_per_s"] = float(rates[k])
+        summary["max_abs_joint_rate_joint"] = names[k[1]]
+        summary["max_abs_joint_rate_time_s"] = float(log.times[k[0]])
+        summary["rms_torque_per_actuator_Nm"] = _rms(log.times, log.actuation).tolist()
+        end = int(np.argmin(np.abs(log.times - scenario.path.t_final)))
+        summary["state_at_path_end"] = {
+            "t_s": float(log.times[end]),
+            "q": log.q[end].tolist(),
+            "v": log.v[end].tolist(),
+        }
+    summary["timings"] = {
+        "wall_seconds": float(wall_seconds),
+        "realtime_ratio": summary["realtime_ratio"],
+        "integrator_steps": int(evaluations),
     }
     if isinstance(scenario.model, PlanarArmModel):
         summary["plane"] = scenario.model.plane

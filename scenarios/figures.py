@@ -1,19 +1,22 @@
 """Figures of tracking runs, for any model, drawn from the run's own data.
 
 Built on ``matplotlib.figure.Figure`` (no pyplot state, no backend choice):
-the caller saves or shows the figure. The arm is drawn from the chain points
-the run computed with the plant's kinematics (``TrackingRun.chain``), never
-from a planar closed form, so a URDF arm or a spatial one draws the same way.
+the caller saves it. The arm is drawn from the chain points the run computed
+with the plant's kinematics (``TrackingRun.chain``), never from a planar
+closed form, so a URDF arm or a spatial one draws the same way.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.figure import Figure
 
 ACTIVE = (0.16, 0.45, 0.78)
 PASSIVE = (0.95, 0.50, 0.10)
 AXIS_NAMES = "xyz"
+TIME_MAP = colormaps["viridis"]
+STYLES = ["-", "--", "-.", ":"]
 
 
 def _view_axes(run) -> tuple[int, int] | None:
@@ -28,98 +31,368 @@ def _view_axes(run) -> tuple[int, int] | None:
     return int(a), int(b)
 
 
-def draw_tracking_figure(run, title: str) -> Figure:
-    """Four panels: (a) snapshots of the arm, (b) actual and desired path,
-    (c) joint angles, (d) actuator torques.
+def _q_label(j: int, name: str, passive: bool) -> str:
+    text = f"$q_{{{j + 1}}}$ ({name}{', passive' if passive else ''})"
+    return text
 
-    ``run`` is a ``freeswing.diagrams.tracking.TrackingRun``.
+
+def _tau_label(name: str) -> str:
+    return rf"$\tau$ {name}"
+
+
+def draw_snapshots(ax, run, *, gravity=None):
+    """The arm at the snapshot times, coloured by time, start and end marked."""
+    view = _view_axes(run)
+    chain, times = run.chain, run.log.times[run.snapshot_indices]
+    t_end = max(float(times[-1]), 1e-9)
+    for k, points in enumerate(chain):
+        colour_t = TIME_MAP(times[k] / t_end)
+        for i in range(points.shape[0] - 1):
+            segment = points[i : i + 2]
+            width = 3.0 if run.chain_passive[i] else 2.0
+            style = "-" if not run.chain_passive[i] else (0, (4, 1.5))
+            xy = segment.T if view is None else (segment[:, view[0]], segment[:, view[1]])
+            ax.plot(*xy, linestyle=style, color=colour_t, lw=width, alpha=0.9)
+        joints = points[:-1]
+        xy = joints.T if view is None else (joints[:, view[0]], joints[:, view[1]])
+        ax.plot(*xy, "o", color="k", ms=2.5)
+    m = run.tip.shape[1]
+    desired = run.log.desired[:, :m]
+    tips = chain[:, -1]
+    if view is None:
+        ax.plot(*desired.T, "k--", lw=1)
+        ax.plot(*tips[0], "o", mfc="none", mec="g", ms=9, mew=2, label="start")
+        ax.plot(*tips[-1], "s", mfc="none", mec="r", ms=9, mew=2, label="end")
+        ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+    else:
+        if len(run.axes) == 2:
+            ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1)
+        ax.plot(
+            tips[0, view[0]], tips[0, view[1]], "o", mfc="none", mec="g", ms=9, mew=2, label="start"
+        )
+        ax.plot(
+            tips[-1, view[0]], tips[-1, view[1]], "s", mfc="none", mec="r", ms=9, mew=2, label="end"
+        )
+        base = chain[0, 0]
+        ax.plot(base[view[0]], base[view[1]], "ks", ms=6)
+        ax.set(
+            aspect="equal", xlabel=f"{AXIS_NAMES[view[0]]} (m)", ylabel=f"{AXIS_NAMES[view[1]]} (m)"
+        )
+        if gravity is not None and np.linalg.norm(gravity[list(view)]) > 0:
+            g = np.asarray(gravity)[list(view)]
+            g = g / np.linalg.norm(g)
+            x0, x1 = ax.get_xlim()
+            y0, y1 = ax.get_ylim()
+            size = 0.12 * max(x1 - x0, y1 - y0)
+            start = (x1 - 0.1 * (x1 - x0), y1 - 0.08 * (y1 - y0))
+            ax.annotate(
+                "",
+                xy=(start[0] + size * g[0], start[1] + size * g[1]),
+                xytext=start,
+                arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5},
+            )
+            ax.text(start[0] + 0.02 * (x1 - x0), start[1] - 0.5 * size, "$g$", fontsize=11)
+    ax.legend(fontsize=7, loc="lower left")
+    return view
+
+
+def _direction_arrow(ax, points):
+    """An arrow along a closed or open planar path, a fifth of the way along."""
+    if len(points) < 10:
+        return
+    k = len(points) // 5
+    ax.annotate(
+        "",
+        xy=points[k + 1],
+        xytext=points[k - 1],
+        arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5, "mutation_scale": 16},
+    )
+
+
+def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
+    """The paper's panels (a)-(d) and three it leaves out (e)-(g).
+
+    (a) snapshots of the arm coloured by time, (b) actual and desired path,
+    (c) joint angles (grid every turn on the first joint's axis), (d)
+    actuator torques (``torque_range`` fixes the axis, to compare figures),
+    (e) tracking error on a log scale, (f) joint rates, (g) det(D D^T) with
+    the threshold eps; an arrow shows gravity where it acts in the drawn
+    plane. ``run`` is a ``freeswing.diagrams.tracking.TrackingRun``.
     """
     log, summary = run.log, run.summary
-    figure = Figure(figsize=(11, 9), layout="constrained")
-    grid = figure.add_gridspec(2, 2)
+    figure = Figure(figsize=(15, 11.5), layout="constrained")
+    grid = figure.add_gridspec(3, 3, height_ratios=[1.15, 1.0, 0.55])
     view = _view_axes(run)
     passive = set(summary["passive_joints"])
     joint_names = summary["joint_names"]
     m = run.tip.shape[1]
+    times = log.times
 
-    # (a) snapshots
-    if view is None:
-        ax = figure.add_subplot(grid[0, 0], projection="3d")
-    else:
-        ax = figure.add_subplot(grid[0, 0])
-    chain = run.chain
-    links_passive = run.chain_passive
-    count = len(chain)
-    for k, points in enumerate(chain):
-        shade = 0.25 + 0.75 * k / max(1, count - 1)
-        for i in range(points.shape[0] - 1):
-            color = PASSIVE if links_passive[i] else ACTIVE
-            segment = points[i : i + 2]
-            if view is None:
-                ax.plot(*segment.T, "-", color=color, alpha=shade, lw=2)
-            else:
-                ax.plot(
-                    segment[:, view[0]], segment[:, view[1]], "-", color=color, alpha=shade, lw=2
-                )
-        joints = points[:-1]
-        if view is None:
-            ax.plot(*joints.T, "o", color="k", ms=3, alpha=shade)
-        else:
-            ax.plot(joints[:, view[0]], joints[:, view[1]], "o", color="k", ms=3, alpha=shade)
-    desired = log.desired[:, :m]
-    if view is not None and len(run.axes) == 2:
-        ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1)
-    if view is None:
-        ax.plot(*desired.T, "k--", lw=1)
-        ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
-    else:
-        base = chain[0, 0]
-        ax.plot(base[view[0]], base[view[1]], "ks", ms=6)
-        ax.set(
-            aspect="equal",
-            xlabel=f"{AXIS_NAMES[view[0]]} (m)",
-            ylabel=f"{AXIS_NAMES[view[1]]} (m)",
-        )
-    ax.set_title("(a) snapshots of the arm (passive links orange)")
+    ax = figure.add_subplot(grid[0, 0], projection="3d" if view is None else None)
+    draw_snapshots(ax, run, gravity=np.asarray(summary.get("gravity_m_per_s2", np.zeros(3))))
+    ax.set_title("(a) snapshots, coloured by time (passive links dashed)", fontsize=10)
+    if len(times):
+        mappable = ax.scatter([], [], c=[], cmap=TIME_MAP, vmin=0.0, vmax=float(times[-1]))
+        figure.colorbar(mappable, ax=ax, label="t (s)", shrink=0.8, pad=0.01)
 
-    # (b) the controlled coordinates
     ax = figure.add_subplot(grid[0, 1])
+    desired = log.desired[:, :m]
     error = summary["max_tracking_error_m"]
     error_text = "n/a" if error is None else f"{error:.1e} m"
     if m == 2:
-        ax.plot(run.tip[:, 0], run.tip[:, 1], "-", label="actual", lw=2)
+        ax.plot(run.tip[:, 0], run.tip[:, 1], "-", label="actual", lw=2.5, color="C0")
         ax.plot(desired[:, 0], desired[:, 1], "k--", label="desired", lw=1)
+        _direction_arrow(ax, desired)
         names = summary["controlled_axes"]
-        ax.set(aspect="equal", xlabel=f"{names[0]} (m)", ylabel=f"{names[1]} (m)")
+        ax.set(aspect="equal", xlabel=f"${names[0]}$ (m)", ylabel=f"${names[1]}$ (m)")
     else:
         for k, name in enumerate(summary["controlled_axes"]):
-            ax.plot(log.times, run.tip[:, k], "-", lw=2, label=f"{name} actual")
-            ax.plot(
-                log.times, desired[:, k], "k--", lw=1, label=f"{name} desired" if k == 0 else None
-            )
-        ax.set(xlabel="time (s)", ylabel="position (m)")
-    ax.set_title(f"(b) end-effector path, max error {error_text}")
-    ax.legend(fontsize=8)
+            ax.plot(times, run.tip[:, k], "-", lw=2.5, label=f"${name}$ actual")
+            ax.plot(times, desired[:, k], "k--", lw=1, label="desired" if k == 0 else None)
+        ax.set(xlabel="t (s)", ylabel="position (m)")
+    ax.set_title(f"(b) end-effector path, max error {error_text}", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
 
-    # (c) joint angles
+    ax = figure.add_subplot(grid[0, 2])
+    e = np.linalg.norm(run.tip - desired, axis=1)
+    ax.semilogy(times, np.maximum(e, 1e-16), "C3-")
+    ax.set(xlabel="t (s)", ylabel=r"$\|p_e - p_d\|$ (m)", ylim=(1e-12, None))
+    ax.set_title("(e) tracking error", fontsize=10)
+
     ax = figure.add_subplot(grid[1, 0])
-    styles = ["-", "--", "-.", ":"]
     for j, name in enumerate(joint_names):
-        label = f"{name} (passive)" if name in passive else name
-        ax.plot(log.times, log.q[:, j], styles[j % 4], label=label)
-    ax.set(xlabel="time (s)", ylabel="joint angle (rad)", title="(c) joint angles")
-    ax.legend(fontsize=8)
+        ax.plot(times, log.q[:, j], STYLES[j % 4], label=_q_label(j, name, name in passive))
+    lo, hi = ax.get_ylim()
+    if hi - lo > 2 * np.pi:
+        turns = np.arange(np.ceil(lo / (2 * np.pi)), np.floor(hi / (2 * np.pi)) + 1)
+        for t in turns:
+            ax.axhline(2 * np.pi * t, color="0.6", lw=0.6, ls=":")
+        ax.text(
+            0.99,
+            0.01,
+            r"dotted: every $2\pi$",
+            transform=ax.transAxes,
+            ha="right",
+            va="bottom",
+            fontsize=7,
+            color="0.4",
+        )
+    ax.set(xlabel="t (s)", ylabel="joint angle (rad)")
+    ax.set_title("(c) joint angles", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
 
-    # (d) torques
     ax = figure.add_subplot(grid[1, 1])
+    for j, name in enumerate(joint_names):
+        ax.plot(times, log.v[:, j], STYLES[j % 4], label=_q_label(j, name, name in passive))
+    ax.set(xlabel="t (s)", ylabel="joint rate (rad/s)")
+    ax.set_title("(f) joint rates", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+
+    ax = figure.add_subplot(grid[1, 2])
+    saturated = summary.get("saturated_log_samples_per_actuator") or []
     for j, name in enumerate(summary["actuator_names"]):
-        ax.plot(log.times, log.actuation[:, j], styles[j % 4], label=name)
-    ax.set(xlabel="time (s)", ylabel="torque (N m)", title="(d) control torques")
-    ax.legend(fontsize=8)
+        ax.plot(times, log.actuation[:, j], STYLES[j % 4], label=_tau_label(name))
+        if j < len(saturated) and saturated[j]:
+            clipped = np.abs(log.commanded[:, j]) > np.abs(log.actuation[:, j]) + 1e-12
+            ax.plot(times[clipped], log.actuation[clipped, j], "rx", ms=3)
+    if torque_range is not None:
+        ax.set_ylim(*torque_range)
+    ax.set(xlabel="t (s)", ylabel="torque (N m)")
+    peak = summary["max_abs_torque_Nm"]
+    ax.set_title(f"(d) control torques, peak {peak:.1f} N m", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+
+    ax = figure.add_subplot(grid[2, :])
+    eps = summary["singularity_threshold"]
+    ax.semilogy(times, np.maximum(log.measure, 1e-30), "k-", label=r"$\det(D D^T)$")
+    ax.axhline(eps, color="r", ls="--", lw=1, label=rf"$\epsilon$ = {eps:g}")
+    ax.set(xlabel="t (s)", ylabel=r"$\det(D D^T)$")
+    ax.set_title(r"(g) the singularity measure $\det(D D^T)$ along the run", fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+
     for a in figure.axes:
-        if hasattr(a, "grid"):
+        if a.get_label() != "<colorbar>" and not hasattr(a, "zaxis"):
             a.grid(True, alpha=0.3)
     if run.outcome != "completed":
         title = f"{title}\n[{run.outcome}] {run.message}"
+    figure.suptitle(title)
+    return figure
+
+
+def draw_hold_figure(runs: dict, title: str) -> Figure:
+    """After the path ends: the tip held, the internal dynamics left to themselves.
+
+    ``runs`` maps a label to a TrackingRun with a hold. Per run (one row):
+    the passive joint's angle and rate, its phase portrait, the kinetic
+    energy of the motion the law does not control, the torques while holding.
+    """
+    figure = Figure(figsize=(16, 3.2 * len(runs) + 0.6), layout="constrained")
+    axes = figure.subplots(len(runs), 4, squeeze=False)
+    for row, (label, run) in zip(axes, runs.items(), strict=True):
+        log, summary, hold = run.log, run.summary, run.hold
+        t_f = run.scenario.path.t_final
+        names = summary["joint_names"]
+        p = names.index(summary["passive_joints"][0])
+        after = log.times >= t_f
+        ax = row[0]
+        ax.plot(log.times, log.q[:, p], "C1-", label=f"$q_{{{p + 1}}}$ (rad)")
+        ax.plot(log.times, log.v[:, p], "C0-", lw=0.8, label=rf"$\dot q_{{{p + 1}}}$ (rad/s)")
+        ax.axvline(t_f, color="k", ls=":", lw=1)
+        ax.set_xlabel("t (s)")
+        ax.set_title(f"{label}:\nthe passive joint (dotted: the path ends)", fontsize=10)
+        ax.legend(fontsize=7, loc="upper left")
+        ax = row[1]
+        wrapped = np.angle(np.exp(1j * log.q[after, p]))
+        ax.plot(wrapped, log.v[after, p], "C1.", ms=1.5)
+        ax.set(xlabel=rf"$q_{{{p + 1}}}$ mod $2\pi$ (rad)", ylabel=rf"$\dot q_{{{p + 1}}}$ (rad/s)")
+        period = hold.get("passive_period_s")
+        ax.set_title(
+            "phase portrait while holding" + (f", period {period:.2f} s" if period else ""),
+            fontsize=10,
+        )
+        ax = row[2]
+        ax.plot(hold["times"], hold["kinetic_energy_J"], "C2-")
+        ax.set(
+            xlabel="t (s)",
+            ylabel="J",
+            title=r"kinetic energy $\frac{1}{2} \dot q^T M \dot q$ (tip still)",
+        )
+        ax = row[3]
+        for j, name in enumerate(summary["actuator_names"]):
+            ax.plot(
+                log.times[after], log.actuation[after, j], STYLES[j % 4], label=_tau_label(name)
+            )
+        growth = hold.get("peak_torque_growth")
+        ax.set(
+            xlabel="t (s)",
+            ylabel="N m",
+            title=f"torques while holding, peak {hold['peak_abs_torque_Nm']:.1f} N m"
+            + (f" (last/first third {growth:.2f})" if growth else ""),
+        )
+        ax.legend(fontsize=7)
+        for a in row:
+            a.grid(True, alpha=0.3)
+    figure.suptitle(title)
+    return figure
+
+
+def draw_error_dynamics_figure(run, exact, title: str) -> Figure:
+    """Theorem 1 from an initial error: the simulated e(t) against the exact solution.
+
+    ``exact`` is (times, e_exact (N, m)); the figure shows |e| per axis on a
+    log scale, their difference, and the torque the correction costs.
+    """
+    log, summary = run.log, run.summary
+    m = run.tip.shape[1]
+    e = run.tip - log.desired[:, :m]
+    times, e_exact = exact
+    figure = Figure(figsize=(15, 4.6), layout="constrained")
+    axes = figure.subplots(1, 3)
+    ax = axes[0]
+    for k, name in enumerate(summary["controlled_axes"]):
+        ax.semilogy(
+            times,
+            np.maximum(np.abs(e[:, k]), 1e-16),
+            f"C{k}-",
+            lw=2,
+            label=f"$|e_{name}|$ simulated",
+        )
+        ax.semilogy(
+            times,
+            np.maximum(np.abs(e_exact[:, k]), 1e-16),
+            "k--",
+            lw=1,
+            label="exact" if k == 0 else None,
+        )
+    ax.set(
+        xlabel="t (s)",
+        ylabel="m",
+        ylim=(1e-14, 1.0),
+        title=r"$e(t)$ against $(1 + \sqrt{K_p}\,t)\,e^{-\sqrt{K_p} t} e_0$",
+    )
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    ax.semilogy(times, np.maximum(np.abs(e - e_exact).max(axis=1), 1e-17), "C3-")
+    ax.set(xlabel="t (s)", ylabel="m", title="|simulated - exact|, largest axis")
+    ax = axes[2]
+    for j, name in enumerate(summary["actuator_names"]):
+        ax.plot(times, log.actuation[:, j], STYLES[j % 4], label=_tau_label(name))
+    ax.set(xlabel="t (s)", ylabel="N m", title="the torque the correction costs")
+    ax.legend(fontsize=8)
+    for a in axes:
+        a.grid(True, alpha=0.3)
+    figure.suptitle(title)
+    return figure
+
+
+def draw_off_region_figure(rows: list, title: str) -> Figure:
+    """Paths off the safe region: where the exact law stops, and the damped law.
+
+    ``rows`` is a list of (label, stopped_run, damped_run). Per row: the arm
+    where the exact law stopped (its last logged pose) on the desired path,
+    det(D D^T) in time for both, and the torques of both.
+    """
+    figure = Figure(figsize=(16, 4.2 * len(rows) + 0.6), layout="constrained")
+    axes = figure.subplots(len(rows), 3, squeeze=False)
+    for row, (label, stopped, damped) in zip(axes, rows, strict=True):
+        ax = row[0]
+        last = stopped.chain[-1]
+        ax.plot(last[:, 0], last[:, 1], "-o", color="C3", lw=2.5, ms=4, label="where it stopped")
+        ax.plot(stopped.log.desired[:, 0], stopped.log.desired[:, 1], "k:", lw=1)
+        full = damped.log.desired
+        ax.plot(full[:, 0], full[:, 1], "k--", lw=1, label="desired path")
+        ax.plot(damped.tip[:, 0], damped.tip[:, 1], "C0-", lw=1.2, label="damped law's tip")
+        ax.plot(0, 0, "ks", ms=6)
+        stop = stopped.stop or {}
+        where = (
+            f"t = {stop['time_s']:.3f} s, det = {stop['singularity_measure']:.1e}"
+            if "singularity_measure" in stop
+            else stopped.outcome
+        )
+        ax.set(aspect="equal", xlabel="$x$ (m)", ylabel="$y$ (m)", title=f"{label}: {where}")
+        ax.legend(fontsize=7, loc="lower left")
+        ax = row[1]
+        ax.semilogy(
+            stopped.log.times,
+            np.maximum(stopped.log.measure, 1e-30),
+            "C3-",
+            label="exact law (stops)",
+        )
+        ax.semilogy(
+            damped.log.times,
+            np.maximum(damped.log.measure, 1e-30),
+            "C0-",
+            label=f"damped, lambda_max = {damped.summary['damping']:g}",
+        )
+        ax.axhline(
+            stopped.summary["singularity_threshold"], color="r", ls="--", lw=1, label=r"$\epsilon$"
+        )
+        ax.set(xlabel="t (s)", ylabel=r"$\det(D D^T)$", title="the singularity measure")
+        ax.legend(fontsize=7)
+        ax = row[2]
+        for j, name in enumerate(damped.summary["actuator_names"]):
+            ax.plot(
+                damped.log.times,
+                damped.log.actuation[:, j],
+                STYLES[j % 4],
+                label=f"{_tau_label(name)} damped",
+            )
+            ax.plot(
+                stopped.log.times,
+                stopped.log.actuation[:, j],
+                "C3" + STYLES[j % 4],
+                lw=0.8,
+                label=f"{_tau_label(name)} exact" if j == 0 else None,
+            )
+        err = damped.summary["max_tracking_error_m"]
+        ax.set(
+            xlabel="t (s)",
+            ylabel="N m",
+            title=f"torques; damped: peak {damped.summary['max_abs_torque_Nm']:.0f} N m, "
+            f"max error {err:.2g} m",
+        )
+        ax.legend(fontsize=7)
+        for a in row:
+            a.grid(True, alpha=0.3)
     figure.suptitle(title)
     return figure

@@ -158,10 +158,16 @@ class OutputFolder:
 
     @staticmethod
     def _is_freeswing_run(folder: Path) -> bool:
+        """A folder a freeswing command wrote: its summary.json says so, or (a
+        collection such as reproduce's, interrupted before its index) every entry
+        is a folder a freeswing command wrote."""
         try:
             summary = json.loads((folder / "summary.json").read_text())
         except (OSError, ValueError):
-            return False
+            entries = list(folder.iterdir())
+            return bool(entries) and all(
+                e.is_dir() and OutputFolder._is_freeswing_run(e) for e in entries
+            )
         return isinstance(summary, dict) and MARKER_KEY in summary
 
     def write(self, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]) -> Path:

@@ -12,19 +12,40 @@ nothing machine-dependent is committed.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from freeswing.analysis.certify import check_scenario
 from freeswing.analysis.regions import RegionCache
-from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    InitialState,
+    PlanarArmModel,
+    Scenario,
+    shipped_scenario,
+)
 from freeswing.diagrams.tracking import run_tracking
-from freeswing.scenarios import regions, track
+from freeswing.scenarios import regions
 from freeswing.scenarios.common import progress_bar
-from freeswing.scenarios.output import MARKER_KEY, OutputFolder, json_bytes
-from freeswing.scenarios.run import run_files
+from freeswing.scenarios.figures import (
+    draw_error_dynamics_figure,
+    draw_hold_figure,
+    draw_off_region_figure,
+)
+from freeswing.scenarios.output import (
+    MARKER_KEY,
+    OutputFolder,
+    figure_writer,
+    json_bytes,
+    npz_writer,
+)
+from freeswing.scenarios.run import PAPER_FIGURES, run_files
+from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -56,23 +77,46 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-def tracking_figure(args, number: int, caption: str, cache) -> tuple[dict, dict]:
-    """Figure 7-10: one tracking scenario file, certified first."""
-    scenario = shipped_scenario(f"figure{number}")
-    certificate = check_scenario(scenario, cache=cache)
-    meshcat = None
-    if args.animate:
-        from freeswing.diagrams.visualization import make_recording_meshcat
+# The paper's tracking figures in pairs that share one torque axis: the same path
+# in the horizontal and the vertical plane.
+TORQUE_PAIRS = {7: 9, 9: 7, 8: 10, 10: 8}
+HOLD_SECONDS = 20.0
+INITIAL_OFFSET_M = (0.06, -0.04)
+OFF_REGION_RADII_M = (1.2, 1.5)
+# The damped law alone does not get through these circles in bounded time (at
+# damping 0.05-1 it flails with 1e5-1e9 N m until the wall-clock budget ends it,
+# measured); with its torques limited it completes, bounded, but loses the path.
+OFF_REGION_DAMPING = 0.1
+OFF_REGION_TORQUE_LIMIT_NM = 50.0
 
-        meshcat = make_recording_meshcat()
-    run = run_tracking(scenario=scenario, meshcat=meshcat, certificate=certificate)
-    if run.outcome != "completed":
-        raise FreeswingError(f"Figure {number} did not complete: {run.message}")
-    files = run_files(run, f"Fig. {number}. {caption}", COMMAND)
+
+def _tracking_run(args, number: int, cache, shared: dict):
+    """The run of Figure ``number`` (7-10), computed once per reproduce."""
+    if number not in shared:
+        scenario = shipped_scenario(f"figure{number}")
+        certificate = check_scenario(scenario, cache=cache)
+        meshcat = None
+        if args.animate:
+            from freeswing.diagrams.visualization import make_recording_meshcat
+
+            meshcat = make_recording_meshcat()
+        run = run_tracking(scenario=scenario, meshcat=meshcat, certificate=certificate)
+        if run.outcome != "completed":
+            raise FreeswingError(f"Figure {number} did not complete: {run.message}")
+        shared[number] = run
+    return shared[number]
+
+
+def tracking_figure(args, number: int, caption: str, cache, shared) -> tuple[dict, dict]:
+    """Figure 7-10: one shipped tracking scenario, certified first."""
+    run = _tracking_run(args, number, cache, shared)
+    partner = _tracking_run(args, TORQUE_PAIRS[number], cache, shared)
+    peak = 1.05 * max(np.abs(run.log.actuation).max(), np.abs(partner.log.actuation).max())
+    files = run_files(run, f"Fig. {number}. {caption}", COMMAND, torque_range=(-peak, peak))
     s = run.summary
     row = {
         "figure": number,
-        "scenario": scenario.name,
+        "scenario": run.scenario.name,
         "max_tracking_error_m": s["max_tracking_error_m"],
         "max_abs_torque_Nm": s["max_abs_torque_Nm"],
         "min_singularity_measure": s["min_singularity_measure"],
@@ -83,7 +127,7 @@ def tracking_figure(args, number: int, caption: str, cache) -> tuple[dict, dict]
     return row, files
 
 
-def region_figure(args, number: int, table: str, passive: int, cache) -> tuple[dict, dict]:
+def region_figure(args, number: int, table: str, passive: int, cache, shared):
     """Figures 2-6: the regions of one arm and passive joint."""
     s, files = regions.run_figure(number, quiet=True, command=COMMAND, cache=cache)
     row = {
@@ -95,15 +139,157 @@ def region_figure(args, number: int, table: str, passive: int, cache) -> tuple[d
     return row, files
 
 
+def _figure_files(figure, summary: dict, arrays: dict) -> dict:
+    return {
+        "figure.png": figure_writer(figure, "png"),
+        "figure.svg": figure_writer(figure, "svg"),
+        "data.npz": npz_writer(arrays),
+        "summary.json": json_bytes({MARKER_KEY: COMMAND, **summary}),
+    }
+
+
+def hold_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Beyond the paper: the tip held at the end point for 20 s after each path."""
+    runs, summary, arrays = {}, {"hold_seconds": HOLD_SECONDS, "runs": {}}, {}
+    for number in (7, 8, 9, 10):
+        base = shipped_scenario(f"figure{number}")
+        scenario = dataclasses.replace(base, name=f"{base.name}_hold", hold_time=HOLD_SECONDS)
+        run = run_tracking(scenario=scenario)
+        label = f"Fig. {number} ({run.summary['path']}, {run.summary['plane']})"
+        runs[label] = run
+        summary["runs"][scenario.name] = {"outcome": run.outcome, **run.summary["hold"]}
+        arrays[f"{scenario.name}_t"] = run.log.times
+        arrays[f"{scenario.name}_q"] = run.log.q
+        arrays[f"{scenario.name}_v"] = run.log.v
+        arrays[f"{scenario.name}_actuation"] = run.log.actuation
+    figure = draw_hold_figure(
+        runs,
+        f"After the path: the tip held at its end for {HOLD_SECONDS:g} s; the internal "
+        "dynamics the Cartesian law leaves free",
+    )
+    peak = max(r["peak_abs_torque_Nm"] for r in summary["runs"].values())
+    row = {"figure": "hold", "scenario": "Figs. 7-10 + 20 s hold", "peak_hold_torque_Nm": peak}
+    return row, _figure_files(figure, summary, arrays)
+
+
+def exact_error(times, e0, kp: float):
+    """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0."""
+    w = np.sqrt(kp)
+    return ((1.0 + w * times) * np.exp(-w * times))[:, None] * np.asarray(e0)[None, :]
+
+
+def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Beyond the paper: Theorem 1 from an initial tip error, against its exact solution."""
+    base = shipped_scenario("figure9")
+    scenario = dataclasses.replace(
+        base,
+        name="figure9_initial_error",
+        initial=dataclasses.replace(base.initial, tip_offset=list(INITIAL_OFFSET_M)),
+        simulator=dataclasses.replace(base.simulator, accuracy=1e-8),
+        certify="skip",
+    )
+    run = run_tracking(scenario=scenario)
+    kp = scenario.controller.kp[0]
+    exact = exact_error(run.log.times, INITIAL_OFFSET_M, kp)
+    e = run.tip - run.log.desired[:, :2]
+    deviation = float(np.abs(e - exact).max())
+    figure = draw_error_dynamics_figure(
+        run,
+        (run.log.times, exact),
+        f"Theorem 1 from an initial error e0 = {INITIAL_OFFSET_M} m (Fig. 9's arm and line, "
+        f"Kp = {kp:g}, Kv = 2 sqrt(Kp))",
+    )
+    summary = {
+        "scenario": dataclasses.asdict(scenario)["name"],
+        "initial_error_m": list(INITIAL_OFFSET_M),
+        "kp": kp,
+        "max_deviation_from_exact_m": deviation,
+        "error_at_0_5_s_m": float(np.linalg.norm(e[np.searchsorted(run.log.times, 0.5)])),
+        "max_abs_torque_Nm": run.summary["max_abs_torque_Nm"],
+        "outcome": run.outcome,
+    }
+    arrays = {"t": run.log.times, "e": e, "e_exact": exact, "actuation": run.log.actuation}
+    row = {
+        "figure": "error_dynamics",
+        "scenario": "Fig. 9 + initial error",
+        "max_deviation_from_exact_m": deviation,
+    }
+    return row, _figure_files(figure, summary, arrays)
+
+
+def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Beyond the paper: circles off the safe region, exact law and damped law."""
+    rows, arrays = [], {}
+    summary = {
+        "damping": OFF_REGION_DAMPING,
+        "torque_limit_Nm": OFF_REGION_TORQUE_LIMIT_NM,
+        "radii": {},
+    }
+    for radius in OFF_REGION_RADII_M:
+        base = Scenario(
+            name=f"circle_r{radius:g}",
+            model=PlanarArmModel(),
+            path=CirclePath(center=[0.0, 0.0], radius=radius),
+            initial=InitialState(),
+            certify="record",
+        )
+        stopped = run_tracking(scenario=base)
+        damped = run_tracking(
+            scenario=dataclasses.replace(
+                base,
+                name=f"{base.name}_damped",
+                controller=ControllerConfig(
+                    damping=OFF_REGION_DAMPING, torque_limits=[OFF_REGION_TORQUE_LIMIT_NM]
+                ),
+            )
+        )
+        rows.append((f"R = {radius:g} m", stopped, damped))
+        summary["radii"][f"{radius:g}"] = {
+            "exact_outcome": stopped.outcome,
+            "exact_stop": stopped.stop,
+            "exact_max_abs_torque_Nm": stopped.summary["max_abs_torque_Nm"],
+            "damped_outcome": damped.outcome,
+            "damped_max_abs_torque_Nm": damped.summary["max_abs_torque_Nm"],
+            "damped_max_tracking_error_m": damped.summary["max_tracking_error_m"],
+            "damped_log_samples": damped.summary["damped_log_samples"],
+        }
+        for name, run in (("exact", stopped), ("damped", damped)):
+            arrays[f"r{radius:g}_{name}_t"] = run.log.times
+            arrays[f"r{radius:g}_{name}_q"] = run.log.q
+            arrays[f"r{radius:g}_{name}_measure"] = run.log.measure
+    figure = draw_off_region_figure(
+        rows,
+        "Off the safe region: Table I, Case 1, horizontal circles in the semi-singular band.\n"
+        f"The exact law stops at the singularity; the damped law (lambda_max "
+        f"{OFF_REGION_DAMPING:g}, |tau| <= {OFF_REGION_TORQUE_LIMIT_NM:g} N m) goes on, "
+        "bounded, but loses the path",
+    )
+    row = {"figure": "off_region", "scenario": "Table I circles R = 1.2, 1.5 m"}
+    return row, _figure_files(figure, summary, arrays)
+
+
 def figure_jobs():
-    """(figure number, description, job, arguments), in the paper's order."""
+    """(folder, description, job, arguments), in the paper's order, then the new ones."""
     jobs = [
-        (number, f"Table {table}, joint {passive} passive", region_figure, (number, table, passive))
+        (
+            f"figure{number}",
+            f"Table {table}, joint {passive} passive",
+            region_figure,
+            (number, table, passive),
+        )
         for number, table, passive in regions.PAPER_FIGURES
     ]
-    for (path, plane), (number, caption) in track.PAPER_FIGURES.items():
-        jobs.append((number, f"{path}, {plane} plane", tracking_figure, (number, caption)))
-    return sorted(jobs, key=lambda job: job[0])
+    for (path, plane), (number, caption) in PAPER_FIGURES.items():
+        jobs.append(
+            (f"figure{number}", f"{path}, {plane} plane", tracking_figure, (number, caption))
+        )
+    jobs.sort(key=lambda job: int(job[0][len("figure") :]))
+    jobs += [
+        ("hold", "after the path: 20 s hold", hold_figure, ()),
+        ("error_dynamics", "Theorem 1 from an initial error", error_dynamics_figure, ()),
+        ("off_region", "circles off the safe region", off_region_figure, ()),
+    ]
+    return jobs
 
 
 def format_table(rows: list[dict]) -> str:
@@ -111,7 +297,9 @@ def format_table(rows: list[dict]) -> str:
         f"{'fig':>3}  {'scenario':<38} {'max err (m)':>11} {'max|tau| (Nm)':>13} "
         f"{'q1 turns':>8} {'x realtime':>10}  nonsingular radii (m)"
     ]
-    for row in sorted(rows, key=lambda r: r["figure"]):
+    for row in rows:
+        if not isinstance(row["figure"], int):
+            continue
         if "max_tracking_error_m" in row:
             realtime = row.get("realtime_ratio")
             lines.append(
@@ -157,23 +345,22 @@ def run(args) -> int:
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
     # Every folder is checked before any work.
-    index = OutputFolder(out, COMMAND)
-    folders = {number: OutputFolder(out / f"figure{number}", COMMAND) for number, *_ in jobs}
-    del index
-    cache = RegionCache()
+    OutputFolder(out, COMMAND)
+    folders = {name: OutputFolder(out / name, COMMAND) for name, *_ in jobs}
+    cache, shared = RegionCache(), {}
     rows = []
     with progress_bar(len(jobs), "reproduce", quiet=args.quiet) as bar:
-        for number, description, job, job_args in jobs:
-            row, files = job(args, *job_args, cache)
+        for name, description, job, job_args in jobs:
+            bar.set_postfix_str(f"{name} ({description})")
+            row, files = job(args, *job_args, cache, shared)
             if args.update_figures:
                 files = _without_timings(files)
                 row = {k: v for k, v in row.items() if k not in TIMING_KEYS}
-            folders[number].write(files)
+            folders[name].write(files)
             rows.append(row)
-            bar.set_postfix_str(f"Fig. {number} ({description})")
             bar.update()
     wall = time.perf_counter() - start
-    summary = {MARKER_KEY: COMMAND, "figures": sorted(rows, key=lambda r: r["figure"])}
+    summary = {MARKER_KEY: COMMAND, "figures": rows}
     if not args.update_figures:
         summary["wall_seconds"] = wall
     _write_index(out, summary)

@@ -17,13 +17,22 @@ interrupted (nothing written).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 
 import numpy as np
 
 from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams import visualization
-from freeswing.diagrams.scenario import dump_scenario, load_scenario, with_value
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    LinePath,
+    PlanarArmModel,
+    Scenario,
+    dump_scenario,
+    load_scenario,
+    with_value,
+)
 from freeswing.diagrams.tracking import TrackingRun, run_tracking
 from freeswing.scenarios.common import progress, progress_bar
 from freeswing.scenarios.figures import draw_tracking_figure
@@ -48,6 +57,52 @@ EXIT_CODES = {
     "integrator_failure": 4,
     "stalled": 4,
 }
+
+
+# (path, plane) -> the paper's figure number and caption.
+PAPER_FIGURES = {
+    ("line", "horizontal"): (
+        7,
+        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
+        "straight line motion.",
+    ),
+    ("circle", "horizontal"): (
+        8,
+        "Dynamic control results when G(q) = 0 and the desired trajectory is the circular motion.",
+    ),
+    ("line", "vertical"): (
+        9,
+        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
+        "straight line motion.",
+    ),
+    ("circle", "vertical"): (
+        10,
+        "Dynamic control results when G(q) != 0 and the desired trajectory is the circular motion.",
+    ),
+}
+
+
+def paper_scenario(path: str, plane: str) -> Scenario:
+    """The scenario of one of the paper's Figures 7-10."""
+    number, _ = PAPER_FIGURES[(path, plane)]
+    return Scenario(
+        name=f"figure{number}",
+        model=PlanarArmModel(plane=plane),
+        path=(LinePath() if path == "line" else CirclePath()),
+    )
+
+
+def same_run(a: Scenario, b: Scenario) -> bool:
+    """Equal but for the name."""
+    return dataclasses.replace(a, name="-") == dataclasses.replace(b, name="-")
+
+
+def scenario_title(scenario: Scenario) -> str:
+    """The paper's caption for its own scenarios, else the scenario's name."""
+    for (path, plane), (number, caption) in PAPER_FIGURES.items():
+        if same_run(scenario, paper_scenario(path, plane)):
+            return f"Fig. {number}. {caption}"
+    return scenario.name
 
 
 def add_run_arguments(parser, default_out: str):
@@ -122,9 +177,9 @@ def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
-def run_files(run: TrackingRun, title: str, command: str) -> dict:
+def run_files(run: TrackingRun, title: str, command: str, torque_range=None) -> dict:
     """Every file of a tracking run's folder, name -> bytes or writer."""
-    figure = draw_tracking_figure(run, title)
+    figure = draw_tracking_figure(run, title, torque_range=torque_range)
     columns = data_columns(run)
     summary = {MARKER_KEY: command, **run.summary}
     files = {
@@ -173,7 +228,7 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
         run = run_tracking(
             scenario=scenario, meshcat=meshcat, certificate=certificate, progress=advance
         )
-    files = run_files(run, title or scenario.name, command)
+    files = run_files(run, title or scenario_title(scenario), command)
     if "diagram.svg" not in files:
         progress(
             args, f"{command}: skipped diagram.svg (Graphviz `dot` is not installed, or it failed)"

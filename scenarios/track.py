@@ -27,7 +27,15 @@ from freeswing.diagrams.scenario import (
     SimulatorSettings,
 )
 from freeswing.scenarios.common import add_arm_arguments, arm_from_arguments
-from freeswing.scenarios.run import add_run_arguments, apply_overrides, execute
+from freeswing.scenarios.run import (
+    PAPER_FIGURES,
+    add_run_arguments,
+    apply_overrides,
+    execute,
+    paper_scenario,
+    same_run,
+    scenario_title,
+)
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP, ControllerConfig
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 
@@ -35,28 +43,6 @@ COMMAND = "track"
 HELP = "track the paper's line or circle (Figures 7-10)"
 
 PATHS = {"line": LinePath, "circle": CirclePath}
-
-# (path, plane) -> the paper's figure number and caption.
-PAPER_FIGURES = {
-    ("line", "horizontal"): (
-        7,
-        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
-        "straight line motion.",
-    ),
-    ("circle", "horizontal"): (
-        8,
-        "Dynamic control results when G(q) = 0 and the desired trajectory is the circular motion.",
-    ),
-    ("line", "vertical"): (
-        9,
-        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
-        "straight line motion.",
-    ),
-    ("circle", "vertical"): (
-        10,
-        "Dynamic control results when G(q) != 0 and the desired trajectory is the circular motion.",
-    ),
-}
 
 
 def planar_model(params: ArmParameters) -> PlanarArmModel:
@@ -67,29 +53,6 @@ def planar_model(params: ArmParameters) -> PlanarArmModel:
         plane=params.plane,
         damping=float(params.damping[0]) if len(set(params.damping)) == 1 else 0.0,
     )
-
-
-def paper_scenario(path: str, plane: str) -> Scenario:
-    """The scenario of one of the paper's Figures 7-10."""
-    number, _ = PAPER_FIGURES[(path, plane)]
-    return Scenario(
-        name=f"figure{number}",
-        model=PlanarArmModel(plane=plane),
-        path=PATHS[path](),
-    )
-
-
-def _same_run(a: Scenario, b: Scenario) -> bool:
-    """Equal but for the name."""
-    return dataclasses.replace(a, name="-") == dataclasses.replace(b, name="-")
-
-
-def scenario_title(scenario: Scenario) -> str:
-    """The paper's caption for its own scenarios, else the scenario's name."""
-    for (path, plane), (number, caption) in PAPER_FIGURES.items():
-        if _same_run(scenario, paper_scenario(path, plane)):
-            return f"Fig. {number}. {caption}"
-    return scenario.name
 
 
 def add_arguments(parser):
@@ -165,7 +128,7 @@ def scenario_from_arguments(args) -> Scenario:
         certify="record" if args.allow_semi_singular else "refuse",
     )
     for (path, plane), (number, _) in PAPER_FIGURES.items():
-        if _same_run(scenario, paper_scenario(path, plane)):
+        if same_run(scenario, paper_scenario(path, plane)):
             scenario = dataclasses.replace(scenario, name=f"figure{number}")
     return apply_overrides(scenario, args.set)
 

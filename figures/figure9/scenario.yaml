@@ -15,6 +15,8 @@ initial:
   v0: []
   rule: auto
   seed: []
+  passive_angle_deg: -90.0
+  tip_offset: []
 controller:
   kp: [1000.0]
   kd: [63.245553203367585]
@@ -28,4 +30,5 @@ simulator:
   max_step_size: 0.1
   use_error_control: true
   log_period: 0.01
+  max_wall_seconds: 600.0
 certify: refuse
