@@ -69,8 +69,13 @@ def _parse_passive(passive, n: int) -> tuple[int, ...]:
     return tuple(sorted(numbers))
 
 
+# Physically meaningful link values: outside these the dynamics under- or
+# overflow in double precision (a mass of 1e-300 kg makes det(D D^T) NaN).
+LINK_RANGES = {"length": (1e-4, 1e4), "mass": (1e-6, 1e6)}
+
+
 def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
-    """Link values (``name`` is singular: "length", "mass"), each > 0."""
+    """Link values (``name`` is singular: "length", "mass"), each in LINK_RANGES."""
     try:
         out = tuple(float(x) for x in values)
     except (TypeError, ValueError):
@@ -80,6 +85,11 @@ def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
     for i, x in enumerate(out, start=1):
         if not np.isfinite(x) or x <= 0.0:
             raise FreeswingError(f"{name} of link {i} must be positive, got {x:g} {unit}")
+        lo, hi = LINK_RANGES[name]
+        if not lo <= x <= hi:
+            raise FreeswingError(
+                f"{name} of link {i} must lie within {lo:g}..{hi:g} {unit}, got {x:g} {unit}"
+            )
     return out
 
 

@@ -252,6 +252,9 @@ def simulate(
     controller was built with damping).
     """
     plant = tracking.plant
+    for name, value in (("t_final", t_final), ("accuracy", accuracy)):
+        if not np.isfinite(value) or value <= 0:
+            raise FreeswingError(f"{name} must be a positive number, got {value!r}")
     simulator = Simulator(tracking.diagram)
     ApplySimulatorConfig(
         SimulatorConfig(integration_scheme=integrator, accuracy=accuracy),

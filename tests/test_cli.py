@@ -253,3 +253,23 @@ def test_animate_writes_an_offline_replay_and_the_diagram(tmp_path):
 
 def test_the_console_script_is_the_installed_one():
     assert Path(FREESWING).exists()
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (
+            ["--masses", "1e-300", "1e-300", "1e-300"],
+            "mass of link 1 must lie within 1e-06..1e+06 kg",
+        ),
+        (["--lengths", "1e-300", "1", "1"], "length of link 1 must lie within 0.0001..10000 m"),
+        (["--set", "simulator.accuracy=-1"], "simulator.accuracy must be positive, got -1"),
+        (["--set", "simulator.log_period=-1"], "simulator.log_period must be >= 0, got -1"),
+        (["--set", "path.t_final=-1"], "path.t_final must be positive, got -1"),
+        (["--set", "controller.damping=1e200"], "damping"),
+    ],
+)
+def test_values_out_of_a_meaningful_range_are_refused(tmp_path, argv, needle):
+    result = freeswing("track", *argv, "--out", tmp_path / "o", "--quiet")
+    assert_one_sentence(result, needle)
+    assert not (tmp_path / "o").exists()
