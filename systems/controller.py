@@ -20,11 +20,10 @@ from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
     actuation_partition,
-    apply_pseudoinverse,
     check_assumption_1,
     damping_schedule,
+    pseudoinverse,
     pseudoinverse_factors,
-    pseudoinverse_solve,
 )
 
 DEFAULT_KP = 1000.0
@@ -132,24 +131,33 @@ def _per_axis(values: list[float], name: str, m: int) -> np.ndarray:
 
 
 class _Scratch:
-    """Per-Context work space and results of the controller's state-only terms.
+    """Per-Context work space and state-only results of the controller.
+
+    With D# the pseudoinverse (exact or damped) of the live columns of D,
+    the live actuators' torques are an affine function of the desired inputs,
+
+        tau = D# (pddot_d + Kd pdot_d + Kp p_d - Kd pdot - Kp p - b)
+            = gain ([p_d; pdot_d; pddot_d] - [p; pdot; b]),
+
+    so everything but that product is computed once per state.
 
     Attributes:
         plant_context: the scratch plant context the state is written into.
         forces: a MultibodyForces work space for F.
-        x: the state the terms were computed at.
-        p, pdot, b: controlled coordinates, their rates J v, the drift b.
-        D: the live columns of the decoupling matrix.
-        inverse: D^-1 (r = m) or (D D^T)^-1 (r > m), undamped.
+        q: the positions the terms were computed at (for error messages).
         measure: det(D D^T).
+        gain: D# [Kp Kd I] (r x 3m, live actuators), None at a singular
+            state (undamped).
+        state: [p; pdot; b] (3m), so tau = gain ([p_d; pdot_d; pddot_d] -
+            state).
     """
 
-    __slots__ = ("plant_context", "forces", "x", "p", "pdot", "b", "D", "inverse", "measure")
+    __slots__ = ("plant_context", "forces", "q", "measure", "gain", "state")
 
     def __init__(self, plant_context, forces):
         self.plant_context = plant_context
         self.forces = forces
-        self.x = self.p = self.pdot = self.b = self.D = self.inverse = None
+        self.q = self.gain = self.state = None
         self.measure = 0.0
 
 
@@ -271,9 +279,9 @@ class CartesianUnderactuatedController(LeafSystem):
         self._damping = config.damping
         self._m = m
         self._nq = plant.num_positions()
-        self._all_live = partition.r == partition.nu
-        self._live = partition.live
-        self._zero_actuation = np.zeros(partition.nu)
+        self._live = None if partition.r == partition.nu else partition.live
+        self._nu = partition.nu
+        self._feedback = np.hstack([np.diag(kp_axes), np.diag(kd_axes), np.eye(m)])
 
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
@@ -335,39 +343,39 @@ class CartesianUnderactuatedController(LeafSystem):
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
         x = self._state_port.Eval(context)
+        nq = self._nq
         self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
         p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
-        scratch.x, scratch.p, scratch.pdot, scratch.b, scratch.D = x, p, J @ x[self._nq :], b, D
-        scratch.measure, scratch.inverse = pseudoinverse_factors(D)
+        scratch.q = x[:nq]
+        measure, factor = pseudoinverse_factors(D)
+        scratch.measure = measure
+        if self._damping > 0.0:
+            P = pseudoinverse(D, damping_schedule(D, self._damping, measure), factor)
+        elif measure <= self._threshold:
+            scratch.gain = scratch.state = None  # the actuation output raises
+            return
+        else:
+            P = pseudoinverse(D, 0.0, factor)
+        scratch.gain = P @ self._feedback
+        scratch.state = np.concatenate((p, J @ x[nq:], b))  # pdot = J v
 
     def _calc_actuation(self, context, output):
         scratch = self._terms_cache.Eval(context)
-        m = self._m
-        desired = self._desired_state_port.Eval(context)
-        rhs = (
-            self._desired_acceleration_port.Eval(context)
-            - self._kd * (scratch.pdot - desired[m:])
-            - self._kp * (scratch.p - desired[:m])
-            - scratch.b
-        )
-        D = scratch.D
-        damping = 0.0
-        if self._damping > 0.0:
-            damping = damping_schedule(D, self._damping, scratch.measure)
-        elif scratch.measure <= self._threshold:
+        if scratch.gain is None:
             raise DynamicSingularityError(
-                context.get_time(), scratch.x[: self._nq], scratch.measure, self._threshold
+                context.get_time(), scratch.q, scratch.measure, self._threshold
             )
-        if damping > 0.0:
-            tau = pseudoinverse_solve(D, rhs, damping)
-        else:
-            tau = apply_pseudoinverse(D, scratch.inverse, rhs)
-        if self._all_live:
-            output.SetFromVector(tau)
-        else:
-            full = self._zero_actuation.copy()
-            full[self._live] = tau
-            output.SetFromVector(full)
+        desired = np.concatenate(
+            (
+                self._desired_state_port.Eval(context),
+                self._desired_acceleration_port.Eval(context),
+            )
+        )
+        tau = scratch.gain @ (desired - scratch.state)
+        if self._live is not None:  # dead actuators get exactly zero
+            live_tau, tau = tau, np.zeros(self._nu)
+            tau[self._live] = live_tau
+        output.SetFromVector(tau)
 
     def _calc_measure(self, context, output):
         output.SetAtIndex(0, self._terms_cache.Eval(context).measure)

@@ -246,16 +246,20 @@ def decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
     multiplies B and F.
     """
     if M.ndim == 2:
-        J_Minv = J @ inverse(M)
         if F is None:
-            return J_Minv @ B, None
-        return J_Minv @ B, Jdot_v - J_Minv @ F
+            return (J @ inverse(M)) @ B, None
+        return _decoupling_one_state(M, J, B, F, Jdot_v)
     if F is None:
         return J @ np.linalg.solve(M, B), None
     B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
     rhs = np.concatenate([B_stack, F[..., None]], axis=-1)
     X = J @ np.linalg.solve(M, rhs)
     return X[..., :-1], Jdot_v - X[..., -1]
+
+
+def _decoupling_one_state(M, J, B, F, Jdot_v):
+    J_Minv = J @ drake_inverse(M)
+    return J_Minv @ B, Jdot_v - J_Minv @ F
 
 
 def decoupling_matrix(M: np.ndarray, J: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -339,9 +343,9 @@ def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
 
     The inverse is D^-1 when D is square (r = m, Property 1 case 3: D# =
     D^-1, and det(D D^T) = det(D)^2), else (D D^T)^-1; None when the measure
-    is exactly zero. ``apply_pseudoinverse`` uses it, so the controller
-    factors once per state and applies it to any right-hand side. A square D
-    must not have zero columns (pass the live columns only).
+    is exactly zero. ``pseudoinverse`` builds D# from it, so the controller
+    factors once per state. A square D must not have zero columns (pass the
+    live columns only).
     """
     if D.shape[0] == D.shape[1]:
         det = determinant(D)
@@ -351,29 +355,32 @@ def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
     return measure, (inverse(gram) if measure != 0.0 else None)
 
 
-def apply_pseudoinverse(D: np.ndarray, factor: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """D# rhs from the inverse of ``pseudoinverse_factors``."""
-    if D.shape[0] == D.shape[1]:
-        return factor @ rhs
-    return D.T @ (factor @ rhs)
+def pseudoinverse(
+    D: np.ndarray, damping: float = 0.0, factor: np.ndarray | None = None
+) -> np.ndarray:
+    """D# = D^T (D D^T + damping^2 I)^-1 (r x m; Property 1, r >= m).
+
+    With damping = 0 this is the paper's pseudoinverse (eq. 12), D^-1 when
+    r = m; ``factor`` is the inverse from ``pseudoinverse_factors`` when the
+    caller has it. A positive damping gives the damped least-squares
+    inverse, which stays bounded at dynamic singularities at the price of
+    exact decoupling. D must not have zero columns when it is square (pass
+    the live columns only).
+    """
+    if damping == 0.0:
+        if factor is None:
+            _, factor = pseudoinverse_factors(D)
+            if factor is None:
+                raise FreeswingError("D D^T is singular (det = 0): use a damping > 0")
+        return factor if D.shape[0] == D.shape[1] else D.T @ factor
+    gram = D @ D.T
+    gram.flat[:: gram.shape[0] + 1] += damping * damping
+    return D.T @ inverse(gram)
 
 
 def pseudoinverse_solve(D: np.ndarray, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
-    """D# rhs with D# = D^T (D D^T + damping^2 I)^-1 (Property 1, r >= m).
-
-    With damping = 0 this is the paper's pseudoinverse (eq. 12); a positive
-    damping gives the damped least-squares inverse, which stays bounded at
-    dynamic singularities at the price of exact decoupling. D must not have
-    zero columns when it is square (pass the live columns only).
-    """
-    if damping == 0.0:
-        measure, factor = pseudoinverse_factors(D)
-        if factor is None:
-            raise FreeswingError("D D^T is singular (det = 0): use a damping > 0")
-        return apply_pseudoinverse(D, factor, rhs)
-    gram = D @ D.T
-    gram.flat[:: gram.shape[0] + 1] += damping * damping
-    return D.T @ (inverse(gram) @ rhs)
+    """D# rhs with D# = D^T (D D^T + damping^2 I)^-1; see ``pseudoinverse``."""
+    return pseudoinverse(D, damping) @ rhs
 
 
 def damping_schedule(D: np.ndarray, damping: float, measure: float | None = None) -> float:
@@ -486,10 +493,14 @@ class DecouplingEvaluator:
         self.plant = plant
         self.end_effector = end_effector
         self.partition = actuation_partition(plant) if partition is None else partition
-        self._rows = _axis_rows(end_effector)
-        self._frame = end_effector.frame
-        self._p_FE = end_effector.p_FE
-        self._world = plant.world_frame()
+        self._call_arguments = (
+            plant,
+            _axis_rows(end_effector),
+            end_effector.frame,
+            end_effector.p_FE,
+            plant.world_frame(),
+            JacobianWrtVariable.kV,
+        )
         self._zero_vdot = np.zeros(plant.num_velocities())
         self._B_live = self.partition.B_live
         self._live = self.partition.live
@@ -505,24 +516,16 @@ class DecouplingEvaluator:
         D_live = J M^-1 B_live holds the live actuators' columns of D only
         (all of D when no joint is treated as passive).
         """
-        plant, rows, frame, p_FE, world = (
-            self.plant,
-            self._rows,
-            self._frame,
-            self._p_FE,
-            self._world,
-        )
+        plant, rows, frame, p_FE, world, kV = self._call_arguments
         M = plant.CalcMassMatrix(context)
         plant.CalcForceElementsContribution(context, forces)
         F = plant.CalcInverseDynamics(context, self._zero_vdot, forces)
-        J = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, frame, p_FE, world, world
-        )[rows]
-        Jdot_v = plant.CalcBiasTranslationalAcceleration(
-            context, JacobianWrtVariable.kV, frame, p_FE, world, world
-        )[rows, 0]
+        J = plant.CalcJacobianTranslationalVelocity(context, kV, frame, p_FE, world, world)[rows]
+        Jdot_v = plant.CalcBiasTranslationalAcceleration(context, kV, frame, p_FE, world, world)[
+            rows, 0
+        ]
         p = plant.CalcPointsPositions(context, frame, p_FE, world)[rows, 0]
-        D_live, b = decoupling_matrix_and_drift(M, J, self._B_live, F, Jdot_v)
+        D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return p, J, M, F, Jdot_v, D_live, b
 
     def full_columns(self, D_live: np.ndarray) -> np.ndarray:
