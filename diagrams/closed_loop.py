@@ -23,10 +23,15 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.trajectories import CartesianPathSource
 
-# Accuracy of the error-controlled RK3 integrator; with it the paper's
-# paths are tracked to well under 1e-6 m (see benchmarks/).
-DEFAULT_ACCURACY = 2e-5
-DEFAULT_INTEGRATOR = "runge_kutta3"
+# Drake's error-controlled RK5 with its steps capped at 2.5 ms: on the
+# paper's four paths the tip stays within 1e-6 m of the path and the joint
+# angles within 1e-4 rad of a tight reference (tests/test_accuracy.py) in
+# 2.5x fewer evaluations than RK3 needs for that; there the cap sets the
+# accuracy and the error control (at the tip's 1e-5) guards faster motions.
+# benchmarks/bench_closed_loop.py compares the integrators.
+DEFAULT_ACCURACY = 1e-5
+DEFAULT_INTEGRATOR = "runge_kutta5"
+DEFAULT_MAX_STEP_SIZE = 0.0025
 
 # The loggers sample every 10 ms. Logging every integration step (period 0)
 # costs a third of the run: each publish evaluates the controller again.
@@ -208,7 +213,11 @@ def simulate(
     plant = tracking.plant
     simulator = Simulator(tracking.diagram)
     ApplySimulatorConfig(
-        SimulatorConfig(integration_scheme=integrator, accuracy=accuracy),
+        SimulatorConfig(
+            integration_scheme=integrator,
+            accuracy=accuracy,
+            max_step_size=DEFAULT_MAX_STEP_SIZE,
+        ),
         simulator,
     )
     context = simulator.get_mutable_context()
