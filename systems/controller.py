@@ -356,8 +356,8 @@ class CartesianUnderactuatedController(LeafSystem):
             return
         else:
             P = pseudoinverse(D, 0.0, factor)
-        scratch.gain = P @ self._feedback
-        scratch.state = np.concatenate((p, J @ x[nq:], b))  # pdot = J v
+        scratch.gain = P.dot(self._feedback)
+        scratch.state = np.concatenate((p, J.dot(x[nq:]), b))  # pdot = J v
 
     def _calc_actuation(self, context, output):
         scratch = self._terms_cache.Eval(context)
@@ -371,7 +371,7 @@ class CartesianUnderactuatedController(LeafSystem):
                 self._desired_acceleration_port.Eval(context),
             )
         )
-        tau = scratch.gain @ (desired - scratch.state)
+        tau = scratch.gain.dot(desired - scratch.state)
         if self._live is not None:  # dead actuators get exactly zero
             live_tau, tau = tau, np.zeros(self._nu)
             tau[self._live] = live_tau

@@ -258,8 +258,9 @@ def decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
 
 
 def _decoupling_one_state(M, J, B, F, Jdot_v):
-    J_Minv = J @ drake_inverse(M)
-    return J_Minv @ B, Jdot_v - J_Minv @ F
+    # ndarray.dot: half the call overhead of @ on arrays this small.
+    J_Minv = J.dot(drake_inverse(M))
+    return J_Minv.dot(B), Jdot_v - J_Minv.dot(F)
 
 
 def decoupling_matrix(M: np.ndarray, J: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -350,7 +351,7 @@ def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
     if D.shape[0] == D.shape[1]:
         det = determinant(D)
         return det * det, (inverse(D) if det != 0.0 else None)
-    gram = D @ D.T
+    gram = D.dot(D.T)
     measure = determinant(gram)
     return measure, (inverse(gram) if measure != 0.0 else None)
 
@@ -372,7 +373,7 @@ def pseudoinverse(
             _, factor = pseudoinverse_factors(D)
             if factor is None:
                 raise FreeswingError("D D^T is singular (det = 0): use a damping > 0")
-        return factor if D.shape[0] == D.shape[1] else D.T @ factor
+        return factor if D.shape[0] == D.shape[1] else D.T.dot(factor)
     gram = D @ D.T
     gram.flat[:: gram.shape[0] + 1] += damping * damping
     return D.T @ inverse(gram)
