@@ -23,12 +23,14 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.trajectories import CartesianPathSource
 
-# Drake's error-controlled RK5 with its steps capped at 2.5 ms: on the
-# paper's four paths the tip stays within 1e-6 m of the path and the joint
-# angles within 1e-4 rad of a tight reference (tests/test_accuracy.py) in
-# 2.5x fewer evaluations than RK3 needs for that; there the cap sets the
-# accuracy and the error control (at the tip's 1e-5) guards faster motions.
-# benchmarks/bench_closed_loop.py compares the integrators.
+# Drake's error-controlled RK5 with its steps capped at 2.5 ms (simulate()
+# applies the cap to any integrator): on the paper's four paths the tip
+# stays within 1e-6 m of the path and the joint angles within 1e-4 rad of a
+# tight reference over the whole run (tests/test_accuracy.py), with 2.5x
+# fewer evaluations than RK3 needs for that. There the cap, not the error
+# control, sets the steps (none is rejected; in Drake 1.51 a rejected step
+# is retried from stale kinematics); the error control, at the tip's 1e-5,
+# guards faster motions. benchmarks/bench_closed_loop.py compares them all.
 DEFAULT_ACCURACY = 1e-5
 DEFAULT_INTEGRATOR = "runge_kutta5"
 DEFAULT_MAX_STEP_SIZE = 0.0025

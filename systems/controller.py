@@ -274,10 +274,8 @@ class CartesianUnderactuatedController(LeafSystem):
         self._end_effector = end_effector
         self._partition = partition
         self._evaluator = DecouplingEvaluator(plant, end_effector, partition)
-        self._kp, self._kd = kp_axes, kd_axes
         self._threshold = config.singularity_threshold
         self._damping = config.damping
-        self._m = m
         self._nq = plant.num_positions()
         self._live = None if partition.r == partition.nu else partition.live
         self._nu = partition.nu

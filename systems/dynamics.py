@@ -118,13 +118,12 @@ def _resolve_joints(plant: MultibodyPlant, joints) -> list:
     resolved = []
     for item in joints:
         if isinstance(item, Joint):
-            index = item.index()
-            if int(index) >= plant.num_joints() or plant.get_joint(index).name() != item.name():
+            if item.GetParentPlant() is not plant:
                 raise FreeswingError(
-                    f"joint {item.name()!r} does not belong to this plant; its joints are "
+                    f"joint {item.name()!r} belongs to another plant; this plant's joints are "
                     f"{', '.join(names)}"
                 )
-            resolved.append(plant.get_joint(index))
+            resolved.append(item)
             continue
         matches = [joint for joint in all_joints if joint.name() == item]
         if not matches:

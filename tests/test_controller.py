@@ -390,6 +390,9 @@ def test_passive_joints_accept_joint_objects_and_name_the_valid_ones():
         CartesianUnderactuatedController(plant, ee, passive_joints=["elbow"])
     with pytest.raises(FreeswingError, match="Assumption 1"):
         CartesianUnderactuatedController(plant, ee, passive_joints=["joint1", "joint2"])
+    _, other_arm = make_arm_plant(ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=()))
+    with pytest.raises(FreeswingError, match="joint 'joint2' belongs to another plant"):
+        CartesianUnderactuatedController(plant, ee, passive_joints=[other_arm.joints[1]])
     # A joint that already has no actuator is simply passive.
     plant3, arm3 = make_arm_plant(preset("I", passive=3))
     same = CartesianUnderactuatedController(plant3, arm3.end_effector, passive_joints=["joint3"])
