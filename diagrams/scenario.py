@@ -26,6 +26,12 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
+from freeswing.diagrams.closed_loop import (
+    DEFAULT_ACCURACY,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_LOG_PERIOD,
+    DEFAULT_MAX_STEP_SIZE,
+)
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -296,6 +302,10 @@ class InitialState:
 class SimulatorSettings:
     """The integrator, in the field names of Drake's SimulatorConfig.
 
+    The defaults (RK5, accuracy 1e-5, steps of at most 2.5 ms) keep the tip
+    within 1e-6 m and the joints within 1e-4 rad of a tight reference on all
+    four paper scenarios (tests/test_accuracy.py; benchmarks/bench_closed_loop.py).
+
     A subset of SimulatorConfig is kept here (not SimulatorConfig itself) so
     that scenario files stay loadable on Drake versions that drop a field.
 
@@ -309,11 +319,11 @@ class SimulatorSettings:
             overruns it ends with the outcome "limit" (0: no budget).
     """
 
-    integration_scheme: str = "runge_kutta3"
-    accuracy: float = 2e-5
-    max_step_size: float = 0.1
+    integration_scheme: str = DEFAULT_INTEGRATOR
+    accuracy: float = DEFAULT_ACCURACY
+    max_step_size: float = DEFAULT_MAX_STEP_SIZE
     use_error_control: bool = True
-    log_period: float = 0.01
+    log_period: float = DEFAULT_LOG_PERIOD
     max_wall_seconds: float = 600.0
 
     def __post_init__(self):

@@ -64,7 +64,7 @@ def test_dump_scenario_piped_to_run_gives_the_same_summary(tmp_path):
     sa = json.loads((tmp_path / "a" / "summary.json").read_text())
     sb = json.loads((tmp_path / "b" / "summary.json").read_text())
     different = {k for k in sa if sa[k] != sb[k]}
-    assert different == {"freeswing_command", "wall_seconds", "realtime_ratio"}
+    assert different == {"freeswing_command", "wall_seconds", "realtime_ratio", "timings"}
     # The scenario the run wrote runs again to the same result.
     c = freeswing("run", tmp_path / "b" / "scenario.yaml", "--out", tmp_path / "c", "--quiet")
     assert c.code == 0

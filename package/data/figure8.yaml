@@ -22,6 +22,8 @@ initial:
   v0: []
   rule: auto
   seed: []
+  passive_angle_deg: -90.0
+  tip_offset: []
 controller:
   kp: [1000.0]
   kd: [63.245553203367585]
@@ -30,9 +32,10 @@ controller:
   torque_limits: []
 controller_model: null
 simulator:
-  integration_scheme: runge_kutta3
-  accuracy: 2.0e-05
-  max_step_size: 0.1
+  integration_scheme: runge_kutta5
+  accuracy: 1.0e-05
+  max_step_size: 0.0025
   use_error_control: true
   log_period: 0.01
+  max_wall_seconds: 600.0
 certify: refuse
