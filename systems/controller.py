@@ -68,6 +68,12 @@ class ControllerConfig:
         torque_limits: |tau| bounds (N m or N), empty for none, one value
             for every actuator or one per actuator; each > 0. The controller
             does not saturate; a diagram applies them.
+        null_space_damping: K_null >= 0 (N m s / rad). With more live
+            actuators than controlled coordinates (r > m) the minimum-norm
+            law leaves the self-motion free; the controller then adds
+            (I - D# D) tau_0, tau_0 = -K_null qdot_live, which damps it and
+            (with the exact inverse) changes no end-effector acceleration,
+            since D (I - D# D) = 0 (Property 1). 0: the paper's law.
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])
@@ -75,6 +81,7 @@ class ControllerConfig:
     singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD
     damping: float = 0.0
     torque_limits: list[float] = field(default_factory=list)
+    null_space_damping: float = 0.0
 
     def __post_init__(self):
         for name in ("kp", "kd"):
@@ -100,6 +107,8 @@ class ControllerConfig:
                 f"torque_limits must be positive and finite, got {self.torque_limits!r}"
             )
         object.__setattr__(self, "torque_limits", limits)
+        null = _finite_number("null_space_damping", self.null_space_damping)
+        object.__setattr__(self, "null_space_damping", null)
 
     def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) as arrays of the m controlled axes."""
@@ -150,14 +159,16 @@ class _Scratch:
             state (undamped).
         state: [p; pdot; b] (3m), so tau = gain ([p_d; pdot_d; pddot_d] -
             state).
+        null: the null-space damping torque (I - D# D) tau_0 of the live
+            actuators, None without it.
     """
 
-    __slots__ = ("plant_context", "forces", "q", "measure", "gain", "state")
+    __slots__ = ("plant_context", "forces", "q", "measure", "gain", "state", "null")
 
     def __init__(self, plant_context, forces):
         self.plant_context = plant_context
         self.forces = forces
-        self.q = self.gain = self.state = None
+        self.q = self.gain = self.state = self.null = None
         self.measure = 0.0
 
 
@@ -280,6 +291,9 @@ class CartesianUnderactuatedController(LeafSystem):
         self._live = None if partition.r == partition.nu else partition.live
         self._nu = partition.nu
         self._feedback = np.hstack([np.diag(kp_axes), np.diag(kd_axes), np.eye(m)])
+        # The live actuators' joint rates (B_live^T v), for the null-space term.
+        self._null_gain = config.null_space_damping if partition.r > m else 0.0
+        self._live_rates = partition.B[:, partition.live].T.copy()
 
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
@@ -356,6 +370,11 @@ class CartesianUnderactuatedController(LeafSystem):
             P = pseudoinverse(D, 0.0, factor)
         scratch.gain = P.dot(self._feedback)
         scratch.state = np.concatenate((p, J.dot(x[nq:]), b))  # pdot = J v
+        if self._null_gain > 0.0:  # (I - D# D) tau_0, tau_0 = -K_null qdot_live
+            tau_0 = -self._null_gain * self._live_rates.dot(x[nq:])
+            scratch.null = tau_0 - P.dot(D.dot(tau_0))
+        else:
+            scratch.null = None
 
     def _calc_actuation(self, context, output):
         scratch = self._terms_cache.Eval(context)
@@ -370,6 +389,8 @@ class CartesianUnderactuatedController(LeafSystem):
             )
         )
         tau = scratch.gain.dot(desired - scratch.state)
+        if scratch.null is not None:
+            tau = tau + scratch.null
         if self._live is not None:  # dead actuators get exactly zero
             live_tau, tau = tau, np.zeros(self._nu)
             tau[self._live] = live_tau

@@ -397,3 +397,44 @@ def test_passive_joints_accept_joint_objects_and_name_the_valid_ones():
     plant3, arm3 = make_arm_plant(preset("I", passive=3))
     same = CartesianUnderactuatedController(plant3, arm3.end_effector, passive_joints=["joint3"])
     assert same.partition.r == 2 and same.partition.live.tolist() == [0, 1]
+
+
+@pytest.mark.parametrize("plane", ["horizontal", "vertical"])
+def test_null_space_damping_leaves_the_task_exact_and_damps_the_self_motion(plane):
+    """r = 3 > m = 2: (I - D# D) tau_0 changes no tip acceleration and takes power out."""
+    from freeswing.systems.controller import ControllerConfig
+
+    full = ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(), plane=plane)
+    plant, arm = make_arm_plant(full)
+    ee = arm.end_effector
+    plain = CartesianUnderactuatedController(plant, ee, ControllerConfig())
+    damped = CartesianUnderactuatedController(plant, ee, ControllerConfig(null_space_damping=5.0))
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    L = np.array(full.lengths)
+    for _ in range(5):
+        x = np.concatenate([rng.uniform(-np.pi, np.pi, 3), rng.uniform(-2, 2, 3)])
+        q, v = x[:3], x[3:]
+        desired, pddot_d = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
+        taus = []
+        for controller in (plain, damped):
+            context = controller.CreateDefaultContext()
+            fix_inputs(controller, context, x, desired, pddot_d)
+            taus.append(controller.GetOutputPort("actuation").Eval(context).copy())
+            plant.SetPositionsAndVelocities(plant_context, x)
+            plant.get_actuation_input_port().FixValue(plant_context, taus[-1])
+            vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
+            p_ddot = tip_jacobian(L, q) @ vdot + tip_bias(L, q, v)
+            e = forward_tip(L, q) - desired[:2]
+            e_dot = tip_jacobian(L, q) @ v - desired[2:]
+            np.testing.assert_allclose(
+                p_ddot, pddot_d - DEFAULT_KD * e_dot - DEFAULT_KP * e, atol=1e-8
+            )
+        extra = taus[1] - taus[0]
+        assert np.linalg.norm(extra) > 1e-6  # it does something
+        assert extra @ v <= 1e-12  # and that something takes power out: -K v^T P v <= 0
+
+
+def forward_tip(L, q):
+    phi = np.cumsum(q)
+    return np.array([np.sum(L * np.cos(phi)), np.sum(L * np.sin(phi))])
