@@ -11,6 +11,18 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     calc_decoupling_terms,
 )
+from freeswing.systems.faults import (
+    DETECTION_METHODS,
+    FAULT_MODES,
+    ActuatorFault,
+    ActuatorSaturation,
+    BrakeGains,
+    FailureSupervisor,
+    JointBrake,
+    MomentumObserver,
+    actuator_names,
+    saturation_counts,
+)
 from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
@@ -21,17 +33,27 @@ from freeswing.systems.trajectories import (
 
 __all__ = [
     "DEFAULT_SINGULARITY_THRESHOLD",
+    "DETECTION_METHODS",
+    "FAULT_MODES",
     "ActuationPartition",
+    "ActuatorFault",
+    "ActuatorSaturation",
+    "BrakeGains",
     "CartesianPathSource",
     "CartesianUnderactuatedController",
     "CircleSource",
     "DecouplingTerms",
     "DynamicSingularityError",
     "EndEffector",
+    "FailureSupervisor",
     "FreeswingError",
+    "JointBrake",
+    "MomentumObserver",
     "StraightLineSource",
     "actuation_partition",
+    "actuator_names",
     "calc_decoupling_terms",
     "paper_circle",
     "paper_line",
+    "saturation_counts",
 ]

@@ -1,0 +1,680 @@
+"""Actuator failures as Drake systems: fault, brake, torque limits, detection, switching.
+
+The paper's motivating case (Section 1): a working manipulator suffers a
+*free-swinging failure* -- a joint loses its torque -- and the end-effector
+should go on along its path with that joint swinging freely. The systems here
+sit between a controller's ``actuation`` output and the plant's ``actuation``
+input, or beside them, so a user can compose them into any diagram:
+
+- ``ActuatorSaturation``: the actuators' torque limits, with a per-actuator
+  ``saturated`` flag so saturation is never silent.
+- ``ActuatorFault``: one actuator fails at ``t_fail`` -- free swinging (its
+  torque is 0), locked (a brake holds the joint where it was) or stuck (its
+  torque stays at the value it had).
+- ``JointBrake``: a brake that a supervisor engages on the failed joint
+  (the approach earlier work used, which the paper avoids).
+- ``MomentumObserver``: De Luca and Mattone's generalized-momentum residual,
+  which estimates the generalized torque that was commanded but did not
+  arrive.
+- ``FailureSupervisor``: decides when the controller learns of the failure
+  (told at a known time, or when the residual crosses a threshold) and which
+  control law runs; its ``selector`` output drives a Drake ``PortSwitch``.
+
+Actuators are named as in the plant (``JointActuator.name()``, e.g. "motor3"
+for joint 3 of the planar preset) and indexed in the order of the plant's
+``actuation`` input port.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import (
+    EventStatus,
+    InputPortIndex,
+    LeafSystem,
+    ValueProducer,
+)
+
+from freeswing.systems.dynamics import FreeswingError, calc_nonactuation_forces
+
+FAULT_MODES = ("free_swinging", "locked", "stuck")
+DETECTION_METHODS = ("told", "observer")
+
+# Drake's Python LeafSystem cannot declare a single timed event
+# (DoCalcNextUpdateTime is not bound), so an event at time t is a periodic one
+# with offset t and a period no simulation reaches; its handler acts once.
+_ONE_SHOT_PERIOD = 1e12
+
+# The brake of a locked joint: a stiff torsional spring-damper about the
+# angle the joint had when the brake engaged. For a 1 kg m^2 joint these give
+# a natural frequency of 100 rad/s, overdamped (damping ratio 1.0 at
+# 0.25 kg m^2), stiff enough to hold a Table-I link within milliradians and
+# soft enough for an error-controlled explicit integrator.
+DEFAULT_BRAKE_STIFFNESS = 1.0e4  # N m / rad
+DEFAULT_BRAKE_DAMPING = 100.0  # N m s / rad
+
+# The supervisor checks the residual at 1 kHz, like a digital fault monitor.
+DEFAULT_CHECK_PERIOD = 1e-3
+
+
+def actuator_names(plant: MultibodyPlant) -> list[str]:
+    """The plant's actuator names, in the order of its ``actuation`` input port."""
+    actuators = [plant.get_joint_actuator(index) for index in plant.GetJointActuatorIndices()]
+    actuators.sort(key=lambda actuator: actuator.input_start())
+    return [actuator.name() for actuator in actuators]
+
+
+def actuator_index(plant: MultibodyPlant, actuator: str) -> int:
+    """Index of the named actuator in the plant's actuation vector.
+
+    Raises FreeswingError, listing the valid names, for an unknown name.
+    """
+    names = actuator_names(plant)
+    if actuator not in names:
+        valid = ", ".join(names) if names else "none"
+        raise FreeswingError(
+            f"the plant has no actuator named {actuator!r}; its actuators are: {valid}"
+        )
+    return names.index(actuator)
+
+
+def actuator_joint_name(plant: MultibodyPlant, actuator: str) -> str:
+    """The name of the joint the named actuator drives."""
+    actuator_index(plant, actuator)  # the one-sentence error for a bad name
+    return plant.GetJointActuatorByName(actuator).joint().name()
+
+
+def actuator_coordinates(plant: MultibodyPlant) -> np.ndarray:
+    """For each actuator (port order), the index into v of the coordinate it drives."""
+    B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
+    return np.argmax(np.abs(B), axis=0)
+
+
+def check_failure_time(t_fail) -> float:
+    """Returns ``t_fail`` as a float; FreeswingError unless it is finite and >= 0."""
+    try:
+        value = float(t_fail)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not np.isfinite(value) or value < 0.0:
+        raise FreeswingError(
+            f"the failure time must be a finite number of seconds >= 0, got {t_fail!r}"
+        )
+    return value
+
+
+def check_fault_mode(mode: str) -> str:
+    if mode not in FAULT_MODES:
+        raise FreeswingError(f"unknown fault mode {mode!r}: use one of {', '.join(FAULT_MODES)}")
+    return mode
+
+
+def _check_positive(name: str, value) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise FreeswingError(f"{name} must be positive and finite, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class BrakeGains:
+    """A brake as a torsional spring-damper: tau = -stiffness * deflection - damping * rate.
+
+    Attributes:
+        stiffness: N m / rad, about the angle at engagement.
+        damping: N m s / rad.
+    """
+
+    stiffness: float = DEFAULT_BRAKE_STIFFNESS
+    damping: float = DEFAULT_BRAKE_DAMPING
+
+    def __post_init__(self):
+        _check_positive("the brake stiffness", self.stiffness)
+        _check_positive("the brake damping", self.damping)
+
+    def torque(self, deflection, rate):
+        return -self.stiffness * deflection - self.damping * rate
+
+
+class ActuatorFault(LeafSystem):
+    """One actuator fails at ``t_fail``; the other torques pass through unchanged.
+
+    .. pydrake_system::
+
+        name: ActuatorFault
+        input_ports:
+        - actuation
+        - estimated_state
+        output_ports:
+        - actuation
+
+    Ports:
+        actuation (input): the commanded torques (nu), in the order of the
+            plant's ``actuation`` input port.
+        estimated_state (input): the plant state [q; v]; read only in the
+            ``locked`` mode (connect it there).
+        actuation (output): the torques that reach the plant.
+
+    Modes, for the failed actuator k and t >= t_fail:
+
+    - ``free_swinging``: tau_k = 0 (the paper's free-swinging failure).
+    - ``locked``: a brake holds joint k at the angle it had at t_fail,
+      tau_k = -Kb (q_k - q_k(t_fail)) - Db v_k (``BrakeGains``). The
+      deflection q_k - q_k(t_fail) is this system's continuous state.
+    - ``stuck``: tau_k keeps the commanded value it had at t_fail.
+
+    The failure is latched by a discrete update at t_fail (discrete state:
+    [failed, tau_k(t_fail)]), so the simulator lands on t_fail and the torque
+    is discontinuous only there, between two integration steps.
+
+    Args:
+        plant: the finalized MultibodyPlant the fault feeds.
+        actuator: the failed actuator's name (``JointActuator.name()``).
+        t_fail: failure time (s), finite and >= 0.
+        mode: one of ``FAULT_MODES``.
+        brake: the brake of the ``locked`` mode.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        actuator: str,
+        t_fail: float,
+        mode: str = "free_swinging",
+        *,
+        brake: BrakeGains | None = None,
+    ):
+        super().__init__()
+        self._index = actuator_index(plant, actuator)
+        self._t_fail = check_failure_time(t_fail)
+        self._mode = check_fault_mode(mode)
+        self._brake = BrakeGains() if brake is None else brake
+        self._actuator = actuator
+        self._nq = plant.num_positions()
+        self._coordinate = int(actuator_coordinates(plant)[self._index])
+        nu = plant.num_actuators()
+        nx = plant.num_positions() + plant.num_velocities()
+        self._actuation_input = self.DeclareVectorInputPort("actuation", nu)
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        # [failed (0/1), the failed actuator's torque at t_fail]
+        self._latch = self.DeclareDiscreteState(2)
+        self.DeclarePeriodicDiscreteUpdateEvent(_ONE_SHOT_PERIOD, self._t_fail, self._fail)
+        prerequisites = {self._actuation_input.ticket(), self.xd_ticket()}
+        if self._mode == "locked":
+            self.DeclareContinuousState(1)  # the brake's deflection
+            prerequisites |= {self.xc_ticket(), self._state_port.ticket()}
+        self._actuation_output = self.DeclareVectorOutputPort(
+            "actuation", nu, self._calc_actuation, prerequisites_of_calc=prerequisites
+        )
+
+    @property
+    def actuator(self) -> str:
+        return self._actuator
+
+    @property
+    def actuator_index(self) -> int:
+        """Index of the failed actuator in the actuation vector."""
+        return self._index
+
+    @property
+    def t_fail(self) -> float:
+        return self._t_fail
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    def _failed(self, context) -> bool:
+        return context.get_discrete_state(self._latch).GetAtIndex(0) > 0.5
+
+    def _fail(self, context, discrete_state):
+        if self._failed(context):
+            return EventStatus.DidNothing()
+        tau = self._actuation_input.Eval(context)
+        discrete_state.get_mutable_vector(self._latch).SetFromVector([1.0, tau[self._index]])
+        return EventStatus.Succeeded()
+
+    def _joint_rate(self, context) -> float:
+        return self._state_port.Eval(context)[self._nq + self._coordinate]
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        # Only the locked mode has continuous state: d/dt deflection = v_k once braked.
+        if self._mode != "locked":
+            return
+        rate = self._joint_rate(context) if self._failed(context) else 0.0
+        derivatives.get_mutable_vector().SetAtIndex(0, rate)
+
+    def _calc_actuation(self, context, output):
+        tau = np.array(self._actuation_input.Eval(context), dtype=float)
+        if self._failed(context):
+            if self._mode == "free_swinging":
+                tau[self._index] = 0.0
+            elif self._mode == "stuck":
+                tau[self._index] = context.get_discrete_state(self._latch).GetAtIndex(1)
+            else:
+                deflection = context.get_continuous_state_vector().GetAtIndex(0)
+                tau[self._index] = self._brake.torque(deflection, self._joint_rate(context))
+        output.SetFromVector(tau)
+
+
+class JointBrake(LeafSystem):
+    """Brakes the joint of a failed actuator once a supervisor says so.
+
+    Earlier fault-tolerant schemes brake the failed joint and go on with the
+    remaining ones; the paper lets it swing. This system models the brake as
+    a stiff spring-damper about the angle at engagement (``BrakeGains``),
+    applied in the failed actuator's slot of the actuation vector (the same
+    generalized force as a brake on that joint).
+
+    .. pydrake_system::
+
+        name: JointBrake
+        input_ports:
+        - actuation
+        - estimated_state
+        - active_mode
+        output_ports:
+        - actuation
+
+    Ports:
+        actuation (input): torques (nu) on their way to the plant.
+        estimated_state (input): the plant state [q; v].
+        active_mode (input): 0 while nothing is braked, k + 1 to brake the
+            joint of actuator k (a ``FailureSupervisor``'s ``active_mode``).
+        actuation (output): the input, with entry k replaced by the brake
+            torque while actuator k's joint is braked.
+
+    Continuous state: the deflection of each actuator's joint since its brake
+    engaged (nu), so no event is needed to remember the locked angle.
+    """
+
+    def __init__(self, plant: MultibodyPlant, brake: BrakeGains | None = None):
+        super().__init__()
+        self._brake = BrakeGains() if brake is None else brake
+        self._nq = plant.num_positions()
+        self._coordinates = actuator_coordinates(plant)
+        nu = plant.num_actuators()
+        nx = plant.num_positions() + plant.num_velocities()
+        self._actuation_input = self.DeclareVectorInputPort("actuation", nu)
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        self._mode_port = self.DeclareVectorInputPort("active_mode", 1)
+        self.DeclareContinuousState(nu)
+        self.DeclareVectorOutputPort(
+            "actuation",
+            nu,
+            self._calc_actuation,
+            prerequisites_of_calc={
+                self._actuation_input.ticket(),
+                self._state_port.ticket(),
+                self._mode_port.ticket(),
+                self.xc_ticket(),
+            },
+        )
+
+    def _braked(self, context) -> int | None:
+        mode = int(round(self._mode_port.Eval(context)[0]))
+        return mode - 1 if mode > 0 else None
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        rates = np.zeros(len(self._coordinates))
+        k = self._braked(context)
+        if k is not None:
+            rates[k] = self._state_port.Eval(context)[self._nq + self._coordinates[k]]
+        derivatives.get_mutable_vector().SetFromVector(rates)
+
+    def _calc_actuation(self, context, output):
+        tau = np.array(self._actuation_input.Eval(context), dtype=float)
+        k = self._braked(context)
+        if k is not None:
+            deflection = context.get_continuous_state_vector().GetAtIndex(k)
+            rate = self._state_port.Eval(context)[self._nq + self._coordinates[k]]
+            tau[k] = self._brake.torque(deflection, rate)
+        output.SetFromVector(tau)
+
+
+def torque_limit_vector(limits, nu: int) -> np.ndarray:
+    """Per-actuator limits (N m) from a scalar or nu values, each > 0 (inf = none)."""
+    values = np.asarray(limits, dtype=float).reshape(-1)
+    if values.size == 1:
+        values = np.full(nu, values.item())
+    if values.size != nu or np.any(np.isnan(values)) or np.any(values <= 0.0):
+        raise FreeswingError(
+            f"torque limits must be a positive number or {nu} positive numbers "
+            f"(inf for none), got {limits!r}"
+        )
+    return values
+
+
+class ActuatorSaturation(LeafSystem):
+    """The actuators' torque limits: tau_k clipped to [-limit_k, limit_k].
+
+    .. pydrake_system::
+
+        name: ActuatorSaturation
+        input_ports:
+        - actuation
+        output_ports:
+        - actuation
+        - saturated
+
+    Ports:
+        actuation (input): the commanded torques (nu).
+        actuation (output): the torques the actuators can give.
+        saturated: 1.0 for each actuator whose command exceeds its limit,
+            else 0.0; log it to count saturated samples per actuator
+            (``saturation_counts``).
+
+    Args:
+        plant: the finalized plant (for nu).
+        limits: a positive scalar or one per actuator (N m); inf: no limit.
+    """
+
+    def __init__(self, plant: MultibodyPlant, limits):
+        super().__init__()
+        nu = plant.num_actuators()
+        self._limits = torque_limit_vector(limits, nu)
+        self._input = self.DeclareVectorInputPort("actuation", nu)
+        self.DeclareVectorOutputPort(
+            "actuation",
+            nu,
+            self._calc_actuation,
+            prerequisites_of_calc={self._input.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "saturated",
+            nu,
+            self._calc_saturated,
+            prerequisites_of_calc={self._input.ticket()},
+        )
+
+    @property
+    def limits(self) -> np.ndarray:
+        return self._limits.copy()
+
+    def _calc_actuation(self, context, output):
+        output.SetFromVector(np.clip(self._input.Eval(context), -self._limits, self._limits))
+
+    def _calc_saturated(self, context, output):
+        output.SetFromVector((np.abs(self._input.Eval(context)) > self._limits).astype(float))
+
+
+def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
+    """Saturated samples per actuator from a logged ``saturated`` output (N x nu)."""
+    return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
+
+
+class _ObserverScratch:
+    """Per-Context scratch of the observer: plant contexts and the terms at the state."""
+
+    __slots__ = ("plant_context", "shifted_context", "M", "F", "Mdot_v")
+
+    def __init__(self, plant_context, shifted_context):
+        self.plant_context = plant_context
+        self.shifted_context = shifted_context
+        self.M = self.F = self.Mdot_v = None
+
+
+# Step of the central difference of M along qdot, relative to max|qdot|:
+# the cube root of machine epsilon balances truncation and round-off.
+_MDOT_STEP = np.cbrt(np.finfo(float).eps)
+
+
+def calc_mass_matrix_rate_times_v(plant: MultibodyPlant, context, shifted_context) -> np.ndarray:
+    """Mdot(q, v) v by a central difference of M(q) along qdot.
+
+    ``shifted_context`` is a scratch context of ``plant`` (its positions are
+    overwritten). Exact to about 1e-10 relative for positions in a vector
+    space (revolute, prismatic joints), which is all the planar preset has.
+    """
+    q = plant.GetPositions(context)
+    v = plant.GetVelocities(context)
+    qdot = plant.MapVelocityToQDot(context, v)
+    scale = float(np.max(np.abs(qdot), initial=0.0))
+    if scale == 0.0:
+        return np.zeros(plant.num_velocities())
+    h = _MDOT_STEP / scale
+    plant.SetPositions(shifted_context, q + h * qdot)
+    M_plus = plant.CalcMassMatrix(shifted_context)
+    plant.SetPositions(shifted_context, q - h * qdot)
+    M_minus = plant.CalcMassMatrix(shifted_context)
+    return (M_plus - M_minus) @ v / (2.0 * h)
+
+
+class MomentumObserver(LeafSystem):
+    """De Luca and Mattone's generalized-momentum residual, signed as the missing torque.
+
+    With the generalized momentum p = M(q) v, Drake's dynamics
+    M vdot + F(q, v) = B tau_actual (F = C v + G + damping, see
+    ``calc_nonactuation_forces``) give dp/dt = B tau_actual - F + Mdot v, and
+    Mdot v - C v = C^T v, so this is the residual of the paper-style
+    formula with C^T v - G written as Mdot v - F. The observer integrates
+
+        dz/dt = B tau_cmd - F(q, v) + Mdot(q, v) v - r,   z(0) = M(q0) v0,
+        r = K_O (z - M(q) v),
+
+    which gives dr/dt = K_O (B (tau_cmd - tau_actual) - r): r is a first-order
+    (time constant 1 / K_O) estimate of the generalized torque that was
+    commanded but did not arrive (De Luca's r with the opposite sign). After
+    a free-swinging failure of actuator k it tends to tau_cmd,k on actuator
+    k's coordinate and stays near zero on the others, which isolates the
+    failure. No acceleration is measured.
+
+    .. pydrake_system::
+
+        name: MomentumObserver
+        input_ports:
+        - estimated_state
+        - actuation
+        output_ports:
+        - residual
+
+    Ports:
+        estimated_state: the plant state [q; v].
+        actuation: the commanded torques tau_cmd (nu), as sent to the
+            actuators (after any torque limit).
+        residual: r (nv), N m for revolute joints.
+
+    Continuous state z (nv), set to M(q0) v0 by an initialization event.
+
+    Args:
+        plant: the finalized plant (float); its model is the observer's.
+        gain: K_O (1/s), > 0.
+    """
+
+    def __init__(self, plant: MultibodyPlant, gain: float):
+        super().__init__()
+        self._plant = plant
+        self._gain = _check_positive("the observer gain", gain)
+        self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
+        nv = plant.num_velocities()
+        nx = plant.num_positions() + nv
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
+        self.DeclareContinuousState(nv)
+        scratch_model = AbstractValue.Make(
+            _ObserverScratch(plant.CreateDefaultContext(), plant.CreateDefaultContext())
+        )
+        self._terms_cache = self.DeclareCacheEntry(
+            description="plant_context_and_momentum_terms",
+            value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
+            prerequisites_of_calc={self._state_port.ticket()},
+        )
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self.DeclareVectorOutputPort(
+            "residual",
+            nv,
+            self._calc_residual,
+            prerequisites_of_calc={self.xc_ticket(), self._terms_cache.ticket()},
+        )
+
+    @property
+    def gain(self) -> float:
+        return self._gain
+
+    def _calc_terms(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
+        scratch.M = self._plant.CalcMassMatrix(scratch.plant_context)
+        scratch.F = calc_nonactuation_forces(self._plant, scratch.plant_context)
+        scratch.Mdot_v = calc_mass_matrix_rate_times_v(
+            self._plant, scratch.plant_context, scratch.shifted_context
+        )
+
+    def _momentum(self, context) -> np.ndarray:
+        scratch = self._terms_cache.Eval(context)
+        return scratch.M @ self._plant.GetVelocities(scratch.plant_context)
+
+    def _residual(self, context) -> np.ndarray:
+        z = context.get_continuous_state_vector().CopyToVector()
+        return self._gain * (z - self._momentum(context))
+
+    def _initialize(self, context, state):
+        state.get_mutable_continuous_state().SetFromVector(self._momentum(context))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        scratch = self._terms_cache.Eval(context)
+        tau_cmd = self._actuation_port.Eval(context)
+        zdot = self._B @ tau_cmd - scratch.F + scratch.Mdot_v - self._residual(context)
+        derivatives.get_mutable_vector().SetFromVector(zdot)
+
+    def _calc_residual(self, context, output):
+        output.SetFromVector(self._residual(context))
+
+
+class FailureSupervisor(LeafSystem):
+    """Decides when the controller learns of a failure and which law runs.
+
+    Modes: 0 while every actuator is believed healthy, k + 1 once actuator k
+    is known to have failed. The mode is latched (a failed actuator is not
+    trusted again). Two ways to learn of the failure:
+
+    - ``told``: at a known time (e.g. the failure time plus a reporting
+      delay), that actuator is declared failed.
+    - ``observer``: every ``check_period`` seconds the supervisor reads a
+      ``MomentumObserver`` residual; when |r| on some actuated coordinate
+      exceeds ``threshold``, the actuator driving the coordinate with the
+      largest |r| is declared failed (detection and isolation).
+
+    .. pydrake_system::
+
+        name: FailureSupervisor
+        input_ports:
+        - residual
+        output_ports:
+        - selector
+        - active_mode
+
+    Ports:
+        residual: the observer's residual (nv); read in ``observer`` mode only.
+        selector: InputPortIndex(1 + mode), for the ``port_selector`` input
+            of a Drake PortSwitch whose inputs are declared in mode order
+            (first the all-actuated law, then one law per failed actuator;
+            a PortSwitch's selector is its input 0).
+        active_mode: [mode] as a float, for logging and for ``JointBrake``.
+
+    Discrete state: [mode, detection time (nan before)].
+
+    Args:
+        plant: the finalized plant (actuator names and coordinates).
+        detection: ``told`` or ``observer``.
+        actuator: with ``told``, the failed actuator's name.
+        time: with ``told``, when the supervisor learns of it (s, >= 0;
+            inf: never, for a run without failure).
+        threshold: with ``observer``, the residual threshold (N m), > 0.
+        check_period: with ``observer``, seconds between checks.
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        *,
+        detection: str = "told",
+        actuator: str | None = None,
+        time: float | None = None,
+        threshold: float | None = None,
+        check_period: float = DEFAULT_CHECK_PERIOD,
+    ):
+        super().__init__()
+        if detection not in DETECTION_METHODS:
+            raise FreeswingError(
+                f"unknown detection {detection!r}: use one of {', '.join(DETECTION_METHODS)}"
+            )
+        self._detection = detection
+        self._coordinates = actuator_coordinates(plant)
+        self._names = actuator_names(plant)
+        self._residual_port = self.DeclareVectorInputPort("residual", plant.num_velocities())
+        self._state = self.DeclareDiscreteState(np.array([0.0, np.nan]))
+        if detection == "told":
+            self._told_index = actuator_index(plant, actuator)
+            told_time = float("nan") if time is None else float(time)
+            if told_time != np.inf:
+                told_time = check_failure_time(time)
+                self.DeclarePeriodicDiscreteUpdateEvent(_ONE_SHOT_PERIOD, told_time, self._told)
+            self._threshold = None
+        else:
+            if threshold is None:
+                raise FreeswingError("observer detection needs a residual threshold (N m)")
+            self._threshold = _check_positive("the residual threshold", threshold)
+            period = _check_positive("the check period", check_period)
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
+        self.DeclareAbstractOutputPort(
+            "selector",
+            lambda: AbstractValue.Make(InputPortIndex(1)),
+            self._calc_selector,
+            prerequisites_of_calc={self.xd_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "active_mode", 1, self._calc_mode, prerequisites_of_calc={self.xd_ticket()}
+        )
+
+    @property
+    def detection(self) -> str:
+        return self._detection
+
+    @property
+    def threshold(self) -> float | None:
+        return self._threshold
+
+    def mode(self, context) -> int:
+        """The current mode (0 healthy, k + 1 actuator k failed) in this system's context."""
+        return int(round(context.get_discrete_state(self._state).GetAtIndex(0)))
+
+    def detection_time(self, context) -> float:
+        """When the failure became known (s), nan if it has not."""
+        return float(context.get_discrete_state(self._state).GetAtIndex(1))
+
+    def failed_actuator(self, context) -> str | None:
+        """The name of the actuator the supervisor declared failed, None before."""
+        mode = self.mode(context)
+        return self._names[mode - 1] if mode > 0 else None
+
+    def _declare(self, context, discrete_state, index: int):
+        discrete_state.get_mutable_vector(self._state).SetFromVector(
+            [index + 1.0, context.get_time()]
+        )
+
+    def _told(self, context, discrete_state):
+        if self.mode(context) != 0:
+            return EventStatus.DidNothing()
+        self._declare(context, discrete_state, self._told_index)
+        return EventStatus.Succeeded()
+
+    def _check(self, context, discrete_state):
+        if self.mode(context) != 0:
+            return EventStatus.DidNothing()
+        levels = np.abs(self._residual_port.Eval(context)[self._coordinates])
+        if levels.size == 0 or levels.max() <= self._threshold:
+            return EventStatus.DidNothing()
+        self._declare(context, discrete_state, int(np.argmax(levels)))
+        return EventStatus.Succeeded()
+
+    def _calc_selector(self, context, output):
+        output.set_value(InputPortIndex(1 + self.mode(context)))
+
+    def _calc_mode(self, context, output):
+        output.SetAtIndex(0, float(self.mode(context)))
