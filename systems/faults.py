@@ -39,7 +39,19 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from freeswing.systems.dynamics import FreeswingError, calc_nonactuation_forces
+from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.dynamics import (
+    DynamicSingularityError,
+    FreeswingError,
+    actuation_partition,
+    calc_decoupling_terms,
+    calc_nonactuation_forces,
+    check_assumption_1,
+    damping_schedule,
+    decoupling_matrix_and_drift,
+    pseudoinverse_solve,
+    singularity_measure,
+)
 
 FAULT_MODES = ("free_swinging", "locked", "stuck")
 DETECTION_METHODS = ("told", "observer")
@@ -678,3 +690,234 @@ class FailureSupervisor(LeafSystem):
 
     def _calc_mode(self, context, output):
         output.SetAtIndex(0, float(self.mode(context)))
+
+
+class _LawScratch:
+    """Per-Context scratch of the laws below: a plant context and a result."""
+
+    __slots__ = ("plant_context", "value")
+
+    def __init__(self, plant_context):
+        self.plant_context = plant_context
+        self.value = None
+
+
+def _declare_terms_cache(system: LeafSystem, plant: MultibodyPlant, state_port, calc):
+    """A cache entry holding a scratch plant context, recomputed when the state changes."""
+    model = AbstractValue.Make(_LawScratch(plant.CreateDefaultContext()))
+    return system.DeclareCacheEntry(
+        description="plant_context_and_terms",
+        value_producer=ValueProducer(allocate=model.Clone, calc=calc),
+        prerequisites_of_calc={state_port.ticket()},
+    )
+
+
+class NullSpaceDamping(LeafSystem):
+    """Damps a redundant arm's self-motion without touching its task.
+
+    With r > m live actuators the paper's law tau = D# (v - b) is the
+    minimum-norm solution of D tau = v - b (Property 1, case 1:
+    D D# = I_m but D# D != I_r): it leaves the motions in the null space of
+    D uncontrolled, and the base joint of the vertical arm turns round and
+    round. Any torque through P = I - D# D changes no end-effector
+    acceleration (D P = 0), so
+
+        tau = D# (v - b) + P tau_0,   tau_0 = -K_null v_live
+
+    keeps eq. (13) exactly and adds joint-rate damping on the live joints; P
+    is symmetric, so the added power -K_null v_live^T P v_live is <= 0.
+    With r = m, P = 0 and the actuation passes through unchanged. D comes
+    from ``calc_decoupling_terms`` with the controller's partition, so
+    dead actuators stay at exactly zero torque.
+
+    .. pydrake_system::
+
+        name: NullSpaceDamping
+        input_ports:
+        - estimated_state
+        - actuation
+        output_ports:
+        - actuation
+
+    Ports:
+        estimated_state: the plant state [q; v].
+        actuation: a Cartesian controller's tau (nu).
+        actuation (output): tau + P tau_0 (nu).
+
+    Args:
+        plant: the finalized plant.
+        end_effector: the controller's end-effector.
+        gain: K_null (N m s / rad), >= 0.
+        passive_joints: the joints the controller treats as passive (its
+            ``passive_joints``).
+    """
+
+    def __init__(self, plant: MultibodyPlant, end_effector, gain: float, passive_joints=None):
+        super().__init__()
+        gain = float(gain)
+        if not np.isfinite(gain) or gain < 0.0:
+            raise FreeswingError(f"the null-space damping must be finite and >= 0, got {gain!r}")
+        self._plant = plant
+        self._end_effector = end_effector
+        self._gain = gain
+        self._partition = actuation_partition(plant, passive_joints)
+        self._live = self._partition.live
+        self._live_rates = plant.num_positions() + actuator_coordinates(plant)[self._live]
+        nx = plant.num_positions() + plant.num_velocities()
+        nu = plant.num_actuators()
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        self._actuation_input = self.DeclareVectorInputPort("actuation", nu)
+        self._correction_cache = _declare_terms_cache(
+            self, plant, self._state_port, self._calc_correction
+        )
+        self.DeclareVectorOutputPort(
+            "actuation",
+            nu,
+            self._calc_actuation,
+            prerequisites_of_calc={self._actuation_input.ticket(), self._correction_cache.ticket()},
+        )
+
+    @property
+    def gain(self) -> float:
+        return self._gain
+
+    def _calc_correction(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        x = self._state_port.Eval(context)
+        correction = np.zeros(self._plant.num_actuators())
+        if self._gain > 0.0 and self._partition.r > self._end_effector.m:
+            self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
+            terms = calc_decoupling_terms(
+                self._plant, scratch.plant_context, self._end_effector, self._partition
+            )
+            D = terms.D[:, self._live]
+            tau_0 = -self._gain * x[self._live_rates]
+            correction[self._live] = tau_0 - pseudoinverse_solve(D, D @ tau_0)
+        scratch.value = correction
+
+    def _calc_actuation(self, context, output):
+        correction = self._correction_cache.Eval(context).value
+        output.SetFromVector(self._actuation_input.Eval(context) + correction)
+
+
+class LockedJointController(LeafSystem):
+    """Cartesian control of the arm with failed joints braked: the approach the paper avoids.
+
+    Earlier fault-tolerant schemes lock a failed joint with a brake and go on
+    controlling the remaining, fully actuated arm. This law models the locked
+    joints as rigid (vdot_l = 0): with the other coordinates o,
+    M_oo vdot_o + F_o = B_o tau and p_ddot = J_o vdot_o + Jdot v, so the
+    locked arm's decoupling matrix and drift are eqs. (10)-(11) of that
+    reduced model, D_L = J_o M_oo^-1 B_o and b_L = Jdot v - J_o M_oo^-1 F_o,
+    computed by ``decoupling_matrix_and_drift`` from the terms of
+    ``calc_decoupling_terms``. The law is the paper's eq. (12) on them,
+
+        v = pddot_d - Kd e_dot - Kp e,   tau = D_L# (v - b_L),
+
+    exact while the brake holds (a ``JointBrake`` is a stiff spring, so
+    nearly). D_L loses rank where the locked arm does (the workspace of the
+    locked arm is smaller); then it stops with DynamicSingularityError like
+    the paper's controller, unless the config's damping is > 0.
+
+    .. pydrake_system::
+
+        name: LockedJointController
+        input_ports:
+        - estimated_state
+        - desired_state
+        - desired_acceleration
+        output_ports:
+        - actuation
+        - singularity_measure
+
+    Ports as CartesianUnderactuatedController's; ``actuation`` is exactly 0
+    for the locked joints' actuators, ``singularity_measure`` is
+    det(D_L D_L^T).
+
+    Args:
+        plant: the finalized plant.
+        end_effector: the controlled point and axes.
+        locked_joints: names of the braked joints (their actuators are dead).
+        config: a ControllerConfig (gains, threshold, damping).
+    """
+
+    def __init__(self, plant: MultibodyPlant, end_effector, locked_joints, config=None):
+        super().__init__()
+        config = ControllerConfig() if config is None else config
+        partition = actuation_partition(plant, locked_joints)
+        check_assumption_1(partition, end_effector)
+        self._plant = plant
+        self._end_effector = end_effector
+        self._partition = partition
+        self._kp, self._kd = config.gains(end_effector.m)
+        self._threshold = config.singularity_threshold
+        self._damping = config.damping
+        locked = set()
+        for name in [locked_joints] if isinstance(locked_joints, str) else locked_joints:
+            joint = plant.GetJointByName(name)
+            locked |= set(
+                range(joint.velocity_start(), joint.velocity_start() + joint.num_velocities())
+            )
+        self._others = np.array([i for i in range(plant.num_velocities()) if i not in locked])
+        self._B_others = partition.B[np.ix_(self._others, partition.live)]
+        self._nq = plant.num_positions()
+        m = end_effector.m
+        nx = plant.num_positions() + plant.num_velocities()
+        self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
+        self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * m)
+        self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", m)
+        self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
+        self.DeclareVectorOutputPort(
+            "actuation",
+            plant.num_actuators(),
+            self._calc_actuation,
+            prerequisites_of_calc={
+                self._terms_cache.ticket(),
+                self._desired_state_port.ticket(),
+                self._desired_acceleration_port.ticket(),
+            },
+        )
+        self.DeclareVectorOutputPort(
+            "singularity_measure",
+            1,
+            self._calc_measure,
+            prerequisites_of_calc={self._terms_cache.ticket()},
+        )
+
+    def _calc_terms(self, context, abstract_value):
+        scratch = abstract_value.get_mutable_value()
+        self._plant.SetPositionsAndVelocities(scratch.plant_context, self._state_port.Eval(context))
+        terms = calc_decoupling_terms(
+            self._plant, scratch.plant_context, self._end_effector, self._partition
+        )
+        o = self._others
+        D, b = decoupling_matrix_and_drift(
+            terms.M[np.ix_(o, o)], terms.J[:, o], self._B_others, terms.F[o], terms.Jdot_v
+        )
+        scratch.value = (terms.p, terms.pdot, D, b, float(singularity_measure(D)))
+
+    def _calc_actuation(self, context, output):
+        p, pdot, D, b, measure = self._terms_cache.Eval(context).value
+        m = self._end_effector.m
+        desired = self._desired_state_port.Eval(context)
+        v = (
+            self._desired_acceleration_port.Eval(context)
+            - self._kd * (pdot - desired[m:])
+            - self._kp * (p - desired[:m])
+        )
+        damping = 0.0
+        if self._damping > 0.0:
+            damping = damping_schedule(D, self._damping)
+        elif measure <= self._threshold:
+            raise DynamicSingularityError(
+                context.get_time(),
+                self._state_port.Eval(context)[: self._nq],
+                measure,
+                self._threshold,
+            )
+        tau = np.zeros(self._plant.num_actuators())
+        tau[self._partition.live] = pseudoinverse_solve(D, v - b, damping)
+        output.SetFromVector(tau)
+
+    def _calc_measure(self, context, output):
+        output.SetAtIndex(0, self._terms_cache.Eval(context).value[4])

@@ -1,0 +1,325 @@
+"""A motor fails mid-task: the laws with a dead actuator, and the four variants end to end.
+
+The arm is the paper's Table-I arm in the vertical plane with a motor on
+every joint; motor3 fails at t = 2 s on the paper's straight line, which
+starts where the Case-1 arm's hanging configuration puts the tip.
+"""
+
+import numpy as np
+import pytest
+from planar_reference import coriolis, gravity, mass_matrix, tip, tip_bias, tip_jacobian
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.systems.analysis import Simulator
+
+from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
+from freeswing.diagrams.fault_tolerant import (
+    FailureSpec,
+    build_fault_tolerant_diagram,
+    simulate_fault_tolerant,
+)
+from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
+from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.faults import ActuatorFault, LockedJointController, NullSpaceDamping
+from freeswing.systems.trajectories import paper_line
+
+KP, KD = np.array([1000.0, 400.0]), np.array([63.2, 40.0])
+T_FAIL = 2.0
+NULL_SPACE_DAMPING = 10.0  # N m s / rad, on the all-actuated law before the failure
+FULL = preset("I", passive=(), plane="vertical")
+
+
+def start_configuration():
+    """The configuration hanging_configuration gives the Case-1 (joint 3 passive) arm."""
+    case_1 = preset("I", passive=3, plane="vertical")
+    return hanging_configuration(case_1, paper_line().start_point())
+
+
+def reference(q, v):
+    L, m = np.array(FULL.lengths), np.array(FULL.masses)
+    M = mass_matrix(L, m, q)
+    F = coriolis(L, m, q, v) + gravity(L, m, q, FULL.gravity_vector[:2])
+    return M, F, tip_jacobian(L, q), tip_bias(L, q, v), tip(L, q)
+
+
+def outer_loop(q, v, desired, pddot_d):
+    """v = pddot_d - Kd e_dot - Kp e (eq. 16) from the closed-form tip kinematics."""
+    _, _, J, _, p = reference(q, v)
+    return pddot_d - KD * (J @ v - desired[2:]) - KP * (p - desired[:2])
+
+
+def random_inputs(rng):
+    q, v = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-2, 2, 3)
+    return q, v, rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 2)
+
+
+def evaluate_law(law, q, v, desired, pddot_d):
+    context = law.CreateDefaultContext()
+    law.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, v]))
+    law.GetInputPort("desired_state").FixValue(context, desired)
+    law.GetInputPort("desired_acceleration").FixValue(context, pddot_d)
+    return law.GetOutputPort("actuation").Eval(context)
+
+
+@pytest.fixture(scope="module")
+def plant_and_arm():
+    return make_arm_plant(FULL)
+
+
+def test_after_the_switch_the_law_linearizes_the_tip_with_the_dead_motor_in_the_plant(
+    plant_and_arm,
+):
+    """Controller (joint 3 passive) -> failed motor3 -> plant still holding motor3: p_ddot = v."""
+    plant, arm = plant_and_arm
+    ee = arm.end_effector
+    config = ControllerConfig(kp=KP.tolist(), kd=KD.tolist())
+    switched = CartesianUnderactuatedController(plant, ee, config, passive_joints=["joint3"])
+    unswitched = CartesianUnderactuatedController(plant, ee, config)
+    fault = ActuatorFault(plant, "motor3", 0.0)
+    simulator = Simulator(fault)
+    fault_context = simulator.get_mutable_context()
+    fault.GetInputPort("actuation").FixValue(fault_context, np.ones(3))
+    simulator.AdvanceTo(1e-9)  # the fault has happened
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(3)
+    misses = []
+    for _ in range(6):
+        q, v, desired, pddot_d = random_inputs(rng)
+        M, F, J, Jdot_v, _ = reference(q, v)
+        target = outer_loop(q, v, desired, pddot_d)
+        plant.SetPositions(plant_context, q)
+        plant.SetVelocities(plant_context, v)
+        for law, holds in ((switched, True), (unswitched, False)):
+            tau = evaluate_law(law, q, v, desired, pddot_d)
+            fault.GetInputPort("actuation").FixValue(fault_context, tau)
+            applied = fault.GetOutputPort("actuation").Eval(fault_context)
+            assert applied[2] == 0.0
+            plant.get_actuation_input_port().FixValue(plant_context, applied)
+            vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
+            p_ddot = J @ vdot + Jdot_v
+            if holds:
+                assert tau[2] == 0.0  # the switched law asks nothing of motor3
+                np.testing.assert_allclose(p_ddot, target, atol=1e-8)
+                # The plant's own balance, from the closed form: M vdot + F = B tau.
+                np.testing.assert_allclose(M @ vdot + F, applied, atol=1e-8)
+            else:
+                misses.append(np.abs(p_ddot - target).max())
+    # The all-actuated law, its motor3 torque lost, misses v (the test can fail).
+    assert min(misses) > 1e-3
+
+
+def test_null_space_damping_changes_the_torque_but_not_the_tip_acceleration(plant_and_arm):
+    plant, arm = plant_and_arm
+    ee = arm.end_effector
+    law = CartesianUnderactuatedController(
+        plant, ee, ControllerConfig(kp=KP.tolist(), kd=KD.tolist())
+    )
+    gain = 7.0
+    damping = NullSpaceDamping(plant, ee, gain)
+    context = damping.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(11)
+    for _ in range(6):
+        q, v, desired, pddot_d = random_inputs(rng)
+        _, _, J, Jdot_v, _ = reference(q, v)
+        tau = evaluate_law(law, q, v, desired, pddot_d)
+        damping.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, v]))
+        damping.GetInputPort("actuation").FixValue(context, tau)
+        damped = damping.GetOutputPort("actuation").Eval(context)
+        added = damped - tau
+        plant.SetPositions(plant_context, q)
+        plant.SetVelocities(plant_context, v)
+        plant.get_actuation_input_port().FixValue(plant_context, damped)
+        vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
+        np.testing.assert_allclose(J @ vdot + Jdot_v, outer_loop(q, v, desired, pddot_d), atol=1e-8)
+        # The added torque is -K P v with P the projector on the null space of
+        # D = J M^-1 (B = I): orthogonal to the rows of D, and it dissipates.
+        M = mass_matrix(np.array(FULL.lengths), np.array(FULL.masses), q)
+        D = J @ np.linalg.inv(M)
+        P = np.eye(3) - np.linalg.pinv(D) @ D
+        np.testing.assert_allclose(added, -gain * P @ v, atol=1e-9)
+        assert np.abs(added).max() > 1e-3
+        assert added @ v <= 1e-12
+    # With r = m there is no null space: the actuation passes through.
+    passthrough = NullSpaceDamping(plant, ee, gain, passive_joints=["joint3"])
+    context = passthrough.CreateDefaultContext()
+    passthrough.GetInputPort("estimated_state").FixValue(context, np.ones(6))
+    passthrough.GetInputPort("actuation").FixValue(context, [1.0, 2.0, 0.0])
+    np.testing.assert_array_equal(passthrough.GetOutputPort("actuation").Eval(context), [1, 2, 0])
+
+
+def test_the_locked_joint_law_linearizes_the_tip_of_the_braked_arm(plant_and_arm):
+    """With joint 3 held (vdot_3 = 0 by a constraint torque), the locked law gives p_ddot = v."""
+    plant, arm = plant_and_arm
+    law = LockedJointController(
+        plant, arm.end_effector, ["joint3"], ControllerConfig(kp=KP.tolist(), kd=KD.tolist())
+    )
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        q, v, desired, pddot_d = random_inputs(rng)
+        M, F, J, Jdot_v, _ = reference(q, v)
+        tau = evaluate_law(law, q, v, desired, pddot_d)
+        assert tau[2] == 0.0
+        # M vdot + F = tau + e3 lambda, e3 . vdot = 0: the KKT system of the lock.
+        e3 = np.array([0.0, 0.0, 1.0])
+        kkt = np.block([[M, -e3[:, None]], [e3[None, :], np.zeros((1, 1))]])
+        vdot = np.linalg.solve(kkt, np.concatenate([tau - F, [0.0]]))[:3]
+        np.testing.assert_allclose(J @ vdot + Jdot_v, outer_loop(q, v, desired, pddot_d), atol=1e-8)
+
+
+def test_a_failure_spec_is_plain_yaml_and_bad_ones_fail_in_one_sentence(plant_and_arm):
+    plant, arm = plant_and_arm
+    spec = FailureSpec(actuator="motor3", time=2.0, mode="stuck", detection="told")
+    text = yaml_dump_typed(spec)
+    assert yaml_load_typed(schema=FailureSpec, data=text) == spec
+    loaded = yaml_load_typed(schema=FailureSpec, data="actuator: motor2\ntime: 1.5\n")
+    assert (loaded.actuator, loaded.time, loaded.mode) == ("motor2", 1.5, "free_swinging")
+    spec.check(plant, arm.end_effector)
+    ee = arm.end_effector
+    names = "no actuator named 'motor7'; its actuators are: motor1, motor2, motor3"
+    with pytest.raises(FreeswingError, match=names):
+        FailureSpec(actuator="motor7").check(plant, ee)
+    for bad in (-0.5, float("inf"), float("nan")):
+        with pytest.raises(FreeswingError, match="failure time must be a finite number"):
+            FailureSpec(actuator="motor3", time=bad).check(plant, ee)
+    with pytest.raises(FreeswingError, match="unknown fault mode 'broken'"):
+        FailureSpec(actuator="motor3", mode="broken").check(plant, ee)
+    # A fully actuated two-link arm has r = m = 2: no motor can be lost.
+    two_link, two_arm = make_arm_plant(
+        preset("I", passive=(), lengths=(1.0, 1.0), masses=(1.0, 1.0))
+    )
+    with pytest.raises(FreeswingError, match=r"leaves r = 1 .* m = 2 .*Assumption 1"):
+        FailureSpec(actuator="motor1").check(two_link, two_arm.end_effector)
+    with pytest.raises(FreeswingError, match="unknown variant 'hope'"):
+        build_fault_tolerant_diagram(
+            FULL, paper_line(), FailureSpec(actuator="motor3"), variant="hope"
+        )
+
+
+def run(variant, detection="observer", t_final=5.0, **kwargs):
+    failure = FailureSpec(actuator="motor3", time=T_FAIL, detection=detection)
+    diagram = build_fault_tolerant_diagram(
+        FULL,
+        paper_line(),
+        failure,
+        variant=variant,
+        null_space_damping=kwargs.pop("null_space_damping", NULL_SPACE_DAMPING),
+        config=kwargs.pop("config", None),
+    )
+    return failure, simulate_fault_tolerant(
+        diagram, start_configuration(), t_final, accuracy=1e-6, **kwargs
+    )
+
+
+@pytest.fixture(scope="module")
+def line_runs():
+    """The four variants with observer detection (no_switch stops once 1 m off the path)."""
+    return {
+        "no_failure": run("no_failure"),
+        "no_switch": run("no_switch", lost_error=1.0),
+        "brake": run("brake"),
+        "switch": run("switch"),
+    }
+
+
+def test_without_a_failure_the_residual_stays_far_below_its_threshold(line_runs):
+    failure, result = line_runs["no_failure"]
+    assert result.outcome == "completed" and result.end_time == pytest.approx(5.0)
+    peak = np.abs(result.residual).max()
+    assert peak < failure.threshold / 20  # measured 3e-5 N m against 0.05 N m
+    assert np.all(result.mode == 0) and np.isnan(result.detection_time)
+    assert result.tracking_error.max() < 1e-6
+
+
+def test_the_observer_detects_and_isolates_the_failure_within_50_ms(line_runs):
+    failure, result = line_runs["switch"]
+    delay = result.detection_time - T_FAIL
+    assert 0.0 < delay < 0.05  # measured 2 ms
+    assert result.detected_actuator == "motor3"
+    after = np.flatnonzero(result.times > result.detection_time)
+    # The residuals of the healthy joints stayed quiet.
+    assert np.abs(result.residual[after, :2]).max() < failure.threshold / 5
+    # After the switch nothing is missing any more (motor3 is asked for 0 and
+    # gives 0), so r3 decays as dr/dt = -K_O r, to within the noise floor.
+    t = result.times[after[:4]] - result.times[after[0]]
+    r3 = result.residual[after[:4], 2]
+    assert abs(r3[0]) > 100 * 1e-5
+    np.testing.assert_allclose(r3, r3[0] * np.exp(-failure.observer_gain * t), rtol=0, atol=1e-5)
+
+
+def test_after_the_switch_the_error_decays_as_theorem_1_says(line_runs):
+    _, result = line_runs["switch"]
+    assert result.outcome == "completed" and result.end_time == pytest.approx(5.0)
+    switched = result.times > result.detection_time
+    np.testing.assert_array_equal(result.applied[switched, 2], 0.0)  # motor3 gives nothing
+    assert np.all(result.mode[switched][1:] == 3)
+    # e'' + Kd e' + Kp e = 0 with Kp = 1000, Kd = 2 sqrt(Kp): critically damped,
+    # from the first logged sample after the switch (e and e_dot from the state).
+    first = np.flatnonzero(switched)[0]
+    t0 = result.times[first]
+    plant, arm = make_arm_plant(FULL)
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, result.q[first])
+    plant.SetVelocities(context, result.v[first])
+    from freeswing.systems.dynamics import calc_task_jacobian
+
+    J = calc_task_jacobian(plant, context, arm.end_effector)
+    desired_rate = paper_line().sample(np.array([t0]))[1][0]
+    e0 = result.tip[first] - result.desired[first]
+    e0_dot = J @ result.v[first] - desired_rate
+    w = np.sqrt(1000.0)
+    t = result.times[first:] - t0
+    expected = (e0 + np.outer(t, e0_dot + w * e0)) * np.exp(-w * t)[:, None]
+    error = result.tip[first:] - result.desired[first:]
+    np.testing.assert_allclose(error, expected, atol=2e-7)
+    assert np.abs(e0).max() > 5e-6  # there was an error to recover from
+    assert result.tracking_error[result.times > result.detection_time + 0.5].max() < 1e-5
+
+
+def test_without_the_switch_the_arm_leaves_the_path(line_runs):
+    _, result = line_runs["no_switch"]
+    assert result.outcome in ("tracking_lost", "integrator_failure")
+    assert result.tracking_error.max() > 0.5
+    assert result.end_time < 3.5
+    # Its supervisor knew in time; only the law did not change.
+    assert result.detection_time - T_FAIL < 0.05
+
+
+def test_braking_the_joint_shrinks_the_workspace_and_the_run_stops(line_runs):
+    """The locked arm cannot bring the tip through the base, where the line passes at 2.5 s."""
+    _, result = line_runs["brake"]
+    assert result.outcome in ("singularity", "integrator_failure")
+    assert T_FAIL < result.end_time < 2.5
+    held = (result.times > result.detection_time + 0.05) & (result.times < result.end_time - 0.1)
+    q3_at_detection = np.interp(result.detection_time, result.times, result.q[:, 2])
+    assert held.sum() > 10
+    assert np.abs(result.q[held, 2] - q3_at_detection).max() < 5e-3  # the brake holds
+
+
+def test_told_at_once_the_switch_keeps_the_tip_on_the_path():
+    _, result = run("switch", detection="told", t_final=3.0)
+    assert result.outcome == "completed"
+    assert result.detection_time == T_FAIL and result.residual is None
+    assert result.tracking_error.max() < 1e-6
+    assert np.ptp(result.q[result.times > T_FAIL, 2]) > 0.1  # joint 3 really swings
+
+
+def test_saturation_is_counted_per_actuator():
+    limits = [12.0, 12.0, 12.0]
+    _, result = run(
+        "no_failure", detection="told", t_final=2.0, config=ControllerConfig(torque_limits=limits)
+    )
+    counts = result.saturation_counts
+    assert counts is not None and counts.sum() > 0
+    at_limit = np.count_nonzero(np.isclose(np.abs(result.commanded), 12.0, rtol=0, atol=1e-12), 0)
+    np.testing.assert_array_equal(counts, at_limit)
+    assert np.abs(result.applied).max() <= 12.0
+
+
+def test_null_space_damping_keeps_the_base_joint_from_turning():
+    """The minimum-norm law leaves the self-motion free: q1 turns unless damped."""
+    ranges = {}
+    for gain in (0.0, NULL_SPACE_DAMPING):
+        _, result = run("no_failure", detection="told", t_final=T_FAIL, null_space_damping=gain)
+        assert result.outcome == "completed" and result.tracking_error.max() < 1e-6
+        ranges[gain] = np.ptp(result.q[:, 0]) / (2 * np.pi)
+    assert ranges[NULL_SPACE_DAMPING] < 0.5 < 2 * ranges[NULL_SPACE_DAMPING] < ranges[0.0]
