@@ -75,10 +75,13 @@ from freeswing.systems.faults import (
 
 VARIANTS = ("no_failure", "no_switch", "brake", "switch")
 
-# The observer's bandwidth K_O (1/s) and the residual threshold (N m): a
-# free-swinging motor3 on the paper's vertical line leaves about 5 N m
-# missing, which the residual reaches within a few ms; without a failure the
-# residual stays below 1e-3 N m at the default accuracy (tests/test_fault_tolerant.py).
+# The observer's bandwidth K_O (1/s) and the residual threshold (N m).
+# Measured on the paper's vertical paths (accuracy 1e-5, null-space damping
+# 10 N m s/rad): without a failure the residual peaks at 3.0e-5 N m (line)
+# and 9.0e-5 N m (circle); at t = 2 s motor3 carries only about 0.15 N m on
+# the line (its link hangs), and the residual of that missing torque crosses
+# 0.05 N m within 2 ms. A motor that fails while carrying less than the
+# threshold is seen once its command grows past it.
 DEFAULT_OBSERVER_GAIN = 200.0
 DEFAULT_RESIDUAL_THRESHOLD = 0.05
 

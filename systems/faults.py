@@ -62,9 +62,10 @@ DETECTION_METHODS = ("told", "observer")
 _ONE_SHOT_PERIOD = 1e12
 
 # The brake of a locked joint: a stiff torsional spring-damper about the
-# angle the joint had when the brake engaged. For a 1 kg m^2 joint these give
-# a natural frequency of 100 rad/s, overdamped (damping ratio 1.0 at
-# 0.25 kg m^2), stiff enough to hold a Table-I link within milliradians and
+# angle the joint had when the brake engaged. On a joint of inertia I it rings
+# at sqrt(Kb / I) with damping ratio Db / (2 sqrt(Kb I)): for Table I's last
+# link about its joint (I = 1/3 kg m^2), 173 rad/s and 0.87. Stiff enough to
+# hold that link within 5 mrad while the arm moves (tests/test_fault_tolerant.py),
 # soft enough for an error-controlled explicit integrator.
 DEFAULT_BRAKE_STIFFNESS = 1.0e4  # N m / rad
 DEFAULT_BRAKE_DAMPING = 100.0  # N m s / rad

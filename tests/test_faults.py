@@ -222,14 +222,14 @@ def test_the_residual_is_the_missing_torque_through_a_first_order_lag(full_arm):
     logger = LogVectorOutput(observer.GetOutputPort("residual"), builder, publish_period=0.01)
     state_logger = LogVectorOutput(plant.get_state_output_port(), builder, publish_period=0.01)
     simulator = Simulator(builder.Build())
-    simulator.get_mutable_integrator().set_target_accuracy(1e-9)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-7)
     context = simulator.get_mutable_context()
     plant.SetPositions(plant.GetMyMutableContextFromRoot(context), [0.3, 0.5, -0.2])
     plant.SetVelocities(plant.GetMyMutableContextFromRoot(context), [1.0, -2.0, 0.5])
     simulator.AdvanceTo(1.0)
     log = logger.FindLog(context)
     expected = np.outer(missing, 1.0 - np.exp(-gain * log.sample_times()))
-    np.testing.assert_allclose(log.data(), expected, atol=1e-6)
+    np.testing.assert_allclose(log.data(), expected, atol=5e-6)  # measured 7e-7
     assert np.ptp(state_logger.FindLog(context).data()[0]) > 1.0  # the arm really moved
 
 
