@@ -18,7 +18,7 @@ from freeswing.diagrams.fault_tolerant import (
     simulate_fault_tolerant,
 )
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.dynamics import FreeswingError, calc_task_jacobian
 from freeswing.systems.faults import ActuatorFault, LockedJointController, NullSpaceDamping
 from freeswing.systems.trajectories import paper_line
 
@@ -260,8 +260,6 @@ def test_after_the_switch_the_error_decays_as_theorem_1_says(line_runs):
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, result.q[first])
     plant.SetVelocities(context, result.v[first])
-    from freeswing.systems.dynamics import calc_task_jacobian
-
     J = calc_task_jacobian(plant, context, arm.end_effector)
     desired_rate = paper_line().sample(np.array([t0]))[1][0]
     e0 = result.tip[first] - result.desired[first]
@@ -270,8 +268,8 @@ def test_after_the_switch_the_error_decays_as_theorem_1_says(line_runs):
     t = result.times[first:] - t0
     expected = (e0 + np.outer(t, e0_dot + w * e0)) * np.exp(-w * t)[:, None]
     error = result.tip[first:] - result.desired[first:]
-    np.testing.assert_allclose(error, expected, atol=2e-7)
-    assert np.abs(e0).max() > 5e-6  # there was an error to recover from
+    np.testing.assert_allclose(error, expected, atol=1e-8)  # measured 6e-10
+    assert np.abs(e0).max() > 5e-6  # there was an error to recover from (6.6e-6 m)
     assert result.tracking_error[result.times > result.detection_time + 0.5].max() < 1e-5
 
 
@@ -292,14 +290,14 @@ def test_braking_the_joint_shrinks_the_workspace_and_the_run_stops(line_runs):
     held = (result.times > result.detection_time + 0.05) & (result.times < result.end_time - 0.1)
     q3_at_detection = np.interp(result.detection_time, result.times, result.q[:, 2])
     assert held.sum() > 10
-    assert np.abs(result.q[held, 2] - q3_at_detection).max() < 5e-3  # the brake holds
+    assert np.abs(result.q[held, 2] - q3_at_detection).max() < 2e-3  # the brake holds (3e-4)
 
 
 def test_told_at_once_the_switch_keeps_the_tip_on_the_path():
     _, result = run("switch", detection="told", t_final=3.0)
     assert result.outcome == "completed"
     assert result.detection_time == T_FAIL and result.residual is None
-    assert result.tracking_error.max() < 1e-6
+    assert result.tracking_error.max() < 1e-7  # measured 1.3e-8 m at accuracy 1e-6
     assert np.ptp(result.q[result.times > T_FAIL, 2]) > 0.1  # joint 3 really swings
 
 
