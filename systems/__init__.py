@@ -30,6 +30,7 @@ from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
     StraightLineSource,
+    WaypointsSource,
     paper_circle,
     paper_line,
 )
@@ -57,6 +58,7 @@ __all__ = [
     "MomentumObserver",
     "NullSpaceDamping",
     "StraightLineSource",
+    "WaypointsSource",
     "actuation_partition",
     "actuator_names",
     "calc_decoupling_terms",
