@@ -41,10 +41,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
-from freeswing.diagrams.closed_loop import (
-    DEFAULT_INTEGRATOR,
-    DEFAULT_LOG_PERIOD,
-)
+from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DynamicSingularityError,
@@ -85,8 +82,10 @@ VARIANTS = ("no_failure", "no_switch", "brake", "switch")
 DEFAULT_OBSERVER_GAIN = 200.0
 DEFAULT_RESIDUAL_THRESHOLD = 0.05
 
-# An error-controlled RK3 at 1e-5 (the issue asks for 1e-5 or tighter).
+# An error-controlled RK3 at 1e-5 or tighter, as issue 8 asks: the failure,
+# the switch and the detection checks are events the integrator lands on.
 DEFAULT_FAULT_ACCURACY = 1e-5
+DEFAULT_FAULT_INTEGRATOR = "runge_kutta3"
 
 
 @dataclass(kw_only=True)
@@ -460,7 +459,7 @@ def simulate_fault_tolerant(
     *,
     v0=None,
     accuracy: float = DEFAULT_FAULT_ACCURACY,
-    integrator: str = DEFAULT_INTEGRATOR,
+    integrator: str = DEFAULT_FAULT_INTEGRATOR,
     lost_error: float = math.inf,
 ) -> FaultTolerantRun:
     """Runs a fault-tolerant loop from (q0, v0) and returns its logs and outcome.
