@@ -420,15 +420,29 @@ def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
     return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
 
 
-class _ObserverScratch:
-    """Per-Context scratch of the observer: plant contexts and the terms at the state."""
+class _Scratch:
+    """Per-Context scratch of the systems below: plant contexts and a result.
 
-    __slots__ = ("plant_context", "shifted_context", "M", "F", "Mdot_v")
+    ``shifted_context`` is a second plant context for evaluations at a
+    shifted state (the observer's central difference).
+    """
 
-    def __init__(self, plant_context, shifted_context):
-        self.plant_context = plant_context
-        self.shifted_context = shifted_context
-        self.M = self.F = self.Mdot_v = None
+    __slots__ = ("plant_context", "shifted_context", "value")
+
+    def __init__(self, plant):
+        self.plant_context = plant.CreateDefaultContext()
+        self.shifted_context = plant.CreateDefaultContext()
+        self.value = None
+
+
+def _declare_terms_cache(system: LeafSystem, plant: MultibodyPlant, state_port, calc):
+    """A cache entry holding a scratch plant context, recomputed when the state changes."""
+    model = AbstractValue.Make(_Scratch(plant))
+    return system.DeclareCacheEntry(
+        description="plant_context_and_terms",
+        value_producer=ValueProducer(allocate=model.Clone, calc=calc),
+        prerequisites_of_calc={state_port.ticket()},
+    )
 
 
 # Step of the central difference of M along qdot, relative to max|qdot|:
@@ -508,14 +522,7 @@ class MomentumObserver(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
         self.DeclareContinuousState(nv)
-        scratch_model = AbstractValue.Make(
-            _ObserverScratch(plant.CreateDefaultContext(), plant.CreateDefaultContext())
-        )
-        self._terms_cache = self.DeclareCacheEntry(
-            description="plant_context_and_momentum_terms",
-            value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
-            prerequisites_of_calc={self._state_port.ticket()},
-        )
+        self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclareVectorOutputPort(
             "residual",
@@ -530,17 +537,16 @@ class MomentumObserver(LeafSystem):
 
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
-        x = self._state_port.Eval(context)
-        self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
-        scratch.M = self._plant.CalcMassMatrix(scratch.plant_context)
-        scratch.F = calc_nonactuation_forces(self._plant, scratch.plant_context)
-        scratch.Mdot_v = calc_mass_matrix_rate_times_v(
-            self._plant, scratch.plant_context, scratch.shifted_context
+        plant, plant_context = self._plant, scratch.plant_context
+        plant.SetPositionsAndVelocities(plant_context, self._state_port.Eval(context))
+        scratch.value = (
+            plant.CalcMassMatrix(plant_context) @ plant.GetVelocities(plant_context),  # M v
+            calc_nonactuation_forces(plant, plant_context),  # F
+            calc_mass_matrix_rate_times_v(plant, plant_context, scratch.shifted_context),
         )
 
     def _momentum(self, context) -> np.ndarray:
-        scratch = self._terms_cache.Eval(context)
-        return scratch.M @ self._plant.GetVelocities(scratch.plant_context)
+        return self._terms_cache.Eval(context).value[0]
 
     def _residual(self, context) -> np.ndarray:
         z = context.get_continuous_state_vector().CopyToVector()
@@ -550,9 +556,9 @@ class MomentumObserver(LeafSystem):
         state.get_mutable_continuous_state().SetFromVector(self._momentum(context))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        scratch = self._terms_cache.Eval(context)
+        _, F, Mdot_v = self._terms_cache.Eval(context).value
         tau_cmd = self._actuation_port.Eval(context)
-        zdot = self._B @ tau_cmd - scratch.F + scratch.Mdot_v - self._residual(context)
+        zdot = self._B @ tau_cmd - F + Mdot_v - self._residual(context)
         derivatives.get_mutable_vector().SetFromVector(zdot)
 
     def _calc_residual(self, context, output):
@@ -691,26 +697,6 @@ class FailureSupervisor(LeafSystem):
 
     def _calc_mode(self, context, output):
         output.SetAtIndex(0, float(self.mode(context)))
-
-
-class _LawScratch:
-    """Per-Context scratch of the laws below: a plant context and a result."""
-
-    __slots__ = ("plant_context", "value")
-
-    def __init__(self, plant_context):
-        self.plant_context = plant_context
-        self.value = None
-
-
-def _declare_terms_cache(system: LeafSystem, plant: MultibodyPlant, state_port, calc):
-    """A cache entry holding a scratch plant context, recomputed when the state changes."""
-    model = AbstractValue.Make(_LawScratch(plant.CreateDefaultContext()))
-    return system.DeclareCacheEntry(
-        description="plant_context_and_terms",
-        value_producer=ValueProducer(allocate=model.Clone, calc=calc),
-        prerequisites_of_calc={state_port.ticket()},
-    )
 
 
 class NullSpaceDamping(LeafSystem):
