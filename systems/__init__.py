@@ -12,6 +12,20 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     calc_decoupling_terms,
 )
+from freeswing.systems.faults import (
+    DETECTION_METHODS,
+    FAULT_MODES,
+    ActuatorFault,
+    ActuatorSaturation,
+    BrakeGains,
+    FailureSupervisor,
+    JointBrake,
+    LockedJointController,
+    MomentumObserver,
+    NullSpaceDamping,
+    actuator_names,
+    saturation_counts,
+)
 from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
@@ -23,7 +37,12 @@ from freeswing.systems.trajectories import (
 
 __all__ = [
     "DEFAULT_SINGULARITY_THRESHOLD",
+    "DETECTION_METHODS",
+    "FAULT_MODES",
     "ActuationPartition",
+    "ActuatorFault",
+    "ActuatorSaturation",
+    "BrakeGains",
     "CartesianPathSource",
     "CartesianUnderactuatedController",
     "CircleSource",
@@ -32,11 +51,18 @@ __all__ = [
     "DecouplingTerms",
     "DynamicSingularityError",
     "EndEffector",
+    "FailureSupervisor",
     "FreeswingError",
+    "JointBrake",
+    "LockedJointController",
+    "MomentumObserver",
+    "NullSpaceDamping",
     "StraightLineSource",
     "WaypointsSource",
     "actuation_partition",
+    "actuator_names",
     "calc_decoupling_terms",
     "paper_circle",
     "paper_line",
+    "saturation_counts",
 ]
