@@ -26,6 +26,7 @@ variants,
 # No `from __future__ import annotations`: pydrake's yaml_load_typed reads
 # FailureSpec's field types, which must be types, not strings.
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -61,7 +62,6 @@ from freeswing.systems.faults import (
     JointBrake,
     LockedJointController,
     MomentumObserver,
-    NullSpaceDamping,
     actuator_index,
     actuator_joint_name,
     actuator_names,
@@ -163,7 +163,6 @@ class FaultTolerantLoop:
     variant: str
     failure: FailureSpec
     laws: tuple
-    null_space: NullSpaceDamping | None
     switch: PortSwitch | None
     supervisor: FailureSupervisor
     observer: MomentumObserver | None
@@ -212,9 +211,10 @@ def add_fault_tolerant_loop(
         variant: one of ``VARIANTS``.
         config: the laws' ControllerConfig; its ``torque_limits`` (if any)
             become an ActuatorSaturation between the laws and the fault.
-        null_space_damping: K_null (N m s / rad) of a NullSpaceDamping after
-            the all-actuated law (0: none); the post-failure laws have r = m
-            here, so no null space.
+        null_space_damping: K_null (N m s / rad), when > 0 it overrides the
+            config's ``null_space_damping``: the laws add (I - D# D) tau_0,
+            tau_0 = -K_null qdot_live; it acts while r > m (before the failure
+            here; the post-failure laws have r = m, so no null space).
         log_period: the loggers' period (s).
     """
     if variant not in VARIANTS:
@@ -232,19 +232,13 @@ def add_fault_tolerant_loop(
     builder.AddSystem(source)
     state = plant.get_state_output_port()
 
+    if null_space_damping > 0.0:  # the controllers' own (I - D# D) tau_0 term
+        config = dataclasses.replace(config, null_space_damping=null_space_damping)
     all_actuated = builder.AddNamedSystem(
         "all_actuated_law", CartesianUnderactuatedController(plant, end_effector, config)
     )
     _connect_law(builder, all_actuated, plant, source)
     all_actuated_output = all_actuated.GetOutputPort("actuation")
-    null_space = None
-    if null_space_damping > 0.0:
-        null_space = builder.AddNamedSystem(
-            "null_space_damping", NullSpaceDamping(plant, end_effector, null_space_damping)
-        )
-        builder.Connect(state, null_space.GetInputPort("estimated_state"))
-        builder.Connect(all_actuated_output, null_space.GetInputPort("actuation"))
-        all_actuated_output = null_space.GetOutputPort("actuation")
 
     # The supervisor: told at the failure time (+ delay), or the residual.
     observer = None
@@ -342,7 +336,6 @@ def add_fault_tolerant_loop(
         variant=variant,
         failure=failure,
         laws=tuple(laws),
-        null_space=null_space,
         switch=switch,
         supervisor=supervisor,
         observer=observer,

@@ -22,7 +22,6 @@ from freeswing.systems.faults import (
     JointBrake,
     LockedJointController,
     MomentumObserver,
-    NullSpaceDamping,
     actuator_names,
     saturation_counts,
 )
@@ -56,7 +55,6 @@ __all__ = [
     "JointBrake",
     "LockedJointController",
     "MomentumObserver",
-    "NullSpaceDamping",
     "StraightLineSource",
     "WaypointsSource",
     "actuation_partition",

@@ -19,7 +19,7 @@ from freeswing.diagrams.fault_tolerant import (
 )
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, calc_task_jacobian
-from freeswing.systems.faults import ActuatorFault, LockedJointController, NullSpaceDamping
+from freeswing.systems.faults import ActuatorFault, LockedJointController
 from freeswing.systems.trajectories import paper_line
 
 KP, KD = np.array([1000.0, 400.0]), np.array([63.2, 40.0])
@@ -105,46 +105,6 @@ def test_after_the_switch_the_law_linearizes_the_tip_with_the_dead_motor_in_the_
                 misses.append(np.abs(p_ddot - target).max())
     # The all-actuated law, its motor3 torque lost, misses v (the test can fail).
     assert min(misses) > 1e-3
-
-
-def test_null_space_damping_changes_the_torque_but_not_the_tip_acceleration(plant_and_arm):
-    plant, arm = plant_and_arm
-    ee = arm.end_effector
-    law = CartesianUnderactuatedController(
-        plant, ee, ControllerConfig(kp=KP.tolist(), kd=KD.tolist())
-    )
-    gain = 7.0
-    damping = NullSpaceDamping(plant, ee, gain)
-    context = damping.CreateDefaultContext()
-    plant_context = plant.CreateDefaultContext()
-    rng = np.random.default_rng(11)
-    for _ in range(6):
-        q, v, desired, pddot_d = random_inputs(rng)
-        _, _, J, Jdot_v, _ = reference(q, v)
-        tau = evaluate_law(law, q, v, desired, pddot_d)
-        damping.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, v]))
-        damping.GetInputPort("actuation").FixValue(context, tau)
-        damped = damping.GetOutputPort("actuation").Eval(context)
-        added = damped - tau
-        plant.SetPositions(plant_context, q)
-        plant.SetVelocities(plant_context, v)
-        plant.get_actuation_input_port().FixValue(plant_context, damped)
-        vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[3:]
-        np.testing.assert_allclose(J @ vdot + Jdot_v, outer_loop(q, v, desired, pddot_d), atol=1e-8)
-        # The added torque is -K P v with P the projector on the null space of
-        # D = J M^-1 (B = I): orthogonal to the rows of D, and it dissipates.
-        M = mass_matrix(np.array(FULL.lengths), np.array(FULL.masses), q)
-        D = J @ np.linalg.inv(M)
-        P = np.eye(3) - np.linalg.pinv(D) @ D
-        np.testing.assert_allclose(added, -gain * P @ v, atol=1e-9)
-        assert np.abs(added).max() > 1e-3
-        assert added @ v <= 1e-12
-    # With r = m there is no null space: the actuation passes through.
-    passthrough = NullSpaceDamping(plant, ee, gain, passive_joints=["joint3"])
-    context = passthrough.CreateDefaultContext()
-    passthrough.GetInputPort("estimated_state").FixValue(context, np.ones(6))
-    passthrough.GetInputPort("actuation").FixValue(context, [1.0, 2.0, 0.0])
-    np.testing.assert_array_equal(passthrough.GetOutputPort("actuation").Eval(context), [1, 2, 0])
 
 
 def test_the_locked_joint_law_linearizes_the_tip_of_the_braked_arm(plant_and_arm):
