@@ -42,7 +42,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
-from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD
+from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD, TrackingLog
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DynamicSingularityError,
@@ -88,14 +88,13 @@ DEFAULT_FAULT_ACCURACY = 1e-5
 DEFAULT_FAULT_INTEGRATOR = "runge_kutta3"
 
 
-@dataclass(kw_only=True)
+@dataclass(frozen=True, kw_only=True)
 class FailureSpec:
     """Which actuator fails, when, how, and how the controller learns of it.
 
-    Plain types only, so pydrake's ``yaml_load_typed`` and ``yaml_dump_typed``
-    read and write it (a frozen dataclass cannot be loaded: the loader sets
-    fields one by one). The builder checks it once (``check``) and copies
-    the values into its systems, so changing it afterwards changes nothing.
+    Plain types only, so a scenario carries it as YAML (``failure:`` in a
+    ``Scenario``; freeswing's loader fills frozen dataclasses). The builder
+    checks it once (``check``) and copies the values into its systems.
 
     Attributes:
         actuator: the failed actuator's name in the plant, e.g. "motor3".
@@ -110,6 +109,9 @@ class FailureSpec:
         check_period: seconds between the supervisor's residual checks.
         brake_stiffness, brake_damping: the brake of the ``locked`` mode and
             of the ``brake`` variant (N m / rad, N m s / rad).
+        variant: how the controller responds (``VARIANTS``): "switch" (this
+            paper), "no_switch", "brake", or "no_failure" (the fault is not
+            injected: the healthy reference).
     """
 
     actuator: str = ""
@@ -122,6 +124,20 @@ class FailureSpec:
     check_period: float = DEFAULT_CHECK_PERIOD
     brake_stiffness: float = DEFAULT_BRAKE_STIFFNESS
     brake_damping: float = DEFAULT_BRAKE_DAMPING
+    variant: str = "switch"
+
+    def __post_init__(self):
+        check_failure_time(self.time)
+        check_fault_mode(self.mode)
+        if self.detection not in DETECTION_METHODS:
+            raise FreeswingError(
+                f"unknown failure.detection {self.detection!r}: use one of "
+                f"{', '.join(DETECTION_METHODS)}"
+            )
+        if self.variant not in VARIANTS:
+            raise FreeswingError(
+                f"unknown failure.variant {self.variant!r}: use one of {', '.join(VARIANTS)}"
+            )
 
     def check(self, plant: MultibodyPlant, end_effector: EndEffector):
         """Raises FreeswingError (one sentence) unless this failure can be run on ``plant``."""
@@ -177,6 +193,28 @@ class FaultTolerantLoop:
     measure_logger: VectorLogSink
     residual_logger: VectorLogSink | None
     saturated_logger: VectorLogSink | None
+
+    @property
+    def applied_actuation_port(self):
+        """The torques the plant receives (the applied logger's input)."""
+        return self.applied_logger.get_input_port()
+
+    def read_log(self, root_context, nq: int) -> TrackingLog:
+        """The logged signals as a TrackingLog (the applied torques as actuation)."""
+
+        def data(logger):
+            return logger.FindLog(root_context).data().T.copy()
+
+        x = data(self.state_logger)
+        return TrackingLog(
+            times=self.state_logger.FindLog(root_context).sample_times().copy(),
+            q=x[:, :nq],
+            v=x[:, nq:],
+            actuation=data(self.applied_logger),
+            desired=data(self.desired_logger),
+            measure=data(self.measure_logger)[:, 0],
+            commanded=data(self.commanded_logger),
+        )
 
 
 def _connect_law(builder, law, plant, source):

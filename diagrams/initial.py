@@ -11,6 +11,8 @@ under gravity (zero gravity torque on them) where that is feasible.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
@@ -141,6 +143,14 @@ def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, n
         )
     if planar and rule in ("auto", "hanging"):
         params = model.arm.params
+        if scenario.failure is not None and not params.passive:
+            # A working arm that is to lose a motor starts as the failed arm would:
+            # the link of the failing joint hanging.
+            joint = plant.get_joint_actuator(
+                plant.GetJointActuatorByName(scenario.failure.actuator).index()
+            ).joint()
+            number = [j.name() for j in model.arm.joints].index(joint.name()) + 1
+            params = dataclasses.replace(params, passive=(number,))
         if rule == "hanging" or len(params.active) == 2:
             angle = np.radians(initial.passive_angle_deg)
             return hanging_configuration(params, start_point, passive_angle=angle), v0, "hanging"

@@ -32,6 +32,7 @@ from freeswing.diagrams.closed_loop import (
     DEFAULT_LOG_PERIOD,
     DEFAULT_MAX_STEP_SIZE,
 )
+from freeswing.diagrams.fault_tolerant import FailureSpec
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -366,6 +367,9 @@ class Scenario:
         certify: "refuse" (a path that leaves the certified nonsingular
             region is refused before simulating), "record" (certify, record,
             simulate anyway) or "skip".
+        failure: an actuator failing mid-run (``FailureSpec``: which, when,
+            how, how it is detected, and the controller's response); the
+            model keeps that actuator, which the fault zeroes.
     """
 
     name: str = "scenario"
@@ -377,6 +381,7 @@ class Scenario:
     controller_model: Model | None = None
     simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
     certify: str = "refuse"
+    failure: FailureSpec | None = None
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -684,18 +689,29 @@ def with_value(scenario: Scenario, key: str, value) -> Scenario:
     ``"!CirclePath {radius: 1}"``). The result is checked like a loaded
     scenario.
     """
-    parts = parse_key(key)
-    if isinstance(value, str):
-        try:
-            value = yaml_load_data(f"value: {value}")["value"]
-        except Exception as error:
-            raise FreeswingError(f"the value of {key} is not YAML: {_first_line(error)}") from None
+    return with_values(scenario, [(key, value)])
+
+
+def with_values(scenario: Scenario, items) -> Scenario:
+    """``with_value`` for several (key, value) pairs at once, checked once at the end.
+
+    So that fields that must agree (link lengths and masses) can change together.
+    """
     data = _to_plain(scenario)
-    node = data
-    for part in parts:
-        parent = node
-        node = _child(node, part, key, scenario)
-    parent[parts[-1]] = value
+    for key, value in items:
+        parts = parse_key(key)
+        if isinstance(value, str):
+            try:
+                value = yaml_load_data(f"value: {value}")["value"]
+            except Exception as error:
+                raise FreeswingError(
+                    f"the value of {key} is not YAML: {_first_line(error)}"
+                ) from None
+        node = data
+        for part in parts:
+            parent = node
+            node = _child(node, part, key, scenario)
+        parent[parts[-1]] = value
     _check_yaml(data, Scenario, "")
     return _rebuild(_from_plain(data, Scenario))
 

@@ -33,6 +33,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams import visualization
 from freeswing.diagrams.closed_loop import TrackingLog, add_cartesian_controller
+from freeswing.diagrams.fault_tolerant import add_fault_tolerant_loop
 from freeswing.diagrams.initial import initial_state
 from freeswing.diagrams.models import (
     ModelHandles,
@@ -201,16 +202,30 @@ def run_tracking(
     model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
     control = _control_model(scenario, model)
     source = make_source(scenario.path)
-    loop = add_cartesian_controller(
-        builder,
-        model.plant,
-        model.end_effector,
-        source,
-        config=scenario.controller,
-        control_plant=control.plant,
-        control_end_effector=control.end_effector,
-        log_period=scenario.simulator.log_period,
-    )
+    if scenario.failure is not None:
+        if scenario.controller_model is not None:
+            raise FreeswingError("a scenario with a failure cannot also have a controller_model")
+        loop = add_fault_tolerant_loop(
+            builder,
+            model.plant,
+            model.end_effector,
+            source,
+            failure=scenario.failure,
+            variant=scenario.failure.variant,
+            config=scenario.controller,
+            log_period=scenario.simulator.log_period,
+        )
+    else:
+        loop = add_cartesian_controller(
+            builder,
+            model.plant,
+            model.end_effector,
+            source,
+            config=scenario.controller,
+            control_plant=control.plant,
+            control_end_effector=control.end_effector,
+            log_period=scenario.simulator.log_period,
+        )
     visualizer = None
     if meshcat is not None and model.scene_graph is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
@@ -297,6 +312,8 @@ def run_tracking(
     summary["max_abs_torque_Nm"] = float(per_step.max()) if per_step.size else 0.0
     summary["max_abs_torque_per_actuator_Nm"] = per_step.tolist()
     summary["stop"] = stop
+    if scenario.failure is not None:
+        summary["failure"] = failure_summary(scenario.failure, loop, context, log)
     hold = {}
     if scenario.hold_time > 0:
         names = position_names(plant)
@@ -370,6 +387,39 @@ def damped_samples(plant, end_effector, q, v, damping: float) -> int:
         D = calc_decoupling_terms(plant, context, end_effector).D
         count += damping_schedule(D, damping) > 0.0
     return int(count)
+
+
+def failure_summary(failure, loop, root_context, log: TrackingLog) -> dict:
+    """When the failure happened, was detected and the law switched; the residual's peaks."""
+    supervisor_context = loop.supervisor.GetMyContextFromRoot(root_context)
+    detected = loop.supervisor.detection_time(supervisor_context)
+    injected = failure.variant != "no_failure"
+    out = {
+        "actuator": failure.actuator,
+        "mode": failure.mode,
+        "detection": failure.detection,
+        "variant": failure.variant,
+        "failure_time_s": failure.time if injected else None,
+        "detection_time_s": float(detected) if np.isfinite(detected) else None,
+        "detected_actuator": loop.supervisor.failed_actuator(supervisor_context),
+    }
+    out["detection_delay_s"] = (
+        out["detection_time_s"] - failure.time
+        if injected and out["detection_time_s"] is not None
+        else None
+    )
+    out["switch_time_s"] = (
+        out["detection_time_s"] if failure.variant in ("switch", "brake") else None
+    )
+    if loop.residual_logger is not None:
+        residual = np.abs(loop.residual_logger.FindLog(root_context).data().T)
+        times = loop.residual_logger.FindLog(root_context).sample_times()
+        before = times < failure.time if injected else np.ones(len(times), dtype=bool)
+        out["residual_peak_before_failure_Nm"] = (
+            float(residual[before].max()) if before.any() else None
+        )
+        out["residual_threshold_Nm"] = failure.threshold
+    return out
 
 
 def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -396,3 +396,79 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
             a.grid(True, alpha=0.3)
     figure.suptitle(title)
     return figure
+
+
+VARIANT_STYLES = {
+    "no_failure": ("k", "-", "no failure"),
+    "no_switch": ("C3", "-", "failure, no switch"),
+    "brake": ("C1", "--", "failure, then brake"),
+    "switch": ("C0", "-", "failure, detect, switch (this paper)"),
+}
+
+
+def draw_failure_figure(runs: dict, title: str) -> Figure:
+    """The four-way comparison of a joint failing mid-task.
+
+    ``runs`` maps a variant (``VARIANT_STYLES``) to its TrackingRun. Panels:
+    (a) tracking error on a log scale, (b) the largest actuator torque, (c)
+    the failed joint's angle, (d) det(D D^T) of the law in use; the failure
+    and the switch are marked.
+    """
+    figure = Figure(figsize=(15, 9), layout="constrained")
+    axes = figure.subplots(2, 2)
+    any_run = runs.get("switch", next(iter(runs.values())))
+    failure = any_run.summary["failure"]
+    names = any_run.summary["joint_names"]
+    actuators = any_run.summary["actuator_names"]
+    failed_joint = actuators.index(failure["actuator"]) if failure["actuator"] in actuators else 0
+    marks = []
+    for variant, run in runs.items():
+        f = run.summary["failure"]
+        if f["failure_time_s"] is not None:
+            marks.append(("failure", f["failure_time_s"], "0.3", ":"))
+        if f["switch_time_s"] is not None and variant == "switch":
+            marks.append(("switch", f["switch_time_s"], "C0", "-."))
+    for variant, run in runs.items():
+        color, style, label = VARIANT_STYLES[variant]
+        log = run.log
+        m = run.tip.shape[1]
+        error = np.linalg.norm(run.tip - log.desired[:, :m], axis=1)
+        ended = "" if run.outcome == "completed" else f" [{run.outcome}]"
+        axes[0, 0].semilogy(
+            log.times, np.maximum(error, 1e-16), color=color, ls=style, label=label + ended
+        )
+        axes[0, 1].semilogy(
+            log.times,
+            np.maximum(np.abs(log.actuation).max(axis=1), 1e-6),
+            color=color,
+            ls=style,
+            label=label,
+        )
+        axes[1, 0].plot(log.times, log.q[:, failed_joint], color=color, ls=style, label=label)
+        axes[1, 1].semilogy(
+            log.times, np.maximum(log.measure, 1e-30), color=color, ls=style, label=label
+        )
+    eps = any_run.summary["singularity_threshold"]
+    axes[1, 1].axhline(eps, color="r", lw=1, ls="--", label=rf"$\epsilon$ = {eps:g}")
+    for ax in axes.flat:
+        for _, t, color, style in dict.fromkeys(marks):
+            ax.axvline(t, color=color, ls=style, lw=1)
+        ax.grid(True, alpha=0.3)
+        ax.set_xlabel("t (s)")
+    axes[0, 0].set(ylabel="m", title="(a) tracking error")
+    axes[0, 1].set(ylabel="N m", title=r"(b) largest actuator torque $\max_k |\tau_k|$")
+    axes[1, 0].set(
+        ylabel="rad",
+        title=f"(c) the failed joint's angle $q_{{{failed_joint + 1}}}$ ({names[failed_joint]})",
+    )
+    axes[1, 1].set(ylabel=r"$\det(D D^T)$", title=r"(d) $\det(D D^T)$ of the law in use")
+    axes[0, 0].legend(fontsize=8, loc="lower right")
+    axes[1, 1].legend(fontsize=8, loc="lower left")
+    delay = failure.get("detection_delay_s")
+    figure.suptitle(
+        f"{title}\n{failure['actuator']} fails ({failure['mode']}) at "
+        f"t = {failure['failure_time_s'] or 0:g} s; detected by the {failure['detection']}"
+        + (f" {delay * 1e3:.0f} ms later" if delay is not None else "")
+        + " (dotted: the failure; dash-dotted: the switch)"
+    )
+    return figure

@@ -268,6 +268,27 @@ def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, _figure_files(figure, summary, arrays)
 
 
+def failure_figure(args, path: str, cache, shared) -> tuple[dict, dict]:
+    """Beyond the paper, first: joint 3 fails at 2 s, four ways (``freeswing failure``)."""
+    from freeswing.scenarios import failure
+
+    scenario = failure.failure_scenario(
+        path, "vertical", 3, 2.0, "observer", failure.DEFAULT_NULL_SPACE_DAMPING
+    )
+    runs, summary, arrays = failure.comparison(scenario)
+    title = f"Joint 3 fails mid-task: the {path} in the vertical plane, Table I arm"
+    files = failure.comparison_files(scenario, runs, summary, arrays, title, COMMAND)
+    switch = summary["variants"]["switch"]
+    row = {
+        "figure": f"failure_{path}",
+        "scenario": f"joint 3 fails at 2 s, {path}",
+        "detection_delay_s": summary["detection_delay_s"],
+        "switch_max_error_from_0_5_s_after_m": switch["max_error_from_0_5_s_after_switch_m"],
+        "no_switch_outcome": summary["variants"]["no_switch"]["outcome"],
+    }
+    return row, files
+
+
 def figure_jobs():
     """(folder, description, job, arguments), in the paper's order, then the new ones."""
     jobs = [
@@ -285,6 +306,8 @@ def figure_jobs():
         )
     jobs.sort(key=lambda job: int(job[0][len("figure") :]))
     jobs += [
+        ("failure_line", "joint 3 fails on the line", failure_figure, ("line",)),
+        ("failure_circle", "joint 3 fails on the circle", failure_figure, ("circle",)),
         ("hold", "after the path: 20 s hold", hold_figure, ()),
         ("error_dynamics", "Theorem 1 from an initial error", error_dynamics_figure, ()),
         ("off_region", "circles off the safe region", off_region_figure, ()),

@@ -31,7 +31,7 @@ from freeswing.diagrams.scenario import (
     Scenario,
     dump_scenario,
     load_scenario,
-    with_value,
+    with_values,
 )
 from freeswing.diagrams.tracking import TrackingRun, run_tracking
 from freeswing.scenarios.common import progress, progress_bar
@@ -140,13 +140,14 @@ def add_arguments(parser):
 
 
 def apply_overrides(scenario, settings):
-    """Applies ``--set KEY=VALUE`` strings in order."""
+    """Applies ``--set KEY=VALUE`` strings, in order, checked once at the end."""
+    items = []
     for setting in settings:
         key, sep, value = setting.partition("=")
         if not sep or not key.strip():
             raise FreeswingError(f"--set takes KEY=VALUE, got {setting!r}")
-        scenario = with_value(scenario, key.strip(), value.strip())
-    return scenario
+        items.append((key.strip(), value.strip()))
+    return with_values(scenario, items) if items else scenario
 
 
 def data_columns(run: TrackingRun) -> dict[str, np.ndarray]:
