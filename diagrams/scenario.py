@@ -557,10 +557,13 @@ def _check_yaml(node, schema, key: str):
         raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
 
 
-def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
-    """Parses and checks a scenario from YAML text.
+def load_typed(schema, text: str):
+    """Any of the scenario's frozen dataclasses (``schema``) from YAML text, checked.
 
-    Relative model file names are resolved against ``base_dir``.
+    The one loader behind ``scenario_from_yaml``: an unknown key or a value of
+    the wrong type is named (FreeswingError) before pydrake's
+    ``yaml_load_typed`` reads the text, and the result is rebuilt through the
+    constructors, which check every value.
     """
     try:
         document = yaml_load_data(text)
@@ -568,15 +571,23 @@ def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
         raise FreeswingError(f"the scenario is not valid YAML: {_first_line(error)}") from None
     if document is None:
         document = {}
-    _check_yaml(document, Scenario, "")
+    _check_yaml(document, schema, "")
     try:
-        with _thawed(_dataclasses_in(Scenario)):
-            loaded = yaml_load_typed(schema=Scenario, data=text)
+        with _thawed(_dataclasses_in(schema)):
+            loaded = yaml_load_typed(schema=schema, data=text)
     except FreeswingError:
         raise
     except Exception as error:
         raise FreeswingError(f"the scenario could not be read: {_first_line(error)}") from None
-    scenario = _rebuild(loaded)
+    return _rebuild(loaded)
+
+
+def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
+    """Parses and checks a scenario from YAML text.
+
+    Relative model file names are resolved against ``base_dir``.
+    """
+    scenario = load_typed(Scenario, text)
     if base_dir is not None:
         scenario = _resolve_model_files(scenario, Path(base_dir))
     return scenario

@@ -8,7 +8,7 @@ starts where the Case-1 arm's hanging configuration puts the tip.
 import numpy as np
 import pytest
 from planar_reference import coriolis, gravity, mass_matrix, tip, tip_bias, tip_jacobian
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import Simulator
 
 from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
@@ -17,6 +17,7 @@ from freeswing.diagrams.fault_tolerant import (
     build_fault_tolerant_diagram,
     simulate_fault_tolerant,
 )
+from freeswing.diagrams.scenario import load_typed
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, calc_task_jacobian
 from freeswing.systems.faults import ActuatorFault, LockedJointController
@@ -130,19 +131,19 @@ def test_a_failure_spec_is_plain_yaml_and_bad_ones_fail_in_one_sentence(plant_an
     plant, arm = plant_and_arm
     spec = FailureSpec(actuator="motor3", time=2.0, mode="stuck", detection="told")
     text = yaml_dump_typed(spec)
-    assert yaml_load_typed(schema=FailureSpec, data=text) == spec
-    loaded = yaml_load_typed(schema=FailureSpec, data="actuator: motor2\ntime: 1.5\n")
+    assert load_typed(FailureSpec, text) == spec
+    loaded = load_typed(FailureSpec, "actuator: motor2\ntime: 1.5\n")
     assert (loaded.actuator, loaded.time, loaded.mode) == ("motor2", 1.5, "free_swinging")
     spec.check(plant, arm.end_effector)
     ee = arm.end_effector
     names = "no actuator named 'motor7'; its actuators are: motor1, motor2, motor3"
     with pytest.raises(FreeswingError, match=names):
         FailureSpec(actuator="motor7").check(plant, ee)
-    for bad in (-0.5, float("inf"), float("nan")):
+    for bad in (-0.5, float("inf"), float("nan")):  # refused where the value enters
         with pytest.raises(FreeswingError, match="failure time must be a finite number"):
-            FailureSpec(actuator="motor3", time=bad).check(plant, ee)
+            FailureSpec(actuator="motor3", time=bad)
     with pytest.raises(FreeswingError, match="unknown fault mode 'broken'"):
-        FailureSpec(actuator="motor3", mode="broken").check(plant, ee)
+        FailureSpec(actuator="motor3", mode="broken")
     # A fully actuated two-link arm has r = m = 2: no motor can be lost.
     two_link, two_arm = make_arm_plant(
         preset("I", passive=(), lengths=(1.0, 1.0), masses=(1.0, 1.0))
