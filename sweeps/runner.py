@@ -1,0 +1,289 @@
+"""Running a sweep's tasks on Dask: a LocalCluster, a scheduler address, or in this process.
+
+``run_sweep`` expands the variations into tasks, skips those already done
+(rows of an earlier run, matched by the task key), and runs the rest with
+Dask futures (``client.map`` then ``as_completed``), so each row is handed to
+``on_row`` as soon as its task finishes. Only the scenario's YAML text travels
+to a worker; ``run_task`` builds the diagram there. By default a LocalCluster
+of worker processes, one per core, one thread each, without a dashboard;
+``scheduler`` connects to a running cluster instead (its workers need
+freeswing installed, and the model files of the scenarios at the same paths);
+``workers=0`` runs the tasks one by one in this process, without Dask.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import sys
+from collections import Counter
+from dataclasses import dataclass, field
+
+from freeswing.sweeps.tables import rows_table
+from freeswing.sweeps.tasks import OUTCOMES, RESULT_COLUMNS, empty_row, run_task
+from freeswing.sweeps.variations import Task, Variation, expand
+from freeswing.systems.dynamics import FreeswingError
+
+DEFAULT_CONNECT_TIMEOUT = 10.0
+_DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def default_workers() -> int:
+    """One worker per core this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+@dataclass
+class SweepResult:
+    """The rows of a sweep so far, in task order.
+
+    Attributes:
+        variations: what was varied.
+        tasks: every task of the sweep.
+        finished: task key -> row (``task``, the varied values, RESULT_COLUMNS).
+        submitted: tasks this call ran (or handed to Dask).
+        skipped: tasks already done before this call (resumed rows).
+        interrupted: the run was stopped by Ctrl-C.
+    """
+
+    variations: list[Variation]
+    tasks: list[Task]
+    finished: dict = field(default_factory=dict)
+    submitted: int = 0
+    skipped: int = 0
+    interrupted: bool = False
+
+    @property
+    def rows(self) -> list[dict]:
+        """The finished rows, in the sweep's task order."""
+        return [self.finished[t.key] for t in self.tasks if t.key in self.finished]
+
+    @property
+    def complete(self) -> bool:
+        return len(self.finished) == len(self.tasks)
+
+    def counts(self) -> dict[str, int]:
+        """Finished rows per outcome (every outcome, zeros included)."""
+        counts = Counter(row["outcome"] for row in self.finished.values())
+        return {outcome: counts.get(outcome, 0) for outcome in OUTCOMES}
+
+    def table(self):
+        """The finished rows as a pyarrow Table (``freeswing.sweeps.tables``)."""
+        return rows_table(self.rows, self.variations)
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C stopped a sweep; ``result`` holds the rows that finished."""
+
+    def __init__(self, result: SweepResult):
+        super().__init__("the sweep was interrupted")
+        self.result = result
+
+
+def _row(task: Task, result: dict) -> dict:
+    row = {"task": task.key, **dict(task.values)}
+    row.update({column: result.get(column) for column in RESULT_COLUMNS})
+    return row
+
+
+@contextlib.contextmanager
+def _quiet_dask(level=logging.ERROR):
+    """Dask's own log lines (worker start and stop, closing streams) kept off stderr."""
+    loggers = [logging.getLogger(name) for name in _DASK_LOGGERS]
+    saved = [logger.level for logger in loggers]
+    for logger in loggers:
+        logger.setLevel(level)
+    try:
+        yield
+    finally:
+        for logger, old in zip(loggers, saved):
+            logger.setLevel(old)
+
+
+def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
+    """A dask.distributed Client of a running scheduler that has at least one worker.
+
+    Raises:
+        FreeswingError: the scheduler cannot be reached, or has no worker,
+            within ``timeout`` seconds.
+    """
+    from distributed import Client
+
+    try:
+        client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise FreeswingError(
+            f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s ({reason})"
+        ) from None
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except (OSError, TimeoutError):
+        client.close()
+        raise FreeswingError(
+            f"the Dask scheduler at {scheduler!r} has no worker after {timeout:g} s"
+        ) from None
+    return client
+
+
+def local_client(workers: int):
+    """A Client of a new LocalCluster: ``workers`` processes, one thread each, no dashboard."""
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=int(workers),
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
+    return Client(cluster, set_as_default=False)
+
+
+def _progress_bar(total: int, done: int, enabled: bool):
+    from tqdm import tqdm
+
+    label = "sweep" if not done else f"sweep ({done} done before)"
+    return tqdm(
+        total=total,
+        desc=label,
+        unit="task",
+        disable=not enabled,
+        file=sys.stderr,
+        mininterval=0.2 if sys.stderr.isatty() else 10.0,
+        dynamic_ncols=True,
+    )
+
+
+def _postfix(result: SweepResult) -> str:
+    return ", ".join(f"{k}={n}" for k, n in result.counts().items() if n)
+
+
+def run_sweep(
+    base,
+    variations,
+    *,
+    zip: bool = False,
+    client=None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    done=(),
+    on_row=None,
+    progress: bool = False,
+    connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
+    tasks: list[Task] | None = None,
+) -> SweepResult:
+    """Runs every task of a sweep that is not done yet; returns all finished rows.
+
+    Args:
+        base: the base Scenario.
+        variations: Variation objects (``parse_vary``).
+        zip: values side by side instead of their product.
+        client: a dask.distributed Client to run on (left open).
+        workers: LocalCluster worker processes (default: one per core);
+            0 runs the tasks in this process, one by one, without Dask.
+        scheduler: the address of a running Dask scheduler (tcp://host:8786).
+        done: rows of an earlier run of the same sweep; tasks whose key they
+            hold are not run again.
+        on_row: called as ``on_row(row, result)`` after each finished task.
+        progress: a tqdm bar on stderr (rate, ETA, rows per outcome).
+        connect_timeout: seconds to reach ``scheduler``.
+        tasks: ``expand(base, variations, zip=zip)``, when the caller has
+            expanded them already.
+
+    Raises:
+        FreeswingError: bad variations (before any work), or an unreachable
+            scheduler.
+        SweepInterrupted: Ctrl-C; its ``result`` holds the finished rows.
+    """
+    variations = list(variations)
+    if client is not None and scheduler is not None:
+        raise FreeswingError("give a Dask client or a scheduler address, not both")
+    if workers is not None and (client is not None or scheduler is not None):
+        raise FreeswingError("--workers is for the LocalCluster; a running cluster has its own")
+    if workers is not None and workers < 0:
+        raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
+    tasks = expand(base, variations, zip=zip) if tasks is None else list(tasks)
+    result = SweepResult(variations=variations, tasks=tasks)
+    by_key = {t.key: t for t in tasks}
+    for row in done:
+        task = by_key.get(row.get("task"))
+        if task is not None:
+            result.finished[task.key] = _row(task, row)
+    result.skipped = len(result.finished)
+    todo = [t for t in tasks if t.key not in result.finished]
+    if not todo:
+        return result
+
+    def finish(task, row, bar):
+        result.finished[task.key] = _row(task, row)
+        bar.update()
+        bar.set_postfix_str(_postfix(result), refresh=False)
+        if on_row is not None:
+            on_row(result.finished[task.key], result)
+
+    with _progress_bar(len(todo), result.skipped, progress) as bar:
+        if workers == 0:
+            try:
+                for task in todo:
+                    result.submitted += 1
+                    finish(task, run_task(task.yaml), bar)
+            except KeyboardInterrupt:
+                result.interrupted = True
+                raise SweepInterrupted(result) from None
+            return result
+        with _quiet_dask():
+            own = client is None
+            if scheduler is not None:
+                client = connect(scheduler, timeout=connect_timeout)
+            elif client is None:
+                client = local_client(workers or default_workers())
+            try:
+                _run_on(client, todo, result, finish, bar)
+            except KeyboardInterrupt:
+                result.interrupted = True
+                with _quiet_dask(logging.CRITICAL):
+                    if own:
+                        _close(client)
+                    own = False
+                raise SweepInterrupted(result) from None
+            finally:
+                if own:
+                    _close(client)
+    return result
+
+
+def _run_on(client, todo, result, finish, bar):
+    from distributed import as_completed
+
+    by_key = {f"freeswing-task-{t.key}": t for t in todo}
+    futures = client.map(run_task, [t.yaml for t in todo], key=list(by_key))
+    result.submitted += len(futures)
+    try:
+        for future in as_completed(futures, loop=client.loop):
+            task = by_key[future.key]
+            try:
+                row = future.result()
+            except Exception as error:  # the worker died, or could not load the task
+                text = str(error).strip().splitlines()[0] if str(error).strip() else ""
+                message = f"{type(error).__name__}: {text}" if text else type(error).__name__
+                row = empty_row(task.key, "error", message)
+            future.release()
+            finish(task, row, bar)
+    except BaseException:
+        with contextlib.suppress(Exception):
+            client.cancel([f for f in futures if not f.done()])
+        raise
+
+
+def _close(client):
+    cluster = client.cluster
+    with contextlib.suppress(Exception):
+        client.close(timeout=5)
+    if cluster is not None:
+        with contextlib.suppress(Exception):
+            cluster.close(timeout=5)

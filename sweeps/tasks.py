@@ -1,0 +1,143 @@
+"""One task of a sweep: a scenario's YAML text in, one row of numbers out.
+
+``run_task`` is what a Dask worker runs. It receives only the scenario's YAML
+text (pydrake objects do not pickle), builds the diagram in the worker,
+certifies and simulates it, and returns the row: a flat dict of strict-JSON
+values. It never raises for a scenario: a certification refusal, a
+singularity, an integrator failure and any other exception are each an
+``outcome`` with a one-line ``message``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import threading
+import time
+from datetime import UTC, datetime
+
+from freeswing.analysis.regions import RegionCache
+
+# Every outcome a row can have: the three of a simulated run, then the two of a
+# task that never simulated.
+OUTCOMES = ("completed", "singularity", "integrator_failure", "refused", "error")
+
+# The summary.json numbers copied into each row, under their summary.json names.
+SUMMARY_COLUMNS = (
+    "max_tracking_error_m",
+    "final_tracking_error_m",
+    "max_abs_torque_Nm",
+    "q1_max_travel_turns",
+    "min_singularity_measure",
+    "sim_seconds",
+    "wall_seconds",
+)
+
+# The columns of a row, in table order (the varied keys come after ``task``).
+RESULT_COLUMNS = (
+    "outcome",
+    "message",
+    "stop_time_s",
+    "certified",
+    *SUMMARY_COLUMNS,
+    "task_seconds",
+    "finished_at",
+)
+
+# Columns that differ from machine to machine and from run to run.
+TIMING_COLUMNS = ("wall_seconds", "task_seconds", "finished_at")
+
+MESSAGE_LIMIT = 400
+
+
+class _LockedRegionCache(RegionCache):
+    """A RegionCache that a worker's threads can share."""
+
+    def __init__(self, kept: int = 16):
+        super().__init__(kept)
+        self._lock = threading.Lock()
+
+    def get(self, key, compute):
+        with self._lock:
+            return super().get(key, compute)
+
+
+# One per worker process: the region maps certification needs, computed once
+# per arm in each process (about 0.5 s each) instead of once per task. The
+# cache never changes a result, only how soon it comes.
+_WORKER_REGIONS = _LockedRegionCache()
+
+
+def yaml_key(scenario_yaml: str) -> str:
+    """The task key of a scenario's YAML text: 16 hex digits of its SHA-256."""
+    return hashlib.sha256(scenario_yaml.encode("utf-8")).hexdigest()[:16]
+
+
+def one_line(text: str) -> str:
+    """The first line of a message, whitespace collapsed, at most MESSAGE_LIMIT characters."""
+    lines = [line.strip() for line in str(text).strip().splitlines() if line.strip()]
+    line = " ".join(lines[0].split()) if lines else ""
+    return line if len(line) <= MESSAGE_LIMIT else line[: MESSAGE_LIMIT - 3] + "..."
+
+
+def _number(value):
+    if value is None:
+        return None
+    x = float(value)
+    return x if math.isfinite(x) else None
+
+
+def empty_row(task: str, outcome: str, message: str) -> dict:
+    """A row of a task that did not simulate (refused, error)."""
+    row = {"task": task, **{column: None for column in RESULT_COLUMNS}}
+    row.update(outcome=outcome, message=one_line(message))
+    return row
+
+
+def _stamp(row: dict, start: float) -> dict:
+    row["task_seconds"] = time.perf_counter() - start
+    row["finished_at"] = datetime.now(UTC).isoformat(timespec="microseconds")
+    return row
+
+
+def run_task(scenario_yaml: str) -> dict:
+    """Runs one scenario given as YAML text; returns its row (never raises for a scenario).
+
+    The row holds ``task`` (the key of the YAML text), ``outcome`` (one of
+    OUTCOMES), ``message`` (one line: how the run ended, the certification's
+    refusal, or the exception's type and first line), ``stop_time_s`` (where
+    a singularity or an integrator failure stopped the run), ``certified``
+    (what certification said of the path: True, False, or None when skipped
+    or refused), the SUMMARY_COLUMNS numbers of the run, ``task_seconds``
+    (the whole task: reading, certifying, building, simulating) and
+    ``finished_at`` (UTC, ISO 8601).
+    """
+    start = time.perf_counter()
+    task = yaml_key(scenario_yaml)
+    try:
+        from freeswing.analysis.certify import check_scenario
+        from freeswing.diagrams.scenario import scenario_from_yaml
+        from freeswing.diagrams.tracking import run_tracking
+        from freeswing.systems.dynamics import FreeswingError
+
+        scenario = scenario_from_yaml(scenario_yaml)
+        try:
+            certificate = check_scenario(scenario, cache=_WORKER_REGIONS)
+        except FreeswingError as refusal:
+            return _stamp(empty_row(task, "refused", str(refusal)), start)
+        run = run_tracking(scenario=scenario, certificate=certificate)
+    except Exception as error:  # any failure of one task is its row, never the sweep's end
+        text = one_line(str(error))
+        message = f"{type(error).__name__}: {text}" if text else type(error).__name__
+        return _stamp(empty_row(task, "error", message), start)
+    summary = run.summary
+    row = {
+        "task": task,
+        "outcome": run.outcome,
+        "message": one_line(run.message),
+        "stop_time_s": None if run.stop is None else _number(run.stop["time_s"]),
+        "certified": None if certificate is None else bool(certificate.certified),
+    }
+    for column in SUMMARY_COLUMNS:
+        row[column] = _number(summary.get(column))
+    return _stamp(row, start)

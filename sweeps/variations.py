@@ -1,0 +1,280 @@
+"""What a sweep varies: ``--vary KEY=VALUES``, and the tasks it expands to.
+
+A key is the dotted path of a scenario field as its YAML prints it
+(``path.radius``, ``initial.passive_angle_deg``, ``controller_model.masses[2]``,
+``[i]`` for a list item), exactly the keys of ``with_value``.
+
+VALUES is a comma-separated list of items; commas inside ``[]``, ``{}`` or
+quotes do not split. Each item is
+
+- a range ``a:b:n``: n evenly spaced numbers from a to b, both ends
+  included (numpy's linspace); n is a whole number >= 2 (or 1 when a = b).
+  ``0:330:12`` is every 30 degrees, ``0.7:1.3:13`` is 0.7, 0.75, ..., 1.3.
+  The numbers are rounded to 12 significant digits (0.75, not
+  0.7500000000000001), and are whole numbers when a and b are written as
+  whole numbers and every step lands on one;
+- or one YAML value: a number (``1e-3`` too), ``horizontal``, ``true``,
+  ``[0.5, 0]``, ``!CirclePath {radius: 1}``.
+
+The product of the variations (the last key varying fastest), or with
+``zip`` their values side by side, gives the tasks; each task is the base
+scenario with its values set, checked like a loaded scenario, and is known by
+the hash of its YAML text (``task_key``), which is what a resumed sweep
+matches finished rows by.
+"""
+
+from __future__ import annotations
+
+import builtins
+import itertools
+import json
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_data
+
+from freeswing.diagrams.scenario import Scenario, dump_scenario, parse_key, with_value
+from freeswing.sweeps.tasks import yaml_key
+from freeswing.systems.dynamics import FreeswingError
+
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+_WHOLE = re.compile(r"^[-+]?\d+$")
+SIGNIFICANT_DIGITS = 12
+
+
+@dataclass(frozen=True)
+class Variation:
+    """One varied field: its key, its values, and how each was written.
+
+    Attributes:
+        key: the scenario key (``path.radius``).
+        values: the values, as Python data (numbers, strings, booleans,
+            lists, or mappings with a ``_tag`` for a tagged kind).
+        labels: each value as text, for tables and figures.
+        spec: VALUES as it was written.
+    """
+
+    key: str
+    values: tuple
+    labels: tuple[str, ...]
+    spec: str = ""
+
+    def __post_init__(self):
+        parse_key(self.key)  # a well-formed key (whether the scenario has it is checked later)
+        if not self.values:
+            raise FreeswingError(f"--vary {self.key} gives no values")
+        if len(self.labels) != len(self.values):
+            raise FreeswingError(f"--vary {self.key}: one label per value is needed")
+        seen = set()
+        for value, label in zip(self.values, self.labels):
+            canonical = json.dumps(value, sort_keys=True)
+            if canonical in seen:
+                raise FreeswingError(f"--vary {self.key} lists the value {label} twice")
+            seen.add(canonical)
+
+    @property
+    def scalar(self) -> bool:
+        """Every value is a number, a string or a boolean (a table column of its own type)."""
+        return all(isinstance(v, int | float | str | bool) for v in self.values)
+
+    @property
+    def numeric(self) -> bool:
+        """Every value is a number (not a boolean)."""
+        return all(isinstance(v, int | float) and not isinstance(v, bool) for v in self.values)
+
+    def column(self, value):
+        """How a value of this variation is stored in the table."""
+        if self.scalar:
+            return value
+        return self.labels[self.values.index(value)]
+
+
+def _split_items(text: str) -> list[str]:
+    """Splits on commas that are not inside brackets, braces or quotes."""
+    items, depth, quote, current = [], 0, None, []
+    for char in text:
+        if quote:
+            quote = None if char == quote else quote
+        elif char in "'\"":
+            quote = char
+        elif char in "[{":
+            depth += 1
+        elif char in "]}":
+            depth -= 1
+        elif char == "," and depth == 0:
+            items.append("".join(current))
+            current = []
+            continue
+        current.append(char)
+    items.append("".join(current))
+    return [item.strip() for item in items]
+
+
+def _round(x: float) -> float:
+    return float(f"{x:.{SIGNIFICANT_DIGITS}g}")
+
+
+def _number(text: str):
+    return int(text) if _WHOLE.match(text) else float(text)
+
+
+def _range(key: str, item: str, parts: list[str]) -> list:
+    where = f"--vary {key}={item}"
+    if len(parts) != 3:
+        raise FreeswingError(
+            f"{where}: a range is a:b:n (n evenly spaced values from a to b, both included)"
+        )
+    a_text, b_text, n_text = parts
+    if not _WHOLE.match(n_text):
+        raise FreeswingError(
+            f"{where}: the count n of a range a:b:n must be a whole number, got {n_text!r}"
+        )
+    a, b, n = float(a_text), float(b_text), int(n_text)
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise FreeswingError(f"{where}: the ends of a range must be finite numbers")
+    if n < 1:
+        raise FreeswingError(f"{where}: the range has no values (n = {n}); n must be at least 2")
+    if n == 1 and a != b:
+        raise FreeswingError(
+            f"{where}: one value cannot include both ends {a_text} and {b_text}; n must be at "
+            "least 2"
+        )
+    values = [_round(x) for x in np.linspace(a, b, n)]
+    if _WHOLE.match(a_text) and _WHOLE.match(b_text) and all(x.is_integer() for x in values):
+        return [int(x) for x in values]
+    return values
+
+
+def _yaml_value(key: str, item: str):
+    if _NUMBER.match(item):
+        return _number(item)
+    try:
+        return yaml_load_data(f"value: {item}")["value"]
+    except Exception as error:
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise FreeswingError(f"--vary {key}: the value {item!r} is not YAML: {first}") from None
+
+
+def _label(value, item: str) -> str:
+    if isinstance(value, float):
+        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+    if isinstance(value, int | str | bool):
+        return str(value).lower() if isinstance(value, bool) else str(value)
+    return item
+
+
+def parse_vary(text: str) -> Variation:
+    """``"KEY=VALUES"`` -> a Variation (see the module docstring for VALUES).
+
+    Raises:
+        FreeswingError: no ``=``, a malformed key, an empty list, a range
+            with no values or a value listed twice, in one sentence.
+    """
+    key, sep, spec = text.partition("=")
+    key, spec = key.strip(), spec.strip()
+    if not sep or not key:
+        raise FreeswingError(f"--vary takes KEY=VALUES, got {text!r}")
+    if not spec:
+        raise FreeswingError(f"--vary {key}= gives no values")
+    values, labels = [], []
+    for item in _split_items(spec):
+        if not item:
+            raise FreeswingError(f"--vary {key}={spec}: an empty item between commas")
+        parts = [p.strip() for p in item.split(":")]
+        if len(parts) > 1 and all(_NUMBER.match(p) for p in parts):
+            numbers = _range(key, item, parts)
+            values.extend(numbers)
+            labels.extend(_label(x, item) for x in numbers)
+        else:
+            value = _yaml_value(key, item)
+            values.append(value)
+            labels.append(_label(value, item))
+    return Variation(key=key, values=tuple(values), labels=tuple(labels), spec=spec)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One scenario of a sweep.
+
+    Attributes:
+        index: its place in the sweep (product order, the last key fastest).
+        values: (key, value) for each variation.
+        scenario: the base scenario with those values.
+        yaml: the scenario's YAML text (what travels to a worker).
+        key: ``task_key`` of the scenario (the hash of ``yaml``).
+    """
+
+    index: int
+    values: tuple
+    scenario: Scenario
+    yaml: str
+    key: str
+
+
+def task_key(scenario: Scenario) -> str:
+    """The key a sweep knows a scenario by: 16 hex digits of the SHA-256 of its YAML."""
+    return yaml_key(dump_scenario(scenario))
+
+
+def combinations(variations, *, zip: bool = False) -> list[tuple]:
+    """The value tuples of a sweep: the product, or the values side by side with ``zip``."""
+    variations = list(variations)
+    if not variations:
+        raise FreeswingError("a sweep needs at least one --vary KEY=VALUES")
+    keys = [v.key for v in variations]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise FreeswingError(f"--vary {key} is given twice; list all its values in one --vary")
+    columns = [v.values for v in variations]
+    if zip:
+        sizes = {v.key: len(v.values) for v in variations}
+        if len(set(sizes.values())) > 1:
+            counts = ", ".join(f"{k} has {n}" for k, n in sizes.items())
+            raise FreeswingError(f"--zip needs the same number of values for every key: {counts}")
+        return list(builtins.zip(*columns))
+    return list(itertools.product(*columns))
+
+
+def expand(base: Scenario, variations, *, zip: bool = False) -> list[Task]:
+    """The tasks of a sweep: ``base`` with each combination of values set.
+
+    Every task is checked like a loaded scenario before any runs, so a key
+    the scenario does not have (the message lists the valid keys) or a value
+    a field refuses is one FreeswingError naming it.
+    """
+    variations = list(variations)
+    tasks, seen = [], {}
+    for index, values in enumerate(combinations(variations, zip=zip)):
+        scenario = base
+        for variation, value in builtins.zip(variations, values):
+            scenario = with_value(scenario, variation.key, value)
+        text = dump_scenario(scenario)
+        key = yaml_key(text)
+        pairs = tuple((v.key, value) for v, value in builtins.zip(variations, values))
+        if key in seen:
+            first = ", ".join(f"{k}={json.dumps(x)}" for k, x in seen[key])
+            again = ", ".join(f"{k}={json.dumps(x)}" for k, x in pairs)
+            raise FreeswingError(
+                f"two tasks of the sweep are the same scenario: {first} and {again}"
+            )
+        seen[key] = pairs
+        tasks.append(Task(index=index, values=pairs, scenario=scenario, yaml=text, key=key))
+    return tasks
+
+
+def describe(base: Scenario, variations, *, zip: bool = False) -> dict:
+    """What identifies a sweep (sweep.json): the keys, their values and the mode.
+
+    Two sweeps with the same description and base scenario have the same tasks.
+    """
+    variations = list(variations)
+    return {
+        "base_scenario": base.name,
+        "mode": "zip" if zip else "product",
+        "keys": [v.key for v in variations],
+        "values": [list(v.values) for v in variations],
+        "specs": [v.spec for v in variations],
+        "tasks": len(combinations(variations, zip=zip)),
+    }
