@@ -19,7 +19,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from freeswing.scenarios import regions, reproduce, track
+from freeswing.scenarios import regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
 from freeswing.systems.dynamics import FreeswingError
 
@@ -41,7 +41,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"freeswing {_version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (run_command, track, regions, reproduce):
+    for module in (run_command, track, regions, reproduce, sweep):
         sub = commands.add_parser(
             module.COMMAND,
             help=module.HELP,

@@ -1,0 +1,286 @@
+"""Sweep a scenario: a family of runs on Dask, one row per task, as Parquet and CSV.
+
+    freeswing sweep SCENARIO.yaml --vary KEY=VALUES [--vary KEY=VALUES ...] [--zip]
+        [--set KEY=VALUE] [--workers N | --scheduler ADDRESS] [--metric NAME] [--out DIR]
+
+Each task is the scenario with one combination of values set: the product of
+the --vary lists (the last one varying fastest), or with --zip their values
+side by side. KEY is a scenario field as `freeswing track --dump-scenario`
+prints it (path.radius, initial.passive_angle_deg, controller_model.masses[2]).
+
+VALUES is a comma-separated list; each item is a YAML value (0.5, vertical,
+[0.5, 0], !CirclePath {radius: 1}) or a range a:b:n, n evenly spaced numbers
+from a to b with both ends included:
+
+    --vary initial.passive_angle_deg=0:330:12     0, 30, ..., 330 (12 values)
+    --vary controller_model.masses[2]=0.7:1.3:13  0.7, 0.75, ..., 1.3
+    --vary model.plane=horizontal,vertical        two values
+
+By default the tasks run on a LocalCluster of worker processes, one per core
+(--workers N for another number, 0 for this process without Dask);
+--scheduler ADDRESS runs them on an existing Dask cluster instead (its workers
+need freeswing installed). Only the scenario's YAML travels to a worker.
+
+--out DIR gets results.parquet and results.csv (one row per task: task, the
+varied keys, outcome, message, stop_time_s, certified, max_tracking_error_m,
+final_tracking_error_m, max_abs_torque_Nm, q1_max_travel_turns,
+min_singularity_measure, sim_seconds, wall_seconds, task_seconds,
+finished_at), scenario.yaml (the base scenario), sweep.json (keys, values,
+mode), summary.json (rows per outcome) and figure.png / figure.svg (--metric
+over the varied keys, outcomes marked). The folder is rewritten whole as rows
+finish (at most every --checkpoint-seconds), so a kill leaves a readable
+table of the finished rows. Running the same sweep into the same folder
+resumes it: finished rows (matched by the hash of their scenario's YAML) are
+kept, not run again; run it once more with another --metric to redraw.
+
+Exit codes: 0 every task has its row (whatever its outcome); 2 bad input,
+nothing written (an unknown key, a range with no values, a scheduler that
+cannot be reached, a folder holding a different sweep); 130 interrupted (the
+finished rows are written first).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from freeswing.diagrams.scenario import dump_scenario, load_scenario
+from freeswing.scenarios.common import progress
+from freeswing.scenarios.output import MARKER_KEY, OutputFolder, figure_writer, json_bytes
+from freeswing.scenarios.run import apply_overrides
+from freeswing.sweeps.figures import DEFAULT_METRIC, METRICS, draw_sweep_figure, metric_list
+from freeswing.sweeps.figures import plot_keys as figure_keys
+from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, run_sweep
+from freeswing.sweeps.tables import csv_bytes, parquet_bytes, read_rows
+from freeswing.sweeps.variations import describe, expand, parse_vary
+from freeswing.systems.dynamics import FreeswingError
+
+COMMAND = "sweep"
+HELP = "run a family of scenarios on Dask (--vary KEY=VALUES): a Parquet/CSV table of rows"
+DEFAULT_OUT = "out/sweep"
+TABLE = "results.parquet"
+# What must match for a folder to hold the same sweep.
+IDENTITY = ("mode", "keys", "values")
+
+
+def add_arguments(parser):
+    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="the base scenario file")
+    parser.add_argument(
+        "--vary",
+        action="append",
+        required=True,
+        metavar="KEY=VALUES",
+        help="a field and its values: a comma list of YAML values, or a range a:b:n "
+        "(n evenly spaced values from a to b, both included). Repeatable: the tasks are "
+        "the product of all --vary lists.",
+    )
+    parser.add_argument(
+        "--zip",
+        action="store_true",
+        help="pair the --vary lists value by value (equal lengths) instead of their product",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a field of the base scenario first, as in `freeswing run`. Repeatable.",
+    )
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="worker processes of the LocalCluster (default: one per core; 0: in this "
+        "process, one task after another, without Dask)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster (tcp://host:8786) instead of a LocalCluster",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=DEFAULT_CONNECT_TIMEOUT,
+        metavar="S",
+        help=f"seconds to reach --scheduler. Default: {DEFAULT_CONNECT_TIMEOUT:g}",
+    )
+    parser.add_argument(
+        "--metric",
+        default=DEFAULT_METRIC,
+        metavar="NAME",
+        help=f"the column the figure shows, or several joined by commas (one row of panels "
+        f"each): {', '.join(METRICS)}. Default: {DEFAULT_METRIC}",
+    )
+    parser.add_argument(
+        "--plot",
+        metavar="KEY[,KEY]",
+        help="the varied keys the figure is drawn over: one (lines) or two (a heat map). "
+        "Default: the first two keys with 3 or more values, else the first key.",
+    )
+    parser.add_argument(
+        "--checkpoint-seconds",
+        type=float,
+        default=5.0,
+        metavar="S",
+        help="rewrite the table at most every S seconds while the sweep runs. Default: 5",
+    )
+    parser.add_argument(
+        "--out",
+        default=DEFAULT_OUT,
+        metavar="DIR",
+        help=f"folder of the sweep (resumed when it holds the same sweep). Default: {DEFAULT_OUT}",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+
+
+def _existing_rows(out: Path, description: dict, base_yaml: str) -> list[dict]:
+    """Finished rows of the same sweep in ``out``; refuses a folder of a different sweep."""
+    where = f"--out {str(out)!r}"
+    try:
+        stored = json.loads((out / "sweep.json").read_text())
+    except FileNotFoundError:
+        return []
+    except (OSError, ValueError) as error:
+        raise FreeswingError(f"{where}: its sweep.json cannot be read ({error})") from None
+    try:
+        stored_base = (out / "scenario.yaml").read_text()
+    except OSError:
+        stored_base = None
+    differences = [name for name in IDENTITY if stored.get(name) != description[name]]
+    if stored_base != base_yaml:
+        differences.insert(0, "base scenario")
+    if differences:
+        raise FreeswingError(
+            f"{where} holds a different sweep (its {', '.join(differences)} differ); give a new "
+            "folder, or the same scenario and --vary lists to resume it"
+        )
+    if not (out / TABLE).exists():
+        return []
+    return read_rows(out / TABLE)
+
+
+def sweep_files(result, description, base_yaml, *, metric, keys, zip, started, figure=True):
+    """Every file of the sweep's folder, name -> bytes or writer."""
+    table = result.table()
+    counts = result.counts()
+    summary = {
+        MARKER_KEY: COMMAND,
+        "scenario": description["base_scenario"],
+        "tasks": len(result.tasks),
+        "finished": len(result.finished),
+        "complete": result.complete,
+        "outcomes": counts,
+        "ran_now": result.submitted,
+        "resumed": result.skipped,
+        "wall_seconds": time.perf_counter() - started,
+        "metric": metric,
+        "plot_keys": keys,
+    }
+    files = {
+        TABLE: parquet_bytes(table),
+        "results.csv": csv_bytes(table),
+        "scenario.yaml": base_yaml.encode(),
+        "sweep.json": json_bytes({**description, "columns": table.column_names}),
+        "summary.json": json_bytes(summary),
+    }
+    if figure and result.finished:
+        drawing = draw_sweep_figure(
+            result.rows,
+            result.variations,
+            metric=metric,
+            title=f"sweep of {description['base_scenario']}",
+            zip=zip,
+            keys=keys,
+        )
+        files["figure.png"] = figure_writer(drawing, "png", dpi=150)
+        files["figure.svg"] = figure_writer(drawing, "svg")
+    return files
+
+
+def run(args) -> int:
+    started = time.perf_counter()
+    base = apply_overrides(load_scenario(args.scenario), args.set)
+    variations = [parse_vary(text) for text in args.vary]
+    metrics = metric_list(args.metric)
+    requested = [k.strip() for k in args.plot.split(",")] if args.plot else None
+    keys = figure_keys(variations, zip=args.zip, keys=requested)
+    if args.connect_timeout <= 0:
+        raise FreeswingError(f"--connect-timeout must be positive, got {args.connect_timeout!r}")
+    if args.checkpoint_seconds < 0:
+        raise FreeswingError(
+            f"--checkpoint-seconds must be 0 or more, got {args.checkpoint_seconds!r}"
+        )
+    tasks = expand(base, variations, zip=args.zip)
+    description = describe(base, variations, zip=args.zip)
+    base_yaml = dump_scenario(base)
+    out = OutputFolder(args.out, COMMAND)
+    done = _existing_rows(out.path, description, base_yaml) if out.path.is_dir() else []
+
+    def write(result, *, figure):
+        files = sweep_files(
+            result,
+            description,
+            base_yaml,
+            metric=metrics,
+            keys=keys,
+            zip=args.zip,
+            started=started,
+            figure=figure,
+        )
+        return out.write(files)
+
+    last = [time.perf_counter()]
+
+    def checkpoint(row, result):
+        del row
+        if time.perf_counter() - last[0] >= args.checkpoint_seconds and not result.complete:
+            write(result, figure=False)
+            last[0] = time.perf_counter()
+
+    resumed = len({row.get("task") for row in done} & {t.key for t in tasks})
+    progress(
+        args,
+        f"{COMMAND}: {len(tasks)} tasks of {base.name}"
+        + (f", {resumed} already done" if resumed else "")
+        + (f" -> {out.path}"),
+    )
+    try:
+        result = run_sweep(
+            base,
+            variations,
+            zip=args.zip,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            done=done,
+            on_row=checkpoint,
+            progress=not args.quiet,
+            connect_timeout=args.connect_timeout,
+            tasks=tasks,
+        )
+    except SweepInterrupted as interrupt:
+        result = interrupt.result
+        if result.finished:
+            write(result, figure=False)
+        print(
+            f"freeswing: interrupted; {len(result.finished)} of {len(result.tasks)} rows "
+            f"are in {out.path / TABLE} (run the same command to resume)",
+            file=sys.stderr,
+        )
+        return 130
+    written = write(result, figure=True)
+    counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
+    print(
+        f"sweep: {len(result.tasks)} tasks ({result.submitted} run, {result.skipped} resumed): "
+        f"{counts} -> {written}"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    from freeswing.scenarios.cli import main
+
+    sys.exit(main([COMMAND, *sys.argv[1:]]))
