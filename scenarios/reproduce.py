@@ -1,5 +1,8 @@
 """Reproduce every figure of the paper: regions (Figures 2-6) and tracking (7-10).
 
+Then a small grid of each of the three studies (README, "Sweeps": start pose, survival in
+the semi-singular region, model error), each a `freeswing sweep` folder, on a LocalCluster.
+
 The tracking figures run the scenario files shipped with freeswing
 (package/data/figure7.yaml ... figure10.yaml in the repository; `freeswing run` runs each
 one alone). Writes one folder per figure into --out (figure PNG and SVG, data,
@@ -21,18 +24,41 @@ from freeswing.analysis.certify import check_scenario
 from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.diagrams.tracking import run_tracking
-from freeswing.scenarios import regions, track
+from freeswing.scenarios import regions, sweep, track
 from freeswing.scenarios.common import progress_bar
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder, json_bytes
 from freeswing.scenarios.run import run_files
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
-HELP = "reproduce Figures 2-10 of the paper into one folder"
+HELP = "reproduce Figures 2-10 of the paper and small grids of the studies into one folder"
 DEFAULT_OUT = "out/reproduce"
 COMMITTED_FIGURES = "figures"
 # Keys that differ from machine to machine: left out of the committed figures.
 TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds")
+# After the paper's figures: a small grid of each study (README, "Sweeps", gives the large
+# ones), run on one LocalCluster: (shipped scenario and folder, --vary lists, --metric).
+STUDIES = (
+    (
+        "study_start_pose",
+        [
+            "initial.passive_angle_deg=0:315:8",
+            "model.plane=horizontal,vertical",
+            "path=!LinePath {},!CirclePath {}",
+        ],
+        "max_abs_torque_Nm,q1_max_travel_turns,min_singularity_measure",
+    ),
+    (
+        "study_survival",
+        ["path.radius=0.5:1.5:5", "initial.passive_angle_deg=0:270:4"],
+        "sim_seconds",
+    ),
+    (
+        "study_model_error",
+        ["controller_model.masses[2]=0.7:1.3:5", "controller_model.lengths[2]=0.7:1.3:5"],
+        "max_tracking_error_m,max_abs_torque_Nm",
+    ),
+)
 
 
 def add_arguments(parser):
@@ -152,6 +178,26 @@ def _write_index(out: Path, summary: dict):
         raise
 
 
+def run_studies(args, folders, bar) -> list[dict]:
+    """The studies' small grids, each a sweep folder, on one LocalCluster."""
+    from freeswing.sweeps.runner import close_client, default_workers, local_client
+
+    client = local_client(default_workers())
+    rows = []
+    try:
+        for name, vary, metric in STUDIES:
+            row, files = sweep.run_study(
+                name, vary, metric, client=client, timings=not args.update_figures
+            )
+            folders[name].write(files)
+            rows.append(row)
+            bar.set_postfix_str(f"{name} ({row['tasks']} tasks)")
+            bar.update()
+    finally:
+        close_client(client)
+    return rows
+
+
 def run(args) -> int:
     start = time.perf_counter()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
@@ -159,10 +205,11 @@ def run(args) -> int:
     # Every folder is checked before any work.
     index = OutputFolder(out, COMMAND)
     folders = {number: OutputFolder(out / f"figure{number}", COMMAND) for number, *_ in jobs}
+    folders.update({name: OutputFolder(out / name, COMMAND) for name, *_ in STUDIES})
     del index
     cache = RegionCache()
     rows = []
-    with progress_bar(len(jobs), "reproduce", quiet=args.quiet) as bar:
+    with progress_bar(len(jobs) + len(STUDIES), "reproduce", quiet=args.quiet) as bar:
         for number, description, job, job_args in jobs:
             row, files = job(args, *job_args, cache)
             if args.update_figures:
@@ -172,13 +219,16 @@ def run(args) -> int:
             rows.append(row)
             bar.set_postfix_str(f"Fig. {number} ({description})")
             bar.update()
+        study_rows = run_studies(args, folders, bar)
     wall = time.perf_counter() - start
     summary = {MARKER_KEY: COMMAND, "figures": sorted(rows, key=lambda r: r["figure"])}
+    summary["studies"] = study_rows
     if not args.update_figures:
         summary["wall_seconds"] = wall
     _write_index(out, summary)
     print(format_table(rows))
-    print(f"reproduce: {len(rows)} figures in {wall:.1f} s -> {out}")
+    print(sweep.format_studies(study_rows))
+    print(f"reproduce: {len(rows)} figures and {len(study_rows)} studies in {wall:.1f} s -> {out}")
     return 0
 
 

@@ -44,16 +44,18 @@ from __future__ import annotations
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from freeswing.diagrams.scenario import dump_scenario, load_scenario
+from freeswing.diagrams.scenario import dump_scenario, load_scenario, shipped_scenario
 from freeswing.scenarios.common import progress
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder, figure_writer, json_bytes
 from freeswing.scenarios.run import apply_overrides
 from freeswing.sweeps.figures import DEFAULT_METRIC, METRICS, draw_sweep_figure, metric_list
 from freeswing.sweeps.figures import plot_keys as figure_keys
-from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, run_sweep
+from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, connect, run_sweep
 from freeswing.sweeps.tables import csv_bytes, parquet_bytes, read_rows
+from freeswing.sweeps.tasks import TIMING_COLUMNS
 from freeswing.sweeps.variations import describe, expand, parse_vary
 from freeswing.systems.dynamics import FreeswingError
 
@@ -154,18 +156,29 @@ def _existing_rows(out: Path, description: dict, base_yaml: str) -> list[dict]:
     if stored_base != base_yaml:
         differences.insert(0, "base scenario")
     if differences:
+        plural = len(differences) > 1 or differences[0] in ("keys", "values")
         raise FreeswingError(
-            f"{where} holds a different sweep (its {', '.join(differences)} differ); give a new "
-            "folder, or the same scenario and --vary lists to resume it"
+            f"{where} holds a different sweep (its {' and '.join(differences)} "
+            f"{'differ' if plural else 'differs'}); give a new folder, or the same scenario and "
+            "--vary lists to resume it"
         )
     if not (out / TABLE).exists():
         return []
     return read_rows(out / TABLE)
 
 
-def sweep_files(result, description, base_yaml, *, metric, keys, zip, started, figure=True):
-    """Every file of the sweep's folder, name -> bytes or writer."""
+def sweep_files(
+    result, description, base_yaml, *, metric, keys, zip, started, figure=True, timings=True
+):
+    """Every file of the sweep's folder, name -> bytes or writer.
+
+    ``timings=False`` (``reproduce --update-figures``) leaves out everything
+    machine-dependent: the timing columns, the wall time, and the Parquet
+    copy of the table (its metadata names the pyarrow version).
+    """
     table = result.table()
+    if not timings:
+        table = table.drop_columns(list(TIMING_COLUMNS))
     counts = result.counts()
     summary = {
         MARKER_KEY: COMMAND,
@@ -176,17 +189,19 @@ def sweep_files(result, description, base_yaml, *, metric, keys, zip, started, f
         "outcomes": counts,
         "ran_now": result.submitted,
         "resumed": result.skipped,
-        "wall_seconds": time.perf_counter() - started,
         "metric": metric,
         "plot_keys": keys,
     }
+    if timings:
+        summary["wall_seconds"] = time.perf_counter() - started
     files = {
-        TABLE: parquet_bytes(table),
         "results.csv": csv_bytes(table),
         "scenario.yaml": base_yaml.encode(),
         "sweep.json": json_bytes({**description, "columns": table.column_names}),
         "summary.json": json_bytes(summary),
     }
+    if timings:
+        files[TABLE] = parquet_bytes(table)
     if figure and result.finished:
         drawing = draw_sweep_figure(
             result.rows,
@@ -201,8 +216,71 @@ def sweep_files(result, description, base_yaml, *, metric, keys, zip, started, f
     return files
 
 
-def run(args) -> int:
+def run_study(name: str, vary, metric: str, *, client, timings: bool = True):
+    """A shipped study scenario's grid (``freeswing reproduce``): (headline row, files)."""
     started = time.perf_counter()
+    base = shipped_scenario(name)
+    variations = [parse_vary(text) for text in vary]
+    metrics = metric_list(metric)
+    keys = figure_keys(variations)
+    result = run_sweep(base, variations, client=client)
+    description = describe(base, variations)
+    files = sweep_files(
+        result,
+        description,
+        dump_scenario(base),
+        metric=metrics,
+        keys=keys,
+        zip=False,
+        started=started,
+        timings=timings,
+    )
+    row = {"study": name, "tasks": len(result.tasks), "vary": list(vary)}
+    row["outcomes"] = {k: n for k, n in result.counts().items() if n}
+    completed = [r for r in result.rows if r["outcome"] == "completed"]
+    row["completed_ranges"] = {}
+    for column in metrics:
+        values = [r[column] for r in completed if r[column] is not None]
+        row["completed_ranges"][column] = [min(values), max(values)] if values else None
+    if timings:
+        row["wall_seconds"] = time.perf_counter() - started
+    return row, files
+
+
+def format_studies(rows: list[dict]) -> str:
+    """The studies' headline numbers, one line each (over the completed rows)."""
+    lines = []
+    for row in rows:
+        counts = ", ".join(f"{n} {k}" for k, n in row["outcomes"].items())
+        ranges = "; ".join(
+            f"{column} {value[0]:.3g}..{value[1]:.3g}"
+            for column, value in row["completed_ranges"].items()
+            if value is not None
+        )
+        seconds = f" ({row['wall_seconds']:.1f} s)" if "wall_seconds" in row else ""
+        lines.append(
+            f"{row['study']:<18} {row['tasks']:>3} tasks{seconds}: {counts}; completed: {ranges}"
+        )
+    return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """A checked sweep, ready to run: nothing here has been written yet."""
+
+    base: object
+    variations: list
+    tasks: list
+    description: dict
+    base_yaml: str
+    metrics: list
+    keys: list
+    out: OutputFolder
+    done: list
+
+
+def _plan(args) -> _Plan:
+    """Every check of the input, before any work."""
     base = apply_overrides(load_scenario(args.scenario), args.set)
     variations = [parse_vary(text) for text in args.vary]
     metrics = metric_list(args.metric)
@@ -219,14 +297,32 @@ def run(args) -> int:
     base_yaml = dump_scenario(base)
     out = OutputFolder(args.out, COMMAND)
     done = _existing_rows(out.path, description, base_yaml) if out.path.is_dir() else []
+    return _Plan(base, variations, tasks, description, base_yaml, metrics, keys, out, done)
+
+
+def run(args) -> int:
+    started = time.perf_counter()
+    plan = _plan(args)
+    client = None
+    if args.scheduler is not None:  # reached (or refused) before any work
+        client = connect(args.scheduler, timeout=args.connect_timeout)
+    try:
+        return _run(args, plan, client, started)
+    finally:
+        if client is not None:
+            client.close()
+
+
+def _run(args, plan: _Plan, client, started: float) -> int:
+    out = plan.out
 
     def write(result, *, figure):
         files = sweep_files(
             result,
-            description,
-            base_yaml,
-            metric=metrics,
-            keys=keys,
+            plan.description,
+            plan.base_yaml,
+            metric=plan.metrics,
+            keys=plan.keys,
             zip=args.zip,
             started=started,
             figure=figure,
@@ -241,25 +337,24 @@ def run(args) -> int:
             write(result, figure=False)
             last[0] = time.perf_counter()
 
-    resumed = len({row.get("task") for row in done} & {t.key for t in tasks})
+    resumed = len({row.get("task") for row in plan.done} & {t.key for t in plan.tasks})
     progress(
         args,
-        f"{COMMAND}: {len(tasks)} tasks of {base.name}"
+        f"{COMMAND}: {len(plan.tasks)} tasks of {plan.base.name}"
         + (f", {resumed} already done" if resumed else "")
-        + (f" -> {out.path}"),
+        + f" -> {out.path}",
     )
     try:
         result = run_sweep(
-            base,
-            variations,
+            plan.base,
+            plan.variations,
             zip=args.zip,
             workers=args.workers,
-            scheduler=args.scheduler,
-            done=done,
+            client=client,
+            done=plan.done,
             on_row=checkpoint,
             progress=not args.quiet,
-            connect_timeout=args.connect_timeout,
-            tasks=tasks,
+            tasks=plan.tasks,
         )
     except SweepInterrupted as interrupt:
         result = interrupt.result

@@ -294,9 +294,7 @@ def _heat_map(ax, values, outcomes, x_var, y_var, norm):
 def _colormap():
     import matplotlib
 
-    cmap = matplotlib.colormaps["viridis"].copy()
-    cmap.set_bad((0.88, 0.88, 0.88))
-    return cmap
+    return matplotlib.colormaps["viridis"].with_extremes(bad=(0.88, 0.88, 0.88))
 
 
 def _lines(ax, groups, x_var, metric, index, *, legend: bool = True):

@@ -111,15 +111,23 @@ def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
         FreeswingError: the scheduler cannot be reached, or has no worker,
             within ``timeout`` seconds.
     """
+    with _quiet_dask():
+        return _connect(scheduler, timeout)
+
+
+def _connect(scheduler: str, timeout: float):
     from distributed import Client
 
     try:
         client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as error:
-        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+    except (OSError, TimeoutError) as error:
+        del error
         raise FreeswingError(
-            f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s ({reason})"
+            f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s"
         ) from None
+    except (ValueError, TypeError) as error:  # not an address
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise FreeswingError(f"--scheduler {scheduler!r} is not a Dask address: {reason}") from None
     try:
         client.wait_for_workers(1, timeout=timeout)
     except (OSError, TimeoutError):
@@ -140,6 +148,7 @@ def local_client(workers: int):
         processes=True,
         dashboard_address=None,
         silence_logs=logging.ERROR,
+        preload=["freeswing.sweeps.workers"],
     )
     return Client(cluster, set_as_default=False)
 
@@ -226,8 +235,8 @@ def run_sweep(
         if on_row is not None:
             on_row(result.finished[task.key], result)
 
-    with _progress_bar(len(todo), result.skipped, progress) as bar:
-        if workers == 0:
+    if workers == 0:
+        with _progress_bar(len(todo), result.skipped, progress) as bar:
             try:
                 for task in todo:
                     result.submitted += 1
@@ -235,25 +244,26 @@ def run_sweep(
             except KeyboardInterrupt:
                 result.interrupted = True
                 raise SweepInterrupted(result) from None
-            return result
-        with _quiet_dask():
-            own = client is None
-            if scheduler is not None:
-                client = connect(scheduler, timeout=connect_timeout)
-            elif client is None:
-                client = local_client(workers or default_workers())
-            try:
+        return result
+    with _quiet_dask():
+        own = client is None
+        if scheduler is not None:
+            client = _connect(scheduler, connect_timeout)
+        elif client is None:
+            client = local_client(workers or default_workers())
+        try:
+            with _progress_bar(len(todo), result.skipped, progress) as bar:
                 _run_on(client, todo, result, finish, bar)
-            except KeyboardInterrupt:
-                result.interrupted = True
-                with _quiet_dask(logging.CRITICAL):
-                    if own:
-                        _close(client)
-                    own = False
-                raise SweepInterrupted(result) from None
-            finally:
+        except KeyboardInterrupt:
+            result.interrupted = True
+            with _quiet_dask(logging.CRITICAL):
                 if own:
                     _close(client)
+                own = False
+            raise SweepInterrupted(result) from None
+        finally:
+            if own:
+                _close(client)
     return result
 
 
@@ -278,6 +288,12 @@ def _run_on(client, todo, result, finish, bar):
         with contextlib.suppress(Exception):
             client.cancel([f for f in futures if not f.done()])
         raise
+
+
+def close_client(client):
+    """Closes a Client and, when it has one, its (local) cluster, quietly."""
+    with _quiet_dask(logging.CRITICAL):
+        _close(client)
 
 
 def _close(client):

@@ -162,6 +162,8 @@ def _label(value, item: str) -> str:
         return f"{value:g}" if float(f"{value:g}") == value else repr(value)
     if isinstance(value, int | str | bool):
         return str(value).lower() if isinstance(value, bool) else str(value)
+    if isinstance(value, dict) and set(value) == {"_tag"}:  # "!LinePath {}": a kind's defaults
+        return value["_tag"].lstrip("!")
     return item
 
 
