@@ -139,17 +139,26 @@ def _connect(scheduler: str, timeout: float):
 
 
 def local_client(workers: int):
-    """A Client of a new LocalCluster: ``workers`` processes, one thread each, no dashboard."""
+    """A Client of a new LocalCluster: ``workers`` processes, one thread each, no dashboard.
+
+    The scheduler of dask.distributed always opens an HTTP listener (port 8787
+    by default, even without a dashboard); ours listens on 127.0.0.1 at a free
+    port and serves no routes, so two sweeps never compete for a port.
+    """
+    import dask
     from distributed import Client, LocalCluster
 
-    cluster = LocalCluster(
-        n_workers=int(workers),
-        threads_per_worker=1,
-        processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-        preload=["freeswing.sweeps.workers"],
-    )
+    with dask.config.set({"distributed.scheduler.http.routes": []}):
+        cluster = LocalCluster(
+            n_workers=int(workers),
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+            silence_logs=logging.ERROR,
+            preload=["freeswing.sweeps.workers"],
+        )
     return Client(cluster, set_as_default=False)
 
 
