@@ -8,10 +8,13 @@ import hashlib
 import json
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
@@ -35,6 +38,7 @@ from freeswing.sweeps.figures import METRICS, draw_sweep_figure, plot_keys
 from freeswing.sweeps.tasks import TIMING_COLUMNS
 from freeswing.systems.dynamics import FreeswingError
 
+README = Path(__file__).resolve().parents[1] / "README.md"
 SWEEP_FILES = {
     "results.parquet",
     "results.csv",
@@ -451,3 +455,33 @@ def test_lines_over_one_key_mark_the_outcomes():
     with pytest.raises(FreeswingError, match="is not a column"):
         draw_sweep_figure(rows, variations, metric="torque")
     assert "max_abs_torque_Nm" in METRICS
+
+
+# ---------------------------------------------------------------------------
+# The README.
+# ---------------------------------------------------------------------------
+
+
+def test_the_readme_sweeps_example_runs_and_its_columns_are_the_table_s(tmp_path):
+    text = README.read_text()
+    section = text[text.index("## Sweeps") : text.index("## The figures")]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    script = tmp_path / "example.py"
+    script.write_text(code)
+    result = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    lines = [line.split() for line in result.stdout.splitlines()]
+    assert [line[:3] for line in lines] == [
+        ["0.75", "0", "completed"],
+        ["0.75", "90", "completed"],
+        ["1.0", "0", "singularity"],
+        ["1.0", "90", "singularity"],
+    ]
+    assert lines[2][3] == "0.0" and 0.0 < float(lines[3][3]) < 1.0
+    documented = re.findall(r"^\| (`[^|]*`|one per varied key) \|", section, re.M)
+    names = [n for cell in documented for n in re.findall(r"`([A-Za-z_0-9]+)`", cell)]
+    assert names == ["task", *RESULT_COLUMNS]
+    for command in ("freeswing sweep", "--scheduler tcp://", "dask worker"):
+        assert command in section

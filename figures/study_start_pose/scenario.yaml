@@ -1,0 +1,32 @@
+name: study_start_pose
+model:
+  lengths: [1.0, 1.0, 1.0]
+  masses: [1.0, 1.0, 1.0]
+  passive_joints: [3]
+  plane: vertical
+  damping: 0.0
+path:
+  start: [0.5, -0.5]
+  end: [-0.5, 0.5]
+  t_final: 5.0
+hold_time: 0.0
+initial:
+  q0: []
+  v0: []
+  rule: hanging
+  seed: []
+  passive_angle_deg: -90.0
+controller:
+  kp: [1000.0]
+  kd: [63.245553203367585]
+  singularity_threshold: 1.0e-07
+  damping: 0.0
+  torque_limits: []
+controller_model: null
+simulator:
+  integration_scheme: runge_kutta3
+  accuracy: 2.0e-05
+  max_step_size: 0.1
+  use_error_control: true
+  log_period: 0.01
+certify: refuse

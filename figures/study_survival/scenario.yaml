@@ -1,0 +1,35 @@
+name: study_survival
+model:
+  lengths: [1.0, 1.0, 1.0]
+  masses: [1.0, 1.0, 1.0]
+  passive_joints: [3]
+  plane: vertical
+  damping: 0.0
+path: !CirclePath
+  center: [0.0, 0.0]
+  radius: 1.0
+  normal: [0.0, 0.0, 1.0]
+  start_angle: 0.0
+  sweep: 6.283185307179586
+  t_final: 5.0
+hold_time: 0.0
+initial:
+  q0: []
+  v0: []
+  rule: hanging
+  seed: []
+  passive_angle_deg: -90.0
+controller:
+  kp: [1000.0]
+  kd: [63.245553203367585]
+  singularity_threshold: 1.0e-07
+  damping: 0.0
+  torque_limits: []
+controller_model: null
+simulator:
+  integration_scheme: runge_kutta3
+  accuracy: 2.0e-05
+  max_step_size: 0.1
+  use_error_control: true
+  log_period: 0.01
+certify: record
