@@ -366,7 +366,15 @@ def _run(args, plan: _Plan, client, started: float) -> int:
             file=sys.stderr,
         )
         return 130
-    written = write(result, figure=True)
+    try:
+        written = write(result, figure=True)
+    except KeyboardInterrupt:  # the folder still holds the last checkpoint, whole
+        print(
+            f"freeswing: interrupted while writing; {out.path} holds the rows of its last "
+            "checkpoint (run the same command to resume)",
+            file=sys.stderr,
+        )
+        return 130
     counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
     print(
         f"sweep: {len(result.tasks)} tasks ({result.submitted} run, {result.skipped} resumed): "
