@@ -239,8 +239,8 @@ def run_sweep(
 
     def finish(task, row, bar):
         result.finished[task.key] = _row(task, row)
-        bar.update()
         bar.set_postfix_str(_postfix(result), refresh=False)
+        bar.update()
         if on_row is not None:
             on_row(result.finished[task.key], result)
 
