@@ -11,6 +11,9 @@ FOLDERS = [f"figure{n}" for n in range(2, 11)] + [
     "hold",
     "error_dynamics",
     "off_region",
+    "study_start_pose",
+    "study_survival",
+    "study_model_error",
 ]
 
 
