@@ -23,6 +23,7 @@ controller:
   singularity_threshold: 1.0e-07
   damping: 0.0
   torque_limits: []
+  null_space_damping: 0.0
 controller_model: null
 simulator:
   integration_scheme: runge_kutta5

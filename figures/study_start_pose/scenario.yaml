@@ -16,12 +16,14 @@ initial:
   rule: hanging
   seed: []
   passive_angle_deg: -90.0
+  tip_offset: []
 controller:
   kp: [1000.0]
   kd: [63.245553203367585]
   singularity_threshold: 1.0e-07
   damping: 0.0
   torque_limits: []
+  null_space_damping: 0.0
 controller_model: null
 simulator:
   integration_scheme: runge_kutta3
@@ -29,4 +31,5 @@ simulator:
   max_step_size: 0.1
   use_error_control: true
   log_period: 0.01
+  max_wall_seconds: 600.0
 certify: refuse

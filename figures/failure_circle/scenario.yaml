@@ -1,0 +1,50 @@
+name: failure_circle_vertical_joint3
+model:
+  lengths: [1.0, 1.0, 1.0]
+  masses: [1.0, 1.0, 1.0]
+  passive_joints: []
+  plane: vertical
+  damping: 0.0
+path: !CirclePath
+  center: [0.0, 0.0]
+  radius: 0.5
+  normal: [0.0, 0.0, 1.0]
+  start_angle: 0.0
+  sweep: 6.283185307179586
+  t_final: 5.0
+hold_time: 0.0
+initial:
+  q0: []
+  v0: []
+  rule: auto
+  seed: []
+  passive_angle_deg: -90.0
+  tip_offset: []
+controller:
+  kp: [1000.0]
+  kd: [63.245553203367585]
+  singularity_threshold: 1.0e-07
+  damping: 0.0
+  torque_limits: []
+  null_space_damping: 10.0
+controller_model: null
+simulator:
+  integration_scheme: runge_kutta5
+  accuracy: 1.0e-05
+  max_step_size: 0.0025
+  use_error_control: true
+  log_period: 0.01
+  max_wall_seconds: 600.0
+certify: skip
+failure:
+  actuator: motor3
+  time: 2.0
+  mode: free_swinging
+  detection: observer
+  observer_gain: 200.0
+  threshold: 0.05
+  told_delay: 0.0
+  check_period: 0.001
+  brake_stiffness: 10000.0
+  brake_damping: 100.0
+  variant: switch
