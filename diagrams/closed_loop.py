@@ -244,6 +244,20 @@ class TrackingLog:
     commanded: np.ndarray | None = None
 
 
+def set_initial_state(plant: MultibodyPlant, plant_context, q0, v0=None) -> None:
+    """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
+    q0 = np.asarray(q0, dtype=float)
+    v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
+    for name, value, size in (
+        ("q0", q0, plant.num_positions()),
+        ("v0", v0, plant.num_velocities()),
+    ):
+        if value.shape != (size,) or not np.all(np.isfinite(value)):
+            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+
+
 def simulate(
     tracking: TrackingDiagram,
     q0,
@@ -273,16 +287,7 @@ def simulate(
     )
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0 = np.asarray(q0, dtype=float)
-    v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
-    for name, value, size in (
-        ("q0", q0, plant.num_positions()),
-        ("v0", v0, plant.num_velocities()),
-    ):
-        if value.shape != (size,) or not np.all(np.isfinite(value)):
-            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
+    set_initial_state(plant, plant_context, q0, v0)
     simulator.Initialize()
     simulator.AdvanceTo(t_final)
     return tracking.loop.read_log(context, plant.num_positions())

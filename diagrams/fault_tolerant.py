@@ -42,7 +42,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
-from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD, TrackingLog
+from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD, TrackingLog, set_initial_state
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DynamicSingularityError,
@@ -508,16 +508,7 @@ def simulate_fault_tolerant(
     )
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    q0 = np.asarray(q0, dtype=float)
-    v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
-    for name, value, size in (
-        ("q0", q0, plant.num_positions()),
-        ("v0", v0, plant.num_velocities()),
-    ):
-        if value.shape != (size,) or not np.all(np.isfinite(value)):
-            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
+    set_initial_state(plant, plant_context, q0, v0)
     end_effector = tracking.arm.end_effector
     desired_port = loop.desired_logger.get_input_port()
     if math.isfinite(lost_error):

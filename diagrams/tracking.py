@@ -32,7 +32,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams import visualization
-from freeswing.diagrams.closed_loop import TrackingLog, add_cartesian_controller
+from freeswing.diagrams.closed_loop import (
+    TrackingLog,
+    add_cartesian_controller,
+    set_initial_state,
+)
 from freeswing.diagrams.fault_tolerant import add_fault_tolerant_loop
 from freeswing.diagrams.initial import initial_state
 from freeswing.diagrams.models import (
@@ -244,8 +248,7 @@ def run_tracking(
     ApplySimulatorConfig(scenario.simulator.simulator_config(), simulator)
     context = simulator.get_mutable_context()
     plant_context = model.plant.GetMyMutableContextFromRoot(context)
-    model.plant.SetPositions(plant_context, q0)
-    model.plant.SetVelocities(plant_context, v0)
+    set_initial_state(model.plant, plant_context, q0, v0)
 
     outcome, message, stop = "completed", f"simulated {scenario.duration:g} s", None
     if visualizer is not None:
