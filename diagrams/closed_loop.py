@@ -60,6 +60,11 @@ class ControllerLoop:
     commanded_logger: VectorLogSink | None = None
 
     @property
+    def measure_port(self):
+        """det(D D^T) of the controller."""
+        return self.controller.GetOutputPort("singularity_measure")
+
+    @property
     def applied_actuation_port(self):
         """The torques the plant receives (after the saturation, when there is one)."""
         if self.saturation is not None:

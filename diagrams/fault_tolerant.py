@@ -195,6 +195,11 @@ class FaultTolerantLoop:
     saturated_logger: VectorLogSink | None
 
     @property
+    def measure_port(self):
+        """det(D D^T) of the law in use (the measure logger's input)."""
+        return self.measure_logger.get_input_port()
+
+    @property
     def applied_actuation_port(self):
         """The torques the plant receives (the applied logger's input)."""
         return self.applied_logger.get_input_port()

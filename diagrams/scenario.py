@@ -350,6 +350,39 @@ class SimulatorSettings:
 
 
 @dataclass(frozen=True)
+class GuardSettings:
+    """What stops a run on an accepted integration step, beside the paper's criterion.
+
+    The paper's criterion det(D D^T) <= controller.singularity_threshold has
+    units and scales with the arm; these scale-aware bounds catch the runs it
+    misses. Whichever fires first is named, with t and q of the accepted step.
+    The defaults leave the paper's criterion first on the paper's arm (its
+    det(D D^T) starts near 0.1, so eps = 1e-7 is a ratio near 1e-6); the
+    torque and rate bounds are off unless set (near a singularity the exact
+    law's torques pass 1e9 N m before det(D D^T) reaches eps).
+
+    Attributes:
+        relative_measure: stop when det(D D^T) falls below this fraction of
+            its value at the start (dimensionless; 0: off).
+        max_abs_torque_Nm: stop when an actuator's torque exceeds this (0: off).
+        max_abs_joint_rate_rad_per_s: stop when a joint rate exceeds this (0: off).
+    """
+
+    relative_measure: float = 1e-7
+    max_abs_torque_Nm: float = 0.0
+    max_abs_joint_rate_rad_per_s: float = 0.0
+
+    def __post_init__(self):
+        _finite("guard.relative_measure", self.relative_measure, nonnegative=True)
+        _finite("guard.max_abs_torque_Nm", self.max_abs_torque_Nm, nonnegative=True)
+        _finite(
+            "guard.max_abs_joint_rate_rad_per_s",
+            self.max_abs_joint_rate_rad_per_s,
+            nonnegative=True,
+        )
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One tracking run, as data.
 
@@ -370,6 +403,7 @@ class Scenario:
         failure: an actuator failing mid-run (``FailureSpec``: which, when,
             how, how it is detected, and the controller's response); the
             model keeps that actuator, which the fault zeroes.
+        guard: the scale-aware bounds that stop a run (``GuardSettings``).
     """
 
     name: str = "scenario"
@@ -382,6 +416,7 @@ class Scenario:
     simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
     certify: str = "refuse"
     failure: FailureSpec | None = None
+    guard: GuardSettings = field(default_factory=GuardSettings)
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:

@@ -149,36 +149,118 @@ class _StepMonitor:
     """Called by the Simulator after every accepted step (not on trial states).
 
     Keeps the largest actuator torque over every step (the 10 ms log can
-    miss a peak), ends the run when it overruns its wall-clock budget, and
-    reports progress in simulated time.
+    miss a peak); stops the run at a dynamic singularity (the paper's
+    criterion, unless the controller is damped) or when a guard of the
+    scenario fires, with t and q of that accepted step; ends a run that
+    overruns its wall-clock budget; reports progress in simulated time. The
+    controller's output stays pure: it does not raise inside a simulation.
     """
 
-    def __init__(self, actuation_port, scenario: Scenario, progress):
-        self._port = actuation_port
+    def __init__(self, loop, plant, scenario: Scenario, progress):
+        self._actuation = loop.applied_actuation_port
+        self._measure = loop.measure_port
+        self._plant = plant
+        self._threshold = scenario.controller.singularity_threshold
+        self._exact = scenario.controller.damping == 0.0
+        self._guard = scenario.guard
         self._budget = scenario.simulator.max_wall_seconds
         self._duration = scenario.duration
         self._progress = progress
         self._start = time.perf_counter()
         self._last_report = self._start
+        self._measure_0 = None
         self.peak = None
-        self.limit = None
+        self.stop = None  # (outcome, message, stop dict)
+
+    @staticmethod
+    def _eval(port, root_context):
+        return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
+
+    def _stopped(self, root_context, outcome, criterion, value, bound, message):
+        from pydrake.systems.framework import EventStatus
+
+        plant_context = self._plant.GetMyContextFromRoot(root_context)
+        t = root_context.get_time()
+        q = np.array(self._plant.GetPositions(plant_context))
+        q_text = ", ".join(f"{x:.4f}" for x in q)
+        sentence = f"{message} at t = {t:.4f} s, q = [{q_text}] (an accepted step)"
+        measure = float(self._eval(self._measure, root_context)[0])
+        self.stop = (
+            outcome,
+            sentence,
+            {
+                "time_s": t,
+                "q": q.tolist(),
+                "singularity_measure": measure,
+                "criterion": criterion,
+                "value": float(value),
+                "threshold": float(bound),
+            },
+        )
+        return EventStatus.ReachedTermination(None, sentence)
 
     def __call__(self, root_context):
         from pydrake.systems.framework import EventStatus
 
-        system = self._port.get_system()
-        tau = np.abs(self._port.Eval(system.GetMyContextFromRoot(root_context)))
+        tau = np.abs(self._eval(self._actuation, root_context))
         self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
+        measure = float(self._eval(self._measure, root_context)[0])
+        if self._measure_0 is None:
+            self._measure_0 = measure
+        g = self._guard
+        if self._exact and measure <= self._threshold:
+            return self._stopped(
+                root_context,
+                "singularity",
+                "singularity_threshold",
+                measure,
+                self._threshold,
+                f"dynamic singularity: det(D D^T) = {measure:.3e} <= {self._threshold:.1e}",
+            )
+        ratio = measure / self._measure_0 if self._measure_0 > 0 else 1.0
+        if self._exact and g.relative_measure > 0 and ratio <= g.relative_measure:
+            return self._stopped(
+                root_context,
+                "singularity",
+                "guard.relative_measure",
+                ratio,
+                g.relative_measure,
+                f"dynamic singularity: det(D D^T) fell to {ratio:.3e} of its start value "
+                f"(<= {g.relative_measure:g})",
+            )
+        if g.max_abs_torque_Nm > 0 and tau.size and tau.max() > g.max_abs_torque_Nm:
+            return self._stopped(
+                root_context,
+                "limit",
+                "guard.max_abs_torque_Nm",
+                tau.max(),
+                g.max_abs_torque_Nm,
+                f"a torque of {tau.max():.3g} N m exceeds {g.max_abs_torque_Nm:g} N m",
+            )
+        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
+        limit = g.max_abs_joint_rate_rad_per_s
+        if limit > 0 and rates.size and rates.max() > limit:
+            return self._stopped(
+                root_context,
+                "limit",
+                "guard.max_abs_joint_rate_rad_per_s",
+                rates.max(),
+                limit,
+                f"a joint rate of {rates.max():.3g} rad/s exceeds {limit:g} rad/s",
+            )
         now = time.perf_counter()
         if self._progress is not None and now - self._last_report >= 1.0:
             self._last_report = now
             self._progress(root_context.get_time(), self._duration)
         if self._budget > 0 and now - self._start > self._budget:
-            self.limit = (
-                f"the run overran its budget of {self._budget:g} s of wall-clock time at "
-                f"t = {root_context.get_time():.4f} s (simulator.max_wall_seconds)"
+            return self._stopped(
+                root_context,
+                "limit",
+                "simulator.max_wall_seconds",
+                now - self._start,
+                self._budget,
+                f"the run overran its budget of {self._budget:g} s of wall-clock time",
             )
-            return EventStatus.ReachedTermination(None, self.limit)
         return EventStatus.Succeeded()
 
 
@@ -206,6 +288,8 @@ def run_tracking(
     model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
     control = _control_model(scenario, model)
     source = make_source(scenario.path)
+    # The monitor stops the run on accepted steps; the controller's output stays pure.
+    config = dataclasses.replace(scenario.controller, stop_at_singularity=False)
     if scenario.failure is not None:
         if scenario.controller_model is not None:
             raise FreeswingError("a scenario with a failure cannot also have a controller_model")
@@ -216,7 +300,7 @@ def run_tracking(
             source,
             failure=scenario.failure,
             variant=scenario.failure.variant,
-            config=scenario.controller,
+            config=config,
             log_period=scenario.simulator.log_period,
         )
     else:
@@ -225,7 +309,7 @@ def run_tracking(
             model.plant,
             model.end_effector,
             source,
-            config=scenario.controller,
+            config=config,
             control_plant=control.plant,
             control_end_effector=control.end_effector,
             log_period=scenario.simulator.log_period,
@@ -258,15 +342,14 @@ def run_tracking(
             visualization.start_replay(meshcat, visualizer, points, reach=reach)
         else:
             visualizer.StartRecording()
-    monitor = _StepMonitor(loop.applied_actuation_port, scenario, progress)
+    monitor = _StepMonitor(loop, model.plant, scenario, progress)
     simulator.set_monitor(monitor)
     start = time.perf_counter()
     try:
         simulator.Initialize()
         simulator.AdvanceTo(scenario.duration)
-        if monitor.limit is not None:
-            outcome, message = "limit", monitor.limit
-            stop = {"time_s": context.get_time()}
+        if monitor.stop is not None:
+            outcome, message, stop = monitor.stop
     except DynamicSingularityError as error:
         outcome, message = "singularity", str(error)
         stop = {
@@ -275,7 +358,7 @@ def run_tracking(
             "singularity_measure": error.measure,
             "threshold": error.threshold,
         }
-    except RuntimeError as error:
+    except (RuntimeError, FreeswingError) as error:  # FreeswingError: a state gone non-finite
         text = str(error).strip().splitlines()[0] if str(error).strip() else "unknown error"
         outcome = "integrator_failure"
         message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"

@@ -74,6 +74,12 @@ class ControllerConfig:
             (I - D# D) tau_0, tau_0 = -K_null qdot_live, which damps it and
             (with the exact inverse) changes no end-effector acceleration,
             since D (I - D# D) = 0 (Property 1). 0: the paper's law.
+        stop_at_singularity: True (the default): at det(D D^T) <= the
+            threshold (undamped) the actuation output raises
+            DynamicSingularityError, so a singularity is never silent in any
+            diagram. False: the output stays finite there (the damped inverse
+            with lambda^2 = the threshold), for a caller that stops the run
+            itself on accepted steps, as ``run_tracking``'s monitor does.
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])
@@ -82,6 +88,7 @@ class ControllerConfig:
     damping: float = 0.0
     torque_limits: list[float] = field(default_factory=list)
     null_space_damping: float = 0.0
+    stop_at_singularity: bool = True
 
     def __post_init__(self):
         for name in ("kp", "kd"):
@@ -107,6 +114,10 @@ class ControllerConfig:
                 f"torque_limits must be positive and finite, got {self.torque_limits!r}"
             )
         object.__setattr__(self, "torque_limits", limits)
+        if not isinstance(self.stop_at_singularity, bool):
+            raise FreeswingError(
+                f"stop_at_singularity must be true or false, got {self.stop_at_singularity!r}"
+            )
         null = _finite_number("null_space_damping", self.null_space_damping)
         object.__setattr__(self, "null_space_damping", null)
 
@@ -355,6 +366,11 @@ class CartesianUnderactuatedController(LeafSystem):
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
         x = self._state_port.Eval(context)
+        if not np.isfinite(x).all():
+            raise FreeswingError(
+                f"estimated_state holds a value that is not finite at t = "
+                f"{context.get_time():.4f} s: {x.tolist()!r}"
+            )
         nq = self._nq
         self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
         p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
@@ -363,9 +379,11 @@ class CartesianUnderactuatedController(LeafSystem):
         scratch.measure = measure
         if self._damping > 0.0:
             P = pseudoinverse(D, damping_schedule(D, self._damping, measure), factor)
-        elif measure <= self._threshold:
+        elif measure <= self._threshold and self._config.stop_at_singularity:
             scratch.gain = scratch.state = None  # the actuation output raises
             return
+        elif measure <= self._threshold:  # finite; the caller's monitor stops the run
+            P = pseudoinverse(D, float(np.sqrt(max(self._threshold, 1e-300))), factor)
         else:
             P = pseudoinverse(D, 0.0, factor)
         scratch.gain = P.dot(self._feedback)
@@ -388,6 +406,11 @@ class CartesianUnderactuatedController(LeafSystem):
                 self._desired_acceleration_port.Eval(context),
             )
         )
+        if not np.isfinite(desired).all():
+            raise FreeswingError(
+                f"desired_state or desired_acceleration holds a value that is not finite at "
+                f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
+            )
         tau = scratch.gain.dot(desired - scratch.state)
         if scratch.null is not None:
             tau = tau + scratch.null
