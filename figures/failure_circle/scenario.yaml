@@ -27,6 +27,7 @@ controller:
   damping: 0.0
   torque_limits: []
   null_space_damping: 10.0
+  stop_at_singularity: true
 controller_model: null
 simulator:
   integration_scheme: runge_kutta5
@@ -48,3 +49,7 @@ failure:
   brake_stiffness: 10000.0
   brake_damping: 100.0
   variant: switch
+guard:
+  relative_measure: 1.0e-07
+  max_abs_torque_Nm: 0.0
+  max_abs_joint_rate_rad_per_s: 0.0

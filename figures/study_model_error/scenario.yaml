@@ -24,6 +24,7 @@ controller:
   damping: 0.0
   torque_limits: [1000.0]
   null_space_damping: 0.0
+  stop_at_singularity: true
 controller_model:
   lengths: [1.0, 1.0, 1.0]
   masses: [1.0, 1.0, 1.0]
@@ -38,3 +39,7 @@ simulator:
   log_period: 0.01
   max_wall_seconds: 600.0
 certify: refuse
+guard:
+  relative_measure: 1.0e-07
+  max_abs_torque_Nm: 0.0
+  max_abs_joint_rate_rad_per_s: 0.0
