@@ -318,6 +318,8 @@ class SimulatorSettings:
         log_period: seconds between logged samples (0: every step).
         max_wall_seconds: the run's budget of wall-clock time; a run that
             overruns it ends with the outcome "limit" (0: no budget).
+        stall_seconds: a run that simulates less than 1e-4 s per second of
+            wall-clock time over this many seconds ends "stalled" (0: never).
     """
 
     integration_scheme: str = DEFAULT_INTEGRATOR
@@ -326,6 +328,7 @@ class SimulatorSettings:
     use_error_control: bool = True
     log_period: float = DEFAULT_LOG_PERIOD
     max_wall_seconds: float = 600.0
+    stall_seconds: float = 60.0
 
     def __post_init__(self):
         from pydrake.systems.analysis import GetIntegrationSchemes
@@ -337,6 +340,7 @@ class SimulatorSettings:
         _finite("simulator.max_step_size", self.max_step_size, positive=True)
         _finite("simulator.log_period", self.log_period, nonnegative=True)
         _finite("simulator.max_wall_seconds", self.max_wall_seconds, nonnegative=True)
+        _finite("simulator.stall_seconds", self.stall_seconds, nonnegative=True)
 
     def simulator_config(self):
         from pydrake.systems.analysis import SimulatorConfig

@@ -12,7 +12,10 @@ model. A run always ends with a named ``outcome``:
   controller stopped the run, with t, q and the measure in ``message``;
 - ``tracking_lost``: it completed, but the tip strayed more than
   TRACKING_LOST_M beyond its initial error;
-- ``limit``: it overran its wall-clock budget (``simulator.max_wall_seconds``);
+- ``limit``: a guard's torque or rate bound, or the wall-clock budget
+  (``simulator.max_wall_seconds``), stopped it;
+- ``stalled``: it simulated less than STALL_REALTIME_RATE s per wall-clock
+  second over ``simulator.stall_seconds``;
 - ``integrator_failure``: Drake's integrator gave up (e.g. the step size
   collapsed), with t and the message.
 
@@ -65,7 +68,16 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.trajectories import CircleSource, StraightLineSource, WaypointsSource
 
-OUTCOMES = ("completed", "tracking_lost", "singularity", "limit", "integrator_failure")
+OUTCOMES = (
+    "completed",
+    "tracking_lost",
+    "singularity",
+    "limit",
+    "stalled",
+    "integrator_failure",
+)
+# Simulated seconds per wall-clock second below which a run has stalled.
+STALL_REALTIME_RATE = 1e-4
 PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
 SNAPSHOTS = 11
 
@@ -164,6 +176,8 @@ class _StepMonitor:
         self._exact = scenario.controller.damping == 0.0
         self._guard = scenario.guard
         self._budget = scenario.simulator.max_wall_seconds
+        self._stall = scenario.simulator.stall_seconds
+        self._window = None  # (wall, t) where the current stall window began
         self._duration = scenario.duration
         self._progress = progress
         self._start = time.perf_counter()
@@ -252,6 +266,22 @@ class _StepMonitor:
         if self._progress is not None and now - self._last_report >= 1.0:
             self._last_report = now
             self._progress(root_context.get_time(), self._duration)
+        t = root_context.get_time()
+        if self._window is None:
+            self._window = (now, t)
+        elif self._stall > 0 and now - self._window[0] >= self._stall:
+            rate = (t - self._window[1]) / (now - self._window[0])
+            if rate < STALL_REALTIME_RATE:
+                return self._stopped(
+                    root_context,
+                    "stalled",
+                    "simulator.stall_seconds",
+                    rate,
+                    STALL_REALTIME_RATE,
+                    f"the run stalled: {rate:.2e} simulated s per wall-clock s over the last "
+                    f"{now - self._window[0]:.0f} s",
+                )
+            self._window = (now, t)
         if self._budget > 0 and now - self._start > self._budget:
             return self._stopped(
                 root_context,

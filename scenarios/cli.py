@@ -8,8 +8,8 @@ summary.json into its --out folder, replaced whole at the end.
 exit codes:
   0    completed
   2    bad input (one sentence on stderr, nothing written)
-  3    the run was stopped by a dynamic singularity or lost the path
-  4    the integrator failed
+  3    the run was stopped by a dynamic singularity or a guard, or lost the path
+  4    the integrator failed, or the run stalled
   5    the operating system refused (disk full, permission, broken pipe)
   130  interrupted (Ctrl-C; nothing written)
 """

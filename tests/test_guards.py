@@ -99,3 +99,16 @@ def test_a_controller_told_not_to_stop_stays_finite_at_a_singular_state():
                 port.Eval(context)
         else:
             assert np.all(np.isfinite(port.Eval(context)))
+
+
+def test_a_run_that_stops_advancing_ends_stalled_in_bounded_time():
+    from freeswing.diagrams.scenario import SimulatorSettings
+
+    scenario = Scenario(
+        simulator=SimulatorSettings(max_step_size=1e-9, stall_seconds=2.0), certify="skip"
+    )
+    start = time.perf_counter()
+    run = run_tracking(scenario=scenario)
+    assert time.perf_counter() - start < 30
+    assert run.outcome == "stalled" and run.stop["criterion"] == "simulator.stall_seconds"
+    assert run.stop["value"] < 1e-4 and run.stop["time_s"] < 1e-2
