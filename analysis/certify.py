@@ -383,6 +383,53 @@ def sample_path_evidence(
     )
 
 
+def error_response(times, e0, e0_dot, kp, kd) -> np.ndarray:
+    """The exact solution of e'' + kd e' + kp e = 0 per axis (Theorem 1), (N, m).
+
+    The tip of an exactly linearized arm is at p_d(t) + e(t): from an error
+    e0 at the start it approaches the path along this response.
+    """
+    t = np.asarray(times, dtype=float)[:, None]
+    e0, e0_dot = np.atleast_1d(e0).astype(float), np.atleast_1d(e0_dot).astype(float)
+    kp, kd = np.broadcast_to(kp, e0.shape), np.broadcast_to(kd, e0.shape)
+    out = np.empty((t.shape[0], e0.size))
+    for k in range(e0.size):
+        disc = kd[k] ** 2 - 4 * kp[k]
+        tk = t[:, 0]
+        if abs(disc) <= 1e-12 * kd[k] ** 2:  # critically damped
+            w = kd[k] / 2
+            out[:, k] = (e0[k] + (e0_dot[k] + w * e0[k]) * tk) * np.exp(-w * tk)
+        elif disc < 0:
+            sigma, wd = kd[k] / 2, np.sqrt(-disc) / 2
+            out[:, k] = np.exp(-sigma * tk) * (
+                e0[k] * np.cos(wd * tk) + (e0_dot[k] + sigma * e0[k]) / wd * np.sin(wd * tk)
+            )
+        else:
+            r1, r2 = (-kd[k] + np.sqrt(disc)) / 2, (-kd[k] - np.sqrt(disc)) / 2
+            c2 = (e0_dot[k] - r1 * e0[k]) / (r2 - r1)
+            out[:, k] = (e0[k] - c2) * np.exp(r1 * tk) + c2 * np.exp(r2 * tk)
+    return out
+
+
+def _approach(scenario, source, start_tip, num_samples: int = DEFAULT_PATH_SAMPLES):
+    """(points, times) of the tip's approach to the path from an off-path start, or None.
+
+    The start is explicit (q0, at rest) or the path's start plus a tip offset.
+    """
+    p_d0 = source.sample([0.0])[0][0]
+    if start_tip is not None:
+        e0 = np.asarray(start_tip, dtype=float) - p_d0
+    elif scenario.initial.tip_offset:
+        e0 = np.asarray(scenario.initial.tip_offset, dtype=float)
+    else:
+        return None
+    times = np.linspace(0.0, source.t_final, int(num_samples))
+    p_d, pdot_d, _ = source.sample(times)
+    kp, kd = scenario.controller.gains(len(e0))
+    points = p_d + error_response(times, e0, -pdot_d[0], kp, kd)
+    return points, times
+
+
 def certify_scenario(
     scenario,
     *,
@@ -440,9 +487,9 @@ def certify_scenario(
             grid = False
     if grid:
         certificates = [certify_source(regions, source)]
-        if start_tip is not None:
-            start = certify_path(regions, start_tip[None, :], [0.0])
-            certificates.insert(0, start)
+        approach = _approach(scenario, source, start_tip)
+        if approach is not None:  # the tip's way onto the path, from its start
+            certificates.insert(0, certify_path(regions, *approach))
         for certificate in certificates:
             if not certificate.certified:
                 return ScenarioCertificate(

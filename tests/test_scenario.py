@@ -156,3 +156,20 @@ def test_a_planar_certificate_refuses_at_its_first_offending_point():
     recorded = check_scenario(dataclasses.replace(scenario, certify="record"))
     assert recorded.method == "regions" and recorded.refused and not recorded.certified
     assert check_scenario(dataclasses.replace(scenario, certify="skip")) is None
+
+
+def test_an_off_path_start_is_certified_along_its_approach():
+    """From a tip offset, the tip reaches the path along e(t) of Theorem 1: checked too."""
+    from freeswing.analysis.certify import check_scenario, error_response
+
+    small = with_value(shipped_scenario("figure9"), "initial.tip_offset", "[0.06, -0.04]")
+    assert check_scenario(small).certified
+    large = with_value(shipped_scenario("figure9"), "initial.tip_offset", "[0.6, -0.4]")
+    with pytest.raises(FreeswingError, match=r"at t = 0\.000 s: point \(1\.100, -0\.900\) m"):
+        check_scenario(large)
+    # The response is the exact one: critically damped at the paper's gains.
+    t = np.linspace(0.0, 0.5, 11)
+    w = np.sqrt(1000.0)
+    expected = ((1 + w * t) * np.exp(-w * t))[:, None] * np.array([0.06, -0.04])
+    got = error_response(t, [0.06, -0.04], [0.0, 0.0], 1000.0, 2 * w)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
