@@ -265,3 +265,22 @@ def test_too_many_samples_is_refused():
     ee = EndEffector(frame=arm.end_effector.frame, p_FE=arm.end_effector.p_FE, axes=(0, 2))
     with pytest.raises(FreeswingError, match="max_samples"):
         singularity_map(plant, ee, resolution_deg=0.5)
+
+
+def test_huge_joint_limits_wrap_or_are_refused_before_any_allocation():
+    """Limits of +-1e10 rad are a full turn; the sample count is checked before arrays exist."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from freeswing.diagrams.arm import add_planar_arm
+
+    plant = MultibodyPlant(time_step=0.0)
+    arm = add_planar_arm(plant, preset("I", 3))
+    for joint in arm.joints:
+        joint.set_position_limits([-1e10], [1e10])
+    plant.Finalize()
+    smap = singularity_map(plant, arm.end_effector, resolution_deg=2.0)
+    assert smap.shape == (180, 180) and all(j.periodic for j in smap.joints)
+    with pytest.raises(FreeswingError, match=r"max_samples"):
+        singularity_map(plant, arm.end_effector, resolution_deg=1e-6)
+    with pytest.raises(FreeswingError, match=r"about [\d,.]+ GB"):
+        singularity_map(plant, arm.end_effector, resolution_deg=0.01)
