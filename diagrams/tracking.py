@@ -191,13 +191,15 @@ class _StepMonitor:
         return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
     def _stopped(self, root_context, outcome, criterion, value, bound, message):
+        """Ends the run; ``message`` is "what: detail" (the time and q are added)."""
         from pydrake.systems.framework import EventStatus
 
         plant_context = self._plant.GetMyContextFromRoot(root_context)
         t = root_context.get_time()
         q = np.array(self._plant.GetPositions(plant_context))
         q_text = ", ".join(f"{x:.4f}" for x in q)
-        sentence = f"{message} at t = {t:.4f} s, q = [{q_text}] (an accepted step)"
+        head, _, detail = message.partition(": ")
+        sentence = f"{head} at t = {t:.4f} s: {detail} at q = [{q_text}] rad (an accepted step)"
         measure = float(self._eval(self._measure, root_context)[0])
         self.stop = (
             outcome,
@@ -249,7 +251,8 @@ class _StepMonitor:
                 "guard.max_abs_torque_Nm",
                 tau.max(),
                 g.max_abs_torque_Nm,
-                f"a torque of {tau.max():.3g} N m exceeds {g.max_abs_torque_Nm:g} N m",
+                f"torque bound: a torque of {tau.max():.3g} N m exceeds "
+                f"{g.max_abs_torque_Nm:g} N m",
             )
         rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
         limit = g.max_abs_joint_rate_rad_per_s
@@ -260,7 +263,8 @@ class _StepMonitor:
                 "guard.max_abs_joint_rate_rad_per_s",
                 rates.max(),
                 limit,
-                f"a joint rate of {rates.max():.3g} rad/s exceeds {limit:g} rad/s",
+                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
+                f"{limit:g} rad/s",
             )
         now = time.perf_counter()
         if self._progress is not None and now - self._last_report >= 1.0:
@@ -289,7 +293,7 @@ class _StepMonitor:
                 "simulator.max_wall_seconds",
                 now - self._start,
                 self._budget,
-                f"the run overran its budget of {self._budget:g} s of wall-clock time",
+                f"wall-clock budget: the run overran its {self._budget:g} s",
             )
         return EventStatus.Succeeded()
 
@@ -377,7 +381,9 @@ def run_tracking(
     start = time.perf_counter()
     try:
         simulator.Initialize()
-        simulator.AdvanceTo(scenario.duration)
+        monitor(context)  # the start itself may be singular: judged before the first step
+        if monitor.stop is None:
+            simulator.AdvanceTo(scenario.duration)
         if monitor.stop is not None:
             outcome, message, stop = monitor.stop
     except DynamicSingularityError as error:
