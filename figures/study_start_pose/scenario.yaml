@@ -33,6 +33,7 @@ simulator:
   use_error_control: true
   log_period: 0.01
   max_wall_seconds: 600.0
+  stall_seconds: 60.0
 certify: refuse
 guard:
   relative_measure: 1.0e-07
