@@ -398,7 +398,11 @@ def run_tracking(
         text = str(error).strip().splitlines()[0] if str(error).strip() else "unknown error"
         outcome = "integrator_failure"
         message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"
-        stop = {"time_s": context.get_time()}
+        # The context holds the last state the simulator reached.
+        stop = {
+            "time_s": context.get_time(),
+            "q": np.asarray(model.plant.GetPositions(plant_context)).tolist(),
+        }
     wall = time.perf_counter() - start
     pictures = {}
     if visualizer is not None:

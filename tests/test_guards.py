@@ -112,3 +112,24 @@ def test_a_run_that_stops_advancing_ends_stalled_in_bounded_time():
     assert time.perf_counter() - start < 30
     assert run.outcome == "stalled" and run.stop["criterion"] == "simulator.stall_seconds"
     assert run.stop["value"] < 1e-4 and run.stop["time_s"] < 1e-2
+
+
+def test_case_2_runs_end_named_within_their_budget():
+    """Table I with joint 2 passive on the paper's line: the review's hard runs."""
+    from freeswing.diagrams.scenario import PlanarArmModel, SimulatorSettings
+
+    def case_2(**controller):
+        return Scenario(
+            model=PlanarArmModel(passive_joints=[2]),
+            controller=ControllerConfig(**controller),
+            simulator=SimulatorSettings(max_wall_seconds=5.0),
+            certify="skip",
+        )
+
+    start = time.perf_counter()
+    exact = run_tracking(scenario=case_2())
+    assert exact.outcome == "integrator_failure"
+    assert 0.0 < exact.stop["time_s"] < 5.0 and len(exact.stop["q"]) == 3
+    damped = run_tracking(scenario=case_2(damping=0.1))  # measured: 0.06x real time
+    assert damped.outcome == "limit" and damped.stop["criterion"] == "simulator.max_wall_seconds"
+    assert time.perf_counter() - start < 60
