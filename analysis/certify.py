@@ -312,6 +312,8 @@ class ScenarioCertificate:
         message: one sentence, naming the first offending point.
         path: the grid certificate of the path (regions method).
         evidence: the sampled evidence (sampling method).
+        unreachable: the refusal is for a point out of the arm's reach (no
+            policy runs such a path).
     """
 
     method: str
@@ -320,6 +322,7 @@ class ScenarioCertificate:
     message: str
     path: PathCertificate | None = None
     evidence: SamplingEvidence | None = None
+    unreachable: bool = False
 
     def to_dict(self) -> dict:
         out = {"method": self.method, "certified": self.certified, "message": self.message}
@@ -334,7 +337,6 @@ def sample_path_evidence(
     end_effector,
     points,
     *,
-    eps: float,
     seeds: int = DEFAULT_EVIDENCE_SEEDS,
     rng=None,
 ) -> SamplingEvidence:
@@ -493,7 +495,12 @@ def certify_scenario(
         for certificate in certificates:
             if not certificate.certified:
                 return ScenarioCertificate(
-                    "regions", False, True, certificate.message, path=certificates[-1]
+                    "regions",
+                    False,
+                    True,
+                    certificate.message,
+                    path=certificates[-1],
+                    unreachable=certificate.first_violation_region == "unreachable",
                 )
         return ScenarioCertificate(
             "regions", True, False, certificates[-1].message, path=certificates[-1]
@@ -502,7 +509,7 @@ def certify_scenario(
     points = source.sample(times)[0]
     if start_tip is not None:
         points = np.vstack([start_tip, points])
-    evidence = sample_path_evidence(plant, ee, points, eps=eps, seeds=evidence_seeds)
+    evidence = sample_path_evidence(plant, ee, points, seeds=evidence_seeds)
     total = sum(evidence.configurations_per_point)
     if evidence.unreachable_point_index is not None:
         k = evidence.unreachable_point_index
@@ -514,6 +521,7 @@ def certify_scenario(
             f"the desired path point ({text}) m was reached by none of {evidence_seeds} "
             "inverse-kinematics seeds: it is out of reach",
             evidence=evidence,
+            unreachable=True,
         )
     if evidence.min_measure <= eps:
         k = evidence.min_point_index
@@ -549,9 +557,6 @@ def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | N
     if scenario.certify == "skip":
         return None
     certificate = certify_scenario(scenario, cache=cache, **kwargs)
-    unreachable = "out of reach" in certificate.message or "outside the workspace" in (
-        certificate.message
-    )
-    if certificate.refused and (scenario.certify == "refuse" or unreachable):
+    if certificate.refused and (scenario.certify == "refuse" or certificate.unreachable):
         raise FreeswingError(certificate.message)
     return certificate

@@ -173,3 +173,13 @@ def test_an_off_path_start_is_certified_along_its_approach():
     expected = ((1 + w * t) * np.exp(-w * t))[:, None] * np.array([0.06, -0.04])
     got = error_response(t, [0.06, -0.04], [0.0, 0.0], 1000.0, 2 * w)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_an_unreachable_path_is_refused_whatever_the_policy_says():
+    from freeswing.analysis.certify import check_scenario
+
+    short = Scenario(model=PlanarArmModel(lengths=[0.2, 0.2, 0.2]), certify="record")
+    with pytest.raises(FreeswingError, match="outside the workspace 0.000..0.600 m"):
+        check_scenario(short)
+    semi = check_scenario(Scenario(model=PlanarArmModel(lengths=[1.0, 0.6, 1.0]), certify="record"))
+    assert semi.refused and not semi.unreachable  # recorded, run anyway
