@@ -358,23 +358,32 @@ class GuardSettings:
     """What stops a run on an accepted integration step, beside the paper's criterion.
 
     The paper's criterion det(D D^T) <= controller.singularity_threshold has
-    units and scales with the arm; these scale-aware bounds catch the runs it
-    misses. Whichever fires first is named, with t and q of the accepted step.
-    The defaults leave the paper's criterion first on the paper's arm (its
-    det(D D^T) starts near 0.1, so eps = 1e-7 is a ratio near 1e-6); the
-    torque and rate bounds are off unless set (near a singularity the exact
-    law's torques pass 1e9 N m before det(D D^T) reaches eps).
+    units and scales with the arm; these bounds catch the runs it misses
+    (torques past 1e10 N m while det(D D^T) stays above eps, a null-space
+    joint spinning up), before Drake's integrator gives up without a name.
+    Whichever fires first is named, with t and q of the accepted step. Each
+    is off at 0.
+
+    The relative measure is dimensionless. The torque and rate bounds are
+    backstops, far above what any manipulator delivers (an industrial arm's
+    largest joints are rated near 1e4 N m and a few rad/s), so they never
+    touch a run a real arm could follow: the paper's figures peak at 416 N m
+    and 34 rad/s. Near a singularity the exact law's torques pass 1e6 N m
+    just before det(D D^T) reaches eps (Table I, R = 1.2 m: 1e6 N m at
+    t = 1.0346 s, det(D D^T) = 1e-7 at 1.0346 s), so there the torque bound
+    and the paper's criterion fire together; a scenario that must show the
+    paper's criterion alone sets the bounds to 0.
 
     Attributes:
         relative_measure: stop when det(D D^T) falls below this fraction of
-            its value at the start (dimensionless; 0: off).
-        max_abs_torque_Nm: stop when an actuator's torque exceeds this (0: off).
-        max_abs_joint_rate_rad_per_s: stop when a joint rate exceeds this (0: off).
+            its value at the start.
+        max_abs_torque_Nm: stop when an actuator's torque exceeds this.
+        max_abs_joint_rate_rad_per_s: stop when a joint rate exceeds this.
     """
 
     relative_measure: float = 1e-7
-    max_abs_torque_Nm: float = 0.0
-    max_abs_joint_rate_rad_per_s: float = 0.0
+    max_abs_torque_Nm: float = 1e6
+    max_abs_joint_rate_rad_per_s: float = 1e3
 
     def __post_init__(self):
         _finite("guard.relative_measure", self.relative_measure, nonnegative=True)

@@ -215,6 +215,11 @@ class _StepMonitor:
         )
         return EventStatus.ReachedTermination(None, sentence)
 
+    def _measure_note(self, measure: float) -> str:
+        """ ", det(D D^T) = ... (... of its start)": how near a singularity a bound fired."""
+        ratio = measure / self._measure_0 if self._measure_0 else float("nan")
+        return f" with det(D D^T) = {measure:.3e} ({ratio:.1e} of its start value)"
+
     def __call__(self, root_context):
         from pydrake.systems.framework import EventStatus
 
@@ -252,7 +257,7 @@ class _StepMonitor:
                 tau.max(),
                 g.max_abs_torque_Nm,
                 f"torque bound: a torque of {tau.max():.3g} N m exceeds "
-                f"{g.max_abs_torque_Nm:g} N m",
+                f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
             )
         rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
         limit = g.max_abs_joint_rate_rad_per_s
@@ -264,7 +269,7 @@ class _StepMonitor:
                 rates.max(),
                 limit,
                 f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
-                f"{limit:g} rad/s",
+                f"{limit:g} rad/s{self._measure_note(measure)}",
             )
         now = time.perf_counter()
         if self._progress is not None and now - self._last_report >= 1.0:

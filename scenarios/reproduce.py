@@ -27,6 +27,7 @@ from freeswing.analysis.certify import check_scenario
 from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import (
     CirclePath,
+    GuardSettings,
     InitialState,
     PlanarArmModel,
     Scenario,
@@ -258,6 +259,8 @@ def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
             path=CirclePath(center=[0.0, 0.0], radius=radius),
             initial=InitialState(),
             certify="record",
+            # The paper's criterion alone: the torque bound would fire at the same instant.
+            guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
         )
         stopped = run_tracking(scenario=base)
         damped = run_tracking(

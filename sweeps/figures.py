@@ -24,10 +24,29 @@ from freeswing.systems.dynamics import FreeswingError
 METRICS = ("stop_time_s", *SUMMARY_COLUMNS, "task_seconds")
 DEFAULT_METRIC = "max_abs_torque_Nm"
 MAX_PANELS = 12
-LETTERS = {"singularity": "S", "integrator_failure": "I", "refused": "R", "error": "E"}
-MARKERS = {"singularity": "X", "integrator_failure": "^", "refused": "s", "error": "D"}
+LETTERS = {
+    "singularity": "S",
+    "limit": "L",
+    "tracking_lost": "T",
+    "stalled": "W",
+    "integrator_failure": "I",
+    "refused": "R",
+    "error": "E",
+}
+MARKERS = {
+    "singularity": "X",
+    "limit": "v",
+    "tracking_lost": "P",
+    "stalled": "*",
+    "integrator_failure": "^",
+    "refused": "s",
+    "error": "D",
+}
 OUTCOME_COLORS = {
     "singularity": (0.80, 0.10, 0.10),
+    "limit": (0.90, 0.45, 0.0),
+    "tracking_lost": (0.10, 0.45, 0.80),
+    "stalled": (0.55, 0.35, 0.15),
     "integrator_failure": (0.55, 0.20, 0.70),
     "refused": (0.45, 0.45, 0.45),
     "error": (0.0, 0.0, 0.0),

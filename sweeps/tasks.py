@@ -17,10 +17,11 @@ import time
 from datetime import UTC, datetime
 
 from freeswing.analysis.regions import RegionCache
+from freeswing.diagrams.tracking import OUTCOMES as RUN_OUTCOMES
 
-# Every outcome a row can have: the three of a simulated run, then the two of a
-# task that never simulated.
-OUTCOMES = ("completed", "singularity", "integrator_failure", "refused", "error")
+# Every outcome a row can have: those of a simulated run (run_tracking's), then the
+# two of a task that never simulated.
+OUTCOMES = (*RUN_OUTCOMES, "refused", "error")
 
 # The summary.json numbers copied into each row, under their summary.json names.
 SUMMARY_COLUMNS = (

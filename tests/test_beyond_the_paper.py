@@ -12,7 +12,13 @@ import numpy as np
 import pytest
 
 from freeswing.diagrams.models import make_model_plant
-from freeswing.diagrams.scenario import CirclePath, Scenario, shipped_scenario, with_value
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    GuardSettings,
+    Scenario,
+    shipped_scenario,
+    with_value,
+)
 from freeswing.diagrams.tracking import run_tracking
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import calc_decoupling_terms
@@ -39,7 +45,12 @@ def test_the_error_from_an_initial_offset_is_the_exact_critically_damped_solutio
 
 @pytest.mark.parametrize("radius, t_stop", [(1.2, 1.0), (1.5, 0.8)])
 def test_off_the_safe_region_the_run_stops_at_a_truly_singular_configuration(radius, t_stop):
-    scenario = Scenario(path=CirclePath(radius=radius), certify="record")
+    scenario = Scenario(
+        path=CirclePath(radius=radius),
+        certify="record",
+        # As the figure does: the paper's criterion alone (the default bounds fire first).
+        guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
+    )
     run = run_tracking(scenario=scenario)
     assert run.outcome == "singularity"
     stop = run.stop

@@ -221,16 +221,34 @@ def test_a_file_as_out_is_refused_before_any_work(tmp_path):
     assert_one_sentence(result, "is a file, not a folder")
 
 
+PAPER_ONLY = (
+    "--set",
+    "guard.max_abs_torque_Nm=0",
+    "--set",
+    "guard.max_abs_joint_rate_rad_per_s=0",
+)
+
+
 def test_a_singularity_exits_3_and_writes_the_stopped_run(tmp_path):
     out = tmp_path / "run"
-    result = freeswing(
-        "track", "--lengths", "1", "0.6", "1", "--allow-semi-singular", "--out", out, "--quiet"
-    )
+    singular = ("track", "--lengths", "1", "0.6", "1", "--allow-semi-singular", "--quiet")
+    result = freeswing(*singular, *PAPER_ONLY, "--out", out)
     assert result.code == 3, result.err
     assert "singularity" in result.err and "Traceback" not in result.err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["outcome"] == "singularity"
     assert 0 < summary["stop"]["time_s"] < 5 and summary["stop"]["singularity_measure"] <= 1e-7
+    # With the default bounds the torque bound fires first, and says how near D's rank loss.
+    guarded = freeswing(*singular, "--out", tmp_path / "guarded")
+    assert guarded.code == 3, guarded.err
+    assert "torque bound" in guarded.err and "det(D D^T) = " in guarded.err
+    summary = json.loads((tmp_path / "guarded" / "summary.json").read_text())
+    assert summary["outcome"] == "limit"
+    assert summary["stop"]["criterion"] == "guard.max_abs_torque_Nm"
+    assert (
+        summary["stop"]["time_s"]
+        <= json.loads((out / "summary.json").read_text())["stop"]["time_s"]
+    )
 
 
 def test_animate_writes_an_offline_replay_and_the_diagram(tmp_path):

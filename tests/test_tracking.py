@@ -9,7 +9,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from freeswing.diagrams.scenario import LinePath, PlanarArmModel, Scenario, shipped_scenario
+from freeswing.diagrams.scenario import (
+    GuardSettings,
+    LinePath,
+    PlanarArmModel,
+    Scenario,
+    shipped_scenario,
+)
 from freeswing.diagrams.tracking import make_source, run_tracking
 from freeswing.systems.controller import ControllerConfig
 
@@ -93,6 +99,8 @@ def singular_line_scenario(**controller) -> Scenario:
         path=LinePath(),
         controller=ControllerConfig(**controller),
         certify="record",
+        # The paper's criterion alone: the default torque and rate bounds fire first.
+        guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
     )
 
 
