@@ -92,6 +92,29 @@ class ControllerLoop:
         )
 
 
+def check_log_period(log_period) -> float:
+    """The loggers' period: a finite number >= 0 (Drake's VectorLogSink would abort the process)."""
+    try:
+        value = float(log_period)
+    except (TypeError, ValueError):
+        raise FreeswingError(
+            f"log_period must be a number of seconds, got {log_period!r}"
+        ) from None
+    if not np.isfinite(value) or value < 0.0:
+        raise FreeswingError(f"log_period must be a finite number >= 0, got {log_period!r}")
+    return value
+
+
+def check_integrator(name) -> str:
+    """A Drake integration scheme's name, as Drake's GetIntegrationSchemes lists them."""
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    schemes = GetIntegrationSchemes()
+    if name not in schemes:
+        raise FreeswingError(f"integrator must be one of {', '.join(schemes)}, got {name!r}")
+    return name
+
+
 def add_cartesian_controller(
     builder: DiagramBuilder,
     plant: MultibodyPlant,
@@ -119,6 +142,7 @@ def add_cartesian_controller(
     joints and actuators): Drake's control-plant pattern.
     """
     config = ControllerConfig() if config is None else config
+    check_log_period(log_period)
     if source.m != end_effector.m:
         raise FreeswingError(
             f"the path has {source.m} coordinates but the controller controls "
@@ -248,6 +272,16 @@ class TrackingLog:
     measure: np.ndarray
     commanded: np.ndarray | None = None
 
+    def __post_init__(self):
+        # An error inside one logger's publish (a run stopped at its first sample)
+        # leaves the loggers before it one sample ahead: keep the samples all hold.
+        fields = ("times", "q", "v", "actuation", "desired", "measure", "commanded")
+        arrays = {name: getattr(self, name) for name in fields if getattr(self, name) is not None}
+        n = min(len(a) for a in arrays.values())
+        for name, array in arrays.items():
+            if len(array) != n:
+                object.__setattr__(self, name, array[:n])
+
 
 def set_initial_state(plant: MultibodyPlant, plant_context, q0, v0=None) -> None:
     """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
@@ -281,6 +315,7 @@ def simulate(
     for name, value in (("t_final", t_final), ("accuracy", accuracy)):
         if not np.isfinite(value) or value <= 0:
             raise FreeswingError(f"{name} must be a positive number, got {value!r}")
+    check_integrator(integrator)
     simulator = Simulator(tracking.diagram)
     ApplySimulatorConfig(
         SimulatorConfig(

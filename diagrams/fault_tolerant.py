@@ -42,7 +42,12 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
-from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD, TrackingLog, set_initial_state
+from freeswing.diagrams.closed_loop import (
+    DEFAULT_LOG_PERIOD,
+    TrackingLog,
+    check_log_period,
+    set_initial_state,
+)
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DynamicSingularityError,
@@ -260,6 +265,7 @@ def add_fault_tolerant_loop(
             here; the post-failure laws have r = m, so no null space).
         log_period: the loggers' period (s).
     """
+    check_log_period(log_period)
     if variant not in VARIANTS:
         raise FreeswingError(f"unknown variant {variant!r}: use one of {', '.join(VARIANTS)}")
     if source.m != end_effector.m:

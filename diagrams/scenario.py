@@ -596,13 +596,24 @@ def _check_yaml(node, schema, key: str):
             _check_yaml(child, item, f"{key}.{name}")
         return
     ok = {
-        float: lambda v: isinstance(v, int | float) and not isinstance(v, bool),
+        float: lambda v: (
+            (isinstance(v, int | float) and not isinstance(v, bool)) or _yaml_number_text(v)
+        ),
         int: lambda v: isinstance(v, int) and not isinstance(v, bool),
         str: lambda v: isinstance(v, str),
         bool: lambda v: isinstance(v, bool),
     }.get(schema)
     if ok is not None and not ok(node):
         raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+
+
+# YAML 1.1 reads an exponent without a sign (1e5, 1.0e308) as text, which pydrake's
+# yaml_load_typed then converts to a float field; so must the check.
+_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
+def _yaml_number_text(value) -> bool:
+    return isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()) is not None
 
 
 def load_typed(schema, text: str):

@@ -223,12 +223,25 @@ class _StepMonitor:
     def __call__(self, root_context):
         from pydrake.systems.framework import EventStatus
 
-        tau = np.abs(self._eval(self._actuation, root_context))
-        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
+        g = self._guard
         measure = float(self._eval(self._measure, root_context)[0])
         if self._measure_0 is None:
             self._measure_0 = measure
-        g = self._guard
+        # The rates first: they need no torque, which a runaway state may overflow.
+        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
+        limit = g.max_abs_joint_rate_rad_per_s
+        if limit > 0 and rates.size and rates.max() > limit:
+            return self._stopped(
+                root_context,
+                "limit",
+                "guard.max_abs_joint_rate_rad_per_s",
+                rates.max(),
+                limit,
+                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
+                f"{limit:g} rad/s{self._measure_note(measure)}",
+            )
+        tau = np.abs(self._eval(self._actuation, root_context))
+        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
         if self._exact and measure <= self._threshold:
             return self._stopped(
                 root_context,
@@ -258,18 +271,6 @@ class _StepMonitor:
                 g.max_abs_torque_Nm,
                 f"torque bound: a torque of {tau.max():.3g} N m exceeds "
                 f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
-            )
-        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
-        limit = g.max_abs_joint_rate_rad_per_s
-        if limit > 0 and rates.size and rates.max() > limit:
-            return self._stopped(
-                root_context,
-                "limit",
-                "guard.max_abs_joint_rate_rad_per_s",
-                rates.max(),
-                limit,
-                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
-                f"{limit:g} rad/s{self._measure_note(measure)}",
             )
         now = time.perf_counter()
         if self._progress is not None and now - self._last_report >= 1.0:
@@ -385,7 +386,7 @@ def run_tracking(
     simulator.set_monitor(monitor)
     start = time.perf_counter()
     try:
-        simulator.Initialize()
+        simulator.Initialize()  # the loggers take their first sample
         monitor(context)  # the start itself may be singular: judged before the first step
         if monitor.stop is None:
             simulator.AdvanceTo(scenario.duration)
@@ -402,7 +403,10 @@ def run_tracking(
     except (RuntimeError, FreeswingError) as error:  # FreeswingError: a state gone non-finite
         text = str(error).strip().splitlines()[0] if str(error).strip() else "unknown error"
         outcome = "integrator_failure"
-        message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"
+        if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
+            message = f"the simulation broke down: {text}"
+        else:
+            message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"
         # The context holds the last state the simulator reached.
         stop = {
             "time_s": context.get_time(),
@@ -415,6 +419,8 @@ def run_tracking(
         pictures["animation.html"] = html.encode("utf-8")
 
     log = loop.read_log(context, model.plant.num_positions())
+    if len(log.times) == 0:  # the first sample itself failed: nothing was simulated
+        raise FreeswingError(f"the run cannot start: {message}")
     plant = model.plant
     tip = tip_positions(plant, model.end_effector, log.q)
     snapshots = np.unique(np.linspace(0, len(log.times) - 1, SNAPSHOTS).round().astype(int))

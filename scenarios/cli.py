@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from freeswing.scenarios import failure, regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
@@ -55,6 +56,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    # Overflow and NaN are caught by name (the controller, the guards, strict JSON);
+    # numpy's RuntimeWarnings would only add lines of code to that one sentence.
+    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"freeswing\.")
     try:
         return args.run(args)
     except FreeswingError as error:

@@ -57,7 +57,7 @@ HELP = "reproduce Figures 2-10 of the paper and small grids of the studies into 
 DEFAULT_OUT = "out/reproduce"
 COMMITTED_FIGURES = "figures"
 # Keys that differ from machine to machine: left out of the committed figures.
-TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds")
+TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds", "timings")
 # After the paper's figures: a small grid of each study (README, "Sweeps", gives the large
 # ones), run on one LocalCluster: (shipped scenario and folder, --vary lists, --metric).
 STUDIES = (

@@ -10,9 +10,13 @@ units), summary.json (its outcome and headline numbers), scenario.yaml (the
 exact scenario run, to rerun it), diagram.svg when Graphviz is installed, and
 animation.html with --animate.
 
+SCENARIO is a file, or the name of a scenario shipped with freeswing
+(figure7 ... figure10, acrobot, ur5_line, ur5_circle, study_...).
+
 Exit codes: 0 completed; 2 bad input (nothing written); 3 the run was stopped
-by a dynamic singularity or lost the path; 4 the integrator failed; 130
-interrupted (nothing written).
+by a dynamic singularity, a guard's bound or the wall-clock budget, or lost
+the path; 4 the integrator failed or the run stalled; 5 the operating system
+refused; 130 interrupted (nothing written).
 """
 
 from __future__ import annotations
@@ -135,7 +139,11 @@ def add_run_arguments(parser, default_out: str):
 
 
 def add_arguments(parser):
-    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="the scenario file")
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO.yaml",
+        help="the scenario file, or a shipped scenario's name (figure9, ur5_circle, ...)",
+    )
     add_run_arguments(parser, "out/run")
 
 
@@ -242,7 +250,7 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
     print(
         f"{scenario.name}: {run.outcome}; max error "
         f"{'n/a' if error is None else f'{error:.2e} m'}, "
-        f"max |tau| {s['max_abs_torque_Nm']:.1f} N m, "
+        f"max |tau| {s['max_abs_torque_Nm']:.4g} N m, "
         f"{s['sim_seconds']:.2f} s simulated in {s['wall_seconds']:.2f} s -> {written}"
     )
     if run.outcome != "completed":
@@ -250,8 +258,19 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
     return EXIT_CODES[run.outcome]
 
 
+def read_scenario(name: str):
+    """A scenario file, or (when no such file exists) a shipped scenario of that name."""
+    from pathlib import Path
+
+    from freeswing.diagrams.scenario import shipped_scenario, shipped_scenario_names
+
+    if not Path(name).exists() and name in shipped_scenario_names():
+        return shipped_scenario(name)
+    return load_scenario(name)
+
+
 def run(args) -> int:
-    scenario = apply_overrides(load_scenario(args.scenario), args.set)
+    scenario = apply_overrides(read_scenario(args.scenario), args.set)
     return execute(args, scenario, command=COMMAND)
 
 

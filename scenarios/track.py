@@ -9,8 +9,9 @@ figure.svg (a: snapshots of the arm, b: actual and desired path, c: joint
 angles, d: control torques), data.npz, data.csv, summary.json, scenario.yaml,
 diagram.svg (when Graphviz is installed) and, with --animate, animation.html.
 
-Exit codes: 0 completed; 2 bad input; 3 stopped by a dynamic singularity or
-lost the path; 4 integrator failure; 130 interrupted.
+Exit codes: 0 completed; 2 bad input; 3 stopped by a dynamic singularity, a
+guard's bound or the wall-clock budget, or lost the path; 4 integrator failure
+or a stalled run; 5 the operating system refused; 130 interrupted.
 """
 
 from __future__ import annotations

@@ -406,7 +406,8 @@ class CartesianUnderactuatedController(LeafSystem):
                 self._desired_acceleration_port.Eval(context),
             )
         )
-        if not np.isfinite(desired).all():
+        # A sum is finite for finite entries (short of overflow): the cheap test first.
+        if not math.isfinite(desired.sum()) and not np.isfinite(desired).all():
             raise FreeswingError(
                 f"desired_state or desired_acceleration holds a value that is not finite at "
                 f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
@@ -414,6 +415,12 @@ class CartesianUnderactuatedController(LeafSystem):
         tau = scratch.gain.dot(desired - scratch.state)
         if scratch.null is not None:
             tau = tau + scratch.null
+        if not math.isfinite(tau.sum()) and not np.isfinite(tau).all():
+            raise FreeswingError(
+                f"the actuation overflowed at t = {context.get_time():.4f} s: "
+                f"tau = {tau.tolist()!r} from finite inputs (the gains times the error, or the "
+                f"velocity terms, pass the largest float)"
+            )
         if self._live is not None:  # dead actuators get exactly zero
             live_tau, tau = tau, np.zeros(self._nu)
             tau[self._live] = live_tau

@@ -291,3 +291,32 @@ def test_values_out_of_a_meaningful_range_are_refused(tmp_path, argv, needle):
     result = freeswing("track", *argv, "--out", tmp_path / "o", "--quiet")
     assert_one_sentence(result, needle)
     assert not (tmp_path / "o").exists()
+
+
+def test_run_takes_a_shipped_scenario_by_name_and_a_file_first(tmp_path):
+    result = freeswing("run", "figure7", "--set", "path.t_final=0.5", "--out", tmp_path / "a")
+    assert result.code == 0, result.err
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["scenario"] == "figure7"
+    result = freeswing("run", "figure77", "--out", tmp_path / "b", "--quiet")
+    assert_one_sentence(result, "cannot read the scenario file 'figure77'")
+
+
+def test_a_torque_that_overflows_is_named(tmp_path):
+    """kd = 1e300 overflows the torque within the first step: the run ends named, exit 4."""
+    result = freeswing(
+        "run", "figure7", "--set", "controller.kd=[1e300]", "--set",
+        "guard.max_abs_torque_Nm=0", "--out", tmp_path / "o", "--quiet",
+    )  # fmt: skip
+    assert result.code == 4, result.err
+    assert "Traceback" not in result.err and "RuntimeWarning" not in result.err
+    assert "the actuation overflowed at t = " in result.err
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["outcome"] == "integrator_failure" and summary["stop"]["time_s"] > 0
+    # At t = 0 itself (a start at 1e308 rad/s) not one sample exists: refused, nothing written.
+    result = freeswing(
+        "run", "figure7", "--set", "initial.v0=[0, 1e+308, 0]", "--set",
+        "guard.max_abs_joint_rate_rad_per_s=0", "--set", "guard.max_abs_torque_Nm=0",
+        "--out", tmp_path / "p", "--quiet",
+    )  # fmt: skip
+    assert_one_sentence(result, "the run cannot start: the simulation broke down")
+    assert not (tmp_path / "p").exists()

@@ -183,3 +183,17 @@ def test_an_unreachable_path_is_refused_whatever_the_policy_says():
         check_scenario(short)
     semi = check_scenario(Scenario(model=PlanarArmModel(lengths=[1.0, 0.6, 1.0]), certify="record"))
     assert semi.refused and not semi.unreachable  # recorded, run anyway
+
+
+def test_an_exponent_without_a_sign_is_a_number_as_pydrake_reads_it():
+    """YAML 1.1 reads 1e5 as text; pydrake's typed loader converts it, so the check does too."""
+    from freeswing.diagrams.scenario import scenario_from_yaml
+
+    loaded = scenario_from_yaml("simulator: {accuracy: 2e-5, max_wall_seconds: 1e2}\n")
+    assert loaded.simulator.max_wall_seconds == 100.0 and loaded.simulator.accuracy == 2e-5
+    loaded = scenario_from_yaml("initial: {q0: [1E0, 5e-1, .3]}\n")
+    assert loaded.initial.q0 == [1.0, 0.5, 0.3]
+    with pytest.raises(FreeswingError, match="simulator.accuracy must be below 1, got 100000.0"):
+        scenario_from_yaml("simulator: {accuracy: 1e5}\n")
+    with pytest.raises(FreeswingError, match="initial.q0\\[0\\] must be a number, got '1e'"):
+        scenario_from_yaml("initial: {q0: [1e, 0, 0]}\n")

@@ -485,3 +485,23 @@ def test_the_readme_sweeps_example_runs_and_its_columns_are_the_table_s(tmp_path
     assert names == ["task", *RESULT_COLUMNS]
     for command in ("freeswing sweep", "--scheduler tcp://", "dask worker"):
         assert command in section
+
+
+def test_every_outcome_of_a_run_is_counted_in_a_sweep():
+    """Rows ending ``limit`` or ``tracking_lost`` were once dropped from the counts."""
+    from freeswing.diagrams.tracking import OUTCOMES as RUN_OUTCOMES
+
+    assert set(RUN_OUTCOMES) <= set(OUTCOMES)
+    off_disc = run_sweep(short_survival(), [parse_vary("path.radius=0.75,1.3")], workers=0)
+    # Off the disc the torque bound fires (1e6 N m) before det(D D^T) reaches eps.
+    assert [row["outcome"] for row in off_disc.rows] == ["completed", "limit"]
+    wrong_mass = run_sweep(
+        shipped_scenario("study_model_error"),
+        [parse_vary("controller_model.masses[2]=1,1.3")],
+        workers=0,
+    )
+    assert [row["outcome"] for row in wrong_mass.rows] == ["completed", "tracking_lost"]
+    for result in (off_disc, wrong_mass):
+        counts = result.counts()
+        assert sum(counts.values()) == len(result.rows) == 2
+        assert counts["completed"] == 1
