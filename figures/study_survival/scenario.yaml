@@ -40,5 +40,5 @@ simulator:
 certify: record
 guard:
   relative_measure: 1.0e-07
-  max_abs_torque_Nm: 0.0
-  max_abs_joint_rate_rad_per_s: 0.0
+  max_abs_torque_Nm: 1000000.0
+  max_abs_joint_rate_rad_per_s: 1000.0
