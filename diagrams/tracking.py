@@ -27,6 +27,7 @@ before this call; its certificate can be passed in to be recorded.
 from __future__ import annotations
 
 import dataclasses
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -401,17 +402,11 @@ def run_tracking(
             "threshold": error.threshold,
         }
     except (RuntimeError, FreeswingError) as error:  # FreeswingError: a state gone non-finite
-        text = str(error).strip().splitlines()[0] if str(error).strip() else "unknown error"
         outcome = "integrator_failure"
-        if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
-            message = f"the simulation broke down: {text}"
-        else:
-            message = f"the integrator failed at t = {context.get_time():.4f} s: {text}"
         # The context holds the last state the simulator reached.
-        stop = {
-            "time_s": context.get_time(),
-            "q": np.asarray(model.plant.GetPositions(plant_context)).tolist(),
-        }
+        q = np.asarray(model.plant.GetPositions(plant_context))
+        stop = {"time_s": context.get_time(), "q": q.tolist()}
+        message = _failure_sentence(error, context.get_time(), q)
     wall = time.perf_counter() - start
     pictures = {}
     if visualizer is not None:
@@ -480,6 +475,21 @@ def run_tracking(
         pictures=pictures,
         diagram=diagram,
     )
+
+
+def _failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
+    """Drake's (or the controller's) error as one sentence with t and q.
+
+    Drake's messages run to several sentences ("Error control wants to select
+    step smaller than minimum allowed (1e-14). This is typically an
+    indication that ..."); the first one says what happened.
+    """
+    text = " ".join(str(error).split()) or type(error).__name__
+    if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
+        return f"the simulation broke down: {text}"
+    first = re.split(r"(?<=[^.\d])\.\s+(?=[A-Z])", text, maxsplit=1)[0].rstrip(".")
+    q_text = ", ".join(f"{x:.4f}" for x in q)
+    return f"the integrator failed at t = {t:.4f} s: {first}, at q = [{q_text}] rad"
 
 
 def tip_positions(plant, end_effector, q: np.ndarray) -> np.ndarray:

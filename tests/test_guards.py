@@ -255,6 +255,10 @@ def test_the_spatial_arm_the_papers_criterion_misses_ends_named(tmp_path):
     assert paper.summary["max_abs_torque_Nm"] > 1e10
     assert paper.summary["min_singularity_measure"] > 1.0  # eps = 1e-7 never came close
     assert paper.stop["time_s"] > 1.0 and len(paper.stop["q"]) == 4
+    # Drake's several sentences become one, with t and q.
+    assert paper.message.startswith(f"the integrator failed at t = {paper.stop['time_s']:.4f} s: ")
+    assert "minimum allowed" in paper.message and "This is typically" not in paper.message
+    assert paper.message.endswith(" rad") and "at q = [" in paper.message
 
     relative = runs["relative"]
     stop = relative.stop
