@@ -28,7 +28,7 @@ variants,
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
@@ -36,21 +36,24 @@ from pydrake.systems.analysis import (
     ApplySimulatorConfig,
     Simulator,
     SimulatorConfig,
-    SimulatorStatus,
 )
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
 from freeswing.diagrams.closed_loop import (
+    DEFAULT_ACCURACY,
+    DEFAULT_INTEGRATOR,
     DEFAULT_LOG_PERIOD,
+    DEFAULT_MAX_STEP_SIZE,
     TrackingLog,
+    check_integrator,
     check_log_period,
     set_initial_state,
 )
+from freeswing.diagrams.stepping import StepMonitor, advance
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
-    DynamicSingularityError,
     EndEffector,
     FreeswingError,
     calc_task_position,
@@ -89,8 +92,6 @@ DEFAULT_RESIDUAL_THRESHOLD = 0.05
 
 # An error-controlled RK3 at 1e-5 or tighter, as issue 8 asks: the failure,
 # the switch and the detection checks are events the integrator lands on.
-DEFAULT_FAULT_ACCURACY = 1e-5
-DEFAULT_FAULT_INTEGRATOR = "runge_kutta3"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -412,6 +413,7 @@ class FaultTolerantDiagram:
     plant: MultibodyPlant
     arm: PlanarArm
     loop: FaultTolerantLoop
+    config: ControllerConfig = field(default_factory=ControllerConfig)
 
 
 def build_fault_tolerant_diagram(
@@ -424,7 +426,12 @@ def build_fault_tolerant_diagram(
     null_space_damping: float = 0.0,
     log_period: float = DEFAULT_LOG_PERIOD,
 ) -> FaultTolerantDiagram:
-    """The planar arm (continuous, time_step = 0) in ``add_fault_tolerant_loop``, built."""
+    """The planar arm (continuous, time_step = 0) in ``add_fault_tolerant_loop``, built.
+
+    The laws are built not to raise at a singularity (``stop_at_singularity``
+    off): ``simulate_fault_tolerant`` stops the run on an accepted step.
+    """
+    config = dataclasses.replace(config or ControllerConfig(), stop_at_singularity=False)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     arm = add_planar_arm(plant, params)
@@ -442,10 +449,7 @@ def build_fault_tolerant_diagram(
     )
     diagram = builder.Build()
     diagram.set_name(f"freeswing_fault_{variant}")
-    return FaultTolerantDiagram(diagram, plant, arm, loop)
-
-
-OUTCOMES = ("completed", "tracking_lost", "singularity", "integrator_failure")
+    return FaultTolerantDiagram(diagram, plant, arm, loop, config)
 
 
 @dataclass(frozen=True)
@@ -454,10 +458,13 @@ class FaultTolerantRun:
 
     Attributes:
         variant: the variant run.
-        outcome: "completed", "tracking_lost" (the tip left the path by more
-            than ``lost_error``), "singularity" (a law stopped at a dynamic
-            singularity) or "integrator_failure" (Drake's integrator gave up,
-            e.g. its step size collapsed); ``message`` says more.
+        outcome: one of ``stepping.OUTCOMES``, as ``run_tracking``'s:
+            "completed", "tracking_lost" (the tip left the path by more than
+            ``lost_error``), "singularity", "limit" (a guard's bound or the
+            wall-clock budget), "stalled" or "integrator_failure";
+            ``message`` says more, with t and q.
+        stop: where a stopped run stopped (time_s, q, criterion, value, ...),
+            None when completed.
         end_time: the simulated time reached (s).
         times: (N,) log times (s); q, v: (N, n); tip, desired: (N, m).
         commanded: (N, nu) torques the laws asked for (after any limits).
@@ -487,6 +494,7 @@ class FaultTolerantRun:
     saturation_counts: np.ndarray | None
     detection_time: float
     detected_actuator: str | None
+    stop: dict | None = None
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -500,53 +508,70 @@ def simulate_fault_tolerant(
     t_final: float,
     *,
     v0=None,
-    accuracy: float = DEFAULT_FAULT_ACCURACY,
-    integrator: str = DEFAULT_FAULT_INTEGRATOR,
+    accuracy: float = DEFAULT_ACCURACY,
+    integrator: str = DEFAULT_INTEGRATOR,
+    max_step_size: float = DEFAULT_MAX_STEP_SIZE,
     lost_error: float = math.inf,
+    guard=None,
+    max_wall_seconds: float = 600.0,
+    stall_seconds: float = 60.0,
 ) -> FaultTolerantRun:
     """Runs a fault-tolerant loop from (q0, v0) and returns its logs and outcome.
 
-    A dynamic singularity or an integrator failure ends the run early; it is
-    recorded as the outcome (with the logs up to then), not raised. With a
-    finite ``lost_error`` (m), the run also stops, as "tracking_lost", after
-    the first integration step that leaves the tip farther than that from
-    the desired point (a lost arm otherwise runs on into ever smaller steps).
+    The run advances as ``run_tracking``'s does (``stepping.advance``): the
+    paper's criterion and the ``guard`` (a GuardSettings; None: its defaults)
+    are judged on accepted steps, a run has a wall-clock budget and a stall
+    window, and how it ends is its outcome (with the logs up to then), never
+    an exception. With a finite ``lost_error`` (m), the run also stops, as
+    "tracking_lost", after the first step that leaves the tip farther than
+    that from the desired point.
     """
+    from freeswing.diagrams.scenario import GuardSettings  # scenario imports this module
+
+    for name, value in (("t_final", t_final), ("accuracy", accuracy)):
+        if not np.isfinite(value) or value <= 0:
+            raise FreeswingError(f"{name} must be a positive number, got {value!r}")
+    check_integrator(integrator)
     plant, loop = tracking.plant, tracking.loop
     simulator = Simulator(tracking.diagram)
     ApplySimulatorConfig(
-        SimulatorConfig(integration_scheme=integrator, accuracy=accuracy), simulator
+        SimulatorConfig(
+            integration_scheme=integrator, accuracy=accuracy, max_step_size=max_step_size
+        ),
+        simulator,
     )
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     set_initial_state(plant, plant_context, q0, v0)
     end_effector = tracking.arm.end_effector
     desired_port = loop.desired_logger.get_input_port()
-    if math.isfinite(lost_error):
 
-        def monitor(root_context):
-            tip = calc_task_position(plant, plant.GetMyContextFromRoot(root_context), end_effector)
-            desired = desired_port.Eval(loop.desired_logger.GetMyContextFromRoot(root_context))
-            error = float(np.linalg.norm(tip - desired[: end_effector.m]))
-            if error <= lost_error:
-                return EventStatus.Succeeded()
-            return EventStatus.ReachedTermination(
-                loop.desired_logger,
-                f"tracking lost at t = {root_context.get_time():.4f} s: the tip is "
-                f"{error:.3g} m from the path (> {lost_error:g} m)",
-            )
+    def lost(root_context):
+        tip = calc_task_position(plant, plant.GetMyContextFromRoot(root_context), end_effector)
+        desired = desired_port.Eval(loop.desired_logger.GetMyContextFromRoot(root_context))
+        error = float(np.linalg.norm(tip - desired[: end_effector.m]))
+        if error <= lost_error:
+            return None
+        return (
+            "tracking_lost",
+            "lost_error",
+            error,
+            lost_error,
+            f"tracking lost: the tip is {error:.3g} m from the path (> {lost_error:g} m)",
+        )
 
-        simulator.set_monitor(monitor)
-    outcome, message = "completed", ""
-    try:
-        simulator.Initialize()
-        status = simulator.AdvanceTo(t_final)
-        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-            outcome, message = "tracking_lost", status.message()
-    except DynamicSingularityError as error:
-        outcome, message = "singularity", str(error)
-    except RuntimeError as error:
-        outcome, message = "integrator_failure", str(error).splitlines()[0]
+    monitor = StepMonitor(
+        loop,
+        plant,
+        threshold=tracking.config.singularity_threshold,
+        exact=tracking.config.damping == 0.0,
+        guard=GuardSettings() if guard is None else guard,
+        max_wall_seconds=max_wall_seconds,
+        stall_seconds=stall_seconds,
+        duration=t_final,
+        extra=lost if math.isfinite(lost_error) else None,
+    )
+    outcome, message, stop = advance(simulator, monitor, t_final)
 
     def data(logger):
         return logger.FindLog(context).data().T.copy()
@@ -581,4 +606,5 @@ def simulate_fault_tolerant(
         ),
         detection_time=loop.supervisor.detection_time(supervisor_context),
         detected_actuator=loop.supervisor.failed_actuator(supervisor_context),
+        stop=stop,
     )

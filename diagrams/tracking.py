@@ -27,7 +27,6 @@ before this call; its certificate can be passed in to be recorded.
 from __future__ import annotations
 
 import dataclasses
-import re
 import time
 from dataclasses import dataclass, field
 
@@ -60,8 +59,9 @@ from freeswing.diagrams.scenario import (
     Scenario,
     WaypointsPath,
 )
+from freeswing.diagrams.stepping import OUTCOMES as OUTCOMES  # re-exported: run outcomes
+from freeswing.diagrams.stepping import StepMonitor, advance
 from freeswing.systems.dynamics import (
-    DynamicSingularityError,
     FreeswingError,
     calc_decoupling_terms,
     calc_task_position,
@@ -69,16 +69,6 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.trajectories import CircleSource, StraightLineSource, WaypointsSource
 
-OUTCOMES = (
-    "completed",
-    "tracking_lost",
-    "singularity",
-    "limit",
-    "stalled",
-    "integrator_failure",
-)
-# Simulated seconds per wall-clock second below which a run has stalled.
-STALL_REALTIME_RATE = 1e-4
 PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
 SNAPSHOTS = 11
 
@@ -158,153 +148,6 @@ def _control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
     return believed
 
 
-class _StepMonitor:
-    """Called by the Simulator after every accepted step (not on trial states).
-
-    Keeps the largest actuator torque over every step (the 10 ms log can
-    miss a peak); stops the run at a dynamic singularity (the paper's
-    criterion, unless the controller is damped) or when a guard of the
-    scenario fires, with t and q of that accepted step; ends a run that
-    overruns its wall-clock budget; reports progress in simulated time. The
-    controller's output stays pure: it does not raise inside a simulation.
-    """
-
-    def __init__(self, loop, plant, scenario: Scenario, progress):
-        self._actuation = loop.applied_actuation_port
-        self._measure = loop.measure_port
-        self._plant = plant
-        self._threshold = scenario.controller.singularity_threshold
-        self._exact = scenario.controller.damping == 0.0
-        self._guard = scenario.guard
-        self._budget = scenario.simulator.max_wall_seconds
-        self._stall = scenario.simulator.stall_seconds
-        self._window = None  # (wall, t) where the current stall window began
-        self._duration = scenario.duration
-        self._progress = progress
-        self._start = time.perf_counter()
-        self._last_report = self._start
-        self._measure_0 = None
-        self.peak = None
-        self.stop = None  # (outcome, message, stop dict)
-
-    @staticmethod
-    def _eval(port, root_context):
-        return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
-
-    def _stopped(self, root_context, outcome, criterion, value, bound, message):
-        """Ends the run; ``message`` is "what: detail" (the time and q are added)."""
-        from pydrake.systems.framework import EventStatus
-
-        plant_context = self._plant.GetMyContextFromRoot(root_context)
-        t = root_context.get_time()
-        q = np.array(self._plant.GetPositions(plant_context))
-        q_text = ", ".join(f"{x:.4f}" for x in q)
-        head, _, detail = message.partition(": ")
-        sentence = f"{head} at t = {t:.4f} s: {detail} at q = [{q_text}] rad (an accepted step)"
-        measure = float(self._eval(self._measure, root_context)[0])
-        self.stop = (
-            outcome,
-            sentence,
-            {
-                "time_s": t,
-                "q": q.tolist(),
-                "singularity_measure": measure,
-                "criterion": criterion,
-                "value": float(value),
-                "threshold": float(bound),
-            },
-        )
-        return EventStatus.ReachedTermination(None, sentence)
-
-    def _measure_note(self, measure: float) -> str:
-        """ ", det(D D^T) = ... (... of its start)": how near a singularity a bound fired."""
-        ratio = measure / self._measure_0 if self._measure_0 else float("nan")
-        return f" with det(D D^T) = {measure:.3e} ({ratio:.1e} of its start value)"
-
-    def __call__(self, root_context):
-        from pydrake.systems.framework import EventStatus
-
-        g = self._guard
-        measure = float(self._eval(self._measure, root_context)[0])
-        if self._measure_0 is None:
-            self._measure_0 = measure
-        # The rates first: they need no torque, which a runaway state may overflow.
-        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
-        limit = g.max_abs_joint_rate_rad_per_s
-        if limit > 0 and rates.size and rates.max() > limit:
-            return self._stopped(
-                root_context,
-                "limit",
-                "guard.max_abs_joint_rate_rad_per_s",
-                rates.max(),
-                limit,
-                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
-                f"{limit:g} rad/s{self._measure_note(measure)}",
-            )
-        tau = np.abs(self._eval(self._actuation, root_context))
-        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
-        if self._exact and measure <= self._threshold:
-            return self._stopped(
-                root_context,
-                "singularity",
-                "singularity_threshold",
-                measure,
-                self._threshold,
-                f"dynamic singularity: det(D D^T) = {measure:.3e} <= {self._threshold:.1e}",
-            )
-        ratio = measure / self._measure_0 if self._measure_0 > 0 else 1.0
-        if self._exact and g.relative_measure > 0 and ratio <= g.relative_measure:
-            return self._stopped(
-                root_context,
-                "singularity",
-                "guard.relative_measure",
-                ratio,
-                g.relative_measure,
-                f"dynamic singularity: det(D D^T) fell to {ratio:.3e} of its start value "
-                f"(<= {g.relative_measure:g})",
-            )
-        if g.max_abs_torque_Nm > 0 and tau.size and tau.max() > g.max_abs_torque_Nm:
-            return self._stopped(
-                root_context,
-                "limit",
-                "guard.max_abs_torque_Nm",
-                tau.max(),
-                g.max_abs_torque_Nm,
-                f"torque bound: a torque of {tau.max():.3g} N m exceeds "
-                f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
-            )
-        now = time.perf_counter()
-        if self._progress is not None and now - self._last_report >= 1.0:
-            self._last_report = now
-            self._progress(root_context.get_time(), self._duration)
-        t = root_context.get_time()
-        if self._window is None:
-            self._window = (now, t)
-        elif self._stall > 0 and now - self._window[0] >= self._stall:
-            rate = (t - self._window[1]) / (now - self._window[0])
-            if rate < STALL_REALTIME_RATE:
-                return self._stopped(
-                    root_context,
-                    "stalled",
-                    "simulator.stall_seconds",
-                    rate,
-                    STALL_REALTIME_RATE,
-                    f"the run stalled: {rate:.2e} simulated s per wall-clock s over the last "
-                    f"{now - self._window[0]:.0f} s",
-                )
-            self._window = (now, t)
-        if self._budget > 0 and now - self._start > self._budget:
-            return self._stopped(
-                root_context,
-                "limit",
-                "simulator.max_wall_seconds",
-                now - self._start,
-                self._budget,
-                f"wall-clock budget: the run overran its {self._budget:g} s",
-            )
-        return EventStatus.Succeeded()
-
-
 def run_tracking(
     *, scenario: Scenario, meshcat=None, certificate=None, progress=None
 ) -> TrackingRun:
@@ -375,7 +218,6 @@ def run_tracking(
     plant_context = model.plant.GetMyMutableContextFromRoot(context)
     set_initial_state(model.plant, plant_context, q0, v0)
 
-    outcome, message, stop = "completed", f"simulated {scenario.duration:g} s", None
     if visualizer is not None:
         if model.arm is not None:  # the planar preset: the top-down view with the path
             points = source.sample(np.linspace(0.0, source.t_final, 200))[0]
@@ -383,30 +225,21 @@ def run_tracking(
             visualization.start_replay(meshcat, visualizer, points, reach=reach)
         else:
             visualizer.StartRecording()
-    monitor = _StepMonitor(loop, model.plant, scenario, progress)
-    simulator.set_monitor(monitor)
+    monitor = StepMonitor(
+        loop,
+        model.plant,
+        threshold=scenario.controller.singularity_threshold,
+        exact=scenario.controller.damping == 0.0,
+        guard=scenario.guard,
+        max_wall_seconds=scenario.simulator.max_wall_seconds,
+        stall_seconds=scenario.simulator.stall_seconds,
+        duration=scenario.duration,
+        progress=progress,
+    )
     start = time.perf_counter()
-    try:
-        simulator.Initialize()  # the loggers take their first sample
-        monitor(context)  # the start itself may be singular: judged before the first step
-        if monitor.stop is None:
-            simulator.AdvanceTo(scenario.duration)
-        if monitor.stop is not None:
-            outcome, message, stop = monitor.stop
-    except DynamicSingularityError as error:
-        outcome, message = "singularity", str(error)
-        stop = {
-            "time_s": error.time,
-            "q": error.q.tolist(),
-            "singularity_measure": error.measure,
-            "threshold": error.threshold,
-        }
-    except (RuntimeError, FreeswingError) as error:  # FreeswingError: a state gone non-finite
-        outcome = "integrator_failure"
-        # The context holds the last state the simulator reached.
-        q = np.asarray(model.plant.GetPositions(plant_context))
-        stop = {"time_s": context.get_time(), "q": q.tolist()}
-        message = _failure_sentence(error, context.get_time(), q)
+    outcome, message, stop = advance(simulator, monitor, scenario.duration)
+    if outcome == "completed":
+        message = f"simulated {scenario.duration:g} s"
     wall = time.perf_counter() - start
     pictures = {}
     if visualizer is not None:
@@ -475,21 +308,6 @@ def run_tracking(
         pictures=pictures,
         diagram=diagram,
     )
-
-
-def _failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
-    """Drake's (or the controller's) error as one sentence with t and q.
-
-    Drake's messages run to several sentences ("Error control wants to select
-    step smaller than minimum allowed (1e-14). This is typically an
-    indication that ..."); the first one says what happened.
-    """
-    text = " ".join(str(error).split()) or type(error).__name__
-    if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
-        return f"the simulation broke down: {text}"
-    first = re.split(r"(?<=[^.\d])\.\s+(?=[A-Z])", text, maxsplit=1)[0].rstrip(".")
-    q_text = ", ".join(f"{x:.4f}" for x in q)
-    return f"the integrator failed at t = {t:.4f} s: {first}, at q = [{q_text}] rad"
 
 
 def tip_positions(plant, end_effector, q: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ import time
 from datetime import UTC, datetime
 
 from freeswing.analysis.regions import RegionCache
-from freeswing.diagrams.tracking import OUTCOMES as RUN_OUTCOMES
+from freeswing.diagrams.stepping import OUTCOMES as RUN_OUTCOMES
 
 # Every outcome a row can have: those of a simulated run (run_tracking's), then the
 # two of a task that never simulated.

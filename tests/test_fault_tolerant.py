@@ -236,7 +236,8 @@ def test_after_the_switch_the_error_decays_as_theorem_1_says(line_runs):
 
 def test_without_the_switch_the_arm_leaves_the_path(line_runs):
     _, result = line_runs["no_switch"]
-    assert result.outcome in ("tracking_lost", "integrator_failure")
+    assert result.outcome == "tracking_lost" and result.stop["criterion"] == "lost_error"
+    assert result.stop["value"] > 1.0 and "tracking lost at t = " in result.message
     assert result.tracking_error.max() > 0.5
     assert result.end_time < 3.5
     # Its supervisor knew in time; only the law did not change.
@@ -246,7 +247,10 @@ def test_without_the_switch_the_arm_leaves_the_path(line_runs):
 def test_braking_the_joint_shrinks_the_workspace_and_the_run_stops(line_runs):
     """The locked arm cannot bring the tip through the base, where the line passes at 2.5 s."""
     _, result = line_runs["brake"]
-    assert result.outcome in ("singularity", "integrator_failure")
+    # The torque bound (1e6 N m) fires as det(D D^T) collapses: named, on an accepted step.
+    assert result.outcome in ("singularity", "limit"), result.message
+    assert result.stop["criterion"] in ("guard.max_abs_torque_Nm", "guard.relative_measure")
+    assert result.stop["singularity_measure"] < 1e-5  # measured 1.8e-6, from 3.7 at the start
     assert T_FAIL < result.end_time < 2.5
     held = (result.times > result.detection_time + 0.05) & (result.times < result.end_time - 0.1)
     q3_at_detection = np.interp(result.detection_time, result.times, result.q[:, 2])
@@ -282,3 +286,15 @@ def test_null_space_damping_keeps_the_base_joint_from_turning():
         assert result.outcome == "completed" and result.tracking_error.max() < 1e-6
         ranges[gain] = np.ptp(result.q[:, 0]) / (2 * np.pi)
     assert ranges[NULL_SPACE_DAMPING] < 0.5 < 2 * ranges[NULL_SPACE_DAMPING] < ranges[0.0]
+
+
+def test_a_fault_tolerant_run_has_the_budget_and_the_outcomes_of_any_run():
+    """simulate_fault_tolerant advances as run_tracking does (stepping.advance)."""
+    from freeswing.diagrams.stepping import OUTCOMES
+
+    _, result = run("switch", max_wall_seconds=1e-3)
+    assert result.outcome == "limit" and result.outcome in OUTCOMES
+    assert result.stop["criterion"] == "simulator.max_wall_seconds"
+    assert result.end_time < 5.0 and result.times[-1] <= result.stop["time_s"] + 1e-12
+    with pytest.raises(FreeswingError, match="integrator must be one of"):
+        run("switch", integrator="rk45")

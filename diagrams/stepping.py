@@ -1,0 +1,271 @@
+"""How a run ends: the monitor on accepted steps and the one loop that advances a run.
+
+``run_tracking`` (a scenario) and ``simulate_fault_tolerant`` (a built
+fault-tolerant diagram) both advance their Simulator through ``advance``, so
+every run ends the same way, with one of OUTCOMES:
+
+- ``completed``: the whole duration was simulated;
+- ``singularity``: det(D D^T) fell to the paper's eps, or to the guard's
+  fraction of its start value;
+- ``tracking_lost``: the tip strayed from the path (judged by the caller);
+- ``limit``: a guard's torque or joint-rate bound, or the wall-clock budget;
+- ``stalled``: less than STALL_REALTIME_RATE simulated s per wall-clock s;
+- ``integrator_failure``: Drake's integrator gave up, or a value overflowed.
+
+The stops are judged on accepted integration steps (a Simulator monitor),
+never at the integrator's trial states, so the t and q they report are a
+state the simulation reached.
+"""
+
+from __future__ import annotations
+
+import re
+import time
+
+import numpy as np
+
+from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
+
+OUTCOMES = (
+    "completed",
+    "tracking_lost",
+    "singularity",
+    "limit",
+    "stalled",
+    "integrator_failure",
+)
+# Simulated seconds per wall-clock second below which a run has stalled.
+STALL_REALTIME_RATE = 1e-4
+
+
+class StepMonitor:
+    """Called by the Simulator after every accepted step (not on trial states).
+
+    Keeps the largest actuator torque over every step (the 10 ms log can
+    miss a peak); stops the run at a dynamic singularity (the paper's
+    criterion, unless the controller is damped) or when a guard of the
+    scenario fires, with t and q of that accepted step; ends a run that
+    overruns its wall-clock budget; reports progress in simulated time. The
+    controller's output stays pure: it does not raise inside a simulation.
+    """
+
+    def __init__(
+        self,
+        loop,
+        plant,
+        *,
+        threshold: float,
+        exact: bool,
+        guard,
+        max_wall_seconds: float,
+        stall_seconds: float,
+        duration: float,
+        progress=None,
+        extra=None,
+    ):
+        """
+        Args:
+            loop: the built loop (its ``applied_actuation_port`` and
+                ``measure_port``).
+            plant: the simulated MultibodyPlant.
+            threshold: the paper's eps on det(D D^T); applied when ``exact``
+                (an undamped law).
+            guard: a ``GuardSettings`` (relative_measure, max_abs_torque_Nm,
+                max_abs_joint_rate_rad_per_s; 0 turns one off).
+            max_wall_seconds: the wall-clock budget (0: none).
+            stall_seconds: the window a stall is judged over (0: never).
+            duration: the simulated seconds the run is for (for progress).
+            progress: called as progress(t, duration) about once a second.
+            extra: called as extra(root_context) after the guards; None, or
+                (outcome, criterion, value, bound, "what: detail") to stop.
+        """
+        self._actuation = loop.applied_actuation_port
+        self._measure = loop.measure_port
+        self.plant = self._plant = plant
+        self._threshold = threshold
+        self._exact = exact
+        self._guard = guard
+        self._budget = max_wall_seconds
+        self._stall = stall_seconds
+        self._window = None  # (wall, t) where the current stall window began
+        self._duration = duration
+        self._progress = progress
+        self._extra = extra
+        self._start = time.perf_counter()
+        self._last_report = self._start
+        self._measure_0 = None
+        self.peak = None
+        self.stop = None  # (outcome, message, stop dict)
+
+    @staticmethod
+    def _eval(port, root_context):
+        return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
+
+    def _stopped(self, root_context, outcome, criterion, value, bound, message):
+        """Ends the run; ``message`` is "what: detail" (the time and q are added)."""
+        from pydrake.systems.framework import EventStatus
+
+        plant_context = self._plant.GetMyContextFromRoot(root_context)
+        t = root_context.get_time()
+        q = np.array(self._plant.GetPositions(plant_context))
+        q_text = ", ".join(f"{x:.4f}" for x in q)
+        head, _, detail = message.partition(": ")
+        sentence = f"{head} at t = {t:.4f} s: {detail} at q = [{q_text}] rad (an accepted step)"
+        measure = float(self._eval(self._measure, root_context)[0])
+        self.stop = (
+            outcome,
+            sentence,
+            {
+                "time_s": t,
+                "q": q.tolist(),
+                "singularity_measure": measure,
+                "criterion": criterion,
+                "value": float(value),
+                "threshold": float(bound),
+            },
+        )
+        return EventStatus.ReachedTermination(None, sentence)
+
+    def _measure_note(self, measure: float) -> str:
+        """ ", det(D D^T) = ... (... of its start)": how near a singularity a bound fired."""
+        ratio = measure / self._measure_0 if self._measure_0 else float("nan")
+        return f" with det(D D^T) = {measure:.3e} ({ratio:.1e} of its start value)"
+
+    def __call__(self, root_context):
+        from pydrake.systems.framework import EventStatus
+
+        g = self._guard
+        measure = float(self._eval(self._measure, root_context)[0])
+        if self._measure_0 is None:
+            self._measure_0 = measure
+        # The rates first: they need no torque, which a runaway state may overflow.
+        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
+        limit = g.max_abs_joint_rate_rad_per_s
+        if limit > 0 and rates.size and rates.max() > limit:
+            return self._stopped(
+                root_context,
+                "limit",
+                "guard.max_abs_joint_rate_rad_per_s",
+                rates.max(),
+                limit,
+                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
+                f"{limit:g} rad/s{self._measure_note(measure)}",
+            )
+        tau = np.abs(self._eval(self._actuation, root_context))
+        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
+        if self._exact and measure <= self._threshold:
+            return self._stopped(
+                root_context,
+                "singularity",
+                "singularity_threshold",
+                measure,
+                self._threshold,
+                f"dynamic singularity: det(D D^T) = {measure:.3e} <= {self._threshold:.1e}",
+            )
+        ratio = measure / self._measure_0 if self._measure_0 > 0 else 1.0
+        if self._exact and g.relative_measure > 0 and ratio <= g.relative_measure:
+            return self._stopped(
+                root_context,
+                "singularity",
+                "guard.relative_measure",
+                ratio,
+                g.relative_measure,
+                f"dynamic singularity: det(D D^T) fell to {ratio:.3e} of its start value "
+                f"(<= {g.relative_measure:g})",
+            )
+        if g.max_abs_torque_Nm > 0 and tau.size and tau.max() > g.max_abs_torque_Nm:
+            return self._stopped(
+                root_context,
+                "limit",
+                "guard.max_abs_torque_Nm",
+                tau.max(),
+                g.max_abs_torque_Nm,
+                f"torque bound: a torque of {tau.max():.3g} N m exceeds "
+                f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
+            )
+        if self._extra is not None:
+            stop = self._extra(root_context)
+            if stop is not None:
+                return self._stopped(root_context, *stop)
+        now = time.perf_counter()
+        if self._progress is not None and now - self._last_report >= 1.0:
+            self._last_report = now
+            self._progress(root_context.get_time(), self._duration)
+        t = root_context.get_time()
+        if self._window is None:
+            self._window = (now, t)
+        elif self._stall > 0 and now - self._window[0] >= self._stall:
+            rate = (t - self._window[1]) / (now - self._window[0])
+            if rate < STALL_REALTIME_RATE:
+                return self._stopped(
+                    root_context,
+                    "stalled",
+                    "simulator.stall_seconds",
+                    rate,
+                    STALL_REALTIME_RATE,
+                    f"the run stalled: {rate:.2e} simulated s per wall-clock s over the last "
+                    f"{now - self._window[0]:.0f} s",
+                )
+            self._window = (now, t)
+        if self._budget > 0 and now - self._start > self._budget:
+            return self._stopped(
+                root_context,
+                "limit",
+                "simulator.max_wall_seconds",
+                now - self._start,
+                self._budget,
+                f"wall-clock budget: the run overran its {self._budget:g} s",
+            )
+        return EventStatus.Succeeded()
+
+
+def failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
+    """Drake's (or the controller's) error as one sentence with t and q.
+
+    Drake's messages run to several sentences ("Error control wants to select
+    step smaller than minimum allowed (1e-14). This is typically an
+    indication that ..."); the first one says what happened.
+    """
+    text = " ".join(str(error).split()) or type(error).__name__
+    if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
+        return f"the simulation broke down: {text}"
+    first = re.split(r"(?<=[^.\d])\.\s+(?=[A-Z])", text, maxsplit=1)[0].rstrip(".")
+    q_text = ", ".join(f"{x:.4f}" for x in q)
+    return f"the integrator failed at t = {t:.4f} s: {first}, at q = [{q_text}] rad"
+
+
+def advance(simulator, monitor: StepMonitor, duration: float):
+    """Initializes ``simulator`` and advances it to ``duration`` under ``monitor``.
+
+    Returns (outcome, message, stop): ("completed", "", None), or the
+    monitor's stop, or the singularity or failure that ended the run, each
+    with t and q. Nothing is raised for how a run ends.
+    """
+    simulator.set_monitor(monitor)
+    context = simulator.get_mutable_context()
+    plant = monitor.plant
+    plant_context = plant.GetMyContextFromRoot(context)
+    try:
+        simulator.Initialize()  # the loggers take their first sample
+        monitor(context)  # the start itself may be singular: judged before the first step
+        if monitor.stop is None:
+            simulator.AdvanceTo(duration)
+    except DynamicSingularityError as error:  # a controller built to raise (stop_at_singularity)
+        return (
+            "singularity",
+            str(error),
+            {
+                "time_s": error.time,
+                "q": error.q.tolist(),
+                "singularity_measure": error.measure,
+                "threshold": error.threshold,
+            },
+        )
+    except (RuntimeError, FreeswingError) as error:  # FreeswingError: a value gone non-finite
+        # The context holds the last state the simulator reached.
+        q = np.asarray(plant.GetPositions(plant_context))
+        stop = {"time_s": context.get_time(), "q": q.tolist()}
+        return "integrator_failure", failure_sentence(error, context.get_time(), q), stop
+    if monitor.stop is not None:
+        return monitor.stop
+    return "completed", "", None
