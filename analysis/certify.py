@@ -10,6 +10,7 @@ its closest point to its farther end point).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -271,6 +272,9 @@ def certify_source(
 MAX_GRID_JOINTS = 2
 DEFAULT_EVIDENCE_POINTS = 21
 DEFAULT_EVIDENCE_SEEDS = 24
+# Wall-clock seconds sampled certification may take (21 points x 24 seeds take about
+# 1 s for a 20-link arm, 2 s for the UR5).
+DEFAULT_EVIDENCE_SECONDS = 120.0
 
 
 @dataclass(frozen=True)
@@ -339,12 +343,17 @@ def sample_path_evidence(
     *,
     seeds: int = DEFAULT_EVIDENCE_SEEDS,
     rng=None,
+    max_seconds: float = DEFAULT_EVIDENCE_SECONDS,
 ) -> SamplingEvidence:
     """Samples configurations reaching each point (IK from random seeds) and their measure.
 
     D comes from ``freeswing.systems.dynamics.calc_decoupling_terms``, the one
     implementation. Seeds are uniform over each joint's limits (a full turn
     for unlimited revolute joints).
+
+    Raises:
+        FreeswingError: the sampling took more than ``max_seconds`` of
+            wall-clock time (a model of very many joints), saying how far it got.
     """
     from freeswing.diagrams.initial import ik_configuration
     from freeswing.systems.dynamics import actuation_partition, calc_decoupling_terms
@@ -359,12 +368,21 @@ def sample_path_evidence(
     counts = []
     best = (np.inf, None, 0)
     unreachable = None
+    start = time.perf_counter()
     for k, point in enumerate(points):
         found = 0
         for _ in range(int(seeds)):
+            if time.perf_counter() - start > max_seconds:
+                raise FreeswingError(
+                    f"certification by sampling overran its {max_seconds:g} s budget at path "
+                    f"point {k + 1} of {len(points)} ({plant.num_positions()} joints); set "
+                    "certify: skip to run without it"
+                )
             seed = rng.uniform(lower, upper)
             try:
-                q = ik_configuration(plant, end_effector, point, seed=seed, equilibrium=False)
+                q = ik_configuration(
+                    plant, end_effector, point, seed=seed, equilibrium=False, restarts=0
+                )
             except FreeswingError:
                 continue
             found += 1

@@ -72,6 +72,9 @@ def _parse_passive(passive, n: int) -> tuple[int, ...]:
 # Physically meaningful link values: outside these the dynamics under- or
 # overflow in double precision (a mass of 1e-300 kg makes det(D D^T) NaN).
 LINK_RANGES = {"length": (1e-4, 1e4), "mass": (1e-6, 1e6)}
+# The most links the planar preset builds: a run of 300 links spends minutes in
+# inverse kinematics and the summary before its first step.
+MAX_LINKS = 100
 
 
 def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
@@ -82,6 +85,11 @@ def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
         raise FreeswingError(f"{name}s must be numbers in {unit}, got {values!r}") from None
     if not out:
         raise FreeswingError(f"the arm needs at least one link {name}")
+    if len(out) > MAX_LINKS:
+        raise FreeswingError(
+            f"the planar arm has at most {MAX_LINKS} links, got {len(out)} {name}s; "
+            "a longer chain is a model file (model: !ModelFile)"
+        )
     for i, x in enumerate(out, start=1):
         if not np.isfinite(x) or x <= 0.0:
             raise FreeswingError(f"{name} of link {i} must be positive, got {x:g} {unit}")

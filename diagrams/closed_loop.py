@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    Simulator,
+    SimulatorConfig,
+    SimulatorStatus,
+)
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSink
 
 from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
@@ -227,9 +233,13 @@ def build_tracking_diagram(
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     arm = add_planar_arm(plant, params)
     plant.Finalize()
+    try:
+        kp, kd = (np.atleast_1d(np.asarray(k, dtype=float)).tolist() for k in (kp, kd))
+    except (TypeError, ValueError):
+        raise FreeswingError(f"kp and kd must be numbers, got {kp!r} and {kd!r}") from None
     config = ControllerConfig(
-        kp=np.atleast_1d(np.asarray(kp, dtype=float)).tolist(),
-        kd=np.atleast_1d(np.asarray(kd, dtype=float)).tolist(),
+        kp=kp,
+        kd=kd,
         singularity_threshold=singularity_threshold,
         damping=damping,
     )
@@ -285,8 +295,11 @@ class TrackingLog:
 
 def set_initial_state(plant: MultibodyPlant, plant_context, q0, v0=None) -> None:
     """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
-    q0 = np.asarray(q0, dtype=float)
-    v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
+    try:
+        q0 = np.asarray(q0, dtype=float)
+        v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"q0 and v0 must be lists of numbers, got {q0!r} and {v0!r}") from None
     for name, value, size in (
         ("q0", q0, plant.num_positions()),
         ("v0", v0, plant.num_velocities()),
@@ -305,8 +318,13 @@ def simulate(
     v0=None,
     accuracy: float = DEFAULT_ACCURACY,
     integrator: str = DEFAULT_INTEGRATOR,
+    max_wall_seconds: float = 600.0,
 ) -> TrackingLog:
     """Runs the closed loop from (q0, v0) to ``t_final`` and returns the logs.
+
+    A run that takes more than ``max_wall_seconds`` of wall-clock time (0: no
+    budget) raises FreeswingError; ``run_tracking`` is the call that ends
+    such runs with an outcome instead.
 
     Raises DynamicSingularityError if D loses rank on the way (unless the
     controller was built with damping).
@@ -328,6 +346,19 @@ def simulate(
     context = simulator.get_mutable_context()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     set_initial_state(plant, plant_context, q0, v0)
+    start = time.perf_counter()
+
+    def budget(root_context):
+        if max_wall_seconds > 0 and time.perf_counter() - start > max_wall_seconds:
+            return EventStatus.ReachedTermination(None, "wall-clock budget")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(budget)
     simulator.Initialize()
-    simulator.AdvanceTo(t_final)
+    status = simulator.AdvanceTo(t_final)
+    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+        raise FreeswingError(
+            f"simulate overran its wall-clock budget of {max_wall_seconds:g} s at "
+            f"t = {context.get_time():.4f} s of {t_final:g} s (max_wall_seconds)"
+        )
     return tracking.loop.read_log(context, plant.num_positions())

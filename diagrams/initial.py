@@ -12,6 +12,7 @@ under gravity (zero gravity torque on them) where that is feasible.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 
 import numpy as np
 from pydrake.multibody.inverse_kinematics import InverseKinematics
@@ -39,12 +40,15 @@ def ik_configuration(
     seed=None,
     passive_joints=(),
     equilibrium: bool = True,
+    restarts: int | None = None,
 ) -> np.ndarray:
     """A configuration whose controlled coordinates equal ``target``.
 
     Minimizes |q - seed|^2 subject to the tip constraint and the joint
     limits; with ``equilibrium``, also asks that gravity exert no torque on
-    the passive joints, and drops that wish when it is infeasible.
+    the passive joints, and drops that wish when it is infeasible. When the
+    seed fails, ``restarts`` (default IK_RESTARTS) more starting guesses,
+    spread over the joint ranges, are tried.
 
     Raises:
         FreeswingError: when no configuration within IK_TOLERANCE was found,
@@ -62,7 +66,11 @@ def ik_configuration(
     passive_v = _passive_velocity_indices(plant, passive_joints)
     attempts = [True, False] if equilibrium and passive_v and _has_gravity(plant) else [False]
     best_miss = np.inf
-    for with_equilibrium in attempts:
+    # The seed first; then, deterministically, other starting guesses (the seed of a
+    # planar arm, q = 0, is its straight and singular pose, where a local solver stalls).
+    restarts = IK_RESTARTS if restarts is None else int(restarts)
+    guesses = [seed] + [_spread(plant, k) for k in range(restarts)]
+    for with_equilibrium, guess in itertools.product(attempts, guesses):
         ik = InverseKinematics(plant, with_joint_limits=True)
         ik.AddPositionConstraint(
             frameB=end_effector.frame,
@@ -76,7 +84,7 @@ def ik_configuration(
         prog.AddQuadraticErrorCost(np.eye(nq), seed, q)
         if with_equilibrium:
             _add_equilibrium_constraint(prog, plant, q, passive_v)
-        result = Solve(prog, seed)
+        result = Solve(prog, guess)
         q_sol = result.GetSolution(q)
         miss = _miss(plant, end_effector, q_sol, target)
         if result.is_success() and miss <= IK_TOLERANCE:
@@ -86,8 +94,21 @@ def ik_configuration(
     coordinates = ", ".join(f"{x:g}" for x in target)
     raise FreeswingError(
         f"the path's start point ({coordinates}) is out of reach: the closest configuration "
-        f"inverse kinematics found misses it by {best_miss:.3g} m"
+        f"inverse kinematics found (from {len(guesses)} starting guesses) misses it by "
+        f"{best_miss:.3g} m"
     )
+
+
+# Starting guesses inverse kinematics tries after the seed.
+IK_RESTARTS = 8
+
+
+def _spread(plant, k: int) -> np.ndarray:
+    """The k-th of a fixed sequence of configurations spread over the joint ranges."""
+    rng = np.random.default_rng(1000 + k)
+    lower = np.maximum(plant.GetPositionLowerLimits(), -np.pi)
+    upper = np.minimum(plant.GetPositionUpperLimits(), np.pi)
+    return rng.uniform(lower, upper)
 
 
 def _has_gravity(plant) -> bool:
@@ -127,6 +148,8 @@ def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, n
     v0 = np.zeros(nv) if not initial.v0 else np.asarray(initial.v0, dtype=float)
     if v0.shape != (nv,):
         raise FreeswingError(f"initial.v0 needs {nv} joint velocities, got {v0.size}")
+    if initial.seed and len(initial.seed) != nq:
+        raise FreeswingError(f"initial.seed needs {nq} joint positions, got {len(initial.seed)}")
     if initial.q0:
         q0 = np.asarray(initial.q0, dtype=float)
         if q0.shape != (nq,):

@@ -13,6 +13,8 @@ run: the plant is built without a SceneGraph and the note says so.
 from __future__ import annotations
 
 import importlib.metadata
+import logging
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -76,20 +78,53 @@ def _first_line(error) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
+class _DrakeWarnings(logging.Handler):
+    """Collects what Drake's parser logs, so a failed check is a refusal, not a warning."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.records = []
+
+    def emit(self, record):
+        self.records.append(record)
+
+
+def _failed_check(text: str) -> str | None:
+    """ "condition 'mass > 0' failed" out of a Drake assertion's message, if it is one."""
+    match = re.search(r"condition '(.+?)' failed", text)
+    return match.group(1) if match else None
+
+
 def _parse(plant: MultibodyPlant, model: ModelFile):
     parser = Parser(plant)
     for name, folder in model.package_map.items():
         parser.package_map().Add(name, resolve_package_folder(name, folder))
+    drake_log = logging.getLogger("drake")
+    caught, propagate = _DrakeWarnings(), drake_log.propagate
+    drake_log.addHandler(caught)
+    drake_log.propagate = False
     try:
         if "://" in model.file:
             return parser.AddModels(url=model.file)
         if not Path(model.file).is_file():
             raise FreeswingError(f"model.file {model.file!r} is not a file")
         return parser.AddModels(file_name=model.file)
-    except RuntimeError as error:
-        raise FreeswingError(
-            f"the model file {model.file!r} does not parse: {_first_line(error)}"
-        ) from None
+    except (RuntimeError, SystemExit) as error:  # SystemExit: a Drake assertion in the parser
+        check = _failed_check(str(error))
+        reason = f"Drake's check {check!r} failed" if check else _first_line(error)
+        raise FreeswingError(f"the model file {model.file!r} does not parse: {reason}") from None
+    finally:
+        drake_log.removeHandler(caught)
+        drake_log.propagate = propagate
+        for record in caught.records:
+            check = _failed_check(record.getMessage())
+            if check is not None:  # e.g. a negative mass, which Drake only warns about
+                where = record.getMessage().split(": warning:")[0]
+                raise FreeswingError(
+                    f"the model file {model.file!r} is not physical: Drake's check {check!r} "
+                    f"failed ({Path(where).name})"
+                ) from None
+            drake_log.handle(record)
 
 
 def _single_dof_joints(plant: MultibodyPlant):

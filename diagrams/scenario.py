@@ -43,6 +43,8 @@ _AXIS_LETTERS = "xyz"
 
 
 def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    if isinstance(value, str | bool | bytes):  # float("3") would pass; True is 1
+        raise FreeswingError(f"{key} must be a number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):
@@ -57,6 +59,8 @@ def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = Fals
 
 
 def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> list[float]:
+    if isinstance(values, str | bytes) or not hasattr(values, "__len__"):
+        raise FreeswingError(f"{key} must be a list of numbers, got {values!r}")
     out = [_finite(f"{key}[{i}]", v) for i, v in enumerate(values)]
     allowed = sizes if sizes is not None else ((size,) if size is not None else None)
     if allowed is not None and len(out) not in allowed:
@@ -95,6 +99,10 @@ class PlanarArmModel:
     damping: float = 0.0
 
     def __post_init__(self):
+        for key in ("lengths", "masses", "passive_joints"):
+            value = getattr(self, key)
+            if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+                raise FreeswingError(f"model.{key} must be a list, got {value!r}")
         # ArmParameters holds the one rule for each of these; build it to check.
         self.arm_parameters()
 
@@ -387,6 +395,11 @@ class GuardSettings:
 
     def __post_init__(self):
         _finite("guard.relative_measure", self.relative_measure, nonnegative=True)
+        if self.relative_measure >= 1.0:
+            raise FreeswingError(
+                "guard.relative_measure is a fraction of the start's det(D D^T) and must be "
+                f"below 1 (0: off), got {self.relative_measure!r}"
+            )
         _finite("guard.max_abs_torque_Nm", self.max_abs_torque_Nm, nonnegative=True)
         _finite(
             "guard.max_abs_joint_rate_rad_per_s",
@@ -436,6 +449,20 @@ class Scenario:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
         _finite("hold_time", self.hold_time, nonnegative=True)
         _one_of("certify", self.certify, CERTIFY_POLICIES)
+        for key, kinds in (
+            ("model", (PlanarArmModel, ModelFile)),
+            ("path", (LinePath, CirclePath, WaypointsPath)),
+            ("initial", (InitialState,)),
+            ("controller", (ControllerConfig,)),
+            ("controller_model", (PlanarArmModel, ModelFile, type(None))),
+            ("simulator", (SimulatorSettings,)),
+            ("guard", (GuardSettings,)),
+            ("failure", (FailureSpec, type(None))),
+        ):
+            value = getattr(self, key)
+            if not isinstance(value, kinds):
+                names = " or ".join("None" if k is type(None) else k.__name__ for k in kinds)
+                raise FreeswingError(f"{key} must be a {names}, got {value!r}")
         m = len(self.model.axes)
         if self.path.m != m:
             raise FreeswingError(
@@ -628,8 +655,8 @@ def load_typed(schema, text: str):
         document = yaml_load_data(text)
     except Exception as error:  # the YAML parser's own exception types
         raise FreeswingError(f"the scenario is not valid YAML: {_first_line(error)}") from None
-    if document is None:
-        document = {}
+    if document is None:  # no text, or only comments: every field its default
+        document, text = {}, "{}"
     _check_yaml(document, schema, "")
     try:
         with _thawed(_dataclasses_in(schema)):
@@ -675,11 +702,17 @@ def load_scenario(filename) -> Scenario:
     """Reads and checks a scenario file (YAML)."""
     path = Path(filename)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise FreeswingError(
             f"cannot read the scenario file {str(path)!r}: {error.strerror}"
         ) from None
+    except UnicodeDecodeError as error:
+        raise FreeswingError(
+            f"the scenario file {str(path)!r} is not UTF-8 text (byte {error.start})"
+        ) from None
+    if not text.strip():
+        raise FreeswingError(f"the scenario file {str(path)!r} is empty")
     return scenario_from_yaml(text, base_dir=path.resolve().parent)
 
 

@@ -168,6 +168,13 @@ def run_tracking(
     """
     if not isinstance(scenario, Scenario):
         raise FreeswingError(f"run_tracking needs a Scenario, got {type(scenario).__name__}")
+    if certificate is not None and not all(
+        hasattr(certificate, a) for a in ("certified", "message")
+    ):
+        raise FreeswingError(
+            "certificate must be what freeswing.analysis.certify returns (a "
+            f"ScenarioCertificate), got {certificate!r}"
+        )
     builder = DiagramBuilder()
     model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
     control = _control_model(scenario, model)

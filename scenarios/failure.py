@@ -166,6 +166,8 @@ def comparison(scenario: Scenario, *, quiet: bool = True) -> tuple[dict, dict, d
                 float(error[later].max()) if later.any() else None
             )
         summary["variants"][variant] = entry
+        if variant == "switch":  # the comparison's outcome is that of the paper's law
+            summary["outcome"] = run.outcome
         arrays[f"{variant}_t"] = run.log.times
         arrays[f"{variant}_q"] = run.log.q
         arrays[f"{variant}_actuation"] = run.log.actuation
@@ -212,7 +214,7 @@ def run(args) -> int:
             f" max |tau| {entry['max_abs_torque_Nm']:.3g} N m"
         )
     print(f"failure: detection delay {summary['detection_delay_s']} s -> {written}")
-    return 0 if summary["variants"]["switch"]["outcome"] == "completed" else 3
+    return 0 if summary["outcome"] == "completed" else 3
 
 
 if __name__ == "__main__":

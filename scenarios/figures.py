@@ -163,7 +163,9 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     for j, name in enumerate(joint_names):
         ax.plot(times, log.q[:, j], STYLES[j % 4], label=_q_label(j, name, name in passive))
     lo, hi = ax.get_ylim()
-    if hi - lo > 2 * np.pi:
+    # A line every 2 pi while they stay readable (at most 40: an angle of 1e10 rad would
+    # ask for a billion).
+    if 2 * np.pi < hi - lo <= 40 * 2 * np.pi:
         turns = np.arange(np.ceil(lo / (2 * np.pi)), np.floor(hi / (2 * np.pi)) + 1)
         for t in turns:
             ax.axhline(2 * np.pi * t, color="0.6", lw=0.6, ls=":")

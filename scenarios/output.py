@@ -137,6 +137,13 @@ class OutputFolder:
         existing = parent
         if not os.access(existing, os.W_OK | os.X_OK):
             raise FreeswingError(f"--out {text!r}: the folder {str(existing)!r} is not writable")
+        try:  # the real test (/proc, a read-only mount, quotas): make a folder there, now
+            os.rmdir(tempfile.mkdtemp(prefix=".freeswing-probe.", dir=existing))
+        except OSError as error:
+            raise FreeswingError(
+                f"--out {text!r}: cannot create a folder in {str(existing)!r} "
+                f"({error.strerror or error})"
+            ) from None
         # A run killed between the two renames of the fallback swap left the old
         # set in a hidden sibling: put it back. Then drop stale staging folders.
         siblings = self._siblings()
@@ -196,6 +203,9 @@ class OutputFolder:
             os.rename(staging, out)
             shutil.rmtree(old, ignore_errors=True)
             return out
+        except OSError as error:  # name the folder asked for, not the hidden staging one
+            shutil.rmtree(staging, ignore_errors=True)
+            raise OSError(error.errno, error.strerror or str(error), str(out)) from None
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise

@@ -440,7 +440,8 @@ def _produce(
             path_points[f"paper {name}"] = source.sample(np.linspace(0, source.t_final, 401))[0]
             progress(args, f"regions: paper {name}: {certificate.message}")
     figure = draw(region_map, title, path_points)
-    summary = {MARKER_KEY: command, **summarize(region_map, 0.0, certificates)}
+    summary = {MARKER_KEY: command, "outcome": "completed"}
+    summary.update(summarize(region_map, 0.0, certificates))
     summary.update(extra or {})
     summary["wall_seconds"] = time.perf_counter() - start
     files = {

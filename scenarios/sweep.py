@@ -42,15 +42,16 @@ finished rows are written first).
 from __future__ import annotations
 
 import json
+import math
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from freeswing.diagrams.scenario import dump_scenario, load_scenario, shipped_scenario
+from freeswing.diagrams.scenario import dump_scenario, shipped_scenario
 from freeswing.scenarios.common import progress
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder, figure_writer, json_bytes
-from freeswing.scenarios.run import apply_overrides
+from freeswing.scenarios.run import apply_overrides, read_scenario
 from freeswing.sweeps.figures import DEFAULT_METRIC, METRICS, draw_sweep_figure, metric_list
 from freeswing.sweeps.figures import plot_keys as figure_keys
 from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, connect, run_sweep
@@ -68,7 +69,11 @@ IDENTITY = ("mode", "keys", "values")
 
 
 def add_arguments(parser):
-    parser.add_argument("scenario", metavar="SCENARIO.yaml", help="the base scenario file")
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO.yaml",
+        help="the base scenario file, or a shipped scenario's name (study_survival, ...)",
+    )
     parser.add_argument(
         "--vary",
         action="append",
@@ -281,14 +286,14 @@ class _Plan:
 
 def _plan(args) -> _Plan:
     """Every check of the input, before any work."""
-    base = apply_overrides(load_scenario(args.scenario), args.set)
+    base = apply_overrides(read_scenario(args.scenario), args.set)
     variations = [parse_vary(text) for text in args.vary]
     metrics = metric_list(args.metric)
     requested = [k.strip() for k in args.plot.split(",")] if args.plot else None
     keys = figure_keys(variations, zip=args.zip, keys=requested)
-    if args.connect_timeout <= 0:
+    if not math.isfinite(args.connect_timeout) or args.connect_timeout <= 0:
         raise FreeswingError(f"--connect-timeout must be positive, got {args.connect_timeout!r}")
-    if args.checkpoint_seconds < 0:
+    if not math.isfinite(args.checkpoint_seconds) or args.checkpoint_seconds < 0:
         raise FreeswingError(
             f"--checkpoint-seconds must be 0 or more, got {args.checkpoint_seconds!r}"
         )

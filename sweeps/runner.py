@@ -117,7 +117,17 @@ def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
 
 def _connect(scheduler: str, timeout: float):
     from distributed import Client
+    from distributed.comm.addressing import parse_address, parse_host_port
+    from distributed.comm.registry import get_backend
 
+    try:  # before a Client exists: a half-made one prints a traceback when collected
+        scheme, location = parse_address(scheduler)
+        get_backend(scheme)  # an unknown scheme is a ValueError
+        if scheme in ("tcp", "tls"):
+            parse_host_port(location)
+    except (ValueError, TypeError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        raise FreeswingError(f"--scheduler {scheduler!r} is not a Dask address: {reason}") from None
     try:
         client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError) as error:
@@ -156,7 +166,9 @@ def local_client(workers: int):
             host="127.0.0.1",
             dashboard_address=None,
             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            silence_logs=logging.ERROR,
+            # Workers log only what is fatal: a task's error reaches its row, and a heartbeat
+            # that outlives the scheduler at Ctrl-C would print a traceback.
+            silence_logs=logging.CRITICAL,
             preload=["freeswing.sweeps.workers"],
         )
     return Client(cluster, set_as_default=False)

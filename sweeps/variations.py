@@ -120,6 +120,11 @@ def _number(text: str):
     return int(text) if _WHOLE.match(text) else float(text)
 
 
+# The most tasks one sweep expands (each task's scenario is built and hashed first:
+# about 1 ms and a few kB each, so 1e5 tasks take minutes and hundreds of MB).
+MAX_TASKS = 100_000
+
+
 def _range(key: str, item: str, parts: list[str]) -> list:
     where = f"--vary {key}={item}"
     if len(parts) != 3:
@@ -140,6 +145,10 @@ def _range(key: str, item: str, parts: list[str]) -> list:
         raise FreeswingError(
             f"{where}: one value cannot include both ends {a_text} and {b_text}; n must be at "
             "least 2"
+        )
+    if n > MAX_TASKS:
+        raise FreeswingError(
+            f"{where}: {n:,} values is more than a sweep runs ({MAX_TASKS:,} tasks at most)"
         )
     values = [_round(x) for x in np.linspace(a, b, n)]
     if _WHOLE.match(a_text) and _WHOLE.match(b_text) and all(x.is_integer() for x in values):
@@ -230,6 +239,13 @@ def combinations(variations, *, zip: bool = False) -> list[tuple]:
         if keys.count(key) > 1:
             raise FreeswingError(f"--vary {key} is given twice; list all its values in one --vary")
     columns = [v.values for v in variations]
+    total = math.prod(len(c) for c in columns)  # a Python int: no overflow
+    if not zip and total > MAX_TASKS:
+        sizes = " x ".join(str(len(c)) for c in columns)
+        raise FreeswingError(
+            f"the sweep has {sizes} = {total:,} tasks, more than {MAX_TASKS:,}; "
+            "split it, or vary fewer values"
+        )
     if zip:
         sizes = {v.key: len(v.values) for v in variations}
         if len(set(sizes.values())) > 1:

@@ -265,6 +265,8 @@ class CartesianUnderactuatedController(LeafSystem):
         passive_joints=None,
     ):
         super().__init__()
+        if not isinstance(plant, MultibodyPlant):
+            raise FreeswingError(f"plant must be a MultibodyPlant, got {type(plant).__name__}")
         if config is not None and not isinstance(config, ControllerConfig):
             # The call form (plant, frame, point[, axes]): shift the positionals.
             if not isinstance(end_effector, Frame) or (point is not None and axes is not None):

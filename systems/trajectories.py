@@ -70,7 +70,12 @@ def quintic_blend(times, t_final: float):
 
 
 def _check_t_final(t_final) -> float:
-    t_final = float(t_final)
+    if isinstance(t_final, str | bytes | bool):
+        raise FreeswingError(f"t_final must be a number of seconds, got {t_final!r}")
+    try:
+        t_final = float(t_final)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"t_final must be a number of seconds, got {t_final!r}") from None
     if not np.isfinite(t_final) or t_final <= 0.0:
         raise FreeswingError(f"t_final must be a positive number of seconds, got {t_final!r}")
     return t_final

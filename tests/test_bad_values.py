@@ -8,6 +8,7 @@ points a Drake user calls directly.
 """
 
 import dataclasses
+import time
 
 import numpy as np
 import pytest
@@ -24,7 +25,7 @@ from freeswing.diagrams.scenario import (
     SimulatorSettings,
 )
 from freeswing.diagrams.tracking import run_tracking
-from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import CircleSource, StraightLineSource
 
@@ -121,6 +122,34 @@ CASES = {
         "guard.max_abs_joint_rate_rad_per_s must be a finite",
     ),
     "not a scenario": (lambda: run_tracking(scenario="figure7.yaml"), "needs a Scenario"),
+    "guard relative 1": (lambda: GuardSettings(relative_measure=1.0), "must be below 1"),
+    # Wrong types (the review's raw AttributeError / TypeError / ValueError).
+    "model a string": (lambda: Scenario(model="arm"), "model must be a PlanarArmModel or"),
+    "path a number": (lambda: Scenario(path=5), "path must be a LinePath or"),
+    "hold a string": (lambda: Scenario(hold_time="3"), "hold_time must be a number, got '3'"),
+    "lengths None": (lambda: PlanarArmModel(lengths=None), "model.lengths must be a list"),
+    "passive a string": (
+        lambda: PlanarArmModel(passive_joints="3"),
+        "model.passive_joints must be a list",
+    ),
+    "q0 a string": (lambda: InitialState(q0="abc"), "initial.q0 must be a list of numbers"),
+    "certificate": (
+        lambda: run_tracking(scenario=Scenario(), certificate="yes"),
+        "certificate must be what freeswing.analysis.certify returns",
+    ),
+    "kp text": (lambda: loop(kp="abc"), "kp and kd must be numbers, got 'abc'"),
+    "simulate q0 text": (
+        lambda: simulate(loop(), "abc", 1.0),
+        "q0 and v0 must be lists of numbers",
+    ),
+    "controller plant": (
+        lambda: CartesianUnderactuatedController(None, None),
+        "plant must be a MultibodyPlant, got NoneType",
+    ),
+    "line t_final text": (
+        lambda: StraightLineSource(start=[1.5, 0.5], end=[0.5, 1.5], t_final="5"),
+        "t_final must be a number of seconds, got '5'",
+    ),
 }
 
 
@@ -148,3 +177,34 @@ def test_a_runaway_state_is_named_not_silent():
         # Not one sample can be taken (the loggers' first sample needs the torque): refused.
         with pytest.raises(FreeswingError, match="cannot start: .*actuation overflowed at t = 0"):
             run_tracking(scenario=overflow)
+
+
+def test_simulate_has_a_wall_clock_budget():
+    """closed_loop.simulate of 1e12 s: the review's unbounded API run, now one sentence."""
+    from freeswing.diagrams.arm import hanging_configuration
+
+    params = preset("I")
+    source = StraightLineSource(start=[0.5, -0.5], end=[-0.5, 0.5], t_final=5.0)
+    q0 = hanging_configuration(params, np.array([0.5, -0.5]), passive_angle=np.radians(-90))
+    start = time.perf_counter()
+    with pytest.raises(FreeswingError, match=r"overran its wall-clock budget of 0.5 s at t = "):
+        simulate(build_tracking_diagram(params, source), q0, 1e12, max_wall_seconds=0.5)
+    assert time.perf_counter() - start < 30
+
+
+def test_inverse_kinematics_finds_a_start_a_straight_seed_misses():
+    """Four links with one passive: from q = 0 (straight, singular) the solver stalls 2.5 m
+    away; the restarts reach the paper's start point, which is well inside the reach."""
+    from freeswing.diagrams.initial import ik_configuration
+    from freeswing.diagrams.models import make_model_plant
+
+    model = PlanarArmModel(lengths=[0.75] * 4, masses=[1.0] * 4)
+    handles = make_model_plant(model)
+    target = np.array([0.5, -0.5])
+    with pytest.raises(FreeswingError, match="out of reach"):
+        ik_configuration(handles.plant, handles.end_effector, target, restarts=0)
+    q = ik_configuration(handles.plant, handles.end_effector, target)
+    # Independently: the planar chain's forward kinematics.
+    angles = np.cumsum(q)
+    tip = 0.75 * np.array([np.cos(angles).sum(), np.sin(angles).sum()])
+    np.testing.assert_allclose(tip, target, atol=1e-6)

@@ -7,6 +7,7 @@ import json
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -320,3 +321,91 @@ def test_a_torque_that_overflows_is_named(tmp_path):
     )  # fmt: skip
     assert_one_sentence(result, "the run cannot start: the simulation broke down")
     assert not (tmp_path / "p").exists()
+
+
+LIMITS_URDF = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="{mass}"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="{lower}" upper="{upper}" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize(
+    "content, needle",
+    [
+        (b"\xff\xfe\x00bad", "is not UTF-8 text (byte 0)"),
+        (b"", "is empty"),
+        (b"name: a\nname: b: c\n", "not valid YAML"),
+    ],
+)
+def test_a_scenario_file_that_is_not_text_or_empty_is_one_sentence(tmp_path, content, needle):
+    (tmp_path / "s.yaml").write_bytes(content)
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "o", "--quiet")
+    assert_one_sentence(result, needle)
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "mass, lower, upper, needle",
+    [
+        (1, 1, -1, "pos_lower_limits.array() <= pos_upper_limits.array()"),  # Drake's abort
+        (-1, -1, 1, "is not physical: Drake's check 'mass > 0' failed"),  # Drake's warning
+    ],
+)
+def test_a_model_drake_asserts_on_is_refused_in_one_sentence(tmp_path, mass, lower, upper, needle):
+    (tmp_path / "arm.urdf").write_text(LIMITS_URDF.format(mass=mass, lower=lower, upper=upper))
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: l1, axes: x}\n"
+        "path: {start: [0.5], end: [0.4], t_final: 1}\ncertify: skip\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "o", "--quiet")
+    assert_one_sentence(result, needle)
+    assert "WARNING" not in result.err
+
+
+def test_argparse_errors_are_one_sentence():
+    result = freeswing("track", "--plane", "up")
+    assert_one_sentence(result, "argument --plane: invalid choice: 'up'")
+    assert "(see freeswing track --help)" in result.err
+
+
+def test_an_out_folder_the_system_refuses_is_found_before_any_work(tmp_path):
+    result = freeswing("run", "figure7", "--out", "/proc/freeswing_run", "--quiet")
+    assert_one_sentence(result, "--out '/proc/freeswing_run': cannot create a folder in '/proc'")
+
+
+def test_a_huge_angle_does_not_hang_the_figure(tmp_path):
+    """q0 = 1e10 rad: the figure once drew a line every 2 pi, 1.6e9 of them."""
+    start = time.monotonic()
+    result = freeswing(
+        "run", "figure7", "--set", "path.t_final=0.5", "--set",
+        "initial.q0=[1.0e+10, 2.4188584057763776, 2.7175616140990524]",
+        "--out", tmp_path / "o", "--quiet",
+    )  # fmt: skip
+    assert result.code in (0, 3), result.err
+    assert (tmp_path / "o" / "figure.png").exists()
+    assert time.monotonic() - start < 60  # measured 5 s
+
+
+def test_a_sweep_too_large_is_refused_with_its_count(tmp_path):
+    result = freeswing(
+        "sweep", "figure7", "--workers", "0", "--vary", "path.t_final=1:2:100000000000",
+        "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "100,000,000,000 values is more than a sweep runs")
+    result = freeswing(
+        "sweep", "figure7", "--workers", "0", "--checkpoint-seconds", "nan",
+        "--vary", "hold_time=0,1", "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "--checkpoint-seconds must be 0 or more, got nan")
+    result = freeswing(
+        "sweep", "figure7", "--scheduler", "not a url", "--connect-timeout", "2",
+        "--vary", "hold_time=0,1", "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "--scheduler 'not a url' is not a Dask address")
+    assert not (tmp_path / "o").exists()

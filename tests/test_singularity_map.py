@@ -284,3 +284,13 @@ def test_huge_joint_limits_wrap_or_are_refused_before_any_allocation():
         singularity_map(plant, arm.end_effector, resolution_deg=1e-6)
     with pytest.raises(FreeswingError, match=r"about [\d,.]+ GB"):
         singularity_map(plant, arm.end_effector, resolution_deg=0.01)
+
+
+def test_a_sample_count_past_int64_is_refused_with_its_estimate_not_wrapped():
+    """40 links at 90 degrees: 4**39 samples overflow int64 (to 0, once under the cap)."""
+    params = ArmParameters(lengths=(0.05,) * 40, masses=(1.0,) * 40)
+    plant, arm = make_arm_plant(params)
+    with pytest.raises(FreeswingError, match=r"max_samples"):
+        singularity_map(plant, arm.end_effector, resolution_deg=90.0)
+    with pytest.raises(FreeswingError, match="at most 100 links, got 101"):
+        ArmParameters(lengths=(0.01,) * 101, masses=(1.0,) * 101)
