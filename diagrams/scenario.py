@@ -65,7 +65,8 @@ def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> li
     allowed = sizes if sizes is not None else ((size,) if size is not None else None)
     if allowed is not None and len(out) not in allowed:
         wanted = " or ".join(str(s) for s in allowed)
-        raise FreeswingError(f"{key} must hold {wanted} numbers, got {len(out)}: {values!r}")
+        noun = "number" if allowed == (1,) else "numbers"
+        raise FreeswingError(f"{key} must hold {wanted} {noun}, got {len(out)}: {values!r}")
     return out
 
 
@@ -197,7 +198,12 @@ class LinePath:
 
     def __post_init__(self):
         start = _finite_list("path.start", self.start, sizes=(1, 2, 3))
-        _finite_list("path.end", self.end, size=len(start))
+        end = _finite_list("path.end", self.end, sizes=(1, 2, 3))
+        if len(end) != len(start):
+            raise FreeswingError(
+                f"path.start and path.end must hold as many numbers, got {len(start)} "
+                f"({self.start!r}) and {len(end)} ({self.end!r})"
+            )
         _check_t_final(self.t_final)
 
     @property
