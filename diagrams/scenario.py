@@ -820,6 +820,9 @@ def with_values(scenario: Scenario, items) -> Scenario:
         for part in parts:
             parent = node
             node = _child(node, part, key, scenario)
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if number and isinstance(node, list) and all(not isinstance(x, list) for x in node):
+            value = [value]  # controller.kp=500: one value for a list of numbers
         parent[parts[-1]] = value
     _check_yaml(data, Scenario, "")
     return _rebuild(_from_plain(data, Scenario))

@@ -197,3 +197,13 @@ def test_an_exponent_without_a_sign_is_a_number_as_pydrake_reads_it():
         scenario_from_yaml("simulator: {accuracy: 1e5}\n")
     with pytest.raises(FreeswingError, match="initial.q0\\[0\\] must be a number, got '1e'"):
         scenario_from_yaml("initial: {q0: [1e, 0, 0]}\n")
+
+
+def test_one_number_set_on_a_list_of_numbers_is_that_list():
+    """--set controller.kp=500 means [500], as the README's "one value or one per axis"."""
+    from freeswing.diagrams.scenario import with_values
+
+    changed = with_values(Scenario(), [("controller.kp", "500"), ("controller.kd", 40)])
+    assert changed.controller.kp == [500.0] and changed.controller.kd == [40.0]
+    with pytest.raises(FreeswingError, match="got 1 link lengths but 3 masses"):
+        with_values(Scenario(), [("model.lengths", "2")])
