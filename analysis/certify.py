@@ -572,6 +572,10 @@ def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | N
     is not certified. A refusal is a FreeswingError naming the first
     offending point.
     """
+    from freeswing.diagrams.scenario import Scenario
+
+    if not isinstance(scenario, Scenario):
+        raise FreeswingError(f"check_scenario needs a Scenario, got {type(scenario).__name__}")
     if scenario.certify == "skip":
         return None
     certificate = certify_scenario(scenario, cache=cache, **kwargs)

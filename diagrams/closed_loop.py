@@ -111,6 +111,17 @@ def check_log_period(log_period) -> float:
     return value
 
 
+def check_number(name: str, value, *, positive: bool = False) -> float:
+    """A finite number (> 0 with ``positive``, else >= 0); text and True are not numbers."""
+    if isinstance(value, str | bytes | bool) or not isinstance(value, int | float | np.number):
+        raise FreeswingError(f"{name} must be a number, got {value!r}")
+    x = float(value)
+    if not np.isfinite(x) or x < 0 or (positive and x == 0):
+        rule = "a positive number" if positive else "a finite number >= 0"
+        raise FreeswingError(f"{name} must be {rule}, got {value!r}")
+    return x
+
+
 def check_integrator(name) -> str:
     """A Drake integration scheme's name, as Drake's GetIntegrationSchemes lists them."""
     from pydrake.systems.analysis import GetIntegrationSchemes
@@ -229,6 +240,12 @@ def build_tracking_diagram(
     illustration geometry is added and returned as ``visualizer``; without
     one, nothing of visualization is built and no server is started.
     """
+    if not isinstance(params, ArmParameters):
+        raise FreeswingError(f"params must be ArmParameters (preset(...)), got {params!r}")
+    if not isinstance(source, CartesianPathSource):
+        raise FreeswingError(
+            f"source must be a path source (StraightLineSource...), got {source!r}"
+        )
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     arm = add_planar_arm(plant, params)
@@ -329,10 +346,14 @@ def simulate(
     Raises DynamicSingularityError if D loses rank on the way (unless the
     controller was built with damping).
     """
+    if not isinstance(tracking, TrackingDiagram):
+        raise FreeswingError(
+            f"simulate needs a TrackingDiagram (build_tracking_diagram), got {tracking!r}"
+        )
     plant = tracking.plant
-    for name, value in (("t_final", t_final), ("accuracy", accuracy)):
-        if not np.isfinite(value) or value <= 0:
-            raise FreeswingError(f"{name} must be a positive number, got {value!r}")
+    check_number("t_final", t_final, positive=True)
+    check_number("accuracy", accuracy, positive=True)
+    check_number("max_wall_seconds", max_wall_seconds)
     check_integrator(integrator)
     simulator = Simulator(tracking.diagram)
     ApplySimulatorConfig(

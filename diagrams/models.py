@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import JointIndex
+from pydrake.multibody.tree import BodyIndex, JointIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import PlanarArm, add_planar_arm
@@ -91,7 +91,9 @@ class _DrakeWarnings(logging.Handler):
 
 def _failed_check(text: str) -> str | None:
     """ "condition 'mass > 0' failed" out of a Drake assertion's message, if it is one."""
-    match = re.search(r"condition '(.+?)' failed", text)
+    match = re.search(r"condition '(.+?)' failed", text) or re.search(
+        r"did not pass the test (\w+\(\))", text
+    )
     return match.group(1) if match else None
 
 
@@ -109,7 +111,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile):
         if not Path(model.file).is_file():
             raise FreeswingError(f"model.file {model.file!r} is not a file")
         return parser.AddModels(file_name=model.file)
-    except (RuntimeError, SystemExit) as error:  # SystemExit: a Drake assertion in the parser
+    except (RuntimeError, ValueError, SystemExit) as error:  # SystemExit: a Drake assertion
         check = _failed_check(str(error))
         reason = f"Drake's check {check!r} failed" if check else _first_line(error)
         raise FreeswingError(f"the model file {model.file!r} does not parse: {reason}") from None
@@ -125,6 +127,35 @@ def _parse(plant: MultibodyPlant, model: ModelFile):
                     f"failed ({Path(where).name})"
                 ) from None
             drake_log.handle(record)
+
+
+# The largest joint offset (m) a model may have: beyond it, positions overflow in the
+# products of the dynamics (a joint origin of 1e308 m makes the reach inf).
+MAX_OFFSET_M = 1e6
+
+
+def _check_physical(plant: MultibodyPlant, model: ModelFile):
+    """Masses and inertias Drake would only warn about, and offsets that overflow."""
+    for i in range(plant.num_bodies()):
+        body = plant.get_body(BodyIndex(i))
+        if body.index() == plant.world_body().index():
+            continue
+        inertia = body.default_spatial_inertia()
+        if not inertia.IsPhysicallyValid():
+            raise FreeswingError(
+                f"the model file {model.file!r} is not physical: the inertia of body "
+                f"{body.name()!r} (mass {body.default_mass():g} kg) is not a physical one "
+                "(a negative mass or principal moment, or moments that break the triangle "
+                "inequality)"
+            )
+    for joint in (plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())):
+        for frame in (joint.frame_on_parent(), joint.frame_on_child()):
+            offset = frame.GetFixedPoseInBodyFrame().translation()
+            if not np.all(np.isfinite(offset)) or np.abs(offset).max() > MAX_OFFSET_M:
+                raise FreeswingError(
+                    f"the model file {model.file!r}: joint {joint.name()!r} has an offset of "
+                    f"{np.abs(offset).max():g} m, beyond {MAX_OFFSET_M:g} m"
+                )
 
 
 def _single_dof_joints(plant: MultibodyPlant):
@@ -159,6 +190,7 @@ def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ..
         if actuator.joint().name() in model.passive_joints:
             plant.RemoveJointActuator(actuator)
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, dtype=float))
+    _check_physical(plant, model)
     plant.Finalize()
     if plant.num_positions() != plant.num_velocities():
         floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]

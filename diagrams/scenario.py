@@ -42,6 +42,11 @@ CERTIFY_POLICIES = ("refuse", "record", "skip")
 _AXIS_LETTERS = "xyz"
 
 
+# The largest |q0| (rad or m): at 1e6 a double still resolves 1e-10; at 1e16 a joint
+# cannot move by less than a whole radian.
+MAX_ABS_POSITION = 1e6
+
+
 def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
     if isinstance(value, str | bool | bytes):  # float("3") would pass; True is 1
         raise FreeswingError(f"{key} must be a number, got {value!r}")
@@ -305,7 +310,12 @@ class InitialState:
     tip_offset: list[float] = field(default_factory=list)
 
     def __post_init__(self):
-        _finite_list("initial.q0", self.q0)
+        for i, x in enumerate(_finite_list("initial.q0", self.q0)):
+            if abs(x) > MAX_ABS_POSITION:
+                raise FreeswingError(
+                    f"initial.q0[{i}] must lie within +-{MAX_ABS_POSITION:g} (rad or m), got "
+                    f"{x:g}: beyond it a joint's angle has no precision left to move by"
+                )
         _finite_list("initial.v0", self.v0)
         _finite_list("initial.seed", self.seed)
         _one_of("initial.rule", self.rule, INITIAL_RULES)
@@ -704,10 +714,23 @@ def shipped_scenario(name: str) -> Scenario:
     return scenario_from_yaml(text)
 
 
+# A scenario file is a few kB; reading more is a mistake (or /dev/zero).
+MAX_SCENARIO_BYTES = 10_000_000
+
+
 def load_scenario(filename) -> Scenario:
     """Reads and checks a scenario file (YAML)."""
+    if not isinstance(filename, str | Path):
+        raise FreeswingError(f"a scenario file is a path, got {filename!r}")
     path = Path(filename)
     try:
+        if path.exists() and not path.is_file():  # a folder, a FIFO, /dev/zero
+            raise FreeswingError(f"the scenario file {str(path)!r} is not a regular file")
+        if path.exists() and path.stat().st_size > MAX_SCENARIO_BYTES:
+            raise FreeswingError(
+                f"the scenario file {str(path)!r} holds {path.stat().st_size:,} bytes, more "
+                f"than a scenario's {MAX_SCENARIO_BYTES:,}"
+            )
         text = path.read_text(encoding="utf-8")
     except OSError as error:
         raise FreeswingError(
@@ -722,9 +745,15 @@ def load_scenario(filename) -> Scenario:
     return scenario_from_yaml(text, base_dir=path.resolve().parent)
 
 
+def _scenario_argument(scenario, what: str) -> Scenario:
+    if not isinstance(scenario, Scenario):
+        raise FreeswingError(f"{what} needs a Scenario, got {type(scenario).__name__}")
+    return scenario
+
+
 def dump_scenario(scenario: Scenario) -> str:
     """The scenario as YAML text; ``scenario_from_yaml`` reads it back equal."""
-    return yaml_dump_typed(scenario)
+    return yaml_dump_typed(_scenario_argument(scenario, "dump_scenario"))
 
 
 def _first_line(error) -> str:
@@ -806,8 +835,15 @@ def with_values(scenario: Scenario, items) -> Scenario:
 
     So that fields that must agree (link lengths and masses) can change together.
     """
-    data = _to_plain(scenario)
-    for key, value in items:
+    data = _to_plain(_scenario_argument(scenario, "with_values"))
+    if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
+        raise FreeswingError(f"with_values needs (key, value) pairs, got {items!r}")
+    for item in items:
+        if isinstance(item, str | bytes) or not hasattr(item, "__len__") or len(item) != 2:
+            raise FreeswingError(f"with_values needs (key, value) pairs, got {item!r}")
+        key, value = item
+        if not isinstance(key, str):
+            raise FreeswingError(f"a scenario key is text (path.radius), got {key!r}")
         parts = parse_key(key)
         if isinstance(value, str):
             try:

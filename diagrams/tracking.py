@@ -168,6 +168,13 @@ def run_tracking(
     """
     if not isinstance(scenario, Scenario):
         raise FreeswingError(f"run_tracking needs a Scenario, got {type(scenario).__name__}")
+    if progress is not None and not callable(progress):
+        raise FreeswingError(f"progress must be a function progress(t, duration), got {progress!r}")
+    if meshcat is not None:
+        from pydrake.geometry import Meshcat
+
+        if not isinstance(meshcat, Meshcat):
+            raise FreeswingError(f"meshcat must be a pydrake Meshcat, got {meshcat!r}")
     if certificate is not None and not all(
         hasattr(certificate, a) for a in ("certified", "message")
     ):

@@ -67,7 +67,7 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     # Overflow and NaN are caught by name (the controller, the guards, strict JSON);
     # numpy's RuntimeWarnings would only add lines of code to that one sentence.
-    warnings.filterwarnings("ignore", category=RuntimeWarning, module=r"freeswing\.")
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
     try:
         return args.run(args)
     except FreeswingError as error:

@@ -101,6 +101,23 @@ def figure_writer(figure, fmt: str = "png", dpi: int = 200):
     return write
 
 
+def _followed(out: Path) -> Path:
+    """``out``, or the folder its symbolic link points to (the swap replaces folders, and a
+    link swapped for a folder would leave the link behind as a hidden sibling)."""
+    if not out.is_symlink():
+        return out
+    try:
+        target = out.resolve(strict=True)
+    except (OSError, RuntimeError):  # dangling, or a loop
+        raise FreeswingError(
+            f"--out {str(out)!r} is a symbolic link to {os.readlink(out)!r}, which does not "
+            "lead to a folder"
+        ) from None
+    if not target.is_dir():
+        raise FreeswingError(f"--out {str(out)!r} is a symbolic link to a file, not a folder")
+    return target
+
+
 class OutputFolder:
     """The folder one command's run is written to, whole or not at all.
 
@@ -115,7 +132,9 @@ class OutputFolder:
     """
 
     def __init__(self, path, command: str):
-        self.path = Path(path)
+        if not str(path).strip():
+            raise FreeswingError("--out must name a folder, got ''")
+        self.path = _followed(Path(path))
         self.command = command
         self._check()
 

@@ -171,7 +171,7 @@ def _figure_files(figure, summary: dict, arrays: dict) -> dict:
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
         "data.npz": npz_writer(arrays),
-        "summary.json": json_bytes({MARKER_KEY: COMMAND, **summary}),
+        "summary.json": json_bytes({MARKER_KEY: COMMAND, "outcome": "completed", **summary}),
     }
 
 
@@ -434,7 +434,7 @@ def run(args) -> int:
             bar.update()
         study_rows = run_studies(args, folders, bar)
     wall = time.perf_counter() - start
-    summary = {MARKER_KEY: COMMAND, "figures": rows, "studies": study_rows}
+    summary = {MARKER_KEY: COMMAND, "outcome": "completed", "figures": rows, "studies": study_rows}
     if not args.update_figures:
         summary["wall_seconds"] = wall
     _write_index(out, summary)

@@ -191,6 +191,9 @@ def sweep_files(
         "tasks": len(result.tasks),
         "finished": len(result.finished),
         "complete": result.complete,
+        # The sweep's own outcome: every task has its row, or (a checkpoint, an
+        # interrupted sweep) not yet; each row's run outcome is in "outcomes".
+        "outcome": "completed" if result.complete else "incomplete",
         "outcomes": counts,
         "ran_now": result.submitted,
         "resumed": result.skipped,
@@ -292,10 +295,14 @@ def _plan(args) -> _Plan:
     requested = [k.strip() for k in args.plot.split(",")] if args.plot else None
     keys = figure_keys(variations, zip=args.zip, keys=requested)
     if not math.isfinite(args.connect_timeout) or args.connect_timeout <= 0:
-        raise FreeswingError(f"--connect-timeout must be positive, got {args.connect_timeout!r}")
+        raise FreeswingError(
+            "--connect-timeout must be a finite positive number of seconds, got "
+            f"{args.connect_timeout!r}"
+        )
     if not math.isfinite(args.checkpoint_seconds) or args.checkpoint_seconds < 0:
         raise FreeswingError(
-            f"--checkpoint-seconds must be 0 or more, got {args.checkpoint_seconds!r}"
+            "--checkpoint-seconds must be a finite number of seconds >= 0, got "
+            f"{args.checkpoint_seconds!r}"
         )
     tasks = expand(base, variations, zip=args.zip)
     description = describe(base, variations, zip=args.zip)

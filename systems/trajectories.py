@@ -82,7 +82,12 @@ def _check_t_final(t_final) -> float:
 
 
 def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np.ndarray:
-    point = np.asarray(value, dtype=float).reshape(-1)
+    try:
+        if isinstance(value, str | bytes):
+            raise ValueError
+        point = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"{name} must be coordinates (numbers), got {value!r}") from None
     sizes = (m,) if isinstance(m, int) else m
     if not np.all(np.isfinite(point)) or (sizes is not None and point.size not in sizes):
         size = " or ".join(str(s) for s in sizes) + " " if sizes is not None else ""

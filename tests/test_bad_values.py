@@ -13,6 +13,7 @@ import time
 import numpy as np
 import pytest
 
+from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams.arm import ArmParameters, preset
 from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
 from freeswing.diagrams.scenario import (
@@ -23,6 +24,10 @@ from freeswing.diagrams.scenario import (
     PlanarArmModel,
     Scenario,
     SimulatorSettings,
+    dump_scenario,
+    load_scenario,
+    with_value,
+    with_values,
 )
 from freeswing.diagrams.tracking import run_tracking
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
@@ -145,6 +150,59 @@ CASES = {
     "controller plant": (
         lambda: CartesianUnderactuatedController(None, None),
         "plant must be a MultibodyPlant, got NoneType",
+    ),
+    "simulate t_final text": (lambda: simulate(loop(), Q0, "5"), "t_final must be a number"),
+    "simulate t_final True": (lambda: simulate(loop(), Q0, True), "t_final must be a number"),
+    "simulate accuracy text": (
+        lambda: simulate(loop(), Q0, 1.0, accuracy="high"),
+        "accuracy must be a number, got 'high'",
+    ),
+    "simulate budget nan": (
+        lambda: simulate(loop(), Q0, 1.0, max_wall_seconds=np.nan),
+        "max_wall_seconds must be a finite number >= 0, got nan",
+    ),
+    "simulate budget -1": (
+        lambda: simulate(loop(), Q0, 1.0, max_wall_seconds=-1),
+        "max_wall_seconds must be a finite number >= 0",
+    ),
+    "simulate None": (lambda: simulate(None, Q0, 1.0), "simulate needs a TrackingDiagram"),
+    "build params None": (
+        lambda: build_tracking_diagram(None, line()),
+        "params must be ArmParameters",
+    ),
+    "build source None": (
+        lambda: build_tracking_diagram(preset("I"), None),
+        "source must be a path source",
+    ),
+    "line start text": (
+        lambda: StraightLineSource(start="ab", end=[1.0, 0.0], t_final=5.0),
+        "start must be coordinates",
+    ),
+    "q0 1e300": (
+        lambda: InitialState(q0=[1e300, 0.0, 0.0]),
+        r"initial.q0\[0\] must lie within \+-1e\+06",
+    ),
+    "check None": (lambda: check_scenario(None), "check_scenario needs a Scenario"),
+    "check a name": (lambda: check_scenario("figure7"), "check_scenario needs a Scenario"),
+    "dump None": (lambda: dump_scenario(None), "dump_scenario needs a Scenario"),
+    "with_value key 5": (lambda: with_value(Scenario(), 5, 1.0), "a scenario key is text"),
+    "with_values text": (
+        lambda: with_values(Scenario(), "hold_time=1"),
+        "with_values needs \\(key, value\\) pairs",
+    ),
+    "with_values 1-tuple": (
+        lambda: with_values(Scenario(), [("hold_time",)]),
+        "with_values needs \\(key, value\\) pairs",
+    ),
+    "load None": (lambda: load_scenario(None), "a scenario file is a path, got None"),
+    "load /dev/zero": (lambda: load_scenario("/dev/zero"), "is not a regular file"),
+    "progress text": (
+        lambda: run_tracking(scenario=Scenario(), progress="bar"),
+        "progress must be a function",
+    ),
+    "meshcat text": (
+        lambda: run_tracking(scenario=Scenario(), meshcat="mc"),
+        "meshcat must be a pydrake Meshcat",
     ),
     "line t_final text": (
         lambda: StraightLineSource(start=[1.5, 0.5], end=[0.5, 1.5], t_final="5"),

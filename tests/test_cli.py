@@ -4,6 +4,7 @@ Every test runs the console script as a subprocess, as a user would.
 """
 
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -402,10 +403,73 @@ def test_a_sweep_too_large_is_refused_with_its_count(tmp_path):
         "sweep", "figure7", "--workers", "0", "--checkpoint-seconds", "nan",
         "--vary", "hold_time=0,1", "--out", tmp_path / "o",
     )  # fmt: skip
-    assert_one_sentence(result, "--checkpoint-seconds must be 0 or more, got nan")
+    assert_one_sentence(
+        result, "--checkpoint-seconds must be a finite number of seconds >= 0, got nan"
+    )
     result = freeswing(
         "sweep", "figure7", "--scheduler", "not a url", "--connect-timeout", "2",
         "--vary", "hold_time=0,1", "--out", tmp_path / "o",
     )  # fmt: skip
     assert_one_sentence(result, "--scheduler 'not a url' is not a Dask address")
     assert not (tmp_path / "o").exists()
+
+
+ONE_JOINT_URDF = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="{ixx}" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
+    <origin xyz="{x} 0 0"/><axis xyz="{ax} 0 1"/></joint>
+  <transmission type="SimpleTransmission" name="t"><actuator name="m"/><joint name="j1"/>
+    <mechanicalReduction>1</mechanicalReduction></transmission>
+</robot>
+"""
+
+
+@pytest.mark.parametrize(
+    "ixx, x, ax, needle",
+    [
+        (-0.01, 0, 0, "is not physical: Drake's check 'CouldBePhysicallyValid()' failed"),
+        (0.1, "1e308", 0, "joint 'j1' has an offset of 1e+308 m, beyond 1e+06 m"),
+        (0.1, 0, "nan", "does not parse: Expected 3 values for attribute xyz"),
+    ],
+)
+def test_a_model_drake_takes_but_cannot_simulate_is_refused(tmp_path, ixx, x, ax, needle):
+    (tmp_path / "arm.urdf").write_text(ONE_JOINT_URDF.format(ixx=ixx, x=x, ax=ax))
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: l1,"
+        " end_effector_point: [0.5, 0, 0], axes: x}\n"
+        "path: {start: [0.5], end: [0.4], t_final: 1}\ncertify: skip\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "o", "--quiet")
+    assert_one_sentence(result, needle)
+    assert "WARNING" not in result.err and "RuntimeWarning" not in result.err
+
+
+def test_an_out_that_is_a_symbolic_link_is_followed_or_refused_before_work(tmp_path):
+    """A link to a run folder: the run replaces the folder it points to, the link stays."""
+    run = tmp_path / "run"
+    short = ("--set", "path.t_final=0.3", "--quiet")
+    assert freeswing("run", "figure7", *short, "--out", run).code == 0
+    (tmp_path / "link").symlink_to(run)
+    result = freeswing(
+        "run", "figure7", *short, "--set", "hold_time=0.1", "--out", tmp_path / "link"
+    )
+    assert result.code == 0, result.err
+    assert (tmp_path / "link").is_symlink() and (tmp_path / "link").resolve() == run
+    assert json.loads((run / "summary.json").read_text())["sim_seconds"] == pytest.approx(0.4)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "run"]  # no hidden leftovers
+    (tmp_path / "dangling").symlink_to(tmp_path / "nowhere")
+    result = freeswing("run", "figure7", *short, "--out", tmp_path / "dangling")
+    assert_one_sentence(result, "is a symbolic link to")
+    (tmp_path / "loop").symlink_to(tmp_path / "loop")
+    assert_one_sentence(freeswing("run", "figure7", "--out", tmp_path / "loop"), "symbolic link")
+
+
+def test_a_scenario_that_is_not_a_regular_file_is_refused_without_reading_it(tmp_path):
+    os.mkfifo(tmp_path / "pipe")  # nothing writes to it: reading would block forever
+    for path in (tmp_path / "pipe", "/dev/zero", tmp_path):
+        result = freeswing("run", path, "--out", tmp_path / "o", "--quiet")
+        assert_one_sentence(result, "is not a regular file")
