@@ -324,18 +324,6 @@ def test_a_torque_that_overflows_is_named(tmp_path):
     assert not (tmp_path / "p").exists()
 
 
-LIMITS_URDF = """<?xml version="1.0"?>
-<robot name="r">
-  <link name="base"/>
-  <link name="l1"><inertial><mass value="{mass}"/>
-    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
-  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
-    <axis xyz="0 0 1"/><limit lower="{lower}" upper="{upper}" effort="10" velocity="1"/></joint>
-</robot>
-"""
-
-
 @pytest.mark.parametrize(
     "content, needle",
     [
@@ -351,24 +339,6 @@ def test_a_scenario_file_that_is_not_text_or_empty_is_one_sentence(tmp_path, con
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize(
-    "mass, lower, upper, needle",
-    [
-        (1, 1, -1, "pos_lower_limits.array() <= pos_upper_limits.array()"),  # Drake's abort
-        (-1, -1, 1, "is not physical: Drake's check 'mass > 0' failed"),  # Drake's warning
-    ],
-)
-def test_a_model_drake_asserts_on_is_refused_in_one_sentence(tmp_path, mass, lower, upper, needle):
-    (tmp_path / "arm.urdf").write_text(LIMITS_URDF.format(mass=mass, lower=lower, upper=upper))
-    (tmp_path / "s.yaml").write_text(
-        "model: !ModelFile {file: arm.urdf, end_effector_frame: l1, axes: x}\n"
-        "path: {start: [0.5], end: [0.4], t_final: 1}\ncertify: skip\n"
-    )
-    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "o", "--quiet")
-    assert_one_sentence(result, needle)
-    assert "WARNING" not in result.err
-
-
 def test_argparse_errors_are_one_sentence():
     result = freeswing("track", "--plane", "up")
     assert_one_sentence(result, "argument --plane: invalid choice: 'up'")
@@ -381,16 +351,21 @@ def test_an_out_folder_the_system_refuses_is_found_before_any_work(tmp_path):
 
 
 def test_a_huge_angle_does_not_hang_the_figure(tmp_path):
-    """q0 = 1e10 rad: the figure once drew a line every 2 pi, 1.6e9 of them."""
+    """q0 = 1e10 rad once made the figure draw a line every 2 pi, 1.6e9 of them; it is
+    refused now (beyond 1e6 rad), and 1e5 rad (16,000 turns) draws no grid."""
     start = time.monotonic()
     result = freeswing(
         "run", "figure7", "--set", "path.t_final=0.5", "--set",
-        "initial.q0=[1.0e+10, 2.4188584057763776, 2.7175616140990524]",
+        "initial.q0=[1.0e+5, 2.4188584057763776, 2.7175616140990524]",
         "--out", tmp_path / "o", "--quiet",
     )  # fmt: skip
     assert result.code in (0, 3), result.err
     assert (tmp_path / "o" / "figure.png").exists()
     assert time.monotonic() - start < 60  # measured 5 s
+    result = freeswing(
+        "run", "figure7", "--set", "initial.q0=[1.0e+10, 2.4, 2.7]", "--out", tmp_path / "p"
+    )
+    assert_one_sentence(result, "initial.q0[0] must lie within +-1e+06")
 
 
 def test_a_sweep_too_large_is_refused_with_its_count(tmp_path):
@@ -417,27 +392,32 @@ def test_a_sweep_too_large_is_refused_with_its_count(tmp_path):
 ONE_JOINT_URDF = """<?xml version="1.0"?>
 <robot name="r">
   <link name="base"/>
-  <link name="l1"><inertial><mass value="1"/>
+  <link name="l1"><inertial><mass value="{mass}"/>
     <inertia ixx="{ixx}" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
-  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/>
-    <origin xyz="{x} 0 0"/><axis xyz="{ax} 0 1"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="{x} 0 0"/><axis xyz="{ax} 0 1"/>
+    <limit lower="{lower}" upper="1" effort="10" velocity="1"/></joint>
   <transmission type="SimpleTransmission" name="t"><actuator name="m"/><joint name="j1"/>
     <mechanicalReduction>1</mechanicalReduction></transmission>
 </robot>
 """
+GOOD_JOINT = {"mass": 1, "ixx": 0.1, "x": 0, "ax": 0, "lower": -1}
 
 
 @pytest.mark.parametrize(
-    "ixx, x, ax, needle",
+    "change, needle",
     [
-        (-0.01, 0, 0, "is not physical: Drake's check 'CouldBePhysicallyValid()' failed"),
-        (0.1, "1e308", 0, "joint 'j1' has an offset of 1e+308 m, beyond 1e+06 m"),
-        (0.1, 0, "nan", "does not parse: Expected 3 values for attribute xyz"),
+        # Drake's parser asserts (SystemExit), or only warns, or takes what it cannot simulate.
+        ({"lower": 2}, "pos_lower_limits.array() <= pos_upper_limits.array()"),
+        ({"mass": -1}, "is not physical: Drake's check 'mass > 0' failed"),
+        ({"ixx": -0.01}, "is not physical: Drake's check 'CouldBePhysicallyValid()' failed"),
+        ({"x": "1e308"}, "joint 'j1' has an offset of 1e+308 m, beyond 1e+06 m"),
+        ({"ax": "nan"}, "does not parse: Expected 3 values for attribute xyz"),
     ],
 )
-def test_a_model_drake_takes_but_cannot_simulate_is_refused(tmp_path, ixx, x, ax, needle):
-    (tmp_path / "arm.urdf").write_text(ONE_JOINT_URDF.format(ixx=ixx, x=x, ax=ax))
+def test_a_model_drake_cannot_simulate_is_refused_in_one_sentence(tmp_path, change, needle):
+    (tmp_path / "arm.urdf").write_text(ONE_JOINT_URDF.format(**{**GOOD_JOINT, **change}))
     (tmp_path / "s.yaml").write_text(
         "model: !ModelFile {file: arm.urdf, end_effector_frame: l1,"
         " end_effector_point: [0.5, 0, 0], axes: x}\n"
