@@ -98,19 +98,6 @@ class ControllerLoop:
         )
 
 
-def check_log_period(log_period) -> float:
-    """The loggers' period: a finite number >= 0 (Drake's VectorLogSink would abort the process)."""
-    try:
-        value = float(log_period)
-    except (TypeError, ValueError):
-        raise FreeswingError(
-            f"log_period must be a number of seconds, got {log_period!r}"
-        ) from None
-    if not np.isfinite(value) or value < 0.0:
-        raise FreeswingError(f"log_period must be a finite number >= 0, got {log_period!r}")
-    return value
-
-
 def check_number(name: str, value, *, positive: bool = False) -> float:
     """A finite number (> 0 with ``positive``, else >= 0); text and True are not numbers."""
     if isinstance(value, str | bytes | bool) or not isinstance(value, int | float | np.number):
@@ -159,7 +146,7 @@ def add_cartesian_controller(
     joints and actuators): Drake's control-plant pattern.
     """
     config = ControllerConfig() if config is None else config
-    check_log_period(log_period)
+    check_number("log_period", log_period)
     if source.m != end_effector.m:
         raise FreeswingError(
             f"the path has {source.m} coordinates but the controller controls "

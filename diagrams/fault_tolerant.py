@@ -48,7 +48,7 @@ from freeswing.diagrams.closed_loop import (
     DEFAULT_MAX_STEP_SIZE,
     TrackingLog,
     check_integrator,
-    check_log_period,
+    check_number,
     set_initial_state,
 )
 from freeswing.diagrams.stepping import StepMonitor, advance
@@ -266,7 +266,7 @@ def add_fault_tolerant_loop(
             here; the post-failure laws have r = m, so no null space).
         log_period: the loggers' period (s).
     """
-    check_log_period(log_period)
+    check_number("log_period", log_period)
     if variant not in VARIANTS:
         raise FreeswingError(f"unknown variant {variant!r}: use one of {', '.join(VARIANTS)}")
     if source.m != end_effector.m:
@@ -528,9 +528,9 @@ def simulate_fault_tolerant(
     """
     from freeswing.diagrams.scenario import GuardSettings  # scenario imports this module
 
-    for name, value in (("t_final", t_final), ("accuracy", accuracy)):
-        if not np.isfinite(value) or value <= 0:
-            raise FreeswingError(f"{name} must be a positive number, got {value!r}")
+    check_number("t_final", t_final, positive=True)
+    check_number("accuracy", accuracy, positive=True)
+    check_number("max_wall_seconds", max_wall_seconds)
     check_integrator(integrator)
     plant, loop = tracking.plant, tracking.loop
     simulator = Simulator(tracking.diagram)
