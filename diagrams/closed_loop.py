@@ -109,6 +109,24 @@ def check_number(name: str, value, *, positive: bool = False) -> float:
     return x
 
 
+def new_simulator(diagram, plant: MultibodyPlant, q0, v0, config: SimulatorConfig) -> Simulator:
+    """A Simulator of ``diagram`` configured by ``config``, with ``plant`` at (q0, v0)."""
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    set_initial_state(plant, context, q0, v0)
+    return simulator
+
+
+def checked_config(*, accuracy, integrator, max_step_size=DEFAULT_MAX_STEP_SIZE):
+    """Drake's SimulatorConfig for an error-controlled run, its values checked first."""
+    return SimulatorConfig(
+        integration_scheme=check_integrator(integrator),
+        accuracy=check_number("accuracy", accuracy, positive=True),
+        max_step_size=check_number("max_step_size", max_step_size, positive=True),
+    )
+
+
 def check_integrator(name) -> str:
     """A Drake integration scheme's name, as Drake's GetIntegrationSchemes lists them."""
     from pydrake.systems.analysis import GetIntegrationSchemes
@@ -339,21 +357,10 @@ def simulate(
         )
     plant = tracking.plant
     check_number("t_final", t_final, positive=True)
-    check_number("accuracy", accuracy, positive=True)
     check_number("max_wall_seconds", max_wall_seconds)
-    check_integrator(integrator)
-    simulator = Simulator(tracking.diagram)
-    ApplySimulatorConfig(
-        SimulatorConfig(
-            integration_scheme=integrator,
-            accuracy=accuracy,
-            max_step_size=DEFAULT_MAX_STEP_SIZE,
-        ),
-        simulator,
-    )
+    config = checked_config(accuracy=accuracy, integrator=integrator)
+    simulator = new_simulator(tracking.diagram, plant, q0, v0, config)
     context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    set_initial_state(plant, plant_context, q0, v0)
     start = time.perf_counter()
 
     def budget(root_context):

@@ -32,11 +32,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import (
-    ApplySimulatorConfig,
-    Simulator,
-    SimulatorConfig,
-)
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, VectorLogSink
 
@@ -47,9 +42,9 @@ from freeswing.diagrams.closed_loop import (
     DEFAULT_LOG_PERIOD,
     DEFAULT_MAX_STEP_SIZE,
     TrackingLog,
-    check_integrator,
     check_number,
-    set_initial_state,
+    checked_config,
+    new_simulator,
 )
 from freeswing.diagrams.stepping import StepMonitor, advance
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
@@ -529,20 +524,11 @@ def simulate_fault_tolerant(
     from freeswing.diagrams.scenario import GuardSettings  # scenario imports this module
 
     check_number("t_final", t_final, positive=True)
-    check_number("accuracy", accuracy, positive=True)
     check_number("max_wall_seconds", max_wall_seconds)
-    check_integrator(integrator)
+    config = checked_config(accuracy=accuracy, integrator=integrator, max_step_size=max_step_size)
     plant, loop = tracking.plant, tracking.loop
-    simulator = Simulator(tracking.diagram)
-    ApplySimulatorConfig(
-        SimulatorConfig(
-            integration_scheme=integrator, accuracy=accuracy, max_step_size=max_step_size
-        ),
-        simulator,
-    )
+    simulator = new_simulator(tracking.diagram, plant, q0, v0, config)
     context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    set_initial_state(plant, plant_context, q0, v0)
     end_effector = tracking.arm.end_effector
     desired_port = loop.desired_logger.get_input_port()
 

@@ -31,14 +31,13 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams import visualization
 from freeswing.diagrams.closed_loop import (
     TrackingLog,
     add_cartesian_controller,
-    set_initial_state,
+    new_simulator,
 )
 from freeswing.diagrams.fault_tolerant import add_fault_tolerant_loop
 from freeswing.diagrams.initial import initial_state
@@ -226,11 +225,8 @@ def run_tracking(
     diagram.set_name(f"freeswing_{scenario.name}")
 
     q0, v0, q0_rule = initial_state(scenario, model, source.start_point())
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(scenario.simulator.simulator_config(), simulator)
+    simulator = new_simulator(diagram, model.plant, q0, v0, scenario.simulator.simulator_config())
     context = simulator.get_mutable_context()
-    plant_context = model.plant.GetMyMutableContextFromRoot(context)
-    set_initial_state(model.plant, plant_context, q0, v0)
 
     if visualizer is not None:
         if model.arm is not None:  # the planar preset: the top-down view with the path
