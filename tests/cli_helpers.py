@@ -1,5 +1,6 @@
 """Running the `freeswing` command as a user does: a subprocess of the console script."""
 
+import re
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -36,3 +37,16 @@ def assert_one_sentence(result: Result, needle: str, code: int = 2):
     assert lines[0].startswith("freeswing: error: "), lines[0]
     assert needle in lines[0], (needle, lines[0])
     assert "Traceback" not in result.err
+
+
+def run_python_block(
+    text: str, folder: Path, *, timeout: float = 300
+) -> subprocess.CompletedProcess:
+    """Runs the first ```python block of ``text`` (a README section) as a script in ``folder``."""
+
+    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
+    script = Path(folder) / "example.py"
+    script.write_text(code)
+    return subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=timeout, cwd=folder
+    )

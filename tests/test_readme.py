@@ -1,11 +1,10 @@
 """The README stays true: its example runs and its Quick start holds two commands."""
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
+from cli_helpers import run_python_block
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -26,12 +25,7 @@ def test_quick_start_holds_exactly_two_commands():
 
 
 def test_composition_example_runs_and_tracks(tmp_path):
-    code = re.search(r"```python\n(.*?)```", section("## Composing the controller"), re.S).group(1)
-    script = tmp_path / "example.py"
-    script.write_text(code)
-    result = subprocess.run(
-        [sys.executable, str(script)], capture_output=True, text=True, timeout=120, cwd=tmp_path
-    )
+    result = run_python_block(section("## Composing the controller"), tmp_path, timeout=120)
     assert result.returncode == 0, result.stderr
     tip_line = next(line for line in result.stdout.splitlines() if line.startswith("tip"))
     tip = np.array([float(x) for x in re.findall(r"[-+0-9.e]+", tip_line.split(":")[1])])
@@ -45,12 +39,7 @@ def test_scenario_example_runs_and_its_yaml_loads(tmp_path):
     from freeswing.diagrams.scenario import CirclePath, PlanarArmModel, Scenario, scenario_from_yaml
 
     text = section("## A run is a value")
-    code = re.search(r"```python\n(.*?)```", text, re.S).group(1)
-    script = tmp_path / "example.py"
-    script.write_text(code)
-    result = subprocess.run(
-        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
-    )
+    result = run_python_block(text, tmp_path)
     assert result.returncode == 0, result.stderr
     first = result.stdout.splitlines()[0].split()
     assert first[0] == "completed" and float(first[3]) <= 1e-6

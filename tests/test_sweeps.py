@@ -12,14 +12,13 @@ import re
 import signal
 import socket
 import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 import pytest
-from cli_helpers import FREESWING, assert_one_sentence, freeswing
+from cli_helpers import FREESWING, assert_one_sentence, freeswing, run_python_block
 
 from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
 from freeswing.sweeps import (
@@ -465,12 +464,7 @@ def test_lines_over_one_key_mark_the_outcomes():
 def test_the_readme_sweeps_example_runs_and_its_columns_are_the_table_s(tmp_path):
     text = README.read_text()
     section = text[text.index("## Sweeps") : text.index("## The figures")]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
-    script = tmp_path / "example.py"
-    script.write_text(code)
-    result = subprocess.run(
-        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, cwd=tmp_path
-    )
+    result = run_python_block(section, tmp_path)
     assert result.returncode == 0, result.stderr
     lines = [line.split() for line in result.stdout.splitlines()]
     assert [line[:3] for line in lines] == [
