@@ -20,9 +20,19 @@ from freeswing.analysis.regions import (
     SEMI_SINGULAR,
     RegionMap,
     region_map_for_arm,
+    region_map_for_plant,
 )
+from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, joints_to_sample
 from freeswing.diagrams.arm import ArmParameters
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.diagrams.initial import ik_configuration
+from freeswing.diagrams.models import make_model_plant, task_positions
+from freeswing.diagrams.paths import make_source
+from freeswing.diagrams.scenario import PlanarArmModel, check_scenario_argument
+from freeswing.systems.dynamics import (
+    FreeswingError,
+    actuation_partition,
+    calc_decoupling_terms,
+)
 
 DEFAULT_PATH_SAMPLES = 1001
 
@@ -355,8 +365,6 @@ def sample_path_evidence(
         FreeswingError: the sampling took more than ``max_seconds`` of
             wall-clock time (a model of very many joints), saying how far it got.
     """
-    from freeswing.diagrams.initial import ik_configuration
-    from freeswing.systems.dynamics import actuation_partition, calc_decoupling_terms
 
     rng = np.random.default_rng(0) if rng is None else rng
     points = np.atleast_2d(np.asarray(points, dtype=float))
@@ -466,12 +474,6 @@ def certify_scenario(
     ``evidence_points`` path points. The scenario's ``certify`` policy is not
     applied here (see ``check_scenario``).
     """
-    from freeswing.analysis.regions import region_map_for_arm, region_map_for_plant
-    from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, joints_to_sample
-    from freeswing.diagrams.models import make_model_plant
-    from freeswing.diagrams.scenario import PlanarArmModel
-    from freeswing.diagrams.tracking import make_source, tip_positions
-
     resolution = DEFAULT_RESOLUTION_DEG if resolution_deg is None else resolution_deg
     eps = scenario.controller.singularity_threshold
     handles = make_model_plant(scenario.model)
@@ -484,7 +486,7 @@ def certify_scenario(
             raise FreeswingError(
                 f"initial.q0 needs {plant.num_positions()} joint positions, got {q0.size}"
             )
-        start_tip = tip_positions(plant, ee, q0[None, :])[0]
+        start_tip = task_positions(plant, ee, q0[None, :])[0]
     if not handles.passive_joints:
         return ScenarioCertificate(
             "skipped", True, False, "the arm has no passive joint: nothing to certify"
@@ -564,21 +566,26 @@ def certify_scenario(
     )
 
 
+class CertificationRefused(FreeswingError):
+    """The scenario's ``certify`` policy refuses its path; ``certificate`` says why."""
+
+    def __init__(self, certificate: ScenarioCertificate):
+        super().__init__(certificate.message)
+        self.certificate = certificate
+
+
 def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | None:
     """Applies the scenario's ``certify`` policy before a run.
 
     "skip": returns None. "record": certifies and returns the certificate;
     only an unreachable point is refused. "refuse": also refuses a path that
-    is not certified. A refusal is a FreeswingError naming the first
-    offending point.
+    is not certified. A refusal is a ``CertificationRefused`` (a
+    FreeswingError) naming the first offending point.
     """
-    from freeswing.diagrams.scenario import Scenario
-
-    if not isinstance(scenario, Scenario):
-        raise FreeswingError(f"check_scenario needs a Scenario, got {type(scenario).__name__}")
+    check_scenario_argument(scenario, "check_scenario")
     if scenario.certify == "skip":
         return None
     certificate = certify_scenario(scenario, cache=cache, **kwargs)
     if certificate.refused and (scenario.certify == "refuse" or certificate.unreachable):
-        raise FreeswingError(certificate.message)
+        raise CertificationRefused(certificate)
     return certificate

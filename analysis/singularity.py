@@ -10,7 +10,7 @@ singular when
 
 The second test matters: with r = m the singular set is where det D crosses
 zero, a thin set that a grid steps over, so the threshold alone misses it
-(PAPER-NOTES, "Numerical cautions"). Revolute joints spanning a full turn
+(README, "Numerical cautions we act on"). Revolute joints spanning a full turn
 wrap around: the last sample neighbours the first.
 
 Joints on which the measure provably does not depend are not sampled: a

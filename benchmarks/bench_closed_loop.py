@@ -1,4 +1,4 @@
-"""Speed and joint accuracy of the closed loop, next to a scipy closed-form peer (issue 12).
+"""Speed and joint accuracy of the closed loop, next to a scipy closed-form peer.
 
 For each of the paper's four tracking scenarios (Table I, joint 3 passive; line and
 circle, horizontal and vertical plane; 5 s) this prints, in one run:
@@ -11,8 +11,9 @@ circle, horizontal and vertical plane; 5 s) this prints, in one run:
    evaluations that meets both bounds (tip <= 1e-6 m, joints <= 1e-4 rad).
 2. The cost of one evaluation of the closed loop from a fresh time and state, next to
    its floor: the plant calls the controller needs plus the plant's own derivatives.
-3. The summary table: the defaults of ``simulate`` (real-time ratio, evaluations, us per
-   evaluation, tip and joint error), the best Drake setting, and the scipy peer (the
+3. The summary table: the defaults of a run (``freeswing.runner.run``: real-time ratio,
+   evaluations, us per evaluation, tip and joint error), the best Drake setting, and the
+   scipy peer (the
    closed loop written with numpy, integrated by DOP853 at the loosest tolerance that
    meets the same bounds), and what the floor allows.
 
@@ -23,6 +24,7 @@ Run: python benchmarks/bench_closed_loop.py [--quick] [--repeats N]
 """
 
 import argparse
+import dataclasses
 import importlib.metadata
 import platform
 import time
@@ -30,17 +32,20 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder
 from scipy.integrate import solve_ivp
 
 from freeswing.diagrams.arm import forward_kinematics, hanging_configuration, preset
-from freeswing.diagrams.closed_loop import (
+from freeswing.diagrams.closed_loop import add_closed_loop
+from freeswing.diagrams.scenario import (
     DEFAULT_ACCURACY,
     DEFAULT_INTEGRATOR,
     DEFAULT_MAX_STEP_SIZE,
-    build_tracking_diagram,
-    simulate,
 )
+from freeswing.diagrams.stepping import new_simulator
+from freeswing.experiments.paper import paper_scenario
+from freeswing.runner import run as run_scenario
 from freeswing.systems import DecouplingEvaluator, paper_circle, paper_line
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 
@@ -229,6 +234,24 @@ def run_peer(params, path_name, q0, times, tolerance):
 # ---------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class Built:
+    """A closed loop built for timing: the diagram and its handles."""
+
+    diagram: object
+    loop: object
+
+    @property
+    def plant(self):
+        return self.loop.plant
+
+
+def build(path: str, plane: str) -> Built:
+    builder = DiagramBuilder()
+    loop = add_closed_loop(builder, paper_scenario(path, plane))
+    return Built(builder.Build(), loop)
+
+
 @dataclass
 class Run:
     setting: Setting
@@ -257,15 +280,11 @@ def errors(params, source, times, q, reference):
 
 
 def run_drake(scenario, setting: Setting) -> Run:
-    """Like simulate(), with the integrator's statistics and a CPU budget."""
+    """The closed loop alone under ``setting``, with the integrator's statistics and a budget."""
     params, source, tracking, q0, times, reference = scenario
     plant = tracking.plant
-    simulator = Simulator(tracking.diagram)
-    ApplySimulatorConfig(setting.config(), simulator)
+    simulator = new_simulator(tracking.diagram, plant, q0, None, setting.config())
     context = simulator.get_mutable_context()
-    plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, np.zeros(plant.num_velocities()))
     start = time.process_time()
     simulator.Initialize()
     finished = True
@@ -276,7 +295,7 @@ def run_drake(scenario, setting: Setting) -> Run:
             break
     cpu = time.process_time() - start
     integrator = simulator.get_integrator()
-    log = tracking.loop.state_logger.FindLog(context)
+    log = tracking.loop.loggers["state"].FindLog(context)
     q = log.data()[: plant.num_positions()].T
     k = q.shape[0]
     tip_error, joint_error = errors(params, source, times[:k], q, reference[:k])
@@ -296,7 +315,7 @@ def make_scenario(path, plane):
     params = preset("I", 3, plane)
     source = SOURCES[path]()
     q0 = hanging_configuration(params, source.start_point())
-    tracking = build_tracking_diagram(params, source)
+    tracking = build(path, plane)
     times = np.arange(int(round(T_FINAL / 0.01)) + 1) * 0.01
     reference, _, _ = run_peer(params, path, q0, times, REFERENCE_RTOL)
     looser, _, _ = run_peer(params, path, q0, times, 10 * REFERENCE_RTOL)
@@ -323,7 +342,7 @@ def stale_after_restore() -> bool:
     retried step's first derivative uses the rejected attempt's kinematics.
     Returns True when the derivative after such a restore is stale.
     """
-    plant = build_tracking_diagram(preset("I", 3, "vertical"), paper_line()).plant
+    plant = build("line", "vertical").plant
     context = plant.CreateDefaultContext()
     plant.get_actuation_input_port().FixValue(context, np.zeros(plant.num_actuators()))
     x0 = np.array([0.3, 0.5, -0.4, 0.0, 0.0, 0.0])
@@ -346,10 +365,9 @@ def stale_after_restore() -> bool:
 def evaluation_costs(path, plane):
     """CPU us per call from a fresh time and state, inside the closed-loop diagram."""
     params = preset("I", 3, plane)
-    source = SOURCES[path]()
-    tracking = build_tracking_diagram(params, source)
+    tracking = build(path, plane)
     diagram, plant = tracking.diagram, tracking.plant
-    controller = tracking.loop.controller
+    controller, source = tracking.loop.laws[0], tracking.loop.source
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     controller_context = controller.GetMyContextFromRoot(context)
@@ -385,9 +403,10 @@ def evaluation_costs(path, plane):
     # derivatives, each from a fresh state, in a standalone plant context.
     standalone = plant.CreateDefaultContext()
     plant.get_actuation_input_port().FixValue(standalone, np.zeros(plant.num_actuators()))
-    evaluator = DecouplingEvaluator(plant, tracking.arm.end_effector)
+    ee = tracking.loop.model.end_effector
+    evaluator = DecouplingEvaluator(plant, ee)
     forces = evaluator.make_forces()
-    ee, world, kV = tracking.arm.end_effector, plant.world_frame(), JacobianWrtVariable.kV
+    world, kV = plant.world_frame(), JacobianWrtVariable.kV
     zero = np.zeros(plant.num_velocities())
 
     def fresh_plant():
@@ -428,7 +447,7 @@ def main():
         f"joints <= {JOINT_BOUND:g} rad (max over the run, logged every 10 ms)"
     )
     print(
-        f"defaults of simulate(): {DEFAULT.label}. Reference: closed-form planar model, "
+        f"defaults of a run: {DEFAULT.label}. Reference: closed-form planar model, "
         f"scipy DOP853 at rtol = atol = {REFERENCE_RTOL:g}."
     )
 
@@ -461,13 +480,13 @@ def main():
         for run in runs:
             print_run(run, "<- best" if run is best else "")
         print_run(default_run, "<- default" + (", best" if default_run is best else ""))
-        # The default, timed through simulate() itself.
+        # The default, timed through a whole run (certification left out).
         cpu = []
+        params, source, _, q0, times, reference = scenario
         for _ in range(args.repeats):
-            params, source, _, q0, times, reference = scenario
-            tracking = build_tracking_diagram(params, SOURCES[path]())
+            skipped = dataclasses.replace(paper_scenario(path, plane), certify="skip")
             start = time.process_time()
-            log = simulate(tracking, q0, T_FINAL)
+            log = run_scenario(skipped).log
             cpu.append(time.process_time() - start)
         tip, joints = errors(params, source, log.times, log.q, reference)
         peer = None
@@ -520,7 +539,7 @@ def main():
             f"calls {controller_ratio:.1f}x"
         )
 
-    print("\n3. Summary (defaults of simulate() timed through simulate(); CPU time)")
+    print("\n3. Summary (the defaults timed through runner.run; CPU time)")
     print(
         f"  {'scenario':<24} {'x real time':>11} {'evals':>7} {'us/eval':>8} {'floor':>6} "
         f"{'tip m':>8} {'joints':>8} | {'best Drake':>10} | {'peer rtol':>9} {'evals':>6} "

@@ -25,7 +25,7 @@ GRAVITY = 9.81
 PLANES = ("horizontal", "vertical")
 
 # The paper's Tables II and III, and our reconstruction of its empty Table I
-# (PAPER-NOTES item 1): (lengths in m, masses in kg).
+# (the README's "paper's choices", item 1): (lengths in m, masses in kg).
 TABLES: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {
     "I": ((1.0, 1.0, 1.0), (1.0, 1.0, 1.0)),
     "II": ((1.5, 1.0, 0.5), (3.0, 2.0, 1.0)),
@@ -296,7 +296,7 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
 def hanging_configuration(
     params: ArmParameters, tip, elbow_up: bool = True, passive_angle: float = -np.pi / 2
 ) -> np.ndarray:
-    """The default initial configuration (PAPER-NOTES item 4).
+    """The default initial configuration (the README's "paper's choices", item 4).
 
     The links driven by passive joints hang along gravity (world -y, the
     gravitational equilibrium of a passive last link), and the two remaining

@@ -1,140 +1,60 @@
-"""The closed loop of Section 5.2: arm + controller + desired path + loggers."""
+"""The closed loop of a scenario, built in one place: ``add_closed_loop(builder, scenario)``.
+
+What it wires (brackets: only when the scenario asks for it)::
+
+    path source ---------------------> law(s) ---> [PortSwitch] ---> [Saturation] --+
+    plant state --+------------------> law(s)                                       |
+                  |                                                                  v
+                  +--> [MomentumObserver] --> [FailureSupervisor] --> selector   [ActuatorFault]
+                  |        ^ commanded torques                                      |
+                  |                                                                  v
+                  +-------------------------------------------------------->  [JointBrake]
+                                                                                     |
+    plant <--------------------------------------------------------------------------+
+
+- the model (``models.add_model``) and the path source (``paths.make_source``);
+- the paper's controller (``add_cartesian_controller``), on the model the
+  controller believes (``scenario.controller_model``, else the simulated one);
+- with ``scenario.failure``, the fault stage: the all-actuated law and one law
+  per actuator that may fail (the underactuated law with that joint passive,
+  or the locked-joint law of the ``brake`` variant), a ``PortSwitch`` driven by
+  a ``FailureSupervisor`` (told, or a ``MomentumObserver``'s residual), the
+  ``ActuatorFault`` and, for ``brake``, a ``JointBrake``;
+- torque limits (Drake's ``Saturation``), loggers (Drake's ``VectorLogSink``)
+  and, given a Meshcat, a ``MeshcatVisualizer``.
+
+The laws are built not to raise at a singularity (``stop_at_singularity``
+off): ``stepping.advance`` stops a run on an accepted step. One handle,
+``ClosedLoop``, gives every part back and reads the log.
+"""
 
 from __future__ import annotations
 
-import time
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.systems.analysis import (
-    ApplySimulatorConfig,
-    Simulator,
-    SimulatorConfig,
-    SimulatorStatus,
-)
-from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import LogVectorOutput, Saturation, VectorLogSink
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 
-from freeswing.diagrams.arm import ArmParameters, PlanarArm, add_planar_arm
-from freeswing.systems.controller import (
-    DEFAULT_KD,
-    DEFAULT_KP,
-    CartesianUnderactuatedController,
-    ControllerConfig,
-)
-from freeswing.systems.dynamics import (
-    DEFAULT_SINGULARITY_THRESHOLD,
-    EndEffector,
-    FreeswingError,
+from freeswing.diagrams.models import ModelHandles, add_model, control_model
+from freeswing.diagrams.paths import make_source
+from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
+from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
+from freeswing.systems.dynamics import EndEffector, FreeswingError
+from freeswing.systems.faults import (
+    ActuatorFault,
+    BrakeGains,
+    FailureSupervisor,
+    JointBrake,
+    LockedJointController,
+    MomentumObserver,
+    actuator_index,
+    actuator_joint_name,
+    actuator_names,
 )
 from freeswing.systems.trajectories import CartesianPathSource
-
-# Drake's error-controlled RK5 with its steps capped at 2.5 ms (simulate()
-# applies the cap to any integrator): on the paper's four paths the tip
-# stays within 1e-6 m of the path and the joint angles within 1e-4 rad of a
-# tight reference over the whole run (tests/test_accuracy.py), with 2.5x
-# fewer evaluations than RK3 needs for that. There the cap, not the error
-# control, sets the steps (none is rejected; in Drake 1.51 a rejected step
-# is retried from stale kinematics); the error control, at the tip's 1e-5,
-# guards faster motions. benchmarks/bench_closed_loop.py compares them all.
-DEFAULT_ACCURACY = 1e-5
-DEFAULT_INTEGRATOR = "runge_kutta5"
-DEFAULT_MAX_STEP_SIZE = 0.0025
-
-# The loggers sample every 10 ms. Logging every integration step (period 0)
-# costs a third of the run: each publish evaluates the controller again.
-DEFAULT_LOG_PERIOD = 0.01
-
-
-@dataclass(frozen=True)
-class ControllerLoop:
-    """Handles to the systems ``add_cartesian_controller`` added.
-
-    ``saturation`` is None without torque limits; then the commanded and the
-    applied actuation are the same signal and ``commanded_logger`` is the
-    ``actuation_logger``.
-    """
-
-    controller: CartesianUnderactuatedController
-    source: CartesianPathSource
-    state_logger: VectorLogSink
-    actuation_logger: VectorLogSink
-    desired_logger: VectorLogSink
-    measure_logger: VectorLogSink
-    saturation: Saturation | None = None
-    commanded_logger: VectorLogSink | None = None
-
-    @property
-    def measure_port(self):
-        """det(D D^T) of the controller."""
-        return self.controller.GetOutputPort("singularity_measure")
-
-    @property
-    def applied_actuation_port(self):
-        """The torques the plant receives (after the saturation, when there is one)."""
-        if self.saturation is not None:
-            return self.saturation.get_output_port()
-        return self.controller.GetOutputPort("actuation")
-
-    def read_log(self, root_context, nq: int) -> TrackingLog:
-        """The logged signals as arrays, one row per sample."""
-        state = self.state_logger.FindLog(root_context)
-        x = state.data().T
-        actuation = self.actuation_logger.FindLog(root_context).data().T.copy()
-        commanded = (
-            actuation
-            if self.commanded_logger is None
-            else self.commanded_logger.FindLog(root_context).data().T.copy()
-        )
-        return TrackingLog(
-            times=state.sample_times().copy(),
-            q=x[:, :nq].copy(),
-            v=x[:, nq:].copy(),
-            actuation=actuation,
-            desired=self.desired_logger.FindLog(root_context).data().T.copy(),
-            measure=self.measure_logger.FindLog(root_context).data()[0].copy(),
-            commanded=commanded,
-        )
-
-
-def check_number(name: str, value, *, positive: bool = False) -> float:
-    """A finite number (> 0 with ``positive``, else >= 0); text and True are not numbers."""
-    if isinstance(value, str | bytes | bool) or not isinstance(value, int | float | np.number):
-        raise FreeswingError(f"{name} must be a number, got {value!r}")
-    x = float(value)
-    if not np.isfinite(x) or x < 0 or (positive and x == 0):
-        rule = "a positive number" if positive else "a finite number >= 0"
-        raise FreeswingError(f"{name} must be {rule}, got {value!r}")
-    return x
-
-
-def new_simulator(diagram, plant: MultibodyPlant, q0, v0, config: SimulatorConfig) -> Simulator:
-    """A Simulator of ``diagram`` configured by ``config``, with ``plant`` at (q0, v0)."""
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(config, simulator)
-    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    set_initial_state(plant, context, q0, v0)
-    return simulator
-
-
-def checked_config(*, accuracy, integrator, max_step_size=DEFAULT_MAX_STEP_SIZE):
-    """Drake's SimulatorConfig for an error-controlled run, its values checked first."""
-    return SimulatorConfig(
-        integration_scheme=check_integrator(integrator),
-        accuracy=check_number("accuracy", accuracy, positive=True),
-        max_step_size=check_number("max_step_size", max_step_size, positive=True),
-    )
-
-
-def check_integrator(name) -> str:
-    """A Drake integration scheme's name, as Drake's GetIntegrationSchemes lists them."""
-    from pydrake.systems.analysis import GetIntegrationSchemes
-
-    schemes = GetIntegrationSchemes()
-    if name not in schemes:
-        raise FreeswingError(f"integrator must be one of {', '.join(schemes)}, got {name!r}")
-    return name
 
 
 def add_cartesian_controller(
@@ -146,25 +66,24 @@ def add_cartesian_controller(
     config: ControllerConfig | None = None,
     control_plant: MultibodyPlant | None = None,
     control_end_effector: EndEffector | None = None,
-    log: bool = True,
-    log_period: float = DEFAULT_LOG_PERIOD,
-) -> ControllerLoop:
-    """Wires a controller between a finalized plant in ``builder`` and a path source.
+    passive_joints=None,
+    name: str = "cartesian_controller",
+) -> CartesianUnderactuatedController:
+    """Adds the paper's controller to ``builder`` and feeds it from a plant and a path.
 
-    Connects plant ``state`` -> controller ``estimated_state``, the source's
-    ``desired_state`` and ``desired_acceleration`` -> the controller's, and the
-    controller's ``actuation`` -> the plant's ``actuation`` input, through a
-    Drake ``Saturation`` when ``config.torque_limits`` is set. With ``log``,
-    VectorLogSinks record the plant state, the applied (and, when saturated,
-    the commanded) actuation, the desired state and the singularity measure
-    every ``log_period`` seconds (0: at every integration step).
+    Connects the plant's ``state`` to the controller's ``estimated_state`` and
+    the source's ``desired_state`` and ``desired_acceleration`` to the
+    controller's; the caller connects its ``actuation`` (to the plant's
+    ``actuation`` input, or through limits and faults). The source is added to
+    the builder when it is not in it yet.
 
     ``control_plant`` (with ``control_end_effector``) is the model the
     controller believes, when it differs from the simulated ``plant`` (same
-    joints and actuators): Drake's control-plant pattern.
+    joints and actuators): Drake's control-plant pattern. ``passive_joints``
+    are joints the controller treats as passive although they have actuators
+    (a failed motor).
     """
     config = ControllerConfig() if config is None else config
-    check_number("log_period", log_period)
     if source.m != end_effector.m:
         raise FreeswingError(
             f"the path has {source.m} coordinates but the controller controls "
@@ -173,127 +92,53 @@ def add_cartesian_controller(
     if control_plant is None:
         control_plant, control_end_effector = plant, end_effector
     controller = builder.AddNamedSystem(
-        "cartesian_controller",
-        CartesianUnderactuatedController(control_plant, control_end_effector, config),
+        name,
+        CartesianUnderactuatedController(
+            control_plant, control_end_effector, config, passive_joints=passive_joints
+        ),
     )
-    if not source.get_name():
-        source.set_name("desired_path")
-    builder.AddSystem(source)
-    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
-    builder.Connect(source.GetOutputPort("desired_state"), controller.GetInputPort("desired_state"))
+    if source not in builder.GetSystems():
+        if not source.get_name():
+            source.set_name("desired_path")
+        builder.AddSystem(source)
+    _connect_law(builder, controller, plant, source)
+    return controller
+
+
+def _connect_law(builder, law, plant, source):
+    builder.Connect(plant.get_state_output_port(), law.GetInputPort("estimated_state"))
+    builder.Connect(source.GetOutputPort("desired_state"), law.GetInputPort("desired_state"))
     builder.Connect(
-        source.GetOutputPort("desired_acceleration"),
-        controller.GetInputPort("desired_acceleration"),
+        source.GetOutputPort("desired_acceleration"), law.GetInputPort("desired_acceleration")
     )
-    limits = config.torque_limit_vector(plant.num_actuators())
-    saturation = None
-    applied = controller.GetOutputPort("actuation")
-    if limits is not None:
-        saturation = builder.AddNamedSystem("torque_saturation", Saturation(-limits, limits))
-        builder.Connect(applied, saturation.get_input_port())
-        applied = saturation.get_output_port()
-    builder.Connect(applied, plant.get_actuation_input_port())
-    loggers = [None] * 4
-    commanded_logger = None
-    if log:
-        loggers = [
-            LogVectorOutput(port, builder, publish_period=log_period)
-            for port in (
-                plant.get_state_output_port(),
-                applied,
-                source.GetOutputPort("desired_state"),
-                controller.GetOutputPort("singularity_measure"),
-            )
-        ]
-        for logger, name in zip(loggers, ("state", "actuation", "desired", "measure")):
-            logger.set_name(f"{name}_logger")
-        if saturation is not None:
-            commanded_logger = LogVectorOutput(
-                controller.GetOutputPort("actuation"), builder, publish_period=log_period
-            )
-            commanded_logger.set_name("commanded_logger")
-    return ControllerLoop(controller, source, *loggers, saturation, commanded_logger)
 
 
-@dataclass(frozen=True)
-class TrackingDiagram:
-    """A built closed-loop diagram and handles to its parts."""
-
-    diagram: Diagram
-    plant: MultibodyPlant
-    scene_graph: object
-    arm: PlanarArm
-    loop: ControllerLoop
-    visualizer: object | None = None
-
-
-def build_tracking_diagram(
-    params: ArmParameters,
-    source: CartesianPathSource,
-    *,
-    kp=DEFAULT_KP,
-    kd=DEFAULT_KD,
-    singularity_threshold: float = DEFAULT_SINGULARITY_THRESHOLD,
-    damping: float = 0.0,
-    log_period: float = DEFAULT_LOG_PERIOD,
-    meshcat=None,
-) -> TrackingDiagram:
-    """The paper's closed loop for a thin-rod arm, built into a Diagram.
-
-    The plant is continuous time (time_step = 0) with a SceneGraph. With a
-    ``meshcat`` (pydrake.geometry.Meshcat), a MeshcatVisualizer of the
-    illustration geometry is added and returned as ``visualizer``; without
-    one, nothing of visualization is built and no server is started.
-    """
-    if not isinstance(params, ArmParameters):
-        raise FreeswingError(f"params must be ArmParameters (preset(...)), got {params!r}")
-    if not isinstance(source, CartesianPathSource):
+def check_failure(failure: FailureSpec, plant: MultibodyPlant, end_effector: EndEffector):
+    """Raises FreeswingError (one sentence) unless ``failure`` can be run on ``plant``."""
+    actuator_index(plant, failure.actuator)
+    live = plant.num_actuators() - 1
+    if live < end_effector.m:
         raise FreeswingError(
-            f"source must be a path source (StraightLineSource...), got {source!r}"
+            f"failing {failure.actuator} leaves r = {live} working actuators for "
+            f"m = {end_effector.m} controlled coordinates ({end_effector.axis_names}); "
+            "Cartesian control needs r >= m (Assumption 1)"
         )
-    builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-    arm = add_planar_arm(plant, params)
-    plant.Finalize()
-    try:
-        kp, kd = (np.atleast_1d(np.asarray(k, dtype=float)).tolist() for k in (kp, kd))
-    except (TypeError, ValueError):
-        raise FreeswingError(f"kp and kd must be numbers, got {kp!r} and {kd!r}") from None
-    config = ControllerConfig(
-        kp=kp,
-        kd=kd,
-        singularity_threshold=singularity_threshold,
-        damping=damping,
-    )
-    loop = add_cartesian_controller(
-        builder, plant, arm.end_effector, source, config=config, log_period=log_period
-    )
-    visualizer = None
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
-
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder,
-            scene_graph,
-            meshcat,
-            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32),
-        )
-    diagram = builder.Build()
-    diagram.set_name("freeswing_tracking")
-    return TrackingDiagram(diagram, plant, scene_graph, arm, loop, visualizer)
 
 
 @dataclass(frozen=True)
-class TrackingLog:
-    """What a tracking run logged, sampled every log period.
+class Log:
+    """What a closed loop logged, one row per sample (every log period).
 
     Attributes:
         times: (N,) seconds.
-        q, v: (N, n) joint angles (rad) and rates (rad/s).
-        actuation: (N, nu) applied actuator torques (N m).
+        q, v: (N, nq), (N, nv) joint positions (rad or m) and rates.
+        actuation: (N, nu) the torques the plant received (N m or N).
         desired: (N, 2m) desired [p_d, pdot_d].
-        measure: (N,) det(D D^T).
-        commanded: (N, nu) the controller's torques before saturation.
+        measure: (N,) det(D D^T) of the law in use.
+        commanded: (N, nu) the laws' torques, before limits and faults.
+        mode: (N,) the failure supervisor's mode (0 healthy, k + 1 actuator k
+            out), None without a failure.
+        residual: (N, nv) the momentum observer's residual, None without one.
     """
 
     times: np.ndarray
@@ -302,78 +147,285 @@ class TrackingLog:
     actuation: np.ndarray
     desired: np.ndarray
     measure: np.ndarray
-    commanded: np.ndarray | None = None
+    commanded: np.ndarray
+    mode: np.ndarray | None = None
+    residual: np.ndarray | None = None
 
     def __post_init__(self):
         # An error inside one logger's publish (a run stopped at its first sample)
         # leaves the loggers before it one sample ahead: keep the samples all hold.
-        fields = ("times", "q", "v", "actuation", "desired", "measure", "commanded")
-        arrays = {name: getattr(self, name) for name in fields if getattr(self, name) is not None}
+        arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        arrays = {name: a for name, a in arrays.items() if a is not None}
         n = min(len(a) for a in arrays.values())
         for name, array in arrays.items():
             if len(array) != n:
                 object.__setattr__(self, name, array[:n])
 
 
-def set_initial_state(plant: MultibodyPlant, plant_context, q0, v0=None) -> None:
-    """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
-    try:
-        q0 = np.asarray(q0, dtype=float)
-        v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"q0 and v0 must be lists of numbers, got {q0!r} and {v0!r}") from None
-    for name, value, size in (
-        ("q0", q0, plant.num_positions()),
-        ("v0", v0, plant.num_velocities()),
-    ):
-        if value.shape != (size,) or not np.all(np.isfinite(value)):
-            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
+@dataclass(frozen=True)
+class ClosedLoop:
+    """Handles to what ``add_closed_loop`` added.
 
-
-def simulate(
-    tracking: TrackingDiagram,
-    q0,
-    t_final: float,
-    *,
-    v0=None,
-    accuracy: float = DEFAULT_ACCURACY,
-    integrator: str = DEFAULT_INTEGRATOR,
-    max_wall_seconds: float = 600.0,
-) -> TrackingLog:
-    """Runs the closed loop from (q0, v0) to ``t_final`` and returns the logs.
-
-    A run that takes more than ``max_wall_seconds`` of wall-clock time (0: no
-    budget) raises FreeswingError; ``run_tracking`` is the call that ends
-    such runs with an outcome instead.
-
-    Raises DynamicSingularityError if D loses rank on the way (unless the
-    controller was built with damping).
+    Attributes:
+        model: the simulated model (plant, scene graph, end-effector, passive
+            joints).
+        control: the model the controller believes (``model`` unless the
+            scenario has a ``controller_model``).
+        source: the desired path.
+        laws: the control laws, in the failure supervisor's mode order:
+            ``laws[0]`` runs from the start; with a failure that switches,
+            ``laws[k + 1]`` is the law after actuator k failed.
+        switch: the PortSwitch between the laws (None with one law).
+        supervisor, observer, fault, brake: the fault stage's systems (None
+            without a failure, or where its variant has none).
+        saturation: the torque limits (None without).
+        visualizer: the MeshcatVisualizer (None without a Meshcat).
+        loggers: name -> VectorLogSink: state, actuation (applied), commanded,
+            desired, measure, and with a failure mode and (observer) residual.
+        measure_port: det(D D^T) of the law in use.
+        applied_actuation_port: the torques the plant receives.
     """
-    if not isinstance(tracking, TrackingDiagram):
-        raise FreeswingError(
-            f"simulate needs a TrackingDiagram (build_tracking_diagram), got {tracking!r}"
-        )
-    plant = tracking.plant
-    check_number("t_final", t_final, positive=True)
-    check_number("max_wall_seconds", max_wall_seconds)
-    config = checked_config(accuracy=accuracy, integrator=integrator)
-    simulator = new_simulator(tracking.diagram, plant, q0, v0, config)
-    context = simulator.get_mutable_context()
-    start = time.perf_counter()
 
-    def budget(root_context):
-        if max_wall_seconds > 0 and time.perf_counter() - start > max_wall_seconds:
-            return EventStatus.ReachedTermination(None, "wall-clock budget")
-        return EventStatus.Succeeded()
+    model: ModelHandles
+    control: ModelHandles
+    source: CartesianPathSource
+    laws: tuple
+    switch: PortSwitch | None
+    supervisor: FailureSupervisor | None
+    observer: MomentumObserver | None
+    fault: ActuatorFault | None
+    brake: JointBrake | None
+    saturation: Saturation | None
+    visualizer: object | None
+    loggers: dict
+    measure_port: object
+    applied_actuation_port: object
 
-    simulator.set_monitor(budget)
-    simulator.Initialize()
-    status = simulator.AdvanceTo(t_final)
-    if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
-        raise FreeswingError(
-            f"simulate overran its wall-clock budget of {max_wall_seconds:g} s at "
-            f"t = {context.get_time():.4f} s of {t_final:g} s (max_wall_seconds)"
+    @property
+    def plant(self) -> MultibodyPlant:
+        return self.model.plant
+
+    def read_log(self, root_context) -> Log:
+        """The logged signals as arrays, one row per sample."""
+
+        def data(name):
+            logger = self.loggers.get(name)
+            return None if logger is None else logger.FindLog(root_context).data().T.copy()
+
+        nq = self.plant.num_positions()
+        x = data("state")
+        mode = data("mode")
+        return Log(
+            times=self.loggers["state"].FindLog(root_context).sample_times().copy(),
+            q=x[:, :nq],
+            v=x[:, nq:],
+            actuation=data("actuation"),
+            desired=data("desired"),
+            measure=data("measure")[:, 0],
+            commanded=data("commanded"),
+            mode=None if mode is None else mode[:, 0],
+            residual=data("residual"),
         )
-    return tracking.loop.read_log(context, plant.num_positions())
+
+
+def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None) -> ClosedLoop:
+    """Adds the closed loop ``scenario`` describes to ``builder``; returns its handles.
+
+    Args:
+        builder: an empty DiagramBuilder (the model's plant is added to it).
+        scenario: the run, as data.
+        meshcat: a pydrake Meshcat to visualize in (a SceneGraph and a
+            MeshcatVisualizer are added; a model whose geometry a SceneGraph
+            cannot hold gets none, and a note says so); None builds no
+            visualization.
+
+    Raises:
+        FreeswingError: a value the scenario holds cannot be built (an unknown
+            frame, an actuator, a limit count), in one sentence.
+    """
+    check_scenario_argument(scenario, "add_closed_loop")
+    model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
+    control = control_model(scenario, model)
+    plant = model.plant
+    source = make_source(scenario.path)
+    source.set_name("desired_path")
+    builder.AddSystem(source)
+    config = dataclasses.replace(scenario.controller, stop_at_singularity=False)
+    limits = config.torque_limit_vector(plant.num_actuators())
+    state = plant.get_state_output_port()
+
+    stage = {"switch": None, "supervisor": None, "observer": None, "fault": None, "brake": None}
+    if scenario.failure is None:
+        law = add_cartesian_controller(
+            builder,
+            plant,
+            model.end_effector,
+            source,
+            config=config,
+            control_plant=control.plant,
+            control_end_effector=control.end_effector,
+        )
+        laws = (law,)
+        commanded = law.GetOutputPort("actuation")
+        measure = law.GetOutputPort("singularity_measure")
+    else:
+        if scenario.controller_model is not None:
+            raise FreeswingError("a scenario with a failure cannot also have a controller_model")
+        laws, commanded, measure = _add_laws_and_supervisor(
+            builder, model, source, scenario.failure, config, stage
+        )
+    law_output = commanded
+    saturation = None
+    if limits is not None:
+        saturation = builder.AddNamedSystem("torque_saturation", Saturation(-limits, limits))
+        builder.Connect(commanded, saturation.get_input_port())
+        commanded = saturation.get_output_port()
+    if stage["observer"] is not None:
+        builder.Connect(commanded, stage["observer"].GetInputPort("actuation"))
+    applied = _add_fault_and_brake(builder, plant, scenario.failure, commanded, stage)
+    builder.Connect(applied, plant.get_actuation_input_port())
+
+    period = scenario.simulator.log_period
+    ports = {
+        "state": state,
+        "actuation": applied,
+        "commanded": law_output,
+        "desired": source.GetOutputPort("desired_state"),
+        "measure": measure,
+    }
+    if stage["supervisor"] is not None:
+        ports["mode"] = stage["supervisor"].GetOutputPort("active_mode")
+    if stage["observer"] is not None:
+        ports["residual"] = stage["observer"].GetOutputPort("residual")
+    loggers = {}
+    for name, port in ports.items():
+        loggers[name] = LogVectorOutput(port, builder, publish_period=period)
+        loggers[name].set_name(f"{name}_logger")
+    return ClosedLoop(
+        model=model,
+        control=control,
+        source=source,
+        laws=laws,
+        saturation=saturation,
+        visualizer=_add_visualizer(builder, model, meshcat),
+        loggers=loggers,
+        measure_port=measure,
+        applied_actuation_port=applied,
+        **stage,
+    )
+
+
+def _add_laws_and_supervisor(builder, model, source, failure, config, stage):
+    """The fault stage's laws, supervisor and observer; (laws, commanded, measure)."""
+    plant, end_effector = model.plant, model.end_effector
+    check_failure(failure, plant, end_effector)
+    variant = failure.variant
+    all_actuated = add_cartesian_controller(
+        builder, plant, end_effector, source, config=config, name="all_actuated_law"
+    )
+    observer = None
+    if failure.detection == "observer":
+        observer = builder.AddNamedSystem(
+            "momentum_observer", MomentumObserver(plant, failure.observer_gain)
+        )
+        builder.Connect(plant.get_state_output_port(), observer.GetInputPort("estimated_state"))
+        supervisor = FailureSupervisor(
+            plant,
+            detection="observer",
+            threshold=failure.threshold,
+            check_period=failure.check_period,
+        )
+    else:
+        told = failure.time + failure.told_delay if variant != "no_failure" else np.inf
+        supervisor = FailureSupervisor(
+            plant, detection="told", actuator=failure.actuator, time=told
+        )
+    supervisor = builder.AddNamedSystem("failure_supervisor", supervisor)
+    if observer is not None:
+        builder.Connect(observer.GetOutputPort("residual"), supervisor.GetInputPort("residual"))
+    stage.update(supervisor=supervisor, observer=observer)
+    laws = [all_actuated]
+    if variant == "no_switch":
+        return (
+            tuple(laws),
+            all_actuated.GetOutputPort("actuation"),
+            all_actuated.GetOutputPort("singularity_measure"),
+        )
+    switch = builder.AddNamedSystem("law_switch", PortSwitch(plant.num_actuators()))
+    measure_switch = builder.AddNamedSystem("measure_switch", PortSwitch(1))
+    builder.Connect(
+        all_actuated.GetOutputPort("actuation"), switch.DeclareInputPort("all_actuated")
+    )
+    builder.Connect(
+        all_actuated.GetOutputPort("singularity_measure"),
+        measure_switch.DeclareInputPort("all_actuated"),
+    )
+    for name in actuator_names(plant):
+        joint = actuator_joint_name(plant, name)
+        if variant == "brake":
+            law = builder.AddNamedSystem(
+                f"law_{name}_failed", LockedJointController(plant, end_effector, [joint], config)
+            )
+            _connect_law(builder, law, plant, source)
+        else:
+            law = add_cartesian_controller(
+                builder,
+                plant,
+                end_effector,
+                source,
+                config=config,
+                passive_joints=[joint],
+                name=f"law_{name}_failed",
+            )
+        builder.Connect(law.GetOutputPort("actuation"), switch.DeclareInputPort(name))
+        builder.Connect(
+            law.GetOutputPort("singularity_measure"), measure_switch.DeclareInputPort(name)
+        )
+        laws.append(law)
+    for port_switch in (switch, measure_switch):
+        builder.Connect(
+            supervisor.GetOutputPort("selector"), port_switch.get_port_selector_input_port()
+        )
+    stage["switch"] = switch
+    return tuple(laws), switch.get_output_port(), measure_switch.get_output_port()
+
+
+def _add_fault_and_brake(builder, plant, failure, commanded, stage):
+    """The ActuatorFault (and the brake variant's JointBrake); the port the plant receives."""
+    if failure is None:
+        return commanded
+    brake_gains = BrakeGains(failure.brake_stiffness, failure.brake_damping)
+    state = plant.get_state_output_port()
+    applied = commanded
+    if failure.variant != "no_failure":
+        fault = builder.AddNamedSystem(
+            "actuator_fault",
+            ActuatorFault(plant, failure.actuator, failure.time, failure.mode, brake=brake_gains),
+        )
+        builder.Connect(applied, fault.GetInputPort("actuation"))
+        builder.Connect(state, fault.GetInputPort("estimated_state"))
+        applied = fault.GetOutputPort("actuation")
+        stage["fault"] = fault
+    if failure.variant == "brake":
+        brake = builder.AddNamedSystem("joint_brake", JointBrake(plant, brake_gains))
+        builder.Connect(applied, brake.GetInputPort("actuation"))
+        builder.Connect(state, brake.GetInputPort("estimated_state"))
+        builder.Connect(
+            stage["supervisor"].GetOutputPort("active_mode"), brake.GetInputPort("active_mode")
+        )
+        applied = brake.GetOutputPort("actuation")
+        stage["brake"] = brake
+    return applied
+
+
+def _add_visualizer(builder, model: ModelHandles, meshcat):
+    if meshcat is None or model.scene_graph is None:
+        return None
+    from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+
+    return MeshcatVisualizer.AddToBuilder(
+        builder,
+        model.scene_graph,
+        meshcat,
+        MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32),
+    )

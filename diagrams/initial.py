@@ -1,6 +1,6 @@
 """The initial state of a scenario: explicit, the paper's hanging rule, or IK.
 
-PAPER-NOTES item 4: the paper only says the end-effector starts on the
+The README's "paper's choices", item 4: the paper only says the end-effector starts on the
 path's first point. The planar preset's default hangs the passive link along
 gravity and closes the chain elbow-up (``hanging_configuration``). For any
 model, ``ik_configuration`` solves pydrake's InverseKinematics for a

@@ -25,8 +25,8 @@ from pydrake.multibody.tree import BodyIndex, JointIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import PlanarArm, add_planar_arm
-from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, axis_indices
-from freeswing.systems.dynamics import EndEffector, FreeswingError
+from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
+from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 
 
 @dataclass(frozen=True)
@@ -296,13 +296,29 @@ def actuator_effort_limits(plant: MultibodyPlant) -> np.ndarray:
     return limits
 
 
-def actuator_names(plant: MultibodyPlant) -> list[str]:
-    """Actuator names in actuation-port order."""
-    names = [""] * plant.num_actuators()
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        names[actuator.input_start()] = actuator.name()
-    return names
+def control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
+    """The model the controller believes: the simulated one unless the scenario gives one."""
+    if scenario.controller_model is None:
+        return simulated
+    believed = make_model_plant(scenario.controller_model)
+    a, b = simulated.plant, believed.plant
+    sizes = lambda p: (p.num_positions(), p.num_velocities(), p.num_actuators())  # noqa: E731
+    if sizes(a) != sizes(b) or position_names(a) != position_names(b):
+        raise FreeswingError(
+            "controller_model must have the simulated model's joints and actuators, in the "
+            f"same order: (nq, nv, nu) = {sizes(b)} against {sizes(a)}"
+        )
+    return believed
+
+
+def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+    """The controlled coordinates of the end-effector at each configuration of ``q`` (N, m)."""
+    context = plant.CreateDefaultContext()
+    tip = np.empty((len(q), end_effector.m))
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        tip[k] = calc_task_position(plant, context, end_effector)
+    return tip
 
 
 def position_names(plant: MultibodyPlant) -> list[str]:
@@ -356,10 +372,11 @@ def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray
 __all__ = [
     "ModelHandles",
     "actuator_effort_limits",
-    "actuator_names",
     "add_model",
     "chain_points",
+    "control_model",
     "make_model_plant",
     "position_names",
     "resolve_package_folder",
+    "task_positions",
 ]

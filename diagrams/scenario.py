@@ -1,46 +1,60 @@
-"""A tracking run as a value: the typed, frozen scenario and its YAML form.
+"""A run as a value: the typed, frozen scenario, its defaults, and its YAML form.
 
-A ``Scenario`` says everything one run needs: the model (the paper's planar
+Pure data: this module holds the scenario's types and every default of a run
+(the integrator's, the guard's, the failure's), and imports no builder. A
+``Scenario`` says everything one run needs: the model (the paper's planar
 thin-rod arm, or any model file Drake's Parser reads), the desired path, the
-initial state, the controller's settings and the simulator's. It is loaded
-from and saved to YAML with pydrake's ``yaml_load_typed`` /
-``yaml_dump_typed``, as Drake's ``hardware_sim`` example does; unions of
-dataclasses carry a YAML tag (``model: !ModelFile {...}``).
+initial state, the controller's settings, the simulator's, the guard and an
+optional actuator failure. ``freeswing.runner.run`` runs it.
 
-Values are checked once, where they enter: every dataclass checks its own
-fields in ``__post_init__``, and ``load_scenario`` / ``scenario_from_yaml``
-rebuild the loaded tree through those constructors, so a scenario object that
-exists is a valid one. Errors are one ``FreeswingError`` sentence naming the
-key (``path.radius``) and what was expected.
-"""
+YAML in the layout of pydrake's ``yaml_dump_typed`` (which writes it; unions
+of dataclasses carry a tag, ``model: !ModelFile {...}``), read by one parse
+with libyaml and one typed walk that builds every dataclass through its
+constructor. Values are checked once, where they enter: every dataclass
+checks its own fields in ``__post_init__``, so a scenario object that exists
+is a valid one. Errors are one ``FreeswingError`` sentence naming the key
+(``path.radius``) and what was expected; a key given twice is named with both
+lines."""
 
-import contextlib
 import dataclasses
 import math
 import re
-import threading
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_dump_typed
 
-from freeswing.diagrams.closed_loop import (
-    DEFAULT_ACCURACY,
-    DEFAULT_INTEGRATOR,
-    DEFAULT_LOG_PERIOD,
-    DEFAULT_MAX_STEP_SIZE,
-)
-from freeswing.diagrams.fault_tolerant import FailureSpec
+from freeswing.diagrams.arm import ArmParameters
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.faults import (
+    DEFAULT_BRAKE_DAMPING,
+    DEFAULT_BRAKE_STIFFNESS,
+    DEFAULT_CHECK_PERIOD,
+    DETECTION_METHODS,
+    FAULT_MODES,
+)
 
-PLANES = ("horizontal", "vertical")
 INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
 _AXIS_LETTERS = "xyz"
 
+
+# The integrator's defaults: Drake's error-controlled RK5 with its steps capped at 2.5 ms.
+# On the paper's four paths the tip stays within 1e-6 m of the path and the joint angles
+# within 1e-4 rad of a tight reference over the whole run (tests/test_accuracy.py), with
+# 2.5x fewer evaluations than RK3 needs for that; there the cap, not the error control,
+# sets the steps (none is rejected), and the error control guards faster motions.
+# benchmarks/bench_closed_loop.py compares the settings.
+DEFAULT_INTEGRATOR = "runge_kutta5"
+DEFAULT_ACCURACY = 1e-5
+DEFAULT_MAX_STEP_SIZE = 0.0025
+# The loggers sample every 10 ms. Logging every integration step (period 0) costs a third
+# of the run: each publish evaluates the controller again.
+DEFAULT_LOG_PERIOD = 0.01
 
 # The largest |q0| (rad or m): at 1e6 a double still resolves 1e-10; at 1e16 a joint
 # cannot move by less than a whole radian.
@@ -112,9 +126,7 @@ class PlanarArmModel:
         # ArmParameters holds the one rule for each of these; build it to check.
         self.arm_parameters()
 
-    def arm_parameters(self):
-        from freeswing.diagrams.arm import ArmParameters
-
+    def arm_parameters(self) -> ArmParameters:
         return ArmParameters(
             lengths=tuple(self.lengths),
             masses=tuple(self.masses),
@@ -288,7 +300,7 @@ class InitialState:
         q0: explicit joint positions (empty: use ``rule``).
         v0: joint velocities (empty: at rest).
         rule: "hanging" (the planar preset's passive links hang along
-            gravity, PAPER-NOTES item 4), "ik" (inverse kinematics puts the
+            gravity: the README's "paper's choices", item 4), "ik" (inverse kinematics puts the
             tip on the path's start from ``seed``, passive joints at rest
             under gravity where possible), or "auto" (hanging where it
             applies, else ik).
@@ -424,6 +436,69 @@ class GuardSettings:
         )
 
 
+# The responses a run with a failure compares (``FailureSpec.variant``).
+VARIANTS = ("no_failure", "no_switch", "brake", "switch")
+
+# The momentum observer's bandwidth K_O (1/s) and the residual threshold (N m).
+# Measured on the paper's vertical paths (accuracy 1e-5, null-space damping
+# 10 N m s/rad): without a failure the residual peaks at 3.0e-5 N m (line)
+# and 9.0e-5 N m (circle); at t = 2 s motor3 carries only about 0.15 N m on
+# the line (its link hangs), and the residual of that missing torque crosses
+# 0.05 N m within 2 ms. A motor that fails while carrying less than the
+# threshold is seen once its command grows past it.
+DEFAULT_OBSERVER_GAIN = 200.0
+DEFAULT_RESIDUAL_THRESHOLD = 0.05
+
+
+@dataclass(frozen=True, kw_only=True)
+class FailureSpec:
+    """Which actuator fails, when, how, and how the controller learns of it.
+
+    Attributes:
+        actuator: the failed actuator's name in the plant, e.g. "motor3".
+        time: failure time (s), finite and >= 0.
+        mode: "free_swinging" (torque 0, the paper's case), "locked" (braked
+            at the failure) or "stuck" (torque frozen at its last value).
+        detection: "told" (the supervisor learns at time + told_delay) or
+            "observer" (a momentum-residual observer and a threshold).
+        observer_gain: the observer's K_O (1/s), > 0.
+        threshold: the residual threshold (N m), > 0.
+        told_delay: seconds from the failure to the supervisor being told.
+        check_period: seconds between the supervisor's residual checks, > 0.
+        brake_stiffness, brake_damping: the brake of the ``locked`` mode and
+            of the ``brake`` variant (N m / rad, N m s / rad), > 0.
+        variant: how the controller responds (``VARIANTS``): "switch" (the
+            paper's law takes over), "no_switch", "brake", or "no_failure"
+            (the fault is not injected: the healthy reference).
+    """
+
+    actuator: str = ""
+    time: float = 2.0
+    mode: str = "free_swinging"
+    detection: str = "observer"
+    observer_gain: float = DEFAULT_OBSERVER_GAIN
+    threshold: float = DEFAULT_RESIDUAL_THRESHOLD
+    told_delay: float = 0.0
+    check_period: float = DEFAULT_CHECK_PERIOD
+    brake_stiffness: float = DEFAULT_BRAKE_STIFFNESS
+    brake_damping: float = DEFAULT_BRAKE_DAMPING
+    variant: str = "switch"
+
+    def __post_init__(self):
+        if not isinstance(self.actuator, str):
+            raise FreeswingError(f"failure.actuator must be a name, got {self.actuator!r}")
+        _finite("failure.time", self.time, nonnegative=True)
+        _one_of("failure.mode", self.mode, FAULT_MODES)
+        _one_of("failure.detection", self.detection, DETECTION_METHODS)
+        _finite("failure.observer_gain", self.observer_gain, positive=True)
+        _finite("failure.threshold", self.threshold, positive=True)
+        _finite("failure.told_delay", self.told_delay, nonnegative=True)
+        _finite("failure.check_period", self.check_period, positive=True)
+        _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
+        _finite("failure.brake_damping", self.brake_damping, positive=True)
+        _one_of("failure.variant", self.variant, VARIANTS)
+
+
 @dataclass(frozen=True)
 class Scenario:
     """One tracking run, as data.
@@ -507,181 +582,188 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------
-# YAML.
+# YAML: one parse by libyaml, one typed walk through the constructors.
 # ---------------------------------------------------------------------------
 
-# yaml_load_typed assigns the fields of a default-constructed object; frozen
-# dataclasses refuse that, so their __setattr__ is lifted while it loads (one
-# load at a time) and the loaded tree is then rebuilt through the
-# constructors, which check every value.
-_THAW_LOCK = threading.Lock()
-_THAWED = {"__setattr__": object.__setattr__, "__post_init__": lambda self: None}
+# A scenario file is a few kB; reading more is a mistake (or /dev/zero).
+MAX_SCENARIO_BYTES = 10_000_000
+# The most values (scalars, lists and mappings, aliases counted each time they are
+# used) a scenario may hold, and the most items of any one list: a waypoint path of
+# 1,000 points in 3-D holds about 4,000 values.
+MAX_VALUES = 20_000
+MAX_LIST_ITEMS = 1_000
+
+_BASE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_BOOL_TAG = "tag:yaml.org,2002:bool"
 
 
-def _dataclasses_in(schema, seen=None) -> set:
-    seen = set() if seen is None else seen
-    if dataclasses.is_dataclass(schema) and isinstance(schema, type):
-        if schema in seen:
-            return seen
-        seen.add(schema)
-        for f in dataclasses.fields(schema):
-            _dataclasses_in(_resolved_type(schema, f.name), seen)
-    for argument in typing.get_args(schema):
-        _dataclasses_in(argument, seen)
-    return seen
+class _Loader(_BASE_LOADER):
+    """libyaml's safe loader; ``!Tag {...}`` becomes a mapping with "_tag": "!Tag".
+
+    Only true and false are booleans (YAML 1.2), as pydrake reads them: a
+    ``yes``, ``no``, ``on`` or ``off`` stays text, which a true/false field
+    refuses.
+    """
+
+    yaml_implicit_resolvers = {
+        first: [(tag, regexp) for tag, regexp in resolvers if tag != _BOOL_TAG]
+        for first, resolvers in _BASE_LOADER.yaml_implicit_resolvers.items()
+    }
 
 
-def _resolved_type(cls, name: str):
-    return typing.get_type_hints(cls)[name]
+_Loader.add_implicit_resolver(
+    _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
+)
 
 
-@contextlib.contextmanager
-def _thawed(classes):
-    with _THAW_LOCK:
-        saved = [
-            (c, name, c.__dict__[name]) for c in classes for name in _THAWED if name in c.__dict__
-        ]
-        for c, name, _ in saved:
-            setattr(c, name, _THAWED[name])
-        try:
-            yield
-        finally:
-            for c, name, original in saved:
-                setattr(c, name, original)
-
-
-def _rebuild(value):
-    """A copy of a loaded tree made through the constructors (which validate)."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return type(value)(
-            **{f.name: _rebuild(getattr(value, f.name)) for f in dataclasses.fields(value)}
-        )
-    if isinstance(value, list):
-        return [_rebuild(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _rebuild(v) for k, v in value.items()}
+def _tagged(loader, suffix, node):
+    if not isinstance(node, yaml.MappingNode):
+        raise FreeswingError(f"the tag !{suffix} (line {node.start_mark.line + 1}) needs a mapping")
+    value = loader.construct_mapping(node, deep=True)
+    value["_tag"] = f"!{suffix}"
     return value
 
 
+_Loader.add_multi_constructor("!", _tagged)
+
+
+def _first_line(error) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _check_nodes(root) -> None:
+    """Refuses a key given twice (naming both lines) and more than MAX_VALUES values."""
+    stack, count = [(root, "")], 0
+    while stack:
+        node, key = stack.pop()
+        count += 1
+        if count > MAX_VALUES:
+            raise FreeswingError(
+                f"the scenario holds more than {MAX_VALUES:,} values; a scenario needs far fewer"
+            )
+        if isinstance(node, yaml.SequenceNode):
+            stack.extend((child, f"{key}[{i}]") for i, child in enumerate(node.value))
+        elif isinstance(node, yaml.MappingNode):
+            lines = {}
+            for name_node, child in node.value:
+                name = str(name_node.value)
+                child_key = f"{key}.{name}" if key else name
+                line = name_node.start_mark.line + 1
+                if name in lines:
+                    raise FreeswingError(
+                        f"{child_key} is given twice (lines {lines[name]} and {line})"
+                    )
+                lines[name] = line
+                stack.append((child, child_key))
+
+
+def parse_yaml(text: str):
+    """The plain data of a YAML document (tags as "_tag"), checked by ``_check_nodes``."""
+    loader = _Loader(text)
+    try:
+        root = loader.get_single_node()
+        if root is None:
+            return None
+        _check_nodes(root)
+        return loader.construct_document(root)
+    except yaml.YAMLError as error:
+        raise FreeswingError(f"the scenario is not valid YAML: {_first_line(error)}") from None
+    finally:
+        loader.dispose()
+
+
 def _type_name(schema) -> str:
-    if schema is float:
-        return "a number"
-    if schema is int:
-        return "a whole number"
-    if schema is str:
-        return "a string"
-    if schema is bool:
-        return "true or false"
+    names = {float: "a number", int: "a whole number", str: "a string", bool: "true or false"}
+    if schema in names:
+        return names[schema]
     origin = typing.get_origin(schema)
     if origin is list:
         return f"a list of {_type_name(typing.get_args(schema)[0]).removeprefix('a ')}s"
     if origin is dict:
         return "a mapping"
     if origin in (typing.Union, types.UnionType):
-        names = [_type_name(a) for a in typing.get_args(schema) if a is not type(None)]
-        return " or ".join(names)
-    if dataclasses.is_dataclass(schema):
-        return f"a {schema.__name__} mapping"
-    return str(schema)
+        return " or ".join(_type_name(a) for a in typing.get_args(schema) if a is not type(None))
+    return f"a {schema.__name__} mapping"
 
 
-def _check_yaml(node, schema, key: str):
-    """Names an unknown key or a value of the wrong type before pydrake reads it."""
+# YAML 1.1 reads an exponent without a dot (1e5) as text; a number field takes it, as
+# pydrake's loader does.
+_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
+
+
+def _number(value, key: str) -> float:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return float(value)
+    if isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()):
+        return float(value)
+    raise FreeswingError(f"{key} must be a number, got {value!r}")
+
+
+def _build(value, schema, key: str):
+    """``value`` (plain data) as ``schema``, every dataclass made by its constructor."""
     origin = typing.get_origin(schema)
     if origin in (typing.Union, types.UnionType):
         options = [a for a in typing.get_args(schema) if a is not type(None)]
-        if node is None:
-            if type(None) in typing.get_args(schema):
-                return
+        if value is None:
+            if len(options) < len(typing.get_args(schema)):
+                return None
             raise FreeswingError(f"{key} must be {_type_name(schema)}, got nothing")
-        if len(options) == 1:
-            return _check_yaml(node, options[0], key)
-        tag = getattr(node, "_tag", None)
         chosen = options[0]
-        if isinstance(node, dict) and "_tag" in node:
-            tag = node["_tag"]
-        if tag is not None:
+        if isinstance(value, dict) and "_tag" in value:
             names = {a.__name__: a for a in options}
-            name = tag.lstrip("!")
+            name = value["_tag"].lstrip("!")
             if name not in names:
-                raise FreeswingError(
-                    f"{key} has the tag !{name}; use one of " + ", ".join(f"!{n}" for n in names)
-                )
+                valid = ", ".join(f"!{n}" for n in names)
+                raise FreeswingError(f"{key} has the tag !{name}; use one of {valid}")
             chosen = names[name]
-        return _check_yaml(node, chosen, key)
+        return _build(value, chosen, key)
     if dataclasses.is_dataclass(schema):
-        if not isinstance(node, dict):
+        if not isinstance(value, dict):
             raise FreeswingError(f"{key or 'the scenario'} must be {_type_name(schema)}")
         hints = typing.get_type_hints(schema)
-        for name, child in node.items():
+        fields = {}
+        for name, child in value.items():
             if name == "_tag":
                 continue
-            child_key = f"{key}.{name}" if key else name
+            child_key = f"{key}.{name}" if key else str(name)
             if name not in hints:
                 raise FreeswingError(
                     f"{child_key} is not a field of {schema.__name__}; its fields are "
                     + ", ".join(hints)
                 )
-            _check_yaml(child, hints[name], child_key)
-        return
+            fields[name] = _build(child, hints[name], child_key)
+        return schema(**fields)
     if origin is list:
-        if not isinstance(node, list):
-            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+        if not isinstance(value, list):
+            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {value!r}")
+        if len(value) > MAX_LIST_ITEMS:
+            raise FreeswingError(
+                f"{key} holds {len(value):,} items, more than a list's {MAX_LIST_ITEMS:,}"
+            )
         (item,) = typing.get_args(schema)
-        for i, child in enumerate(node):
-            _check_yaml(child, item, f"{key}[{i}]")
-        return
+        return [_build(child, item, f"{key}[{i}]") for i, child in enumerate(value)]
     if origin is dict:
-        if not isinstance(node, dict):
-            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
+        if not isinstance(value, dict):
+            raise FreeswingError(f"{key} must be {_type_name(schema)}, got {value!r}")
         _, item = typing.get_args(schema)
-        for name, child in node.items():
-            _check_yaml(child, item, f"{key}.{name}")
-        return
-    ok = {
-        float: lambda v: (
-            (isinstance(v, int | float) and not isinstance(v, bool)) or _yaml_number_text(v)
-        ),
+        return {str(name): _build(child, item, f"{key}.{name}") for name, child in value.items()}
+    if schema is float:
+        return _number(value, key)
+    good = {
         int: lambda v: isinstance(v, int) and not isinstance(v, bool),
         str: lambda v: isinstance(v, str),
         bool: lambda v: isinstance(v, bool),
-    }.get(schema)
-    if ok is not None and not ok(node):
-        raise FreeswingError(f"{key} must be {_type_name(schema)}, got {node!r}")
-
-
-# YAML 1.1 reads an exponent without a sign (1e5, 1.0e308) as text, which pydrake's
-# yaml_load_typed then converts to a float field; so must the check.
-_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
-
-
-def _yaml_number_text(value) -> bool:
-    return isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()) is not None
+    }[schema]
+    if not good(value):
+        raise FreeswingError(f"{key} must be {_type_name(schema)}, got {value!r}")
+    return value
 
 
 def load_typed(schema, text: str):
-    """Any of the scenario's frozen dataclasses (``schema``) from YAML text, checked.
-
-    The one loader behind ``scenario_from_yaml``: an unknown key or a value of
-    the wrong type is named (FreeswingError) before pydrake's
-    ``yaml_load_typed`` reads the text, and the result is rebuilt through the
-    constructors, which check every value.
-    """
-    try:
-        document = yaml_load_data(text)
-    except Exception as error:  # the YAML parser's own exception types
-        raise FreeswingError(f"the scenario is not valid YAML: {_first_line(error)}") from None
-    if document is None:  # no text, or only comments: every field its default
-        document, text = {}, "{}"
-    _check_yaml(document, schema, "")
-    try:
-        with _thawed(_dataclasses_in(schema)):
-            loaded = yaml_load_typed(schema=schema, data=text)
-    except FreeswingError:
-        raise
-    except Exception as error:
-        raise FreeswingError(f"the scenario could not be read: {_first_line(error)}") from None
-    return _rebuild(loaded)
+    """Any of the scenario's dataclasses (``schema``) from YAML text, every value checked."""
+    data = parse_yaml(text)
+    return _build({} if data is None else data, schema, "")
 
 
 def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
@@ -689,6 +771,8 @@ def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
 
     Relative model file names are resolved against ``base_dir``.
     """
+    if not isinstance(text, str):
+        raise FreeswingError(f"scenario_from_yaml needs YAML text, got {type(text).__name__}")
     scenario = load_typed(Scenario, text)
     if base_dir is not None:
         scenario = _resolve_model_files(scenario, Path(base_dir))
@@ -712,10 +796,6 @@ def shipped_scenario(name: str) -> Scenario:
         raise FreeswingError(f"no shipped scenario {name!r}; there are {', '.join(names)}")
     text = (resources.files("freeswing") / "data" / f"{name}.yaml").read_text()
     return scenario_from_yaml(text)
-
-
-# A scenario file is a few kB; reading more is a mistake (or /dev/zero).
-MAX_SCENARIO_BYTES = 10_000_000
 
 
 def load_scenario(filename) -> Scenario:
@@ -745,7 +825,15 @@ def load_scenario(filename) -> Scenario:
     return scenario_from_yaml(text, base_dir=path.resolve().parent)
 
 
-def _scenario_argument(scenario, what: str) -> Scenario:
+def read_scenario(name) -> Scenario:
+    """A scenario file, or (when no such file exists) a shipped scenario of that name."""
+    if isinstance(name, str) and not Path(name).exists() and name in shipped_scenario_names():
+        return shipped_scenario(name)
+    return load_scenario(name)
+
+
+def check_scenario_argument(scenario, what: str) -> Scenario:
+    """``scenario`` when it is a Scenario, else one sentence saying what ``what`` needs."""
     if not isinstance(scenario, Scenario):
         raise FreeswingError(f"{what} needs a Scenario, got {type(scenario).__name__}")
     return scenario
@@ -753,12 +841,7 @@ def _scenario_argument(scenario, what: str) -> Scenario:
 
 def dump_scenario(scenario: Scenario) -> str:
     """The scenario as YAML text; ``scenario_from_yaml`` reads it back equal."""
-    return yaml_dump_typed(_scenario_argument(scenario, "dump_scenario"))
-
-
-def _first_line(error) -> str:
-    text = str(error).strip()
-    return text.splitlines()[0] if text else type(error).__name__
+    return yaml_dump_typed(check_scenario_argument(scenario, "dump_scenario"))
 
 
 def _resolve_model_files(scenario: Scenario, base_dir: Path) -> Scenario:
@@ -835,7 +918,7 @@ def with_values(scenario: Scenario, items) -> Scenario:
 
     So that fields that must agree (link lengths and masses) can change together.
     """
-    data = _to_plain(_scenario_argument(scenario, "with_values"))
+    data = _to_plain(check_scenario_argument(scenario, "with_values"))
     if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
         raise FreeswingError(f"with_values needs (key, value) pairs, got {items!r}")
     for item in items:
@@ -847,21 +930,19 @@ def with_values(scenario: Scenario, items) -> Scenario:
         parts = parse_key(key)
         if isinstance(value, str):
             try:
-                value = yaml_load_data(f"value: {value}")["value"]
-            except Exception as error:
+                value = parse_yaml(f"value: {value}")["value"]
+            except FreeswingError as error:
                 raise FreeswingError(
-                    f"the value of {key} is not YAML: {_first_line(error)}"
+                    f"the value of {key} is not YAML: {str(error).split(': ', 1)[-1]}"
                 ) from None
-        node = data
+        node = parent = data
         for part in parts:
-            parent = node
-            node = _child(node, part, key, scenario)
+            parent, node = node, _child(node, part, key, scenario)
         number = isinstance(value, int | float) and not isinstance(value, bool)
         if number and isinstance(node, list) and all(not isinstance(x, list) for x in node):
             value = [value]  # controller.kp=500: one value for a list of numbers
         parent[parts[-1]] = value
-    _check_yaml(data, Scenario, "")
-    return _rebuild(_from_plain(data, Scenario))
+    return _build(data, Scenario, "")
 
 
 def _child(node, part, key, scenario):
@@ -887,40 +968,3 @@ def _to_plain(value):
     if isinstance(value, dict):
         return {k: _to_plain(v) for k, v in value.items()}
     return value
-
-
-def _blank(schema):
-    """An instance holding the field defaults, made without __post_init__."""
-    obj = schema.__new__(schema)
-    for f in dataclasses.fields(schema):
-        has_factory = f.default_factory is not dataclasses.MISSING
-        object.__setattr__(obj, f.name, f.default_factory() if has_factory else f.default)
-    return obj
-
-
-def _from_plain(node, schema):
-    """Plain data (checked by _check_yaml) to objects, without validation."""
-    origin = typing.get_origin(schema)
-    if origin in (typing.Union, types.UnionType):
-        if node is None:
-            return None
-        options = [a for a in typing.get_args(schema) if a is not type(None)]
-        tag = node.get("_tag", f"!{options[0].__name__}") if isinstance(node, dict) else None
-        chosen = next((a for a in options if f"!{a.__name__}" == tag), options[0])
-        return _from_plain(node, chosen)
-    if dataclasses.is_dataclass(schema):
-        hints = typing.get_type_hints(schema)
-        obj = _blank(schema)
-        for name, child in node.items():
-            if name != "_tag":
-                object.__setattr__(obj, name, _from_plain(child, hints[name]))
-        return obj
-    if origin is list:
-        (item,) = typing.get_args(schema)
-        return [_from_plain(v, item) for v in node]
-    if origin is dict:
-        _, item = typing.get_args(schema)
-        return {k: _from_plain(v, item) for k, v in node.items()}
-    if schema is float:
-        return float(node)
-    return node

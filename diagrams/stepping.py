@@ -1,13 +1,13 @@
-"""How a run ends: the monitor on accepted steps and the one loop that advances a run.
+"""How a run advances and ends: the one Simulator, its monitor on accepted steps.
 
-``run_tracking`` (a scenario) and ``simulate_fault_tolerant`` (a built
-fault-tolerant diagram) both advance their Simulator through ``advance``, so
-every run ends the same way, with one of OUTCOMES:
+``new_simulator`` is the only place a Simulator is made, and ``advance`` the
+only loop that runs one, so every run ends the same way, with one of OUTCOMES:
 
 - ``completed``: the whole duration was simulated;
 - ``singularity``: det(D D^T) fell to the paper's eps, or to the guard's
   fraction of its start value;
-- ``tracking_lost``: the tip strayed from the path (judged by the caller);
+- ``tracking_lost``: the tip strayed from the path (judged from the log, after
+  the run: ``freeswing.runner``);
 - ``limit``: a guard's torque or joint-rate bound, or the wall-clock budget;
 - ``stalled``: less than STALL_REALTIME_RATE simulated s per wall-clock s;
 - ``integrator_failure``: Drake's integrator gave up, or a value overflowed.
@@ -23,6 +23,7 @@ import re
 import time
 
 import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
 
@@ -36,6 +37,32 @@ OUTCOMES = (
 )
 # Simulated seconds per wall-clock second below which a run has stalled.
 STALL_REALTIME_RATE = 1e-4
+
+
+def set_initial_state(plant, plant_context, q0, v0=None) -> None:
+    """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
+    try:
+        q0 = np.asarray(q0, dtype=float)
+        v0 = np.zeros(plant.num_velocities()) if v0 is None else np.asarray(v0, dtype=float)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"q0 and v0 must be lists of numbers, got {q0!r} and {v0!r}") from None
+    for name, value, size in (
+        ("q0", q0, plant.num_positions()),
+        ("v0", v0, plant.num_velocities()),
+    ):
+        if value.shape != (size,) or not np.all(np.isfinite(value)):
+            raise FreeswingError(f"{name} must be {size} finite numbers, got {value.tolist()!r}")
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+
+
+def new_simulator(diagram, plant, q0, v0, config: SimulatorConfig) -> Simulator:
+    """A Simulator of ``diagram`` configured by ``config``, with ``plant`` at (q0, v0)."""
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(config, simulator)
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    set_initial_state(plant, context, q0, v0)
+    return simulator
 
 
 class StepMonitor:
@@ -61,7 +88,6 @@ class StepMonitor:
         stall_seconds: float,
         duration: float,
         progress=None,
-        extra=None,
     ):
         """
         Args:
@@ -76,8 +102,6 @@ class StepMonitor:
             stall_seconds: the window a stall is judged over (0: never).
             duration: the simulated seconds the run is for (for progress).
             progress: called as progress(t, duration) about once a second.
-            extra: called as extra(root_context) after the guards; None, or
-                (outcome, criterion, value, bound, "what: detail") to stop.
         """
         self._actuation = loop.applied_actuation_port
         self._measure = loop.measure_port
@@ -90,7 +114,6 @@ class StepMonitor:
         self._window = None  # (wall, t) where the current stall window began
         self._duration = duration
         self._progress = progress
-        self._extra = extra
         self._start = time.perf_counter()
         self._last_report = self._start
         self._measure_0 = None
@@ -183,10 +206,6 @@ class StepMonitor:
                 f"torque bound: a torque of {tau.max():.3g} N m exceeds "
                 f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
             )
-        if self._extra is not None:
-            stop = self._extra(root_context)
-            if stop is not None:
-                return self._stopped(root_context, *stop)
         now = time.perf_counter()
         if self._progress is not None and now - self._last_report >= 1.0:
             self._last_report = now

@@ -167,7 +167,7 @@ def start_replay(meshcat, visualizer, points_xy, *, reach: float) -> None:
     Args:
         meshcat: the pydrake.geometry.Meshcat the visualizer publishes to.
         visualizer: the MeshcatVisualizer of the diagram (e.g.
-            ``build_tracking_diagram(..., meshcat=meshcat).visualizer``).
+            ``add_closed_loop(builder, scenario, meshcat=meshcat).visualizer``).
         points_xy: (N, 2) desired path in world x, y (m).
         reach: the arm's reach (m), sum of its link lengths.
     """

@@ -1,11 +1,77 @@
-"""What the scenario scripts share: arm options, output options, progress lines."""
+"""What the commands share: the parser, the errors as exit codes, arm and output options.
+
+Each command module (run, track, regions, failure, sweep, reproduce) has
+COMMAND, HELP, ``add_arguments(parser)`` and ``run(args) -> exit code``;
+``freeswing.scenarios.cli`` gathers them under one ``freeswing`` command, and
+``script_main`` runs one of them as a plain script (``python scenarios/track.py``).
+"""
 
 from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
+from freeswing.systems.dynamics import FreeswingError
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors as one sentence (not a usage block before it)."""
+
+    def error(self, message):
+        self.exit(2, f"freeswing: error: {message} (see {self.prog} --help)\n")
+
+
+def execute(command, args) -> int:
+    """Runs ``command(args)``; how it ends is its exit code, and at most one line on stderr.
+
+    0-4 are the command's own (its run's outcome); 2 bad input (FreeswingError);
+    5 the operating system refused (disk full, permission, broken pipe); 130
+    interrupted.
+    """
+    # Overflow and NaN are caught by name (the controller, the guards, strict JSON);
+    # numpy's RuntimeWarnings would only add lines of code to that one sentence.
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
+    try:
+        return command(args)
+    except FreeswingError as error:
+        print(f"freeswing: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("freeswing: interrupted; nothing was written", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        # The reader went away (e.g. `| head`): say nothing more on that stream.
+        sys.stdout = None
+        return 5
+    except OSError as error:
+        where = f" ({error.filename})" if error.filename else ""
+        print(f"freeswing: error: {error.strerror or error}{where}", file=sys.stderr)
+        return 5
+
+
+def add_command(commands, module) -> None:
+    """Adds a command module's subparser to ``commands`` (argparse subparsers)."""
+    sub = commands.add_parser(
+        module.COMMAND,
+        help=module.HELP,
+        description=module.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    module.add_arguments(sub)
+    sub.set_defaults(run=module.run)
+
+
+def script_main(module, argv=None) -> int:
+    """Runs one command module as a plain script, with the CLI's errors and exit codes."""
+    parser = Parser(
+        prog=f"freeswing {module.COMMAND}",
+        description=module.__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    module.add_arguments(parser)
+    return execute(module.run, parser.parse_args(argv))
 
 
 def add_arm_arguments(parser: argparse.ArgumentParser, *, default_passive: int = 3):

@@ -17,14 +17,11 @@ import ctypes
 import ctypes.util
 import io
 import json
-import math
 import os
 import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-
-import numpy as np
 
 from freeswing.systems.dynamics import FreeswingError
 
@@ -62,43 +59,6 @@ def _exchange(a: Path, b: Path) -> bool:
     if errno in (22, 38, 95):  # EINVAL, ENOSYS, EOPNOTSUPP: not supported here
         return False
     raise OSError(errno, os.strerror(errno), str(b))
-
-
-def strict_json(value):
-    """``value`` with NaN and infinities as None, numpy as Python: strict JSON."""
-    if isinstance(value, dict):
-        return {str(k): strict_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [strict_json(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return strict_json(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
-def json_bytes(summary: dict) -> bytes:
-    return (json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n").encode()
-
-
-def npz_writer(arrays: dict[str, np.ndarray]):
-    return lambda stream: np.savez_compressed(stream, **arrays)
-
-
-def figure_writer(figure, fmt: str = "png", dpi: int = 200):
-    """Saves a matplotlib Figure into a stream (PNG at 200 dpi, or SVG)."""
-
-    def write(stream):
-        import matplotlib
-
-        metadata = {"Date": None} if fmt == "svg" else {"Software": None}
-        # A fixed salt makes the SVG's element ids the same from run to run.
-        with matplotlib.rc_context({"svg.hashsalt": "freeswing"}):
-            figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
-
-    return write
 
 
 def _followed(out: Path) -> Path:
@@ -195,6 +155,23 @@ class OutputFolder:
                 e.is_dir() and OutputFolder._is_freeswing_run(e) for e in entries
             )
         return isinstance(summary, dict) and MARKER_KEY in summary
+
+    def write_file(self, name: str, content: bytes) -> Path:
+        """Writes (or replaces) one file in the folder in one rename; the rest stays.
+
+        For a folder of folders (``reproduce``'s), whose index is written last.
+        """
+        self.path.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=self.path)
+        try:
+            with os.fdopen(fd, "wb") as stream:
+                stream.write(content)
+            os.chmod(tmp, 0o644)
+            os.replace(tmp, self.path / name)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
+        return self.path / name
 
     def write(self, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]) -> Path:
         """Writes ``files`` (name -> bytes or writer) as the folder's whole content."""

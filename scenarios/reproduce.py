@@ -1,55 +1,54 @@
 """Reproduce every figure of the paper: regions (Figures 2-6) and tracking (7-10).
 
-Then a small grid of each of the three studies (README, "Sweeps": start pose, survival in
-the semi-singular region, model error), each a `freeswing sweep` folder, on a LocalCluster.
+Then the figures beyond it (a joint failing mid-task, the hold after the path,
+Theorem 1 from an initial error, circles off the safe region) and a small grid
+of each of the three studies (README, "Sweeps": start pose, survival in the
+semi-singular region, model error), each a `freeswing sweep` folder, on a
+LocalCluster.
 
 The tracking figures run the scenario files shipped with freeswing
-(package/data/figure7.yaml ... figure10.yaml in the repository; `freeswing run` runs each
-one alone). Writes one folder per figure into --out (figure PNG and SVG, data,
-summary.json; each folder replaced whole), a summary.json of the headline
-numbers of all of them, and prints them as a table. By default --out is
-out/reproduce, so the checkout stays clean; --update-figures refreshes the
+(package/data/figure7.yaml ... figure10.yaml in the repository; `freeswing run`
+runs each one alone). Writes one folder per figure into --out (figure PNG and
+SVG, data, summary.json; each folder replaced whole), a summary.json of the
+headline numbers of all of them, and prints them as a table. By default --out
+is out/reproduce, so the checkout stays clean; --update-figures refreshes the
 committed figures/ folder instead, leaving out the wall-clock timings so that
 nothing machine-dependent is committed.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import os
-import tempfile
+import json
 import time
 from pathlib import Path
 
 import numpy as np
 
-from freeswing.analysis.certify import check_scenario
 from freeswing.analysis.regions import RegionCache
-from freeswing.diagrams.scenario import (
-    CirclePath,
-    GuardSettings,
-    InitialState,
-    PlanarArmModel,
-    Scenario,
-    shipped_scenario,
-)
-from freeswing.diagrams.tracking import run_tracking
-from freeswing.scenarios import regions, sweep
-from freeswing.scenarios.common import progress_bar
-from freeswing.scenarios.figures import (
+from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.experiments.error_dynamics import INITIAL_OFFSET_M, error_dynamics
+from freeswing.experiments.failure import compare, planar_failure_scenario
+from freeswing.experiments.hold import HOLD_SECONDS, hold_after_paths
+from freeswing.experiments.off_region import DAMPING, TORQUE_LIMIT_NM, off_region
+from freeswing.experiments.paper import REGION_FIGURES, TORQUE_PAIRS, TRACKING_FIGURES
+from freeswing.experiments.regions import paper_region_study
+from freeswing.experiments.studies import STUDIES, format_studies, run_study
+from freeswing.plots.tracking import (
     draw_error_dynamics_figure,
     draw_hold_figure,
     draw_off_region_figure,
 )
-from freeswing.scenarios.output import (
-    MARKER_KEY,
-    OutputFolder,
-    figure_writer,
-    json_bytes,
-    npz_writer,
+from freeswing.records import json_bytes
+from freeswing.runner import run as run_scenario
+from freeswing.scenarios.common import progress_bar
+from freeswing.scenarios.files import (
+    comparison_files,
+    figure_files,
+    region_files,
+    run_files,
+    sweep_files,
 )
-from freeswing.scenarios.run import PAPER_FIGURES, run_files
-from freeswing.systems.controller import ControllerConfig
+from freeswing.scenarios.output import MARKER_KEY, OutputFolder
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -58,29 +57,6 @@ DEFAULT_OUT = "out/reproduce"
 COMMITTED_FIGURES = "figures"
 # Keys that differ from machine to machine: left out of the committed figures.
 TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds", "timings")
-# After the paper's figures: a small grid of each study (README, "Sweeps", gives the large
-# ones), run on one LocalCluster: (shipped scenario and folder, --vary lists, --metric).
-STUDIES = (
-    (
-        "study_start_pose",
-        [
-            "initial.passive_angle_deg=0:315:8",
-            "model.plane=horizontal,vertical",
-            "path=!LinePath {},!CirclePath {}",
-        ],
-        "max_abs_torque_Nm,q1_max_travel_turns,min_singularity_measure",
-    ),
-    (
-        "study_survival",
-        ["path.radius=0.5:1.5:5", "initial.passive_angle_deg=0:270:4"],
-        "sim_seconds",
-    ),
-    (
-        "study_model_error",
-        ["controller_model.masses[2]=0.7:1.3:5", "controller_model.lengths[2]=0.7:1.3:5"],
-        "max_tracking_error_m,max_abs_torque_Nm",
-    ),
-)
 
 
 def add_arguments(parser):
@@ -104,30 +80,15 @@ def add_arguments(parser):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-# The paper's tracking figures in pairs that share one torque axis: the same path
-# in the horizontal and the vertical plane.
-TORQUE_PAIRS = {7: 9, 9: 7, 8: 10, 10: 8}
-HOLD_SECONDS = 20.0
-INITIAL_OFFSET_M = (0.06, -0.04)
-OFF_REGION_RADII_M = (1.2, 1.5)
-# The damped law alone does not get through these circles in bounded time (at
-# damping 0.05-1 it flails with 1e5-1e9 N m until the wall-clock budget ends it,
-# measured); with its torques limited it completes, bounded, but loses the path.
-OFF_REGION_DAMPING = 0.1
-OFF_REGION_TORQUE_LIMIT_NM = 50.0
-
-
 def _tracking_run(args, number: int, cache, shared: dict):
     """The run of Figure ``number`` (7-10), computed once per reproduce."""
     if number not in shared:
-        scenario = shipped_scenario(f"figure{number}")
-        certificate = check_scenario(scenario, cache=cache)
         meshcat = None
         if args.animate:
             from freeswing.diagrams.visualization import make_recording_meshcat
 
             meshcat = make_recording_meshcat()
-        run = run_tracking(scenario=scenario, meshcat=meshcat, certificate=certificate)
+        run = run_scenario(shipped_scenario(f"figure{number}"), meshcat=meshcat, cache=cache)
         if run.outcome != "completed":
             raise FreeswingError(f"Figure {number} did not complete: {run.message}")
         shared[number] = run
@@ -156,166 +117,74 @@ def tracking_figure(args, number: int, caption: str, cache, shared) -> tuple[dic
 
 def region_figure(args, number: int, table: str, passive: int, cache, shared):
     """Figures 2-6: the regions of one arm and passive joint."""
-    s, files = regions.run_figure(number, quiet=True, command=COMMAND, cache=cache)
+    study = paper_region_study(number, cache=cache)
     row = {
         "figure": number,
         "scenario": f"regions, Table {table}, joint {passive} passive",
-        "nonsingular_radius_intervals": s["nonsingular_radius_intervals"],
-        "wall_seconds": s["wall_seconds"],
+        "nonsingular_radius_intervals": study.summary["nonsingular_radius_intervals"],
+        "wall_seconds": study.summary["wall_seconds"],
     }
-    return row, files
-
-
-def _figure_files(figure, summary: dict, arrays: dict) -> dict:
-    return {
-        "figure.png": figure_writer(figure, "png"),
-        "figure.svg": figure_writer(figure, "svg"),
-        "data.npz": npz_writer(arrays),
-        "summary.json": json_bytes({MARKER_KEY: COMMAND, "outcome": "completed", **summary}),
-    }
+    return row, region_files(study, COMMAND)
 
 
 def hold_figure(args, cache, shared) -> tuple[dict, dict]:
     """Beyond the paper: the tip held at the end point for 20 s after each path."""
-    runs, summary, arrays = {}, {"hold_seconds": HOLD_SECONDS, "runs": {}}, {}
-    for number in (7, 8, 9, 10):
-        base = shipped_scenario(f"figure{number}")
-        scenario = dataclasses.replace(base, name=f"{base.name}_hold", hold_time=HOLD_SECONDS)
-        run = run_tracking(scenario=scenario)
-        label = f"Fig. {number} ({run.summary['path']}, {run.summary['plane']})"
-        runs[label] = run
-        summary["runs"][scenario.name] = {"outcome": run.outcome, **run.summary["hold"]}
-        arrays[f"{scenario.name}_t"] = run.log.times
-        arrays[f"{scenario.name}_q"] = run.log.q
-        arrays[f"{scenario.name}_v"] = run.log.v
-        arrays[f"{scenario.name}_actuation"] = run.log.actuation
+    study = hold_after_paths()
     figure = draw_hold_figure(
-        runs,
+        study.runs,
         f"After the path: the tip held at its end for {HOLD_SECONDS:g} s; the internal "
         "dynamics the Cartesian law leaves free",
     )
-    peak = max(r["peak_abs_torque_Nm"] for r in summary["runs"].values())
+    peak = max(r["peak_abs_torque_Nm"] for r in study.summary["runs"].values())
     row = {"figure": "hold", "scenario": "Figs. 7-10 + 20 s hold", "peak_hold_torque_Nm": peak}
-    return row, _figure_files(figure, summary, arrays)
-
-
-def exact_error(times, e0, kp: float):
-    """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0."""
-    w = np.sqrt(kp)
-    return ((1.0 + w * times) * np.exp(-w * times))[:, None] * np.asarray(e0)[None, :]
+    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
 
 
 def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
     """Beyond the paper: Theorem 1 from an initial tip error, against its exact solution."""
-    base = shipped_scenario("figure9")
-    scenario = dataclasses.replace(
-        base,
-        name="figure9_initial_error",
-        initial=dataclasses.replace(base.initial, tip_offset=list(INITIAL_OFFSET_M)),
-        simulator=dataclasses.replace(base.simulator, accuracy=1e-8),
-        certify="skip",
-    )
-    run = run_tracking(scenario=scenario)
-    kp = scenario.controller.kp[0]
-    exact = exact_error(run.log.times, INITIAL_OFFSET_M, kp)
-    e = run.tip - run.log.desired[:, :2]
-    deviation = float(np.abs(e - exact).max())
+    study = error_dynamics()
+    kp = study.summary["kp"]
     figure = draw_error_dynamics_figure(
-        run,
-        (run.log.times, exact),
+        study.run,
+        (study.run.log.times, study.exact),
         f"Theorem 1 from an initial error e0 = {INITIAL_OFFSET_M} m (Fig. 9's arm and line, "
         f"Kp = {kp:g}, Kv = 2 sqrt(Kp))",
     )
-    summary = {
-        "scenario": dataclasses.asdict(scenario)["name"],
-        "initial_error_m": list(INITIAL_OFFSET_M),
-        "kp": kp,
-        "max_deviation_from_exact_m": deviation,
-        "error_at_0_5_s_m": float(np.linalg.norm(e[np.searchsorted(run.log.times, 0.5)])),
-        "max_abs_torque_Nm": run.summary["max_abs_torque_Nm"],
-        "outcome": run.outcome,
-    }
-    arrays = {"t": run.log.times, "e": e, "e_exact": exact, "actuation": run.log.actuation}
     row = {
         "figure": "error_dynamics",
         "scenario": "Fig. 9 + initial error",
-        "max_deviation_from_exact_m": deviation,
+        "max_deviation_from_exact_m": study.summary["max_deviation_from_exact_m"],
     }
-    return row, _figure_files(figure, summary, arrays)
+    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
 
 
 def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
     """Beyond the paper: circles off the safe region, exact law and damped law."""
-    rows, arrays = [], {}
-    summary = {
-        "damping": OFF_REGION_DAMPING,
-        "torque_limit_Nm": OFF_REGION_TORQUE_LIMIT_NM,
-        "radii": {},
-    }
-    for radius in OFF_REGION_RADII_M:
-        base = Scenario(
-            name=f"circle_r{radius:g}",
-            model=PlanarArmModel(),
-            path=CirclePath(center=[0.0, 0.0], radius=radius),
-            initial=InitialState(),
-            certify="record",
-            # The paper's criterion alone: the torque bound would fire at the same instant.
-            guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
-        )
-        stopped = run_tracking(scenario=base)
-        damped = run_tracking(
-            scenario=dataclasses.replace(
-                base,
-                name=f"{base.name}_damped",
-                controller=ControllerConfig(
-                    damping=OFF_REGION_DAMPING, torque_limits=[OFF_REGION_TORQUE_LIMIT_NM]
-                ),
-            )
-        )
-        rows.append((f"R = {radius:g} m", stopped, damped))
-        summary["radii"][f"{radius:g}"] = {
-            "exact_outcome": stopped.outcome,
-            "exact_stop": stopped.stop,
-            "exact_max_abs_torque_Nm": stopped.summary["max_abs_torque_Nm"],
-            "damped_outcome": damped.outcome,
-            "damped_max_abs_torque_Nm": damped.summary["max_abs_torque_Nm"],
-            "damped_max_tracking_error_m": damped.summary["max_tracking_error_m"],
-            "damped_log_samples": damped.summary["damped_log_samples"],
-        }
-        for name, run in (("exact", stopped), ("damped", damped)):
-            arrays[f"r{radius:g}_{name}_t"] = run.log.times
-            arrays[f"r{radius:g}_{name}_q"] = run.log.q
-            arrays[f"r{radius:g}_{name}_measure"] = run.log.measure
+    study = off_region()
     figure = draw_off_region_figure(
-        rows,
+        study.rows,
         "Off the safe region: Table I, Case 1, horizontal circles in the semi-singular band.\n"
         f"The exact law stops at the singularity; the damped law (lambda_max "
-        f"{OFF_REGION_DAMPING:g}, |tau| <= {OFF_REGION_TORQUE_LIMIT_NM:g} N m) goes on, "
+        f"{DAMPING:g}, |tau| <= {TORQUE_LIMIT_NM:g} N m) goes on, "
         "bounded, but loses the path",
     )
     row = {"figure": "off_region", "scenario": "Table I circles R = 1.2, 1.5 m"}
-    return row, _figure_files(figure, summary, arrays)
+    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
 
 
 def failure_figure(args, path: str, cache, shared) -> tuple[dict, dict]:
     """Beyond the paper, first: joint 3 fails at 2 s, four ways (``freeswing failure``)."""
-    from freeswing.scenarios import failure
-
-    scenario = failure.failure_scenario(
-        path, "vertical", 3, 2.0, "observer", failure.DEFAULT_NULL_SPACE_DAMPING
-    )
-    runs, summary, arrays = failure.comparison(scenario)
+    comparison = compare(planar_failure_scenario(path, "vertical", 3, 2.0, "observer"))
     title = f"Joint 3 fails mid-task: the {path} in the vertical plane, Table I arm"
-    files = failure.comparison_files(scenario, runs, summary, arrays, title, COMMAND)
-    switch = summary["variants"]["switch"]
+    switch = comparison.summary["variants"]["switch"]
     row = {
         "figure": f"failure_{path}",
         "scenario": f"joint 3 fails at 2 s, {path}",
-        "detection_delay_s": summary["detection_delay_s"],
+        "detection_delay_s": comparison.summary["detection_delay_s"],
         "switch_max_error_from_0_5_s_after_m": switch["max_error_from_0_5_s_after_switch_m"],
-        "no_switch_outcome": summary["variants"]["no_switch"]["outcome"],
+        "no_switch_outcome": comparison.summary["variants"]["no_switch"]["outcome"],
     }
-    return row, files
+    return row, comparison_files(comparison, title, COMMAND)
 
 
 def figure_jobs():
@@ -327,9 +196,9 @@ def figure_jobs():
             region_figure,
             (number, table, passive),
         )
-        for number, table, passive in regions.PAPER_FIGURES
+        for number, table, passive in REGION_FIGURES
     ]
-    for (path, plane), (number, caption) in PAPER_FIGURES.items():
+    for (path, plane), (number, caption) in TRACKING_FIGURES.items():
         jobs.append(
             (f"figure{number}", f"{path}, {plane} plane", tracking_figure, (number, caption))
         )
@@ -370,26 +239,10 @@ def format_table(rows: list[dict]) -> str:
 
 
 def _without_timings(files: dict) -> dict:
-    import json
-
     summary = json.loads(files["summary.json"])
     for key in TIMING_KEYS:
         summary.pop(key, None)
     return {**files, "summary.json": json_bytes(summary)}
-
-
-def _write_index(out: Path, summary: dict):
-    """The top-level summary.json, replaced in one rename."""
-    out.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".summary.json.", dir=out)
-    try:
-        with os.fdopen(fd, "wb") as stream:
-            stream.write(json_bytes(summary))
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, out / "summary.json")
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def run_studies(args, folders, bar) -> list[dict]:
@@ -398,14 +251,25 @@ def run_studies(args, folders, bar) -> list[dict]:
 
     client = local_client(default_workers())
     rows = []
+    timings = not args.update_figures
     try:
         for name, vary, metric in STUDIES:
-            row, files = sweep.run_study(
-                name, vary, metric, client=client, timings=not args.update_figures
+            started = time.perf_counter()
+            study = run_study(name, vary, metric, client=client, timings=timings)
+            files = sweep_files(
+                study.result,
+                study.description,
+                study.base_yaml,
+                metric=study.metrics,
+                keys=study.keys,
+                zip=False,
+                started=started,
+                command="sweep",
+                timings=timings,
             )
             folders[name].write(files)
-            rows.append(row)
-            bar.set_postfix_str(f"{name} ({row['tasks']} tasks)")
+            rows.append(study.row)
+            bar.set_postfix_str(f"{name} ({study.row['tasks']} tasks)")
             bar.update()
     finally:
         close_client(client)
@@ -416,8 +280,8 @@ def run(args) -> int:
     start = time.perf_counter()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
-    # Every folder is checked before any work.
-    OutputFolder(out, COMMAND)
+    # Every folder is checked before any work; the index is a folder of folders.
+    index = OutputFolder(out, COMMAND)
     folders = {name: OutputFolder(out / name, COMMAND) for name, *_ in jobs}
     folders.update({name: OutputFolder(out / name, COMMAND) for name, *_ in STUDIES})
     cache, shared = RegionCache(), {}
@@ -437,9 +301,9 @@ def run(args) -> int:
     summary = {MARKER_KEY: COMMAND, "outcome": "completed", "figures": rows, "studies": study_rows}
     if not args.update_figures:
         summary["wall_seconds"] = wall
-    _write_index(out, summary)
+    index.write_file("summary.json", json_bytes(summary))
     print(format_table(rows))
-    print(sweep.format_studies(study_rows))
+    print(format_studies(study_rows))
     print(f"reproduce: {len(rows)} figures and {len(study_rows)} studies in {wall:.1f} s -> {out}")
     return 0
 
@@ -447,6 +311,6 @@ def run(args) -> int:
 if __name__ == "__main__":
     import sys
 
-    from freeswing.scenarios.cli import main
+    from freeswing.scenarios.common import script_main
 
-    sys.exit(main([COMMAND, *sys.argv[1:]]))
+    sys.exit(script_main(sys.modules[__name__]))

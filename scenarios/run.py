@@ -21,32 +21,15 @@ refused; 130 interrupted (nothing written).
 
 from __future__ import annotations
 
-import dataclasses
 import sys
 
-import numpy as np
-
-from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams import visualization
-from freeswing.diagrams.scenario import (
-    CirclePath,
-    LinePath,
-    PlanarArmModel,
-    Scenario,
-    dump_scenario,
-    load_scenario,
-    with_values,
-)
-from freeswing.diagrams.tracking import TrackingRun, run_tracking
+from freeswing.diagrams.scenario import dump_scenario, read_scenario, with_values
+from freeswing.experiments.paper import scenario_title
+from freeswing.runner import run as run_scenario
 from freeswing.scenarios.common import progress, progress_bar
-from freeswing.scenarios.figures import draw_tracking_figure
-from freeswing.scenarios.output import (
-    MARKER_KEY,
-    OutputFolder,
-    figure_writer,
-    json_bytes,
-    npz_writer,
-)
+from freeswing.scenarios.files import run_files
+from freeswing.scenarios.output import OutputFolder
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "run"
@@ -61,52 +44,6 @@ EXIT_CODES = {
     "integrator_failure": 4,
     "stalled": 4,
 }
-
-
-# (path, plane) -> the paper's figure number and caption.
-PAPER_FIGURES = {
-    ("line", "horizontal"): (
-        7,
-        "Dynamic control results when G(q) = 0 and the desired trajectory is the "
-        "straight line motion.",
-    ),
-    ("circle", "horizontal"): (
-        8,
-        "Dynamic control results when G(q) = 0 and the desired trajectory is the circular motion.",
-    ),
-    ("line", "vertical"): (
-        9,
-        "Dynamic control results when G(q) != 0 and the desired trajectory is the "
-        "straight line motion.",
-    ),
-    ("circle", "vertical"): (
-        10,
-        "Dynamic control results when G(q) != 0 and the desired trajectory is the circular motion.",
-    ),
-}
-
-
-def paper_scenario(path: str, plane: str) -> Scenario:
-    """The scenario of one of the paper's Figures 7-10."""
-    number, _ = PAPER_FIGURES[(path, plane)]
-    return Scenario(
-        name=f"figure{number}",
-        model=PlanarArmModel(plane=plane),
-        path=(LinePath() if path == "line" else CirclePath()),
-    )
-
-
-def same_run(a: Scenario, b: Scenario) -> bool:
-    """Equal but for the name."""
-    return dataclasses.replace(a, name="-") == dataclasses.replace(b, name="-")
-
-
-def scenario_title(scenario: Scenario) -> str:
-    """The paper's caption for its own scenarios, else the scenario's name."""
-    for (path, plane), (number, caption) in PAPER_FIGURES.items():
-        if same_run(scenario, paper_scenario(path, plane)):
-            return f"Fig. {number}. {caption}"
-    return scenario.name
 
 
 def add_run_arguments(parser, default_out: str):
@@ -158,74 +95,12 @@ def apply_overrides(scenario, settings):
     return with_values(scenario, items) if items else scenario
 
 
-def data_columns(run: TrackingRun) -> dict[str, np.ndarray]:
-    """The logged signals as named columns with their units."""
-    log, summary = run.log, run.summary
-    columns = {"t_s": log.times}
-    for j, name in enumerate(summary["joint_names"]):
-        columns[f"q_{name}_rad"] = log.q[:, j]
-    for j, name in enumerate(summary["joint_names"]):
-        columns[f"v_{name}_rad_per_s"] = log.v[:, j]
-    for j, name in enumerate(summary["actuator_names"]):
-        columns[f"tau_{name}_Nm"] = log.actuation[:, j]
-    axes = summary["controlled_axes"]
-    m = len(axes)
-    for k, axis in enumerate(axes):
-        columns[f"desired_{axis}_m"] = log.desired[:, k]
-        columns[f"desired_{axis}dot_m_per_s"] = log.desired[:, m + k]
-        columns[f"tip_{axis}_m"] = run.tip[:, k]
-    columns["det_DDt"] = log.measure
-    return columns
-
-
-def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
-    names = list(columns)
-    table = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    lines = [",".join(names)]
-    lines.extend(",".join(f"{x:.10g}" for x in row) for row in table)
-    return ("\n".join(lines) + "\n").encode()
-
-
-def run_files(run: TrackingRun, title: str, command: str, torque_range=None) -> dict:
-    """Every file of a tracking run's folder, name -> bytes or writer."""
-    figure = draw_tracking_figure(run, title, torque_range=torque_range)
-    columns = data_columns(run)
-    summary = {MARKER_KEY: command, **run.summary}
-    files = {
-        "figure.png": figure_writer(figure, "png"),
-        "figure.svg": figure_writer(figure, "svg"),
-        "data.npz": npz_writer(
-            {
-                "t": run.log.times,
-                "q": run.log.q,
-                "v": run.log.v,
-                "actuation": run.log.actuation,
-                "commanded": run.log.commanded,
-                "desired": run.log.desired,
-                "tip": run.tip,
-                "singularity_measure": run.log.measure,
-            }
-        ),
-        "data.csv": csv_bytes(columns),
-        "summary.json": json_bytes(summary),
-        "scenario.yaml": dump_scenario(run.scenario).encode(),
-    }
-    svg = visualization.diagram_svg(run.diagram) if run.diagram is not None else None
-    if svg is not None:
-        files["diagram.svg"] = svg
-    files.update(run.pictures)
-    return files
-
-
-def execute(args, scenario, *, command: str, title: str | None = None, cache=None) -> int:
-    """Certifies, runs and writes one scenario; returns the exit code of its outcome."""
+def execute(args, scenario, *, command: str, title: str | None = None) -> int:
+    """Runs and writes one scenario (certified per its policy); returns its outcome's exit code."""
     if args.dump_scenario:
         print(dump_scenario(scenario), end="")
         return 0
     out = OutputFolder(args.out, command)
-    certificate = check_scenario(scenario, cache=cache)
-    if certificate is not None and not certificate.certified:
-        progress(args, f"{command}: warning: {certificate.message}")
     meshcat = visualization.make_recording_meshcat() if args.animate else None
     with progress_bar(
         round(scenario.duration, 6), f"{command}: {scenario.name}", quiet=args.quiet, unit="s"
@@ -234,9 +109,9 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
         def advance(t, duration):
             bar.update(round(t - bar.n, 6))
 
-        run = run_tracking(
-            scenario=scenario, meshcat=meshcat, certificate=certificate, progress=advance
-        )
+        run = run_scenario(scenario, meshcat=meshcat, progress=advance)
+    if run.certificate is not None and not run.certificate.certified:
+        progress(args, f"{command}: warning: {run.certificate.message}")
     files = run_files(run, title or scenario_title(scenario), command)
     if "diagram.svg" not in files:
         progress(
@@ -258,23 +133,12 @@ def execute(args, scenario, *, command: str, title: str | None = None, cache=Non
     return EXIT_CODES[run.outcome]
 
 
-def read_scenario(name: str):
-    """A scenario file, or (when no such file exists) a shipped scenario of that name."""
-    from pathlib import Path
-
-    from freeswing.diagrams.scenario import shipped_scenario, shipped_scenario_names
-
-    if not Path(name).exists() and name in shipped_scenario_names():
-        return shipped_scenario(name)
-    return load_scenario(name)
-
-
 def run(args) -> int:
     scenario = apply_overrides(read_scenario(args.scenario), args.set)
     return execute(args, scenario, command=COMMAND)
 
 
 if __name__ == "__main__":
-    from freeswing.scenarios.cli import main
+    from freeswing.scenarios.common import script_main
 
-    sys.exit(main([COMMAND, *sys.argv[1:]]))
+    sys.exit(script_main(sys.modules[__name__]))

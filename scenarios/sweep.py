@@ -48,22 +48,22 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from freeswing.diagrams.scenario import dump_scenario, shipped_scenario
+from freeswing.diagrams.scenario import dump_scenario, read_scenario
 from freeswing.scenarios.common import progress
-from freeswing.scenarios.output import MARKER_KEY, OutputFolder, figure_writer, json_bytes
-from freeswing.scenarios.run import apply_overrides, read_scenario
-from freeswing.sweeps.figures import DEFAULT_METRIC, METRICS, draw_sweep_figure, metric_list
-from freeswing.sweeps.figures import plot_keys as figure_keys
+from freeswing.scenarios.files import SWEEP_TABLE as TABLE
+from freeswing.scenarios.files import sweep_files
+from freeswing.scenarios.output import OutputFolder
+from freeswing.scenarios.run import apply_overrides
 from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, connect, run_sweep
-from freeswing.sweeps.tables import csv_bytes, parquet_bytes, read_rows
-from freeswing.sweeps.tasks import TIMING_COLUMNS
+from freeswing.sweeps.tables import read_rows
+from freeswing.sweeps.tasks import DEFAULT_METRIC, METRICS, metric_list
 from freeswing.sweeps.variations import describe, expand, parse_vary
+from freeswing.sweeps.variations import plot_keys as figure_keys
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "sweep"
 HELP = "run a family of scenarios on Dask (--vary KEY=VALUES): a Parquet/CSV table of rows"
 DEFAULT_OUT = "out/sweep"
-TABLE = "results.parquet"
 # What must match for a folder to hold the same sweep.
 IDENTITY = ("mode", "keys", "values")
 
@@ -172,106 +172,6 @@ def _existing_rows(out: Path, description: dict, base_yaml: str) -> list[dict]:
     return read_rows(out / TABLE)
 
 
-def sweep_files(
-    result, description, base_yaml, *, metric, keys, zip, started, figure=True, timings=True
-):
-    """Every file of the sweep's folder, name -> bytes or writer.
-
-    ``timings=False`` (``reproduce --update-figures``) leaves out everything
-    machine-dependent: the timing columns, the wall time, and the Parquet
-    copy of the table (its metadata names the pyarrow version).
-    """
-    table = result.table()
-    if not timings:
-        table = table.drop_columns(list(TIMING_COLUMNS))
-    counts = result.counts()
-    summary = {
-        MARKER_KEY: COMMAND,
-        "scenario": description["base_scenario"],
-        "tasks": len(result.tasks),
-        "finished": len(result.finished),
-        "complete": result.complete,
-        # The sweep's own outcome: every task has its row, or (a checkpoint, an
-        # interrupted sweep) not yet; each row's run outcome is in "outcomes".
-        "outcome": "completed" if result.complete else "incomplete",
-        "outcomes": counts,
-        "ran_now": result.submitted,
-        "resumed": result.skipped,
-        "metric": metric,
-        "plot_keys": keys,
-    }
-    if timings:
-        summary["wall_seconds"] = time.perf_counter() - started
-    files = {
-        "results.csv": csv_bytes(table),
-        "scenario.yaml": base_yaml.encode(),
-        "sweep.json": json_bytes({**description, "columns": table.column_names}),
-        "summary.json": json_bytes(summary),
-    }
-    if timings:
-        files[TABLE] = parquet_bytes(table)
-    if figure and result.finished:
-        drawing = draw_sweep_figure(
-            result.rows,
-            result.variations,
-            metric=metric,
-            title=f"sweep of {description['base_scenario']}",
-            zip=zip,
-            keys=keys,
-        )
-        files["figure.png"] = figure_writer(drawing, "png", dpi=150)
-        files["figure.svg"] = figure_writer(drawing, "svg")
-    return files
-
-
-def run_study(name: str, vary, metric: str, *, client, timings: bool = True):
-    """A shipped study scenario's grid (``freeswing reproduce``): (headline row, files)."""
-    started = time.perf_counter()
-    base = shipped_scenario(name)
-    variations = [parse_vary(text) for text in vary]
-    metrics = metric_list(metric)
-    keys = figure_keys(variations)
-    result = run_sweep(base, variations, client=client)
-    description = describe(base, variations)
-    files = sweep_files(
-        result,
-        description,
-        dump_scenario(base),
-        metric=metrics,
-        keys=keys,
-        zip=False,
-        started=started,
-        timings=timings,
-    )
-    row = {"study": name, "tasks": len(result.tasks), "vary": list(vary)}
-    row["outcomes"] = {k: n for k, n in result.counts().items() if n}
-    completed = [r for r in result.rows if r["outcome"] == "completed"]
-    row["completed_ranges"] = {}
-    for column in metrics:
-        values = [r[column] for r in completed if r[column] is not None]
-        row["completed_ranges"][column] = [min(values), max(values)] if values else None
-    if timings:
-        row["wall_seconds"] = time.perf_counter() - started
-    return row, files
-
-
-def format_studies(rows: list[dict]) -> str:
-    """The studies' headline numbers, one line each (over the completed rows)."""
-    lines = []
-    for row in rows:
-        counts = ", ".join(f"{n} {k}" for k, n in row["outcomes"].items())
-        ranges = "; ".join(
-            f"{column} {value[0]:.3g}..{value[1]:.3g}"
-            for column, value in row["completed_ranges"].items()
-            if value is not None
-        )
-        seconds = f" ({row['wall_seconds']:.1f} s)" if "wall_seconds" in row else ""
-        lines.append(
-            f"{row['study']:<18} {row['tasks']:>3} tasks{seconds}: {counts}; completed: {ranges}"
-        )
-    return "\n".join(lines)
-
-
 @dataclass(frozen=True)
 class _Plan:
     """A checked sweep, ready to run: nothing here has been written yet."""
@@ -337,6 +237,7 @@ def _run(args, plan: _Plan, client, started: float) -> int:
             keys=plan.keys,
             zip=args.zip,
             started=started,
+            command=COMMAND,
             figure=figure,
         )
         return out.write(files)
@@ -396,6 +297,6 @@ def _run(args, plan: _Plan, client, started: float) -> int:
 
 
 if __name__ == "__main__":
-    from freeswing.scenarios.cli import main
+    from freeswing.scenarios.common import script_main
 
-    sys.exit(main([COMMAND, *sys.argv[1:]]))
+    sys.exit(script_main(sys.modules[__name__]))

@@ -27,16 +27,9 @@ from freeswing.diagrams.scenario import (
     Scenario,
     SimulatorSettings,
 )
+from freeswing.experiments.paper import paper_figure_number, scenario_title
 from freeswing.scenarios.common import add_arm_arguments, arm_from_arguments
-from freeswing.scenarios.run import (
-    PAPER_FIGURES,
-    add_run_arguments,
-    apply_overrides,
-    execute,
-    paper_scenario,
-    same_run,
-    scenario_title,
-)
+from freeswing.scenarios.run import add_run_arguments, apply_overrides, execute
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP, ControllerConfig
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 
@@ -128,9 +121,9 @@ def scenario_from_arguments(args) -> Scenario:
         simulator=SimulatorSettings(accuracy=args.accuracy),
         certify="record" if args.allow_semi_singular else "refuse",
     )
-    for (path, plane), (number, _) in PAPER_FIGURES.items():
-        if same_run(scenario, paper_scenario(path, plane)):
-            scenario = dataclasses.replace(scenario, name=f"figure{number}")
+    number = paper_figure_number(scenario)
+    if number is not None:
+        scenario = dataclasses.replace(scenario, name=f"figure{number}")
     return apply_overrides(scenario, args.set)
 
 
@@ -142,6 +135,6 @@ def run(args) -> int:
 if __name__ == "__main__":
     import sys
 
-    from freeswing.scenarios.cli import main
+    from freeswing.scenarios.common import script_main
 
-    sys.exit(main([COMMAND, *sys.argv[1:]]))
+    sys.exit(script_main(sys.modules[__name__]))

@@ -5,12 +5,12 @@
 ``run_task(scenario_yaml)`` -> one row (what a worker runs; it never raises for a
 scenario); ``run_sweep(base, variations, ...)`` runs the tasks on a LocalCluster,
 a scheduler address or in this process and returns the rows; ``rows_table``,
-``parquet_bytes`` and ``csv_bytes`` make them a table; ``draw_sweep_figure``
-draws a metric over the varied keys (``freeswing.sweeps.figures``).
+``parquet_bytes`` and ``table_csv_bytes`` make them a table; ``draw_sweep_figure``
+draws a metric over the varied keys (``freeswing.plots.sweeps``).
 """
 
 from freeswing.sweeps.runner import SweepInterrupted, SweepResult, run_sweep
-from freeswing.sweeps.tables import csv_bytes, parquet_bytes, read_rows, rows_table
+from freeswing.sweeps.tables import parquet_bytes, read_rows, rows_table, table_csv_bytes
 from freeswing.sweeps.tasks import OUTCOMES, RESULT_COLUMNS, SUMMARY_COLUMNS, run_task
 from freeswing.sweeps.variations import Task, Variation, describe, expand, parse_vary, task_key
 
@@ -22,7 +22,6 @@ __all__ = [
     "SweepResult",
     "Task",
     "Variation",
-    "csv_bytes",
     "describe",
     "expand",
     "parquet_bytes",
@@ -31,5 +30,6 @@ __all__ = [
     "rows_table",
     "run_sweep",
     "run_task",
+    "table_csv_bytes",
     "task_key",
 ]

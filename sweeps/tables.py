@@ -56,7 +56,7 @@ def parquet_bytes(table: pa.Table) -> bytes:
     return sink.getvalue().to_pybytes()
 
 
-def csv_bytes(table: pa.Table) -> bytes:
+def table_csv_bytes(table: pa.Table) -> bytes:
     stream = io.BytesIO()
     pa_csv.write_csv(table, stream)
     return stream.getvalue()

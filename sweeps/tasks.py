@@ -16,10 +16,14 @@ import threading
 import time
 from datetime import UTC, datetime
 
+from freeswing.analysis.certify import CertificationRefused
 from freeswing.analysis.regions import RegionCache
-from freeswing.diagrams.stepping import OUTCOMES as RUN_OUTCOMES
+from freeswing.diagrams.scenario import scenario_from_yaml
+from freeswing.runner import OUTCOMES as RUN_OUTCOMES
+from freeswing.runner import run
+from freeswing.systems.dynamics import FreeswingError
 
-# Every outcome a row can have: those of a simulated run (run_tracking's), then the
+# Every outcome a row can have: those of a simulated run (``runner.run``'s), then the
 # two of a task that never simulated.
 OUTCOMES = (*RUN_OUTCOMES, "refused", "error")
 
@@ -44,6 +48,10 @@ RESULT_COLUMNS = (
     "task_seconds",
     "finished_at",
 )
+
+# Columns a sweep's figure can show.
+METRICS = ("stop_time_s", *SUMMARY_COLUMNS, "task_seconds")
+DEFAULT_METRIC = "max_abs_torque_Nm"
 
 # Columns that differ from machine to machine and from run to run.
 TIMING_COLUMNS = ("wall_seconds", "task_seconds", "finished_at")
@@ -116,29 +124,38 @@ def run_task(scenario_yaml: str) -> dict:
     start = time.perf_counter()
     task = yaml_key(scenario_yaml)
     try:
-        from freeswing.analysis.certify import check_scenario
-        from freeswing.diagrams.scenario import scenario_from_yaml
-        from freeswing.diagrams.tracking import run_tracking
-        from freeswing.systems.dynamics import FreeswingError
-
-        scenario = scenario_from_yaml(scenario_yaml)
-        try:
-            certificate = check_scenario(scenario, cache=_WORKER_REGIONS)
-        except FreeswingError as refusal:
-            return _stamp(empty_row(task, "refused", str(refusal)), start)
-        run = run_tracking(scenario=scenario, certificate=certificate)
+        result = run(scenario_from_yaml(scenario_yaml), cache=_WORKER_REGIONS)
+    except CertificationRefused as refusal:
+        return _stamp(empty_row(task, "refused", str(refusal)), start)
     except Exception as error:  # any failure of one task is its row, never the sweep's end
         text = one_line(str(error))
         message = f"{type(error).__name__}: {text}" if text else type(error).__name__
         return _stamp(empty_row(task, "error", message), start)
-    summary = run.summary
+    summary = result.summary
     row = {
         "task": task,
-        "outcome": run.outcome,
-        "message": one_line(run.message),
-        "stop_time_s": None if run.stop is None else _number(run.stop["time_s"]),
-        "certified": None if certificate is None else bool(certificate.certified),
+        "outcome": result.outcome,
+        "message": one_line(result.message),
+        "stop_time_s": None if result.stop is None else _number(result.stop["time_s"]),
+        "certified": None if result.certificate is None else bool(result.certificate.certified),
     }
     for column in SUMMARY_COLUMNS:
         row[column] = _number(summary.get(column))
     return _stamp(row, start)
+
+
+def check_metric(metric: str) -> str:
+    if metric not in METRICS:
+        raise FreeswingError(
+            f"--metric {metric!r} is not a column; use one of {', '.join(METRICS)}"
+        )
+    return metric
+
+
+def metric_list(metric) -> list[str]:
+    """``"a,b"`` or ``["a", "b"]`` -> checked metric names."""
+    names = metric.split(",") if isinstance(metric, str) else list(metric)
+    names = [check_metric(name.strip()) for name in names]
+    if not names:
+        raise FreeswingError("--metric needs at least one column name")
+    return names

@@ -296,3 +296,31 @@ def describe(base: Scenario, variations, *, zip: bool = False) -> dict:
         "specs": [v.spec for v in variations],
         "tasks": len(combinations(variations, zip=zip)),
     }
+
+
+def plot_keys(variations, *, zip: bool = False, keys=None) -> list[str]:
+    """The keys a figure is drawn over: ``keys`` if given, else by rule.
+
+    The rule: over the first two keys with at least 3 values each (a heat
+    map), else over the first such key, else the first key (lines); with
+    ``zip`` always lines over the first key.
+    """
+    names = [v.key for v in variations]
+    if keys:
+        keys = list(keys)
+        for key in keys:
+            if key not in names:
+                raise FreeswingError(
+                    f"--plot {key} is not a varied key; the varied keys are {', '.join(names)}"
+                )
+        if len(keys) > 2 or len(set(keys)) != len(keys):
+            raise FreeswingError(
+                "--plot takes one varied key (lines) or two distinct ones (a heat map)"
+            )
+        if zip and len(keys) == 2:
+            raise FreeswingError("a --zip sweep has no grid to draw a heat map on; --plot one key")
+        return keys
+    if zip:
+        return names[:1]
+    wide = [v.key for v in variations if len(v.values) >= 3]
+    return wide[:2] if wide else names[:1]

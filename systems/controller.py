@@ -79,7 +79,7 @@ class ControllerConfig:
             DynamicSingularityError, so a singularity is never silent in any
             diagram. False: the output stays finite there (the damped inverse
             with lambda^2 = the threshold), for a caller that stops the run
-            itself on accepted steps, as ``run_tracking``'s monitor does.
+            itself on accepted steps, as ``freeswing.runner.run``'s monitor does.
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])

@@ -1,8 +1,19 @@
-"""Running the `freeswing` command as a user does: a subprocess of the console script."""
+"""Running the `freeswing` command as a user does, and the README's examples.
 
+``freeswing(...)`` runs the command line's ``main`` in this process, with the
+process's own file descriptors 1 and 2 captured, so what Drake's C++ code
+writes there is seen as well as Python's ``print``; a test of the console
+script itself (its start-up, signals, ``python -m``) passes ``process=True``
+to run the installed script as a subprocess.
+"""
+
+import contextlib
+import io
+import os
 import re
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,16 +28,54 @@ class Result:
     err: str
 
 
-def freeswing(*args, timeout: float = 600, cwd=None, input_text=None) -> Result:
-    result = subprocess.run(
-        [FREESWING, *map(str, args)],
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        cwd=cwd,
-        input=input_text,
+def freeswing(*args, timeout: float = 600, cwd=None, process: bool = False) -> Result:
+    argv = [str(a) for a in args]
+    if process:
+        done = subprocess.run(
+            [FREESWING, *argv], capture_output=True, text=True, timeout=timeout, cwd=cwd
+        )
+        return Result(done.returncode, done.stdout, done.stderr)
+    return _in_process(argv, cwd)
+
+
+@contextlib.contextmanager
+def _captured_fd(fd: int):
+    """Everything written to file descriptor ``fd`` while inside, as text at exit."""
+    sink = tempfile.TemporaryFile()
+    saved = os.dup(fd)
+    os.dup2(sink.fileno(), fd)
+    text = io.StringIO()
+    try:
+        yield text
+    finally:
+        os.dup2(saved, fd)
+        os.close(saved)
+        sink.seek(0)
+        text.write(sink.read().decode("utf-8", "replace"))
+        sink.close()
+
+
+def _in_process(argv, cwd) -> Result:
+    from freeswing.scenarios.cli import main
+
+    here = os.getcwd()
+    out_text, err_text = io.StringIO(), io.StringIO()
+    for stream in (sys.stdout, sys.stderr):
+        stream.flush()
+    with _captured_fd(1) as fd_out, _captured_fd(2) as fd_err:
+        try:
+            if cwd is not None:
+                os.chdir(cwd)
+            with contextlib.redirect_stdout(out_text), contextlib.redirect_stderr(err_text):
+                try:
+                    code = main(argv)
+                except SystemExit as exit:  # argparse: --help, --version, a usage error
+                    code = exit.code if isinstance(exit.code, int) else 1
+        finally:
+            os.chdir(here)
+    return Result(
+        code, fd_out.getvalue() + out_text.getvalue(), fd_err.getvalue() + err_text.getvalue()
     )
-    return Result(result.returncode, result.stdout, result.stderr)
 
 
 def assert_one_sentence(result: Result, needle: str, code: int = 2):

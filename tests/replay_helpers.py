@@ -22,19 +22,16 @@ import numpy as np
 from freeswing.diagrams.arm import (
     ACTIVE_LINK_RGBA,
     PASSIVE_LINK_RGBA,
-    hanging_configuration,
+    make_arm_plant,
     preset,
 )
-from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
+from freeswing.diagrams.scenario import LinePath, Scenario
 from freeswing.diagrams.visualization import (
     CAMERA_FOV_DEGREES,
     VIEW_MARGIN,
-    finish_replay,
     make_recording_meshcat,
-    path_points_xy,
-    start_replay,
 )
-from freeswing.systems.trajectories import paper_line
+from freeswing.runner import run
 
 # ---------------------------------------------------------------- a recorded run
 
@@ -42,21 +39,20 @@ from freeswing.systems.trajectories import paper_line
 @dataclass
 class RecordedRun:
     html: str
-    tracking: object
+    plant: object  # a plant of the same arm (the run's own is inside its diagram)
+    arm: object
     log: object
     params: object
+    run: object
 
 
-def record_run(t_final: float = 1.0, line_duration: float = 5.0) -> RecordedRun:
-    """The paper line on the Table I arm, recorded for ``t_final`` seconds."""
+def record_run(t_final: float = 1.0) -> RecordedRun:
+    """The paper's line on the Table I arm, timed to ``t_final`` seconds, recorded."""
     params = preset("I")
-    source = paper_line(t_final=line_duration)
-    meshcat = make_recording_meshcat()
-    tracking = build_tracking_diagram(params, source, meshcat=meshcat)
-    start_replay(meshcat, tracking.visualizer, path_points_xy(source), reach=sum(params.lengths))
-    log = simulate(tracking, hanging_configuration(params, source.start_point()), t_final)
-    html = finish_replay(meshcat, tracking.visualizer)
-    return RecordedRun(html=html, tracking=tracking, log=log, params=params)
+    result = run(Scenario(path=LinePath(t_final=t_final)), meshcat=make_recording_meshcat())
+    plant, arm = make_arm_plant(params)
+    html = result.pictures["animation.html"].decode()
+    return RecordedRun(html=html, plant=plant, arm=arm, log=result.log, params=params, run=result)
 
 
 # ------------------------------------------------------------ the page's commands

@@ -1,7 +1,7 @@
-"""The default integrator settings are accurate in the joints, not only at the tip (issue 12).
+"""The default integrator settings are accurate in the joints, not only at the tip.
 
 Each paper scenario (Table I, joint 3 passive; line and circle, horizontal
-and vertical plane) runs with ``simulate``'s defaults and is compared, at
+and vertical plane) runs with the scenario's defaults and is compared, at
 every logged time (10 ms), with an independent reference: the closed-form
 planar model of ``planar_closed_loop.py`` integrated by fixed-step RK4 at
 0.5 ms (its own error is <= 1.1e-6 rad against scipy's DOP853 at rtol 1e-12).
@@ -13,7 +13,9 @@ from planar_closed_loop import PlanarClosedLoop, circle_path, line_path, rk4
 from planar_reference import coriolis, gravity, mass_matrix, tip, tip_bias, tip_jacobian
 
 from freeswing.diagrams.arm import forward_kinematics, hanging_configuration, preset
-from freeswing.diagrams.closed_loop import DEFAULT_LOG_PERIOD, build_tracking_diagram, simulate
+from freeswing.diagrams.scenario import DEFAULT_LOG_PERIOD
+from freeswing.experiments.paper import paper_scenario
+from freeswing.runner import run
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 from freeswing.systems.trajectories import paper_circle, paper_line
 
@@ -66,7 +68,9 @@ def test_defaults_hold_tip_and_joints_over_the_whole_run(path, plane):
     make_source, closed_form_path = PATHS[path]
     source = make_source()
     q0 = hanging_configuration(params, source.start_point())
-    log = simulate(build_tracking_diagram(params, source), q0, T_FINAL)
+    result = run(paper_scenario(path, plane))
+    log = result.log
+    np.testing.assert_allclose(log.q[0], q0, atol=1e-12)
 
     reference = rk4(
         closed_form_loop(params, closed_form_path),

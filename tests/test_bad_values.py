@@ -1,6 +1,6 @@
 """Every value is checked where it enters the library, in one sentence naming it.
 
-Issue 11: a value Drake would assert on (which ends the whole Python process
+A value Drake would assert on (which ends the whole Python process
 with SystemExit, past any ``except Exception``) or that would pass silently
 as NaN is refused as a FreeswingError before it reaches Drake. The CLI's
 refusals of the same values are in test_cli.py; here are the Python entry
@@ -12,10 +12,11 @@ import time
 
 import numpy as np
 import pytest
+from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.analysis.certify import check_scenario
-from freeswing.diagrams.arm import ArmParameters, preset
-from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
+from freeswing.diagrams.arm import ArmParameters, make_arm_plant, preset
+from freeswing.diagrams.closed_loop import add_closed_loop
 from freeswing.diagrams.scenario import (
     CirclePath,
     GuardSettings,
@@ -29,7 +30,8 @@ from freeswing.diagrams.scenario import (
     with_value,
     with_values,
 )
-from freeswing.diagrams.tracking import run_tracking
+from freeswing.diagrams.stepping import set_initial_state
+from freeswing.runner import run
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import CircleSource, StraightLineSource
@@ -37,33 +39,31 @@ from freeswing.systems.trajectories import CircleSource, StraightLineSource
 Q0 = [0.1, 0.5, 0.3]
 
 
-def line():
-    return StraightLineSource(start=[1.5, 0.5], end=[0.5, 1.5], t_final=1.0)
-
-
-def loop(**kwargs):
-    return build_tracking_diagram(preset("I"), line(), **kwargs)
+def set_state(q0, v0=None):
+    plant, _ = make_arm_plant(preset("I"))
+    set_initial_state(plant, plant.CreateDefaultContext(), q0, v0)
 
 
 CASES = {
     # Values Drake asserts on (SystemExit) or rejects with its own error.
-    "simulate t_final -1": (lambda: simulate(loop(), Q0, -1), "t_final must be a positive"),
-    "simulate t_final nan": (lambda: simulate(loop(), Q0, np.nan), "t_final must be a positive"),
-    "simulate accuracy -1": (
-        lambda: simulate(loop(), Q0, 1.0, accuracy=-1),
-        "accuracy must be a positive number, got -1",
+    "path t_final nan": (lambda: LinePath(t_final=np.nan), "path.t_final must be a finite"),
+    "log period nan": (
+        lambda: SimulatorSettings(log_period=np.nan),
+        "simulator.log_period must be a finite number",
     ),
-    "simulate integrator": (
-        lambda: simulate(loop(), Q0, 1.0, integrator="rk45"),
-        "integrator must be one of .*got 'rk45'",
+    "log period text": (
+        lambda: SimulatorSettings(log_period="fast"),
+        "simulator.log_period must be a number",
     ),
-    "log period -1": (lambda: loop(log_period=-1), "log_period must be a finite number >= 0"),
-    "log period nan": (lambda: loop(log_period=np.nan), "log_period must be a finite number"),
-    "log period text": (lambda: loop(log_period="fast"), "log_period must be a number"),
     # Non-finite states and paths, which would run on as NaN.
-    "q0 nan": (lambda: simulate(loop(), [np.nan, 0.5, 0.3], 1.0), r"q0 must be 3 finite"),
-    "q0 short": (lambda: simulate(loop(), [0.1, 0.5], 1.0), r"q0 must be 3 finite"),
-    "v0 inf": (lambda: simulate(loop(), Q0, 1.0, v0=[0, np.inf, 0]), r"v0 must be 3 finite"),
+    "state q0 nan": (lambda: set_state([np.nan, 0.5, 0.3]), r"q0 must be 3 finite"),
+    "state q0 short": (lambda: set_state([0.1, 0.5]), r"q0 must be 3 finite"),
+    "state v0 inf": (lambda: set_state(Q0, [0, np.inf, 0]), r"v0 must be 3 finite"),
+    "initial v0 inf": (lambda: InitialState(v0=[0, np.inf, 0]), r"initial.v0\[1\] must be a"),
+    "q0 short": (
+        lambda: run(Scenario(initial=InitialState(q0=[0.1, 0.5]), certify="skip")),
+        "initial.q0 needs 3 joint positions, got 2",
+    ),
     "line start nan": (
         lambda: StraightLineSource(start=[np.nan, 0.5], end=[0.5, 1.5], t_final=1.0),
         "start must be finite",
@@ -77,11 +77,17 @@ CASES = {
         "radius",
     ),
     # Gains, damping and thresholds.
-    "kp nan": (lambda: loop(kp=np.nan), r"kp must be positive and finite, got \[nan\]"),
-    "kp -1": (lambda: loop(kp=-1.0), r"kp must be positive and finite"),
-    "kd inf": (lambda: loop(kd=np.inf), r"kd must be positive and finite"),
-    "damping overflow": (lambda: loop(damping=1e200), r"damping\*\*2 is finite"),
-    "eps -1": (lambda: loop(singularity_threshold=-1), "singularity_threshold must be"),
+    "kp nan": (
+        lambda: ControllerConfig(kp=np.nan),
+        r"kp must be positive and finite, got nan",
+    ),
+    "kp -1": (lambda: ControllerConfig(kp=-1.0), r"kp must be positive and finite"),
+    "kd inf": (lambda: ControllerConfig(kd=[np.inf]), r"kd must be positive and finite"),
+    "damping overflow": (lambda: ControllerConfig(damping=1e200), r"damping\*\*2 is finite"),
+    "eps -1": (
+        lambda: ControllerConfig(singularity_threshold=-1),
+        "singularity_threshold must be",
+    ),
     "torque limit -1": (lambda: ControllerConfig(torque_limits=[-1.0]), "torque_limits must"),
     "null-space damping nan": (
         lambda: ControllerConfig(null_space_damping=np.nan),
@@ -89,13 +95,7 @@ CASES = {
     ),
     # The arm: a physically meaningful range.
     "length 1e-300": (
-        lambda: (
-            loop()
-            if False
-            else build_tracking_diagram(
-                ArmParameters(lengths=(1e-300, 1.0, 1.0), masses=(1.0, 1.0, 1.0)), line()
-            )
-        ),
+        lambda: ArmParameters(lengths=(1e-300, 1.0, 1.0), masses=(1.0, 1.0, 1.0)),
         r"length of link 1 must lie within 0.0001..10000 m, got 1e-300 m",
     ),
     "scenario length 1e300": (
@@ -126,7 +126,11 @@ CASES = {
         lambda: GuardSettings(max_abs_joint_rate_rad_per_s=np.inf),
         "guard.max_abs_joint_rate_rad_per_s must be a finite",
     ),
-    "not a scenario": (lambda: run_tracking(scenario="figure7.yaml"), "needs a Scenario"),
+    "not a scenario": (lambda: run("figure7.yaml"), "run needs a Scenario, got str"),
+    "build not a scenario": (
+        lambda: add_closed_loop(DiagramBuilder(), None),
+        "add_closed_loop needs a Scenario, got NoneType",
+    ),
     "guard relative 1": (lambda: GuardSettings(relative_measure=1.0), "must be below 1"),
     # Wrong types (the review's raw AttributeError / TypeError / ValueError).
     "model a string": (lambda: Scenario(model="arm"), "model must be a PlanarArmModel or"),
@@ -138,42 +142,24 @@ CASES = {
         "model.passive_joints must be a list",
     ),
     "q0 a string": (lambda: InitialState(q0="abc"), "initial.q0 must be a list of numbers"),
-    "certificate": (
-        lambda: run_tracking(scenario=Scenario(), certificate="yes"),
-        "certificate must be what freeswing.analysis.certify returns",
-    ),
-    "kp text": (lambda: loop(kp="abc"), "kp and kd must be numbers, got 'abc'"),
-    "simulate q0 text": (
-        lambda: simulate(loop(), "abc", 1.0),
-        "q0 and v0 must be lists of numbers",
-    ),
+    "cache": (lambda: run(Scenario(), cache="yes"), "cache must be a RegionCache"),
+    "kp text": (lambda: ControllerConfig(kp="abc"), "kp must be numbers, got 'abc'"),
+    "state q0 text": (lambda: set_state("abc"), "q0 and v0 must be lists of numbers"),
     "controller plant": (
         lambda: CartesianUnderactuatedController(None, None),
         "plant must be a MultibodyPlant, got NoneType",
     ),
-    "simulate t_final text": (lambda: simulate(loop(), Q0, "5"), "t_final must be a number"),
-    "simulate t_final True": (lambda: simulate(loop(), Q0, True), "t_final must be a number"),
-    "simulate accuracy text": (
-        lambda: simulate(loop(), Q0, 1.0, accuracy="high"),
-        "accuracy must be a number, got 'high'",
+    "path t_final text": (lambda: LinePath(t_final="5"), "path.t_final must be a number"),
+    "path t_final True": (lambda: LinePath(t_final=True), "path.t_final must be a number"),
+    "accuracy text": (
+        lambda: SimulatorSettings(accuracy="high"),
+        "simulator.accuracy must be a number, got 'high'",
     ),
-    "simulate budget nan": (
-        lambda: simulate(loop(), Q0, 1.0, max_wall_seconds=np.nan),
-        "max_wall_seconds must be a finite number >= 0, got nan",
+    "budget -1": (
+        lambda: SimulatorSettings(max_wall_seconds=-1),
+        "simulator.max_wall_seconds must be >= 0",
     ),
-    "simulate budget -1": (
-        lambda: simulate(loop(), Q0, 1.0, max_wall_seconds=-1),
-        "max_wall_seconds must be a finite number >= 0",
-    ),
-    "simulate None": (lambda: simulate(None, Q0, 1.0), "simulate needs a TrackingDiagram"),
-    "build params None": (
-        lambda: build_tracking_diagram(None, line()),
-        "params must be ArmParameters",
-    ),
-    "build source None": (
-        lambda: build_tracking_diagram(preset("I"), None),
-        "source must be a path source",
-    ),
+    "run None": (lambda: run(None), "run needs a Scenario, got NoneType"),
     "line start text": (
         lambda: StraightLineSource(start="ab", end=[1.0, 0.0], t_final=5.0),
         "start must be coordinates",
@@ -197,11 +183,11 @@ CASES = {
     "load None": (lambda: load_scenario(None), "a scenario file is a path, got None"),
     "load /dev/zero": (lambda: load_scenario("/dev/zero"), "is not a regular file"),
     "progress text": (
-        lambda: run_tracking(scenario=Scenario(), progress="bar"),
+        lambda: run(Scenario(), progress="bar"),
         "progress must be a function",
     ),
     "meshcat text": (
-        lambda: run_tracking(scenario=Scenario(), meshcat="mc"),
+        lambda: run(Scenario(), meshcat="mc"),
         "meshcat must be a pydrake Meshcat",
     ),
     "line t_final text": (
@@ -225,7 +211,7 @@ def test_a_runaway_state_is_named_not_silent():
     """A start at 1e5 rad/s: the default rate bound stops the run at t = 0. At 1e308 rad/s
     the torque overflows; the controller refuses it instead of passing NaN on to the plant."""
     fast = Scenario(initial=InitialState(q0=[0.1, 0.5, 0.3], v0=[0.0, 1e5, 0.0]), certify="skip")
-    guarded = run_tracking(scenario=fast)
+    guarded = run(fast)
     assert guarded.outcome == "limit"
     assert guarded.stop["criterion"] == "guard.max_abs_joint_rate_rad_per_s"
     assert guarded.stop["time_s"] == 0.0 and guarded.stop["value"] == 1e5
@@ -234,19 +220,23 @@ def test_a_runaway_state_is_named_not_silent():
     with np.errstate(over="ignore", invalid="ignore"):
         # Not one sample can be taken (the loggers' first sample needs the torque): refused.
         with pytest.raises(FreeswingError, match="cannot start: .*actuation overflowed at t = 0"):
-            run_tracking(scenario=overflow)
+            run(overflow)
 
 
-def test_simulate_has_a_wall_clock_budget():
-    """closed_loop.simulate of 1e12 s: the review's unbounded API run, now one sentence."""
-    from freeswing.diagrams.arm import hanging_configuration
-
-    params = preset("I")
-    source = StraightLineSource(start=[0.5, -0.5], end=[-0.5, 0.5], t_final=5.0)
-    q0 = hanging_configuration(params, np.array([0.5, -0.5]), passive_angle=np.radians(-90))
+def test_a_run_has_a_wall_clock_budget():
+    """A path of 1e12 s: the review's unbounded API run ends named within its budget."""
+    endless = Scenario(
+        path=LinePath(t_final=1e12),
+        simulator=SimulatorSettings(max_wall_seconds=0.5),
+        certify="skip",
+    )
     start = time.perf_counter()
-    with pytest.raises(FreeswingError, match=r"overran its wall-clock budget of 0.5 s at t = "):
-        simulate(build_tracking_diagram(params, source), q0, 1e12, max_wall_seconds=0.5)
+    result = run(endless)
+    assert result.outcome == "limit"
+    assert result.stop["criterion"] == "simulator.max_wall_seconds"
+    assert "wall-clock budget at t = " in result.message
+    assert "the run overran its 0.5 s" in result.message
+    assert 0 < result.stop["time_s"] < 1e12
     assert time.perf_counter() - start < 30
 
 

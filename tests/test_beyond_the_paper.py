@@ -19,7 +19,7 @@ from freeswing.diagrams.scenario import (
     shipped_scenario,
     with_value,
 )
-from freeswing.diagrams.tracking import run_tracking
+from freeswing.runner import run as run_scenario
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import calc_decoupling_terms
 
@@ -31,7 +31,7 @@ def test_the_error_from_an_initial_offset_is_the_exact_critically_damped_solutio
         simulator=dataclasses.replace(base.simulator, accuracy=1e-8),
         certify="skip",
     )
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert run.outcome == "completed"
     e = run.tip - run.log.desired[:, :2]
     np.testing.assert_allclose(e[0], [0.06, -0.04], atol=1e-12)
@@ -51,7 +51,7 @@ def test_off_the_safe_region_the_run_stops_at_a_truly_singular_configuration(rad
         # As the figure does: the paper's criterion alone (the default bounds fire first).
         guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
     )
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert run.outcome == "singularity"
     stop = run.stop
     assert stop["time_s"] == pytest.approx(t_stop, abs=0.1)
@@ -72,7 +72,7 @@ def test_the_damped_law_with_limited_torques_completes_bounded_but_loses_the_pat
         controller=ControllerConfig(damping=0.1, torque_limits=[50.0]),
         certify="record",
     )
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert run.log.times[-1] == pytest.approx(5.0)
     assert np.abs(run.log.actuation).max() <= 50.0 + 1e-9
     assert run.summary["max_abs_torque_Nm"] <= 50.0 + 1e-9
@@ -82,7 +82,7 @@ def test_the_damped_law_with_limited_torques_completes_bounded_but_loses_the_pat
 
 def test_holding_the_tip_after_the_line_keeps_the_arm_moving_periodically():
     base = shipped_scenario("figure7")
-    run = run_tracking(scenario=with_value(base, "hold_time", "20"))
+    run = run_scenario(with_value(base, "hold_time", "20"))
     hold = run.summary["hold"]
     tracked_peak = np.abs(run.log.actuation[run.log.times <= 5.0]).max()
     # Measured: 22.5 N m while holding against 3.9 N m while tracking, period 2.74 s.

@@ -53,7 +53,7 @@ def browser():
 @pytest.fixture(scope="module")
 def replay(tmp_path_factory):
     """A 1 s line traversed in 1 s: the arm swings far, so frames differ a lot."""
-    run = record_run(t_final=2.0, line_duration=2.0)
+    run = record_run(t_final=2.0)
     page = tmp_path_factory.mktemp("replay") / "animation.html"
     page.write_text(run.html)
     return run, page

@@ -12,12 +12,16 @@ from pydrake.common.yaml import yaml_dump_typed
 from pydrake.systems.analysis import Simulator
 
 from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
-from freeswing.diagrams.fault_tolerant import (
+from freeswing.diagrams.closed_loop import check_failure
+from freeswing.diagrams.scenario import (
     FailureSpec,
-    build_fault_tolerant_diagram,
-    simulate_fault_tolerant,
+    LinePath,
+    PlanarArmModel,
+    Scenario,
+    SimulatorSettings,
+    load_typed,
 )
-from freeswing.diagrams.scenario import load_typed
+from freeswing.runner import run as run_scenario
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, calc_task_jacobian
 from freeswing.systems.faults import ActuatorFault, LockedJointController
@@ -134,114 +138,123 @@ def test_a_failure_spec_is_plain_yaml_and_bad_ones_fail_in_one_sentence(plant_an
     assert load_typed(FailureSpec, text) == spec
     loaded = load_typed(FailureSpec, "actuator: motor2\ntime: 1.5\n")
     assert (loaded.actuator, loaded.time, loaded.mode) == ("motor2", 1.5, "free_swinging")
-    spec.check(plant, arm.end_effector)
+    check_failure(spec, plant, arm.end_effector)
     ee = arm.end_effector
     names = "no actuator named 'motor7'; its actuators are: motor1, motor2, motor3"
     with pytest.raises(FreeswingError, match=names):
-        FailureSpec(actuator="motor7").check(plant, ee)
+        check_failure(FailureSpec(actuator="motor7"), plant, ee)
     for bad in (-0.5, float("inf"), float("nan")):  # refused where the value enters
-        with pytest.raises(FreeswingError, match="failure time must be a finite number"):
+        with pytest.raises(FreeswingError, match="failure.time must be"):
             FailureSpec(actuator="motor3", time=bad)
-    with pytest.raises(FreeswingError, match="unknown fault mode 'broken'"):
+    with pytest.raises(FreeswingError, match="failure.mode must be one of .*got 'broken'"):
         FailureSpec(actuator="motor3", mode="broken")
     # A fully actuated two-link arm has r = m = 2: no motor can be lost.
     two_link, two_arm = make_arm_plant(
         preset("I", passive=(), lengths=(1.0, 1.0), masses=(1.0, 1.0))
     )
     with pytest.raises(FreeswingError, match=r"leaves r = 1 .* m = 2 .*Assumption 1"):
-        FailureSpec(actuator="motor1").check(two_link, two_arm.end_effector)
-    with pytest.raises(FreeswingError, match="unknown variant 'hope'"):
-        build_fault_tolerant_diagram(
-            FULL, paper_line(), FailureSpec(actuator="motor3"), variant="hope"
-        )
+        check_failure(FailureSpec(actuator="motor1"), two_link, two_arm.end_effector)
+    with pytest.raises(FreeswingError, match="failure.variant must be one of .*got 'hope'"):
+        FailureSpec(actuator="motor3", variant="hope")
 
 
-def run(variant, detection="observer", t_final=5.0, **kwargs):
-    failure = FailureSpec(actuator="motor3", time=T_FAIL, detection=detection)
-    diagram = build_fault_tolerant_diagram(
-        FULL,
-        paper_line(),
-        failure,
-        variant=variant,
-        null_space_damping=kwargs.pop("null_space_damping", NULL_SPACE_DAMPING),
-        config=kwargs.pop("config", None),
+def run(variant, detection="observer", **kwargs):
+    """The paper's line on the fully actuated arm, motor3 failing at T_FAIL (accuracy 1e-6)."""
+    failure = FailureSpec(actuator="motor3", time=T_FAIL, detection=detection, variant=variant)
+    scenario = Scenario(
+        model=PlanarArmModel(passive_joints=[], plane="vertical"),
+        path=LinePath(),
+        controller=kwargs.pop(
+            "config",
+            ControllerConfig(null_space_damping=kwargs.pop("null_space_damping", 10.0)),
+        ),
+        simulator=SimulatorSettings(accuracy=1e-6, **kwargs),
+        failure=failure,
+        certify="skip",
     )
-    return failure, simulate_fault_tolerant(
-        diagram, start_configuration(), t_final, accuracy=1e-6, **kwargs
-    )
+    result = run_scenario(scenario)
+    # The arm starts as the failed (Case-1) arm would: its link 3 hanging.
+    np.testing.assert_allclose(result.log.q[0], start_configuration(), atol=1e-12)
+    return failure, result
+
+
+def detection_time(result) -> float:
+    time = result.summary["failure"]["detection_time_s"]
+    return np.nan if time is None else time
 
 
 @pytest.fixture(scope="module")
 def line_runs():
-    """The four variants with observer detection (no_switch stops once 1 m off the path)."""
-    return {
-        "no_failure": run("no_failure"),
-        "no_switch": run("no_switch", lost_error=1.0),
-        "brake": run("brake"),
-        "switch": run("switch"),
-    }
+    """The four variants with observer detection."""
+    return {variant: run(variant) for variant in ("no_failure", "no_switch", "brake", "switch")}
 
 
 def test_without_a_failure_the_residual_stays_far_below_its_threshold(line_runs):
     failure, result = line_runs["no_failure"]
-    assert result.outcome == "completed" and result.end_time == pytest.approx(5.0)
-    peak = np.abs(result.residual).max()
+    assert result.outcome == "completed" and result.log.times[-1] == pytest.approx(5.0)
+    peak = np.abs(result.log.residual).max()
     assert peak < failure.threshold / 20  # measured 3e-5 N m against 0.05 N m
-    assert np.all(result.mode == 0) and np.isnan(result.detection_time)
+    assert np.all(result.log.mode == 0) and np.isnan(detection_time(result))
     assert result.tracking_error.max() < 1e-6
 
 
 def test_the_observer_detects_and_isolates_the_failure_within_50_ms(line_runs):
     failure, result = line_runs["switch"]
-    delay = result.detection_time - T_FAIL
+    detected = detection_time(result)
+    delay = detected - T_FAIL
     assert 0.0 < delay < 0.05  # measured 2 ms
-    assert result.detected_actuator == "motor3"
-    after = np.flatnonzero(result.times > result.detection_time)
+    assert result.summary["failure"]["detected_actuator"] == "motor3"
+    times, residual = result.log.times, result.log.residual
+    after = np.flatnonzero(times > detected)
     # The residuals of the healthy joints stayed quiet.
-    assert np.abs(result.residual[after, :2]).max() < failure.threshold / 5
+    assert np.abs(residual[after, :2]).max() < failure.threshold / 5
     # After the switch nothing is missing any more (motor3 is asked for 0 and
     # gives 0), so r3 decays as dr/dt = -K_O r, to within the noise floor.
-    t = result.times[after[:4]] - result.times[after[0]]
-    r3 = result.residual[after[:4], 2]
+    t = times[after[:4]] - times[after[0]]
+    r3 = residual[after[:4], 2]
     assert abs(r3[0]) > 100 * 1e-5
     np.testing.assert_allclose(r3, r3[0] * np.exp(-failure.observer_gain * t), rtol=0, atol=1e-5)
 
 
 def test_after_the_switch_the_error_decays_as_theorem_1_says(line_runs):
     _, result = line_runs["switch"]
-    assert result.outcome == "completed" and result.end_time == pytest.approx(5.0)
-    switched = result.times > result.detection_time
-    np.testing.assert_array_equal(result.applied[switched, 2], 0.0)  # motor3 gives nothing
-    assert np.all(result.mode[switched][1:] == 3)
+    log = result.log
+    assert result.outcome == "completed" and log.times[-1] == pytest.approx(5.0)
+    detected = detection_time(result)
+    switched = log.times > detected
+    np.testing.assert_array_equal(log.actuation[switched, 2], 0.0)  # motor3 gives nothing
+    assert np.all(log.mode[switched][1:] == 3)
     # e'' + Kd e' + Kp e = 0 with Kp = 1000, Kd = 2 sqrt(Kp): critically damped,
     # from the first logged sample after the switch (e and e_dot from the state).
     first = np.flatnonzero(switched)[0]
-    t0 = result.times[first]
+    t0 = log.times[first]
     plant, arm = make_arm_plant(FULL)
     context = plant.CreateDefaultContext()
-    plant.SetPositions(context, result.q[first])
-    plant.SetVelocities(context, result.v[first])
+    plant.SetPositions(context, log.q[first])
+    plant.SetVelocities(context, log.v[first])
     J = calc_task_jacobian(plant, context, arm.end_effector)
     desired_rate = paper_line().sample(np.array([t0]))[1][0]
-    e0 = result.tip[first] - result.desired[first]
-    e0_dot = J @ result.v[first] - desired_rate
+    desired = log.desired[:, :2]
+    e0 = result.tip[first] - desired[first]
+    e0_dot = J @ log.v[first] - desired_rate
     w = np.sqrt(1000.0)
-    t = result.times[first:] - t0
+    t = log.times[first:] - t0
     expected = (e0 + np.outer(t, e0_dot + w * e0)) * np.exp(-w * t)[:, None]
-    error = result.tip[first:] - result.desired[first:]
+    error = result.tip[first:] - desired[first:]
     np.testing.assert_allclose(error, expected, atol=1e-8)  # measured 6e-10
     assert np.abs(e0).max() > 5e-6  # there was an error to recover from (6.6e-6 m)
-    assert result.tracking_error[result.times > result.detection_time + 0.5].max() < 1e-5
+    assert result.tracking_error[log.times > detected + 0.5].max() < 1e-5
 
 
 def test_without_the_switch_the_arm_leaves_the_path(line_runs):
     _, result = line_runs["no_switch"]
-    assert result.outcome == "tracking_lost" and result.stop["criterion"] == "lost_error"
-    assert result.stop["value"] > 1.0 and "tracking lost at t = " in result.message
+    # The dead motor is commanded on: the tip leaves the path, the torques explode and
+    # the torque bound (1e6 N m) ends the run, named, on an accepted step.
+    assert result.outcome == "limit" and result.stop["criterion"] == "guard.max_abs_torque_Nm"
     assert result.tracking_error.max() > 0.5
-    assert result.end_time < 3.5
+    assert T_FAIL < result.stop["time_s"] < 3.7
     # Its supervisor knew in time; only the law did not change.
-    assert result.detection_time - T_FAIL < 0.05
+    assert detection_time(result) - T_FAIL < 0.05
 
 
 def test_braking_the_joint_shrinks_the_workspace_and_the_run_stops(line_runs):
@@ -251,50 +264,53 @@ def test_braking_the_joint_shrinks_the_workspace_and_the_run_stops(line_runs):
     assert result.outcome in ("singularity", "limit"), result.message
     assert result.stop["criterion"] in ("guard.max_abs_torque_Nm", "guard.relative_measure")
     assert result.stop["singularity_measure"] < 1e-5  # measured 1.8e-6, from 3.7 at the start
-    assert T_FAIL < result.end_time < 2.5
-    held = (result.times > result.detection_time + 0.05) & (result.times < result.end_time - 0.1)
-    q3_at_detection = np.interp(result.detection_time, result.times, result.q[:, 2])
+    end, detected, log = result.stop["time_s"], detection_time(result), result.log
+    assert T_FAIL < end < 2.5
+    held = (log.times > detected + 0.05) & (log.times < end - 0.1)
+    q3_at_detection = np.interp(detected, log.times, log.q[:, 2])
     assert held.sum() > 10
-    assert np.abs(result.q[held, 2] - q3_at_detection).max() < 2e-3  # the brake holds (3e-4)
+    assert np.abs(log.q[held, 2] - q3_at_detection).max() < 2e-3  # the brake holds (3e-4)
 
 
 def test_told_at_once_the_switch_keeps_the_tip_on_the_path():
-    _, result = run("switch", detection="told", t_final=3.0)
+    _, result = run("switch", detection="told")
     assert result.outcome == "completed"
-    assert result.detection_time == T_FAIL and result.residual is None
+    assert detection_time(result) == T_FAIL and result.log.residual is None
     assert result.tracking_error.max() < 1e-7  # measured 1.3e-8 m at accuracy 1e-6
-    assert np.ptp(result.q[result.times > T_FAIL, 2]) > 0.1  # joint 3 really swings
+    assert np.ptp(result.log.q[result.log.times > T_FAIL, 2]) > 0.1  # joint 3 really swings
 
 
 def test_saturation_is_counted_per_actuator():
     limits = [12.0, 12.0, 12.0]
-    _, result = run(
-        "no_failure", detection="told", t_final=2.0, config=ControllerConfig(torque_limits=limits)
-    )
-    counts = result.saturation_counts
-    assert counts is not None and counts.sum() > 0
-    at_limit = np.count_nonzero(np.isclose(np.abs(result.commanded), 12.0, rtol=0, atol=1e-12), 0)
-    np.testing.assert_array_equal(counts, at_limit)
-    assert np.abs(result.applied).max() <= 12.0
+    _, result = run("no_failure", detection="told", config=ControllerConfig(torque_limits=limits))
+    counts = np.array(result.summary["saturated_log_samples_per_actuator"])
+    log = result.log
+    assert counts.sum() > 0
+    # The applied torques are the commanded ones clipped; a saturated sample is one they differ.
+    np.testing.assert_array_equal(log.actuation, np.clip(log.commanded, -12.0, 12.0))
+    np.testing.assert_array_equal(counts, np.count_nonzero(log.actuation != log.commanded, 0))
+    assert np.abs(log.actuation).max() <= 12.0
 
 
 def test_null_space_damping_keeps_the_base_joint_from_turning():
     """The minimum-norm law leaves the self-motion free: q1 turns unless damped."""
     ranges = {}
     for gain in (0.0, NULL_SPACE_DAMPING):
-        _, result = run("no_failure", detection="told", t_final=T_FAIL, null_space_damping=gain)
-        assert result.outcome == "completed" and result.tracking_error.max() < 1e-6
-        ranges[gain] = np.ptp(result.q[:, 0]) / (2 * np.pi)
+        _, result = run("no_failure", detection="told", null_space_damping=gain)
+        healthy = result.log.times <= T_FAIL
+        # Undamped, the self-motion may run away after the failure: only the healthy
+        # phase (before it) is compared.
+        assert result.outcome == "completed" or result.stop["time_s"] > T_FAIL
+        assert result.tracking_error[healthy].max() < 1e-6
+        ranges[gain] = np.ptp(result.log.q[healthy, 0]) / (2 * np.pi)
     assert ranges[NULL_SPACE_DAMPING] < 0.5 < 2 * ranges[NULL_SPACE_DAMPING] < ranges[0.0]
 
 
 def test_a_fault_tolerant_run_has_the_budget_and_the_outcomes_of_any_run():
-    """simulate_fault_tolerant advances as run_tracking does (stepping.advance)."""
+    """A run with a failure advances as any run does (stepping.advance)."""
     from freeswing.diagrams.stepping import OUTCOMES
 
     _, result = run("switch", max_wall_seconds=1e-3)
     assert result.outcome == "limit" and result.outcome in OUTCOMES
     assert result.stop["criterion"] == "simulator.max_wall_seconds"
-    assert result.end_time < 5.0 and result.times[-1] <= result.stop["time_s"] + 1e-12
-    with pytest.raises(FreeswingError, match="integrator must be one of"):
-        run("switch", integrator="rk45")
+    assert result.stop["time_s"] < 5.0 and result.log.times[-1] <= result.stop["time_s"] + 1e-12

@@ -1,6 +1,6 @@
 """Runs end with a named criterion on an accepted step, within bounded time; bad values are caught.
 
-Issue 11's classes: the paper's criterion, the scale-aware guards beside it,
+The run's stop criteria: the paper's criterion, the scale-aware guards beside it,
 non-finite inputs to the controller, and the outcome of each.
 """
 
@@ -13,7 +13,7 @@ import pytest
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import CirclePath, GuardSettings, Scenario
-from freeswing.diagrams.tracking import run_tracking
+from freeswing.runner import run as run_scenario
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, calc_decoupling_terms
 
@@ -62,7 +62,7 @@ def test_whichever_criterion_fires_first_is_named_with_an_accepted_step(
         certify="skip",
     )
     start = time.perf_counter()
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert time.perf_counter() - start < 120  # bounded: measured about 1 s
     assert run.outcome == outcome and run.stop["criterion"] == criterion
     stop = run.stop
@@ -120,7 +120,7 @@ def test_a_run_that_stops_advancing_ends_stalled_in_bounded_time():
         simulator=SimulatorSettings(max_step_size=1e-9, stall_seconds=2.0), certify="skip"
     )
     start = time.perf_counter()
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert time.perf_counter() - start < 30
     assert run.outcome == "stalled" and run.stop["criterion"] == "simulator.stall_seconds"
     assert run.stop["value"] < 1e-4 and run.stop["time_s"] < 1e-2
@@ -139,14 +139,14 @@ def test_case_2_runs_end_named_within_their_budget():
         )
 
     start = time.perf_counter()
-    exact = run_tracking(scenario=case_2())  # torques pass 1e16 N m before Drake gives up
+    exact = run_scenario(case_2())  # torques pass 1e16 N m before Drake gives up
     assert exact.outcome == "limit" and exact.stop["criterion"] == "guard.max_abs_torque_Nm"
     assert 0.0 < exact.stop["time_s"] < 5.0 and len(exact.stop["q"]) == 3
     assert exact.stop["value"] > 1e6 and exact.stop["singularity_measure"] > 1e-7
-    unguarded = run_tracking(scenario=dataclasses.replace(case_2(), guard=PAPER_ONLY))
+    unguarded = run_scenario(dataclasses.replace(case_2(), guard=PAPER_ONLY))
     assert unguarded.outcome == "integrator_failure"  # what the review saw, now with t and q
     assert unguarded.stop["time_s"] > exact.stop["time_s"] and len(unguarded.stop["q"]) == 3
-    damped = run_tracking(scenario=case_2(damping=0.1))  # measured: 0.06x real time
+    damped = run_scenario(case_2(damping=0.1))  # measured: 0.06x real time
     assert damped.outcome == "limit" and damped.stop["criterion"] == "simulator.max_wall_seconds"
     assert time.perf_counter() - start < 60
 
@@ -213,7 +213,7 @@ def _independent_measure(urdf, q, passive="j2", point=(0.5, 0.0, 0.0), rows=(0, 
 
 
 def test_the_spatial_arm_the_papers_criterion_misses_ends_named(tmp_path):
-    """Issue 11's spatial 4-joint arm: torques explode while det(D D^T) stays above eps.
+    """A spatial 4-joint arm: torques explode while det(D D^T) stays above eps.
 
     The shoulder (j2) is passive, the tip (x, z) follows a line that leaves the
     region the passive shoulder can be balanced in. Unguarded, the run ends in
@@ -247,7 +247,7 @@ def test_the_spatial_arm_the_papers_criterion_misses_ends_named(tmp_path):
         ),
     }.items():
         start = time.perf_counter()
-        runs[name] = run_tracking(scenario=dataclasses.replace(base, guard=guard))
+        runs[name] = run_scenario(dataclasses.replace(base, guard=guard))
         assert time.perf_counter() - start < 60  # measured about 1 s each
 
     paper = runs["paper"]

@@ -11,8 +11,9 @@ import pytest
 from replay_helpers import skip_unless
 
 from freeswing.diagrams.models import make_model_plant
+from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import shipped_scenario
-from freeswing.diagrams.tracking import make_source, run_tracking
+from freeswing.runner import run as run_scenario
 
 
 def _installed() -> bool:
@@ -40,7 +41,7 @@ def test_the_ur5_loads_with_its_wrist_made_passive_and_its_ratings():
 @pytest.mark.parametrize("name", ["ur5_line", "ur5_circle"])
 def test_the_ur5_tracks_a_3d_path_with_a_free_swinging_wrist(name):
     scenario = shipped_scenario(name)
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     s = run.summary
     assert run.outcome == "completed"
     # The tip against the path evaluated anew, in all three coordinates.
@@ -66,5 +67,5 @@ def test_without_null_space_damping_the_self_motion_runs_away():
     plain = dataclasses.replace(
         scenario, controller=dataclasses.replace(scenario.controller, null_space_damping=0.0)
     )
-    run = run_tracking(scenario=plain)
+    run = run_scenario(plain)
     assert max(run.summary["joint_max_travel_rad"]) > 10 * np.pi

@@ -21,7 +21,7 @@ from freeswing.diagrams.scenario import (
     shipped_scenario_names,
     with_value,
 )
-from freeswing.diagrams.tracking import run_tracking
+from freeswing.runner import run as run_scenario
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -104,7 +104,7 @@ def test_relative_model_files_are_taken_from_the_scenario_folder(tmp_path):
 def test_the_acrobot_tip_height_follows_a_quintic_rise():
     """Drake's own Acrobot: the shoulder has no transmission and swings freely."""
     scenario = shipped_scenario("acrobot")
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert run.outcome == "completed"
     s = run.summary
     assert s["passive_joints"] == ["shoulder"] and s["actuator_names"] == ["elbow"]
@@ -125,7 +125,7 @@ def test_ik_refuses_an_unreachable_start_saying_by_how_much():
         shipped_scenario("acrobot"), path=LinePath(start=[-3.5], end=[-2.0]), certify="skip"
     )
     with pytest.raises(FreeswingError, match=r"out of reach: .* misses it by 0\.\d+ m"):
-        run_tracking(scenario=scenario)
+        run_scenario(scenario)
 
 
 def test_certification_of_a_non_planar_task_is_sampled_evidence():

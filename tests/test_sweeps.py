@@ -21,20 +21,21 @@ import pytest
 from cli_helpers import FREESWING, assert_one_sentence, freeswing, run_python_block
 
 from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
+from freeswing.plots.sweeps import draw_sweep_figure
 from freeswing.sweeps import (
     OUTCOMES,
     RESULT_COLUMNS,
-    csv_bytes,
     expand,
     parquet_bytes,
     parse_vary,
     rows_table,
     run_sweep,
     run_task,
+    table_csv_bytes,
     task_key,
 )
-from freeswing.sweeps.figures import METRICS, draw_sweep_figure, plot_keys
-from freeswing.sweeps.tasks import TIMING_COLUMNS
+from freeswing.sweeps.tasks import METRICS, TIMING_COLUMNS
+from freeswing.sweeps.variations import plot_keys
 from freeswing.systems.dynamics import FreeswingError
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -196,7 +197,7 @@ def test_the_table_has_one_typed_column_per_key_and_result():
     import io
 
     assert pq.read_table(io.BytesIO(parquet_bytes(table))).equals(table)
-    header = csv_bytes(table).decode().splitlines()[0]
+    header = table_csv_bytes(table).decode().splitlines()[0]
     assert header.startswith('"task","path.radius","model.plane","outcome"')
 
 
@@ -483,7 +484,7 @@ def test_the_readme_sweeps_example_runs_and_its_columns_are_the_table_s(tmp_path
 
 def test_every_outcome_of_a_run_is_counted_in_a_sweep():
     """Rows ending ``limit`` or ``tracking_lost`` were once dropped from the counts."""
-    from freeswing.diagrams.tracking import OUTCOMES as RUN_OUTCOMES
+    from freeswing.runner import OUTCOMES as RUN_OUTCOMES
 
     assert set(RUN_OUTCOMES) <= set(OUTCOMES)
     off_disc = run_sweep(short_survival(), [parse_vary("path.radius=0.75,1.3")], workers=0)

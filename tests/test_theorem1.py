@@ -3,10 +3,18 @@
 import numpy as np
 import pytest
 
-from freeswing.diagrams.arm import hanging_configuration, preset
-from freeswing.diagrams.closed_loop import build_tracking_diagram, simulate
-from freeswing.diagrams.tracking import tip_positions as tip_path
-from freeswing.systems.trajectories import paper_circle, paper_line
+from freeswing.diagrams.arm import make_arm_plant, preset
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    InitialState,
+    LinePath,
+    PlanarArmModel,
+    Scenario,
+    SimulatorSettings,
+)
+from freeswing.diagrams.stepping import set_initial_state
+from freeswing.runner import run
+from freeswing.systems.controller import ControllerConfig
 
 
 def exact_error(t, e0, e0_dot, kp, kd):
@@ -28,19 +36,24 @@ def exact_error(t, e0, e0_dot, kp, kd):
 @pytest.mark.parametrize(
     "plane, path, kp, kd",
     [
-        ("vertical", paper_line, [1000.0, 1000.0], [2 * np.sqrt(1000.0)] * 2),  # paper
-        ("horizontal", paper_circle, [400.0, 900.0], [10.0, 80.0]),  # under/over-damped
+        ("vertical", LinePath(), [1000.0, 1000.0], [2 * np.sqrt(1000.0)] * 2),  # paper
+        ("horizontal", CirclePath(), [400.0, 900.0], [10.0, 80.0]),  # under/over-damped
     ],
 )
 def test_error_follows_the_exact_solution(plane, path, kp, kd):
-    params = preset("I", passive=3, plane=plane)
-    source = path()
     offset = np.array([0.06, -0.04])  # e(0) != 0, e_dot(0) = 0
-    q0 = hanging_configuration(params, source.start_point() + offset)
-    tracking = build_tracking_diagram(params, source, kp=kp, kd=kd)
-    log = simulate(tracking, q0, 1.5, accuracy=1e-8)
-    tip = tip_path(tracking.plant, tracking.arm.end_effector, log.q)
-    e = tip - log.desired[:, :2]
+    result = run(
+        Scenario(
+            model=PlanarArmModel(plane=plane),
+            path=path,
+            initial=InitialState(tip_offset=offset.tolist()),
+            controller=ControllerConfig(kp=kp, kd=kd),
+            simulator=SimulatorSettings(accuracy=1e-8),
+            certify="skip",
+        )
+    )
+    log = result.log
+    e = result.tip - log.desired[:, :2]
     np.testing.assert_allclose(e[0], offset, atol=1e-12)
     for axis in range(2):
         expected = exact_error(log.times, offset[axis], 0.0, kp[axis], kd[axis])
@@ -49,12 +62,12 @@ def test_error_follows_the_exact_solution(plane, path, kp, kd):
     assert np.abs(e[-1]).max() < 1e-3 * np.abs(offset).max()
 
 
-def test_simulate_refuses_a_bad_initial_state():
+def test_a_bad_initial_state_is_refused():
     from freeswing.systems.dynamics import FreeswingError
 
-    params = preset("I")
-    tracking = build_tracking_diagram(params, paper_line())
+    plant, _ = make_arm_plant(preset("I"))
+    context = plant.CreateDefaultContext()
     with pytest.raises(FreeswingError, match=r"q0 must be 3 finite numbers, got \[0.0, nan, 1.0\]"):
-        simulate(tracking, [0.0, np.nan, 1.0], 1.0)
+        set_initial_state(plant, context, [0.0, np.nan, 1.0])
     with pytest.raises(FreeswingError, match="v0 must be 3 finite numbers"):
-        simulate(tracking, [0.0, 1.0, 1.0], 1.0, v0=[0.0, 0.0])
+        set_initial_state(plant, context, [0.0, 1.0, 1.0], [0.0, 0.0])

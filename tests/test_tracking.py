@@ -1,7 +1,7 @@
 """The four tracking scenarios of Section 5.2 (Figures 7-10), end to end.
 
 Each runs from its shipped scenario file through the one library call,
-``run_tracking(scenario=...)``.
+``run_scenario(...)``.
 """
 
 import dataclasses
@@ -9,6 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import (
     GuardSettings,
     LinePath,
@@ -16,7 +17,7 @@ from freeswing.diagrams.scenario import (
     Scenario,
     shipped_scenario,
 )
-from freeswing.diagrams.tracking import make_source, run_tracking
+from freeswing.runner import run as run_scenario
 from freeswing.systems.controller import ControllerConfig
 
 FIGURES = {("line", "horizontal"): 7, ("circle", "horizontal"): 8}
@@ -29,7 +30,7 @@ def shipped(number: int) -> Scenario:
 
 @pytest.fixture(scope="module")
 def runs():
-    return {key: run_tracking(scenario=shipped(number)) for key, number in FIGURES.items()}
+    return {key: run_scenario(shipped(number)) for key, number in FIGURES.items()}
 
 
 @pytest.mark.parametrize("path", ["line", "circle"])
@@ -105,7 +106,7 @@ def singular_line_scenario(**controller) -> Scenario:
 
 
 def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
-    stopped = run_tracking(scenario=singular_line_scenario())
+    stopped = run_scenario(singular_line_scenario())
     assert stopped.outcome == "singularity"
     assert 0.0 < stopped.stop["time_s"] < 5.0
     assert stopped.stop["singularity_measure"] <= 1e-7
@@ -114,7 +115,7 @@ def test_a_singularity_on_the_way_stops_the_run_or_is_damped():
     # The log holds the run up to the stop.
     assert stopped.log.times[-1] <= stopped.stop["time_s"] + 1e-9
     assert stopped.summary["outcome"] == "singularity"
-    damped = run_tracking(scenario=singular_line_scenario(damping=0.1))
+    damped = run_scenario(singular_line_scenario(damping=0.1))
     # The damped inverse gets through, but it gives up exact decoupling: the tip
     # strays from the path by more than a millimetre, and the outcome says so.
     assert damped.outcome == "tracking_lost"
@@ -137,7 +138,7 @@ def test_torque_limits_saturate_and_are_counted():
     scenario = dataclasses.replace(
         shipped(9), controller=ControllerConfig(torque_limits=[150.0]), certify="skip"
     )
-    run = run_tracking(scenario=scenario)
+    run = run_scenario(scenario)
     assert np.abs(run.log.actuation).max() <= 150.0 + 1e-9
     assert np.abs(run.log.commanded).max() > 150.0  # the law asked for more
     counted = run.summary["saturated_log_samples_per_actuator"]
@@ -151,6 +152,6 @@ def test_controller_model_error_is_felt():
     wrong = dataclasses.replace(
         base, controller_model=PlanarArmModel(masses=[1.0, 1.0, 1.3], plane="vertical")
     )
-    exact = run_tracking(scenario=base).summary["max_tracking_error_m"]
-    off = run_tracking(scenario=wrong).summary["max_tracking_error_m"]
+    exact = run_scenario(base).summary["max_tracking_error_m"]
+    off = run_scenario(wrong).summary["max_tracking_error_m"]
     assert exact <= 1e-6 and off > 100 * exact

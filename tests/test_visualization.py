@@ -9,10 +9,11 @@ import numpy as np
 import pydrake.geometry
 import pytest
 from pydrake.math import RollPitchYaw
+from pydrake.systems.framework import DiagramBuilder
 from replay_helpers import page_commands, record_run, skip_unless
 
-from freeswing.diagrams.arm import preset
-from freeswing.diagrams.closed_loop import build_tracking_diagram
+from freeswing.diagrams.closed_loop import add_closed_loop
+from freeswing.diagrams.scenario import Scenario
 from freeswing.diagrams.visualization import (
     PATH_MESHCAT_PATH,
     PATH_RGBA,
@@ -22,7 +23,6 @@ from freeswing.diagrams.visualization import (
     make_recording_meshcat,
 )
 from freeswing.systems.dynamics import FreeswingError
-from freeswing.systems.trajectories import paper_line
 
 CONTROLLER_PORTS = (
     "estimated_state",
@@ -35,7 +35,7 @@ CONTROLLER_PORTS = (
 
 @pytest.fixture(scope="module")
 def run():
-    """One second of the paper line on the Table I arm, recorded."""
+    """The paper line on the Table I arm, timed to one second, recorded."""
     return record_run(t_final=1.0)
 
 
@@ -58,11 +58,11 @@ def test_recorded_animation_is_in_the_page_and_ends_where_the_arm_ended(run):
     (animation,) = [c for c in commands if c["type"] == "set_animation"]
     assert animation["options"]["play"] is True  # autoplays on load
     tracks = {a["path"]: a["clip"] for a in animation["animations"]}
-    plant = run.tracking.plant
+    plant = run.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, run.log.q[-1])
     assert run.log.times[-1] == pytest.approx(1.0)
-    for body in run.tracking.arm.bodies:
+    for body in run.arm.bodies:
         clip = tracks[f"/drake/visualizer/freeswing_arm/{body.name()}"]
         assert clip["fps"] == pytest.approx(32.0)
         by_name = {track["name"]: track["keys"] for track in clip["tracks"]}
@@ -150,7 +150,9 @@ def test_drakes_live_meshcat_page_is_not_self_contained():
 
 @pytest.fixture(scope="module")
 def tracking_diagram():
-    return build_tracking_diagram(preset("I"), paper_line()).diagram
+    builder = DiagramBuilder()
+    add_closed_loop(builder, Scenario())
+    return builder.Build()
 
 
 def test_diagram_svg_names_the_controller_ports(tracking_diagram):
@@ -161,7 +163,7 @@ def test_diagram_svg_names_the_controller_ports(tracking_diagram):
     text = svg.decode()
     for port in CONTROLLER_PORTS:
         assert port in text, port
-    for system in ("cartesian_controller", "desired_path", "plant", "scene_graph", "state_logger"):
+    for system in ("cartesian_controller", "desired_path", "plant", "state_logger"):
         assert system in text, system
 
 
@@ -226,9 +228,9 @@ def test_a_recording_meshcat_listens_on_localhost():
 
 @needs_proc
 def test_a_run_without_meshcat_starts_no_meshcat(monkeypatch):
-    """run_tracking without a meshcat (the CLI without --animate): none made, none listening."""
+    """A run without a meshcat (the CLI without --animate): none made, none listening."""
     from freeswing.diagrams.scenario import Scenario
-    from freeswing.diagrams.tracking import run_tracking
+    from freeswing.runner import run as run_scenario
 
     def forbidden(*args, **kwargs):
         raise AssertionError("a Meshcat was made in a run without --animate")
@@ -236,17 +238,18 @@ def test_a_run_without_meshcat_starts_no_meshcat(monkeypatch):
     for name in ("Meshcat", "MeshcatVisualizer"):
         monkeypatch.setattr(pydrake.geometry, name, forbidden)
     before = listening_sockets()
-    run = run_tracking(scenario=Scenario())
+    run = run_scenario(Scenario())
     assert run.outcome == "completed" and "animation.html" not in run.pictures
     names = [type(system).__name__ for system in run.diagram.GetSystems()]
     assert not [name for name in names if "Meshcat" in name or "SceneGraph" in name], names
     assert listening_sockets() - before == set()
 
 
-def test_tracking_diagram_without_meshcat_has_no_visualizer():
-    tracking = build_tracking_diagram(preset("I"), paper_line())
-    assert tracking.visualizer is None
-    names = [type(system).__name__ for system in tracking.diagram.GetSystems()]
+def test_the_closed_loop_without_meshcat_has_no_visualizer():
+    builder = DiagramBuilder()
+    loop = add_closed_loop(builder, Scenario())
+    assert loop.visualizer is None and loop.model.scene_graph is None
+    names = [type(system).__name__ for system in builder.Build().GetSystems()]
     assert not [name for name in names if "Meshcat" in name], names
 
 
@@ -267,7 +270,7 @@ def test_passive_link_and_joint_have_colours_of_their_own(run):
         for c in page_commands(run.html)
         if c["type"] == "set_object" and c["path"].startswith("/drake/visualizer/freeswing_arm")
     }
-    passive = run.tracking.arm.params.passive
+    passive = run.arm.params.passive
     assert passive == (3,)
     for i in (1, 2, 3):
         link, joint = (

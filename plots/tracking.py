@@ -2,7 +2,7 @@
 
 Built on ``matplotlib.figure.Figure`` (no pyplot state, no backend choice):
 the caller saves it. The arm is drawn from the chain points the run computed
-with the plant's kinematics (``TrackingRun.chain``), never from a planar
+with the plant's kinematics (``Run.chain``), never from a planar
 closed form, so a URDF arm or a spatial one draws the same way.
 """
 
@@ -12,8 +12,6 @@ import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
 
-ACTIVE = (0.16, 0.45, 0.78)
-PASSIVE = (0.95, 0.50, 0.10)
 AXIS_NAMES = "xyz"
 TIME_MAP = colormaps["viridis"]
 STYLES = ["-", "--", "-.", ":"]
@@ -117,7 +115,7 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     actuator torques (``torque_range`` fixes the axis, to compare figures),
     (e) tracking error on a log scale, (f) joint rates, (g) det(D D^T) with
     the threshold eps; an arrow shows gravity where it acts in the drawn
-    plane. ``run`` is a ``freeswing.diagrams.tracking.TrackingRun``.
+    plane. ``run`` is a ``freeswing.runner.Run``.
     """
     log, summary = run.log, run.summary
     figure = Figure(figsize=(15, 11.5), layout="constrained")
@@ -224,7 +222,7 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
 def draw_hold_figure(runs: dict, title: str) -> Figure:
     """After the path ends: the tip held, the internal dynamics left to themselves.
 
-    ``runs`` maps a label to a TrackingRun with a hold. Per run (one row):
+    ``runs`` maps a label to a Run with a hold. Per run (one row):
     the passive joint's angle and rate, its phase portrait, the kinetic
     energy of the motion the law does not control, the torques while holding.
     """
@@ -411,7 +409,7 @@ VARIANT_STYLES = {
 def draw_failure_figure(runs: dict, title: str) -> Figure:
     """The four-way comparison of a joint failing mid-task.
 
-    ``runs`` maps a variant (``VARIANT_STYLES``) to its TrackingRun. Panels:
+    ``runs`` maps a variant (``VARIANT_STYLES``) to its Run. Panels:
     (a) tracking error on a log scale, (b) the largest actuator torque, (c)
     the failed joint's angle, (d) det(D D^T) of the law in use; the failure
     and the switch are marked.

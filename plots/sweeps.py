@@ -17,12 +17,9 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
-from freeswing.sweeps.tasks import OUTCOMES, SUMMARY_COLUMNS
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.sweeps.tasks import DEFAULT_METRIC, OUTCOMES, metric_list
+from freeswing.sweeps.variations import plot_keys
 
-# Columns a figure can show.
-METRICS = ("stop_time_s", *SUMMARY_COLUMNS, "task_seconds")
-DEFAULT_METRIC = "max_abs_torque_Nm"
 MAX_PANELS = 12
 LETTERS = {
     "singularity": "S",
@@ -51,42 +48,6 @@ OUTCOME_COLORS = {
     "refused": (0.45, 0.45, 0.45),
     "error": (0.0, 0.0, 0.0),
 }
-
-
-def check_metric(metric: str) -> str:
-    if metric not in METRICS:
-        raise FreeswingError(
-            f"--metric {metric!r} is not a column; use one of {', '.join(METRICS)}"
-        )
-    return metric
-
-
-def plot_keys(variations, *, zip: bool = False, keys=None) -> list[str]:
-    """The keys a figure is drawn over: ``keys`` if given, else by rule.
-
-    The rule: over the first two keys with at least 3 values each (a heat
-    map), else over the first such key, else the first key (lines); with
-    ``zip`` always lines over the first key.
-    """
-    names = [v.key for v in variations]
-    if keys:
-        keys = list(keys)
-        for key in keys:
-            if key not in names:
-                raise FreeswingError(
-                    f"--plot {key} is not a varied key; the varied keys are {', '.join(names)}"
-                )
-        if len(keys) > 2 or len(set(keys)) != len(keys):
-            raise FreeswingError(
-                "--plot takes one varied key (lines) or two distinct ones (a heat map)"
-            )
-        if zip and len(keys) == 2:
-            raise FreeswingError("a --zip sweep has no grid to draw a heat map on; --plot one key")
-        return keys
-    if zip:
-        return names[:1]
-    wide = [v.key for v in variations if len(v.values) >= 3]
-    return wide[:2] if wide else names[:1]
 
 
 def _index(variation):
@@ -128,15 +89,6 @@ def _combinations(others):
     import itertools
 
     return list(itertools.product(*(range(len(v.values)) for v in others)))
-
-
-def metric_list(metric) -> list[str]:
-    """``"a,b"`` or ``["a", "b"]`` -> checked metric names."""
-    names = metric.split(",") if isinstance(metric, str) else list(metric)
-    names = [check_metric(name.strip()) for name in names]
-    if not names:
-        raise FreeswingError("--metric needs at least one column name")
-    return names
 
 
 def draw_sweep_figure(

@@ -1,0 +1,32 @@
+"""A scenario's desired path as a Drake trajectory source."""
+
+from __future__ import annotations
+
+from freeswing.diagrams.scenario import CirclePath, LinePath, WaypointsPath
+from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.trajectories import (
+    CartesianPathSource,
+    CircleSource,
+    StraightLineSource,
+    WaypointsSource,
+)
+
+PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
+
+
+def make_source(path) -> CartesianPathSource:
+    """The Drake source of a scenario's path (a new system each call)."""
+    if isinstance(path, LinePath):
+        return StraightLineSource(start=path.start, end=path.end, t_final=path.t_final)
+    if isinstance(path, CirclePath):
+        return CircleSource(
+            center=path.center,
+            radius=path.radius,
+            t_final=path.t_final,
+            theta_start=path.start_angle,
+            theta_end=path.start_angle + path.sweep,
+            normal=path.normal if len(path.center) == 3 else None,
+        )
+    if isinstance(path, WaypointsPath):
+        return WaypointsSource(points=path.points, t_final=path.t_final)
+    raise FreeswingError(f"unknown path type {type(path).__name__}")

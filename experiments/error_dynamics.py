@@ -1,0 +1,56 @@
+"""Theorem 1 from an initial error: the simulated tip error against the exact solution."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.runner import Run, run
+
+INITIAL_OFFSET_M = (0.06, -0.04)
+
+
+def exact_error(times, e0, kp: float) -> np.ndarray:
+    """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0."""
+    w = np.sqrt(kp)
+    return ((1.0 + w * times) * np.exp(-w * times))[:, None] * np.asarray(e0)[None, :]
+
+
+@dataclass(frozen=True)
+class ErrorDynamicsStudy:
+    """Figure 9's run from a tip offset, and the exact error it must follow."""
+
+    run: Run
+    exact: np.ndarray
+    summary: dict
+    arrays: dict
+
+
+def error_dynamics(offset=INITIAL_OFFSET_M, accuracy: float = 1e-8) -> ErrorDynamicsStudy:
+    """Figure 9's arm and line started with the tip ``offset`` (m) off the path."""
+    base = shipped_scenario("figure9")
+    scenario = dataclasses.replace(
+        base,
+        name="figure9_initial_error",
+        initial=dataclasses.replace(base.initial, tip_offset=list(offset)),
+        simulator=dataclasses.replace(base.simulator, accuracy=accuracy),
+        certify="skip",
+    )
+    result = run(scenario)
+    kp = scenario.controller.kp[0]
+    exact = exact_error(result.log.times, offset, kp)
+    e = result.tip - result.log.desired[:, :2]
+    summary = {
+        "scenario": scenario.name,
+        "initial_error_m": list(offset),
+        "kp": kp,
+        "max_deviation_from_exact_m": float(np.abs(e - exact).max()),
+        "error_at_0_5_s_m": float(np.linalg.norm(e[np.searchsorted(result.log.times, 0.5)])),
+        "max_abs_torque_Nm": result.summary["max_abs_torque_Nm"],
+        "outcome": result.outcome,
+    }
+    arrays = {"t": result.log.times, "e": e, "e_exact": exact, "actuation": result.log.actuation}
+    return ErrorDynamicsStudy(result, exact, summary, arrays)

@@ -1,0 +1,169 @@
+"""A joint fails mid-task: the four-way comparison that makes the paper's case.
+
+The arm, fully actuated (or with fewer passive joints than it will have),
+tracks its path; at ``failure.time`` one actuator fails. Four runs of one
+scenario, differing only in ``failure.variant``: (i) ``no_failure``; (ii)
+``no_switch``, the all-actuated law goes on commanding the dead motor; (iii)
+``brake``, the joint braked and the rest of the arm controlled (earlier work's
+approach); (iv) ``switch``, the failure detected and the underactuated law of
+Shin & Lee taking over with the joint swinging freely.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from freeswing.analysis.certify import check_scenario
+from freeswing.diagrams.models import make_model_plant
+from freeswing.diagrams.scenario import (
+    VARIANTS,
+    CirclePath,
+    FailureSpec,
+    LinePath,
+    ModelFile,
+    PlanarArmModel,
+    Scenario,
+)
+from freeswing.runner import Run, run
+from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.dynamics import FreeswingError
+
+# The self-motion damping of the planar comparison's healthy, redundant phase
+# (r = 3 > m = 2): N m s / rad.
+PLANAR_NULL_SPACE_DAMPING = 10.0
+# Numbers of each variant copied into the comparison's summary.
+VARIANT_KEYS = ("max_tracking_error_m", "final_tracking_error_m", "max_abs_torque_Nm")
+
+
+def planar_failure_scenario(
+    path: str,
+    plane: str,
+    joint: int,
+    at: float,
+    detect: str,
+    null_space_damping: float = PLANAR_NULL_SPACE_DAMPING,
+) -> Scenario:
+    """The paper's arm (Table I), fully actuated, whose joint ``joint`` fails at ``at`` s."""
+    return Scenario(
+        name=f"failure_{path}_{plane}_joint{joint}",
+        model=PlanarArmModel(passive_joints=[], plane=plane),
+        path=LinePath() if path == "line" else CirclePath(),
+        controller=ControllerConfig(null_space_damping=null_space_damping),
+        failure=FailureSpec(actuator=f"motor{joint}", time=at, detection=detect),
+        certify="skip",
+    )
+
+
+def failed_arm(scenario: Scenario) -> Scenario:
+    """The arm after the failure, as a scenario without one: the failed joint passive."""
+    handles = make_model_plant(scenario.model)
+    actuator = handles.plant.GetJointActuatorByName(scenario.failure.actuator)
+    joint = actuator.joint().name()
+    model = scenario.model
+    if isinstance(model, PlanarArmModel):
+        number = [j.name() for j in handles.arm.joints].index(joint) + 1
+        model = dataclasses.replace(model, passive_joints=[*model.passive_joints, number])
+    elif isinstance(model, ModelFile):
+        model = dataclasses.replace(model, passive_joints=[*model.passive_joints, joint])
+    return dataclasses.replace(scenario, model=model, failure=None, certify="record")
+
+
+def check_failed_arm(scenario: Scenario) -> str:
+    """The failed arm's certificate of the path (one sentence); refused when unreachable."""
+    return check_scenario(failed_arm(scenario)).message
+
+
+@dataclass(frozen=True)
+class FailureComparison:
+    """The four runs and what they say.
+
+    Attributes:
+        scenario: the compared scenario (its variant is that of the last run).
+        runs: variant -> Run.
+        summary: failure_time_s, detection_delay_s, switch_time_s, the residual
+            without failure and its threshold, and per variant its numbers
+            (VARIANT_KEYS), outcome and message; the comparison's ``outcome`` is
+            that of the switch.
+        arrays: per variant its log (t, q, actuation, tip, desired).
+    """
+
+    scenario: Scenario
+    runs: dict
+    summary: dict
+    arrays: dict
+
+
+def compare(scenario: Scenario, *, progress=None) -> FailureComparison:
+    """Runs the four variants of ``scenario`` (which must have a ``failure``).
+
+    ``progress(variant)`` is called before each run.
+    """
+    failure = scenario.failure
+    if failure is None:
+        raise FreeswingError("the failure comparison needs a scenario with a failure: section")
+    if not 0.0 <= failure.time < scenario.duration:
+        raise FreeswingError(
+            f"the failure time {failure.time:g} s is outside the run (0..{scenario.duration:g} s)"
+        )
+    runs = {}
+    for variant in VARIANTS:
+        if progress is not None:
+            progress(variant)
+        runs[variant] = run(
+            dataclasses.replace(
+                scenario,
+                name=f"{scenario.name}_{variant}",
+                failure=dataclasses.replace(failure, variant=variant),
+            )
+        )
+    return FailureComparison(scenario, runs, _summary(scenario, runs), _arrays(runs))
+
+
+def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
+    failure = scenario.failure
+    switch = runs["switch"].summary["failure"]
+    summary = {
+        "scenario": scenario.name,
+        "failed_actuator": failure.actuator,
+        "failure_time_s": failure.time,
+        "detection": failure.detection,
+        "detection_delay_s": switch["detection_delay_s"],
+        "switch_time_s": switch["switch_time_s"],
+        "residual_peak_without_failure_Nm": runs["no_failure"]
+        .summary["failure"]
+        .get("residual_peak_before_failure_Nm"),
+        "residual_threshold_Nm": failure.threshold,
+        "variants": {},
+    }
+    for variant, result in runs.items():
+        entry = {key: result.summary[key] for key in VARIANT_KEYS}
+        entry["outcome"], entry["message"] = result.outcome, result.message
+        if variant == "switch" and switch["switch_time_s"] is not None:
+            later = result.log.times >= switch["switch_time_s"] + 0.5
+            entry["max_error_from_0_5_s_after_switch_m"] = (
+                float(result.tracking_error[later].max()) if later.any() else None
+            )
+        summary["variants"][variant] = entry
+    summary["outcome"] = runs["switch"].outcome  # the paper's law decides the comparison
+    return summary
+
+
+def _arrays(runs: dict[str, Run]) -> dict:
+    arrays = {}
+    for variant, result in runs.items():
+        arrays[f"{variant}_t"] = result.log.times
+        arrays[f"{variant}_q"] = result.log.q
+        arrays[f"{variant}_actuation"] = result.log.actuation
+        arrays[f"{variant}_tip"] = result.tip
+        arrays[f"{variant}_desired"] = result.log.desired
+    return arrays
+
+
+__all__ = [
+    "FailureComparison",
+    "check_failed_arm",
+    "compare",
+    "failed_arm",
+    "planar_failure_scenario",
+]

@@ -1,0 +1,71 @@
+"""Off the safe region: circles in the semi-singular band, the exact law and the damped one."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from freeswing.diagrams.scenario import (
+    CirclePath,
+    GuardSettings,
+    InitialState,
+    PlanarArmModel,
+    Scenario,
+)
+from freeswing.runner import run
+from freeswing.systems.controller import ControllerConfig
+
+RADII_M = (1.2, 1.5)
+# The damped law alone does not get through these circles in bounded time (at
+# damping 0.05-1 it flails with 1e5-1e9 N m until the wall-clock budget ends it,
+# measured); with its torques limited it completes, bounded, but loses the path.
+DAMPING = 0.1
+TORQUE_LIMIT_NM = 50.0
+
+
+@dataclass(frozen=True)
+class OffRegionStudy:
+    """Per radius: (label, the exact law's Run, the damped law's Run), and the numbers."""
+
+    rows: list
+    summary: dict
+    arrays: dict
+
+
+def off_region(radii=RADII_M) -> OffRegionStudy:
+    """The Table I arm (Case 1) on horizontal circles of ``radii`` (m) about the base."""
+    rows, arrays = [], {}
+    summary = {"damping": DAMPING, "torque_limit_Nm": TORQUE_LIMIT_NM, "radii": {}}
+    for radius in radii:
+        base = Scenario(
+            name=f"circle_r{radius:g}",
+            model=PlanarArmModel(),
+            path=CirclePath(center=[0.0, 0.0], radius=radius),
+            initial=InitialState(),
+            certify="record",
+            # The paper's criterion alone: the torque bound would fire at the same instant.
+            guard=GuardSettings(max_abs_torque_Nm=0.0, max_abs_joint_rate_rad_per_s=0.0),
+        )
+        stopped = run(base)
+        damped = run(
+            dataclasses.replace(
+                base,
+                name=f"{base.name}_damped",
+                controller=ControllerConfig(damping=DAMPING, torque_limits=[TORQUE_LIMIT_NM]),
+            )
+        )
+        rows.append((f"R = {radius:g} m", stopped, damped))
+        summary["radii"][f"{radius:g}"] = {
+            "exact_outcome": stopped.outcome,
+            "exact_stop": stopped.stop,
+            "exact_max_abs_torque_Nm": stopped.summary["max_abs_torque_Nm"],
+            "damped_outcome": damped.outcome,
+            "damped_max_abs_torque_Nm": damped.summary["max_abs_torque_Nm"],
+            "damped_max_tracking_error_m": damped.summary["max_tracking_error_m"],
+            "damped_log_samples": damped.summary["damped_log_samples"],
+        }
+        for name, result in (("exact", stopped), ("damped", damped)):
+            arrays[f"r{radius:g}_{name}_t"] = result.log.times
+            arrays[f"r{radius:g}_{name}_q"] = result.log.q
+            arrays[f"r{radius:g}_{name}_measure"] = result.log.measure
+    return OffRegionStudy(rows, summary, arrays)

@@ -1,0 +1,61 @@
+"""The file formats of freeswing's outputs: strict JSON, CSV with units, NPZ, figures.
+
+Each function returns the bytes of a file, or a writer ``write(stream)`` for
+the large ones, so a folder can be written whole or not at all
+(``freeswing.scenarios.output.OutputFolder``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+
+
+def strict_json(value):
+    """``value`` with NaN and infinities as None, numpy as Python: strict JSON."""
+    if isinstance(value, dict):
+        return {str(k): strict_json(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [strict_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return strict_json(value.tolist())
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def json_bytes(summary: dict) -> bytes:
+    """``summary`` as strict, indented JSON text."""
+    return (json.dumps(strict_json(summary), indent=2, allow_nan=False) + "\n").encode()
+
+
+def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
+    """Named numeric columns (units in their names) as CSV, 10 significant digits."""
+    names = list(columns)
+    table = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    lines = [",".join(names)]
+    lines.extend(",".join(f"{x:.10g}" for x in row) for row in table)
+    return ("\n".join(lines) + "\n").encode()
+
+
+def npz_writer(arrays: dict[str, np.ndarray]):
+    """A writer of the arrays as one compressed NPZ file."""
+    return lambda stream: np.savez_compressed(stream, **arrays)
+
+
+def figure_writer(figure, fmt: str = "png", dpi: int = 200):
+    """A writer of a matplotlib Figure (PNG at 200 dpi, or SVG), the same bytes each run."""
+
+    def write(stream):
+        import matplotlib
+
+        metadata = {"Date": None} if fmt == "svg" else {"Software": None}
+        # A fixed salt makes the SVG's element ids the same from run to run.
+        with matplotlib.rc_context({"svg.hashsalt": "freeswing"}):
+            figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
+
+    return write

@@ -1,0 +1,257 @@
+"""``run(scenario)``: certify, build, simulate, summarize; every run ends with a named outcome.
+
+- ``completed``: the whole duration was simulated;
+- ``singularity``: D lost rank (det(D D^T) <= the threshold, or the guard's
+  fraction of its start value) and the run stopped, with t, q and the measure;
+- ``tracking_lost``: it completed, but the tip strayed more than
+  TRACKING_LOST_M beyond its initial error;
+- ``limit``: a guard's torque or rate bound, or the wall-clock budget
+  (``simulator.max_wall_seconds``), stopped it;
+- ``stalled``: it simulated too little per wall-clock second;
+- ``integrator_failure``: Drake's integrator gave up, or a value overflowed.
+
+A path that the scenario's ``certify`` policy refuses, or any value that
+cannot be run, is a ``FreeswingError`` before anything is simulated. The log
+and summary hold the run up to its stop.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+
+from freeswing.analysis.certify import ScenarioCertificate, check_scenario
+from freeswing.analysis.regions import RegionCache
+from freeswing.diagrams import visualization
+from freeswing.diagrams.closed_loop import ClosedLoop, Log, add_closed_loop
+from freeswing.diagrams.initial import initial_state
+from freeswing.diagrams.models import chain_joints, chain_points, task_positions
+from freeswing.diagrams.scenario import Scenario, check_scenario_argument
+from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
+from freeswing.runner.summary import (
+    damped_samples,
+    failure_summary,
+    hold_summary,
+    lost_tracking,
+    run_summary,
+)
+from freeswing.systems.dynamics import FreeswingError
+
+# Log samples the arm's snapshots are drawn at.
+SNAPSHOTS = 11
+
+
+@dataclass(frozen=True)
+class Run:
+    """A finished (or stopped) run of a scenario.
+
+    Attributes:
+        scenario: what was run.
+        outcome: one of ``stepping.OUTCOMES``.
+        message: one sentence on how the run ended.
+        stop: where a stopped run stopped (time_s; q, singularity_measure,
+            criterion, value and threshold where a criterion stopped it), None
+            when completed.
+        log: the logged signals up to the end or the stop.
+        tip: (N, m) actual controlled coordinates at the log times.
+        snapshot_indices: log samples the chain is drawn at.
+        chain: (S, k + 2, 3) world positions of the base, the chain's k
+            joints and the end-effector at those samples.
+        chain_passive: for each segment of ``chain`` (k + 1), whether the
+            joint that moves it is passive (the first, base, segment is fixed).
+        axes: the controlled world axes (0 = x, 1 = y, 2 = z).
+        hold: ``hold_summary`` of the hold after the path (with its times and
+            kinetic energy arrays), empty without a hold.
+        summary: the headline numbers (``summary.run_summary``).
+        certificate: what certification said (None when skipped).
+        pictures: extra files the run made (``animation.html`` when
+            recorded), name -> bytes.
+        diagram: the simulated Diagram (for ``visualization.diagram_svg``).
+    """
+
+    scenario: Scenario
+    outcome: str
+    message: str
+    stop: dict | None
+    log: Log
+    tip: np.ndarray
+    snapshot_indices: np.ndarray
+    chain: np.ndarray
+    chain_passive: tuple[bool, ...]
+    axes: tuple[int, ...]
+    hold: dict
+    summary: dict
+    certificate: ScenarioCertificate | None = None
+    pictures: dict = field(default_factory=dict)
+    diagram: object = field(default=None, repr=False)
+
+    @property
+    def tracking_error(self) -> np.ndarray:
+        """|tip - desired| at the log times (N,), m."""
+        return np.linalg.norm(self.tip - self.log.desired[:, : self.tip.shape[1]], axis=1)
+
+
+def _check_arguments(scenario, meshcat, progress, cache) -> Scenario:
+    check_scenario_argument(scenario, "run")
+    if progress is not None and not callable(progress):
+        raise FreeswingError(f"progress must be a function progress(t, duration), got {progress!r}")
+    if meshcat is not None:
+        from pydrake.geometry import Meshcat
+
+        if not isinstance(meshcat, Meshcat):
+            raise FreeswingError(f"meshcat must be a pydrake Meshcat, got {meshcat!r}")
+    if cache is not None and not isinstance(cache, RegionCache):
+        raise FreeswingError(f"cache must be a RegionCache, got {cache!r}")
+    return scenario
+
+
+def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
+    """Certifies (per ``scenario.certify``), builds, initializes and simulates ``scenario``.
+
+    Args:
+        scenario: the run, as data.
+        meshcat: a pydrake Meshcat to record the run in (``animation.html``
+            in ``Run.pictures``); None builds no visualization.
+        progress: called as progress(t, duration) about once a second of
+            wall-clock time while the run simulates.
+        cache: a ``RegionCache`` for the region maps certification computes
+            (a sweep or ``reproduce`` shares one across runs).
+
+    Raises:
+        FreeswingError: the certify policy refuses the path
+            (``CertificationRefused``), or a value the scenario holds cannot
+            be run (an unknown frame, an unreachable start, ...), in one
+            sentence; nothing was simulated.
+    """
+    _check_arguments(scenario, meshcat, progress, cache)
+    certificate = check_scenario(scenario, cache=cache)
+    builder = DiagramBuilder()
+    loop = add_closed_loop(builder, scenario, meshcat=meshcat)
+    diagram = builder.Build()
+    diagram.set_name(f"freeswing_{scenario.name}")
+    model, plant = loop.model, loop.plant
+    q0, v0, q0_rule = initial_state(scenario, model, loop.source.start_point())
+    simulator = new_simulator(diagram, plant, q0, v0, scenario.simulator.simulator_config())
+    context = simulator.get_mutable_context()
+    _start_replay(loop, meshcat)
+    monitor = StepMonitor(
+        loop,
+        plant,
+        threshold=scenario.controller.singularity_threshold,
+        exact=scenario.controller.damping == 0.0,
+        guard=scenario.guard,
+        max_wall_seconds=scenario.simulator.max_wall_seconds,
+        stall_seconds=scenario.simulator.stall_seconds,
+        duration=scenario.duration,
+        progress=progress,
+    )
+    start = time.perf_counter()
+    outcome, message, stop = advance(simulator, monitor, scenario.duration)
+    wall = time.perf_counter() - start
+    if outcome == "completed":
+        message = f"simulated {scenario.duration:g} s"
+    pictures = {}
+    if loop.visualizer is not None:
+        html = visualization.finish_replay(meshcat, loop.visualizer)
+        pictures["animation.html"] = html.encode("utf-8")
+
+    log = loop.read_log(context)
+    if len(log.times) == 0:  # the first sample itself failed: nothing was simulated
+        raise FreeswingError(f"the run cannot start: {message}")
+    tip = task_positions(plant, model.end_effector, log.q)
+    if outcome == "completed":
+        lost = lost_tracking(log, tip)
+        if lost is not None:
+            outcome, message = "tracking_lost", lost[0]
+            stop = {"time_s": lost[1]}
+    summary = run_summary(
+        scenario,
+        loop,
+        log,
+        tip,
+        wall_seconds=wall,
+        outcome=outcome,
+        message=message,
+        q0_rule=q0_rule,
+        integrator_steps=simulator.get_num_steps_taken(),
+        peak_torques=monitor.peak,
+    )
+    summary["stop"] = stop
+    if scenario.failure is not None:
+        summary["failure"] = failure_summary(scenario.failure, loop, context, log)
+    hold = {}
+    if scenario.hold_time > 0:
+        hold = hold_summary(plant, log, scenario.path.t_final, _passive_indices(loop))
+        summary["hold"] = {k: v for k, v in hold.items() if not isinstance(v, np.ndarray)}
+    summary["damped_log_samples"] = damped_samples(
+        loop.control.plant, loop.control.end_effector, log.q, log.v, scenario.controller.damping
+    )
+    summary["notes"] = list(model.notes)
+    if certificate is not None:
+        summary["path_certified_nonsingular"] = bool(certificate.certified)
+        summary["certificate"] = certificate.message
+    snapshots = np.unique(np.linspace(0, len(log.times) - 1, SNAPSHOTS).round().astype(int))
+    return Run(
+        scenario=scenario,
+        outcome=outcome,
+        message=message,
+        stop=stop,
+        log=log,
+        tip=tip,
+        snapshot_indices=snapshots,
+        chain=chain_points(plant, model.end_effector, log.q[snapshots]),
+        chain_passive=(False,)
+        + tuple(
+            joint.name() in model.passive_joints
+            for joint in chain_joints(plant, model.end_effector)
+        ),
+        axes=model.end_effector.axes,
+        hold=hold,
+        summary=summary,
+        certificate=certificate,
+        pictures=pictures,
+        diagram=diagram,
+    )
+
+
+def _passive_indices(loop: ClosedLoop) -> list[int]:
+    from freeswing.diagrams.models import position_names
+
+    names = position_names(loop.plant)
+    return [names.index(j) for j in loop.model.passive_joints if j in names]
+
+
+def _start_replay(loop: ClosedLoop, meshcat) -> None:
+    if loop.visualizer is None:
+        return
+    arm = loop.model.arm
+    if arm is None:
+        loop.visualizer.StartRecording()
+        return
+    # The planar preset: the top-down view with the desired path drawn.
+    source = loop.source
+    points = source.sample(np.linspace(0.0, source.t_final, 200))[0]
+    visualization.start_replay(meshcat, loop.visualizer, points, reach=sum(arm.params.lengths))
+
+
+def data_columns(run: Run) -> dict[str, np.ndarray]:
+    """The logged signals of a run as named columns with their units."""
+    log, summary = run.log, run.summary
+    columns = {"t_s": log.times}
+    for j, name in enumerate(summary["joint_names"]):
+        columns[f"q_{name}_rad"] = log.q[:, j]
+    for j, name in enumerate(summary["joint_names"]):
+        columns[f"v_{name}_rad_per_s"] = log.v[:, j]
+    for j, name in enumerate(summary["actuator_names"]):
+        columns[f"tau_{name}_Nm"] = log.actuation[:, j]
+    axes = summary["controlled_axes"]
+    m = len(axes)
+    for k, axis in enumerate(axes):
+        columns[f"desired_{axis}_m"] = log.desired[:, k]
+        columns[f"desired_{axis}dot_m_per_s"] = log.desired[:, m + k]
+        columns[f"tip_{axis}_m"] = run.tip[:, k]
+    columns["det_DDt"] = log.measure
+    return columns

@@ -1,0 +1,237 @@
+"""The headline numbers of a run, the same keys for every model, from its log."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from freeswing.diagrams.closed_loop import ClosedLoop, Log
+from freeswing.diagrams.models import actuator_effort_limits, position_names
+from freeswing.diagrams.paths import PATH_KINDS
+from freeswing.diagrams.scenario import PlanarArmModel, Scenario
+from freeswing.systems.dynamics import calc_decoupling_terms, damping_schedule
+from freeswing.systems.faults import actuator_names
+
+# A completed run whose tip strays this far (m) beyond its initial error has lost
+# the path: the paper's premise (exact decoupling) is gone.
+TRACKING_LOST_M = 1e-3
+
+
+def lost_tracking(log: Log, tip: np.ndarray):
+    """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error."""
+    m = tip.shape[1]
+    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
+    bound = TRACKING_LOST_M + error[0]
+    beyond = np.flatnonzero(error > bound)
+    if beyond.size == 0:
+        return None
+    k = int(beyond[0])
+    return (
+        f"the tip lost the path: its error reached {error.max():.3g} m (first above "
+        f"{bound:.3g} m at t = {log.times[k]:.3f} s)",
+        float(log.times[k]),
+    )
+
+
+def damped_samples(plant, end_effector, q, v, damping: float) -> int:
+    """How many logged states the damped inverse acted at (lambda > 0)."""
+    if damping <= 0.0:
+        return 0
+    context = plant.CreateDefaultContext()
+    count = 0
+    for q_k, v_k in zip(q, v):
+        plant.SetPositionsAndVelocities(context, np.concatenate([q_k, v_k]))
+        D = calc_decoupling_terms(plant, context, end_effector).D
+        count += damping_schedule(D, damping) > 0.0
+    return int(count)
+
+
+def failure_summary(failure, loop, root_context, log: Log) -> dict:
+    """When the failure happened, was detected and the law switched; the residual's peaks."""
+    supervisor_context = loop.supervisor.GetMyContextFromRoot(root_context)
+    detected = loop.supervisor.detection_time(supervisor_context)
+    injected = failure.variant != "no_failure"
+    out = {
+        "actuator": failure.actuator,
+        "mode": failure.mode,
+        "detection": failure.detection,
+        "variant": failure.variant,
+        "failure_time_s": failure.time if injected else None,
+        "detection_time_s": float(detected) if np.isfinite(detected) else None,
+        "detected_actuator": loop.supervisor.failed_actuator(supervisor_context),
+    }
+    out["detection_delay_s"] = (
+        out["detection_time_s"] - failure.time
+        if injected and out["detection_time_s"] is not None
+        else None
+    )
+    out["switch_time_s"] = (
+        out["detection_time_s"] if failure.variant in ("switch", "brake") else None
+    )
+    if log.residual is not None:
+        residual, times = np.abs(log.residual), log.times
+        before = times < failure.time if injected else np.ones(len(times), dtype=bool)
+        out["residual_peak_before_failure_Nm"] = (
+            float(residual[before].max()) if before.any() else None
+        )
+        out["residual_threshold_Nm"] = failure.threshold
+    return out
+
+
+def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Time-weighted RMS of each column over the log (trapezoidal weights)."""
+    if len(times) < 2:
+        return np.abs(values).max(axis=0) if len(values) else np.zeros(values.shape[1])
+    weights = np.gradient(times)
+    return np.sqrt((values**2 * weights[:, None]).sum(axis=0) / weights.sum())
+
+
+def hold_summary(plant, log: Log, t_final: float, passive_index: list[int]) -> dict:
+    """What the arm does while its tip is held at the path's end (t > t_final).
+
+    The Cartesian law controls the tip only: the motion that remains is the
+    internal (zero) dynamics. Its kinetic energy 1/2 v^T M(q) v is all of the
+    arm's, since the tip is still. The period is the mean time between
+    upward zero crossings of the first passive joint's rate; ``growth`` is the
+    peak torque of the last third of the hold over that of the first third.
+    """
+    hold = log.times > t_final
+    if np.count_nonzero(hold) < 3:
+        return {}
+    times, q, v, tau = log.times[hold], log.q[hold], log.v[hold], log.actuation[hold]
+    context = plant.CreateDefaultContext()
+    energy = np.empty(len(times))
+    for k in range(len(times)):
+        plant.SetPositions(context, q[k])
+        energy[k] = 0.5 * v[k] @ plant.CalcMassMatrix(context) @ v[k]
+    period = None
+    if passive_index:
+        rate = v[:, passive_index[0]]
+        up = np.flatnonzero((rate[:-1] < 0.0) & (rate[1:] >= 0.0))
+        if up.size >= 2:
+            crossing = times[up] - rate[up] * (times[up + 1] - times[up]) / (
+                rate[up + 1] - rate[up]
+            )
+            period = float(np.mean(np.diff(crossing)))
+    third = max(1, len(times) // 3)
+    first = float(np.abs(tau[:third]).max()) if tau.size else 0.0
+    last = float(np.abs(tau[-third:]).max()) if tau.size else 0.0
+    return {
+        "hold_seconds": float(times[-1] - t_final),
+        "peak_abs_torque_Nm": float(np.abs(tau).max()) if tau.size else 0.0,
+        "rms_torque_per_actuator_Nm": _rms(times, tau).tolist(),
+        "kinetic_energy_max_J": float(energy.max()),
+        "kinetic_energy_mean_J": float(energy.mean()),
+        "passive_period_s": period,
+        "peak_torque_growth": last / first if first > 0 else None,
+        "q1_travel_turns": float(np.ptp(q[:, 0]) / (2 * np.pi)),
+        "times": times,
+        "kinetic_energy_J": energy,
+    }
+
+
+def _finite_or_none(x):
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def run_summary(
+    scenario: Scenario,
+    loop: ClosedLoop,
+    log: Log,
+    tip: np.ndarray,
+    *,
+    wall_seconds: float,
+    outcome: str,
+    message: str,
+    q0_rule: str,
+    integrator_steps: int,
+    peak_torques: np.ndarray | None,
+) -> dict:
+    """The headline numbers of a run; the same keys for every model.
+
+    ``peak_torques`` are the largest |tau| per actuator over every accepted
+    integration step (the step monitor's; the log can miss a peak).
+    """
+    model = loop.model
+    plant = model.plant
+    m = tip.shape[1]
+    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
+    names = position_names(plant)
+    travel = np.abs(log.q - log.q[0]).max(axis=0) if len(log.q) else np.zeros(len(names))
+    torque = np.zeros(0) if peak_torques is None else np.asarray(peak_torques, dtype=float)
+    ratings = actuator_effort_limits(plant)
+    passive_index = [names.index(j) for j in model.passive_joints if j in names]
+    limits = scenario.controller.torque_limits
+    nu = plant.num_actuators()
+    saturated = (
+        (np.abs(log.commanded) > np.broadcast_to(np.asarray(limits, dtype=float), (nu,)))
+        .sum(axis=0)
+        .tolist()
+        if limits
+        else [0] * nu
+    )
+    min_measure = float(log.measure.min()) if len(log.measure) else float("nan")
+    sim_seconds = float(log.times[-1]) if len(log.times) else 0.0
+    summary = {
+        "scenario": scenario.name,
+        "outcome": outcome,
+        "message": message,
+        "model": type(scenario.model).__name__,
+        "path": PATH_KINDS[type(scenario.path)],
+        "path_parameters": dataclasses.asdict(scenario.path),
+        "controlled_axes": model.end_effector.axis_names,
+        "gravity_m_per_s2": np.asarray(plant.gravity_field().gravity_vector()).tolist(),
+        "joint_names": names,
+        "actuator_names": actuator_names(plant),
+        "passive_joints": list(model.passive_joints),
+        "max_tracking_error_m": float(error.max()) if len(error) else None,
+        "final_tracking_error_m": float(error[-1]) if len(error) else None,
+        "max_abs_torque_Nm": float(torque.max()) if torque.size else 0.0,
+        "max_abs_torque_per_actuator_Nm": torque.tolist(),
+        "torque_ratings_Nm": [_finite_or_none(x) for x in ratings],
+        "saturated_log_samples_per_actuator": saturated,
+        "min_singularity_measure": _finite_or_none(min_measure),
+        "singularity_threshold": scenario.controller.singularity_threshold,
+        "singularity_margin": _finite_or_none(
+            min_measure - scenario.controller.singularity_threshold
+        ),
+        "damping": scenario.controller.damping,
+        "q_initial_rule": q0_rule,
+        "q_initial": log.q[0].tolist() if len(log.q) else None,
+        "q_final": log.q[-1].tolist() if len(log.q) else None,
+        "joint_max_travel_rad": travel.tolist(),
+        "q1_max_travel_turns": float(travel[0] / (2 * np.pi)) if travel.size else 0.0,
+        "passive_joint_max_travel_rad": [float(travel[i]) for i in passive_index],
+        "sim_seconds": sim_seconds,
+        "wall_seconds": float(wall_seconds),
+        "realtime_ratio": sim_seconds / wall_seconds if wall_seconds > 0 else None,
+        "integrator_steps": int(integrator_steps),
+        "logged_samples": int(len(log.times)),
+        "integrator": scenario.simulator.integration_scheme,
+        "accuracy": scenario.simulator.accuracy,
+    }
+    if len(log.times):
+        rates = np.abs(log.v)
+        k = np.unravel_index(int(np.argmax(rates)), rates.shape)
+        summary["max_abs_joint_rate_rad_per_s"] = float(rates[k])
+        summary["max_abs_joint_rate_joint"] = names[k[1]]
+        summary["max_abs_joint_rate_time_s"] = float(log.times[k[0]])
+        summary["rms_torque_per_actuator_Nm"] = _rms(log.times, log.actuation).tolist()
+        end = int(np.argmin(np.abs(log.times - scenario.path.t_final)))
+        summary["state_at_path_end"] = {
+            "t_s": float(log.times[end]),
+            "q": log.q[end].tolist(),
+            "v": log.v[end].tolist(),
+        }
+    summary["timings"] = {
+        "wall_seconds": float(wall_seconds),
+        "realtime_ratio": summary["realtime_ratio"],
+        "integrator_steps": int(integrator_steps),
+    }
+    if isinstance(scenario.model, PlanarArmModel):
+        summary["plane"] = scenario.model.plane
+        summary["lengths_m"] = list(scenario.model.lengths)
+        summary["masses_kg"] = list(scenario.model.masses)
+    return summary
