@@ -658,10 +658,28 @@ def _check_nodes(root) -> None:
                 stack.append((child, child_key))
 
 
+def _check_length(text: str) -> None:
+    """Refuses a document of more than MAX_VALUES values by its first MAX_VALUES + 1 events.
+
+    Composing a document builds all of it (8 s for a million numbers); its
+    events come one at a time, so the count stops as soon as it is too many.
+    """
+    count = 0
+    for event in yaml.parse(text, Loader=_Loader):
+        if isinstance(event, yaml.NodeEvent):
+            count += 1
+            if count > MAX_VALUES:
+                raise FreeswingError(
+                    f"the scenario holds more than {MAX_VALUES:,} values; a scenario needs "
+                    "far fewer"
+                )
+
+
 def parse_yaml(text: str):
     """The plain data of a YAML document (tags as "_tag"), checked by ``_check_nodes``."""
     loader = _Loader(text)
     try:
+        _check_length(text)
         root = loader.get_single_node()
         if root is None:
             return None

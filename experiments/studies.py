@@ -10,8 +10,8 @@ import time
 from dataclasses import dataclass
 
 from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenario
-from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.runner import SweepResult, run_sweep
+from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.variations import describe, parse_vary, plot_keys
 
 # (shipped scenario and folder, --vary lists, --metric).

@@ -33,6 +33,9 @@ from freeswing.diagrams.visualization import (
     set_top_down_view,
 )
 
+# Headless Chromium: the long group (.ci/run).
+pytestmark = pytest.mark.long
+
 # Enough to tell a drawn arm (about 700 active-link and 350 passive-link
 # pixels at 800 x 600) from stray pixels.
 MIN_ACTIVE_PIXELS = 200

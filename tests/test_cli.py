@@ -1,6 +1,8 @@
 """The `freeswing` command: outputs of a run, and bad input as one clear sentence.
 
-Every test runs the console script as a subprocess, as a user would.
+Each test runs the command line's main() with the process's stdout and stderr
+captured (``cli_helpers.freeswing``); the console script itself, ``python -m
+freeswing`` and the plain scripts run as subprocesses.
 """
 
 import json
@@ -101,6 +103,7 @@ def test_run_with_set_overrides(tmp_path):
     assert summary["path_certified_nonsingular"] is True
 
 
+@pytest.mark.long
 def test_scenario_runs_as_a_plain_script(tmp_path):
     result = subprocess.run(
         [sys.executable, str(ROOT / "scenarios" / "track.py"), "--out", str(tmp_path), "--quiet"],

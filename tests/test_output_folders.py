@@ -13,6 +13,7 @@ import subprocess
 import time
 
 import numpy as np
+import pytest
 from cli_helpers import FREESWING, freeswing
 
 RUN_FILES = {"figure.png", "figure.svg", "data.npz", "data.csv", "summary.json", "scenario.yaml"}
@@ -31,6 +32,7 @@ def coherent_run(folder) -> str:
     return summary["path"]
 
 
+@pytest.mark.long
 def test_a_killed_run_leaves_the_old_complete_set_or_the_new_one(tmp_path):
     out = tmp_path / "run"
     first = freeswing("track", "--set", "path.t_final=1", "--out", out, "--quiet")

@@ -5,6 +5,9 @@ import json
 import pytest
 from cli_helpers import assert_one_sentence, freeswing
 
+# The whole of reproduce and the failure comparisons: the long group (.ci/run).
+pytestmark = pytest.mark.long
+
 FOLDERS = [f"figure{n}" for n in range(2, 11)] + [
     "failure_line",
     "failure_circle",

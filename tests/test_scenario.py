@@ -207,3 +207,31 @@ def test_one_number_set_on_a_list_of_numbers_is_that_list():
     assert changed.controller.kp == [500.0] and changed.controller.kd == [40.0]
     with pytest.raises(FreeswingError, match="got 1 link lengths but 3 masses"):
         with_values(Scenario(), [("model.lengths", "2")])
+
+
+def test_a_key_given_twice_is_named_with_both_lines():
+    text = "name: twice\npath:\n  t_final: 4\n  start: [0.5, -0.5]\n  t_final: 6\n"
+    with pytest.raises(FreeswingError, match=r"^path.t_final is given twice \(lines 3 and 5\)$"):
+        scenario_from_yaml(text)
+
+
+def test_yaml_booleans_are_true_and_false_only():
+    loaded = scenario_from_yaml("simulator: {use_error_control: false}\n")
+    assert loaded.simulator.use_error_control is False
+    for word in ("no", "off", "yes"):
+        with pytest.raises(FreeswingError, match=f"must be true or false, got '{word}'"):
+            scenario_from_yaml(f"simulator: {{use_error_control: {word}}}\n")
+
+
+def test_the_loader_is_bounded_before_it_builds_anything():
+    """A list of a million numbers is refused by its count, in a second, not minutes."""
+    import time
+
+    start = time.perf_counter()
+    huge = "initial:\n  q0: [" + ", ".join(["0.1"] * 1_000_000) + "]\n"
+    with pytest.raises(FreeswingError, match="holds more than 20,000 values"):
+        scenario_from_yaml(huge)
+    many = "initial:\n  q0: [" + ", ".join(["0.1"] * 1_001) + "]\n"
+    with pytest.raises(FreeswingError, match=r"initial.q0 holds 1,001 items, more than a list's"):
+        scenario_from_yaml(many)
+    assert time.perf_counter() - start < 20

@@ -221,6 +221,7 @@ def cluster():
         yield local
 
 
+@pytest.mark.long
 def test_a_two_worker_cluster_gives_the_rows_of_running_each_task_here(cluster):
     from distributed import Client
 
@@ -248,6 +249,7 @@ def test_a_two_worker_cluster_gives_the_rows_of_running_each_task_here(cluster):
         same_result({k: row[k] for k in here}, here)
 
 
+@pytest.mark.long
 def test_the_command_on_a_scheduler_writes_resumes_and_refuses_a_different_sweep(cluster, tmp_path):
     base_file = tmp_path / "base.yaml"
     base_file.write_text(dump_scenario(short_survival()))
@@ -348,6 +350,7 @@ def test_bad_input_is_one_sentence_and_writes_nothing(tmp_path, arguments, needl
     assert sorted(p.name for p in tmp_path.iterdir()) == ["base.yaml"]
 
 
+@pytest.mark.long
 def test_ctrl_c_keeps_the_finished_rows_and_a_rerun_runs_only_the_rest(tmp_path):
     """SIGINT to the command's process group (as a terminal's Ctrl-C) on its own LocalCluster."""
     base_file = tmp_path / "base.yaml"
@@ -462,6 +465,7 @@ def test_lines_over_one_key_mark_the_outcomes():
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.long
 def test_the_readme_sweeps_example_runs_and_its_columns_are_the_table_s(tmp_path):
     text = README.read_text()
     section = text[text.index("## Sweeps") : text.index("## The figures")]
