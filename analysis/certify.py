@@ -132,6 +132,54 @@ def certify_path(
     Raises:
         FreeswingError: on points or times of the wrong shape or not finite.
     """
+    points, times, tolerance, unit, time_name = _checked_path(points, times, tolerance)
+    rel = points - region_map.center
+    radius = np.linalg.norm(rel, axis=-1)
+    radius_range = (float(radius.min()), float(radius.max()))
+    classes = region_map.classify_radius(radius)
+    if tolerance > 0.0:  # the band of width 2 tolerance about each sample stays inside
+        inner = region_map.classify_radius(np.maximum(radius - tolerance, 0.0))
+        outer = region_map.classify_radius(radius + tolerance)
+        same = np.array(
+            [
+                region_map.nonsingular_interval_of(float(max(r - tolerance, 0.0)))
+                == region_map.nonsingular_interval_of(float(r + tolerance))
+                for r in radius
+            ]
+        )
+        classes = np.where((inner == NONSINGULAR) & (outer == NONSINGULAR) & same, classes, -1)
+
+    violation = _first_violation(region_map, points, times, rel, radius, classes, tolerance)
+    if violation is None:
+        interval = region_map.nonsingular_interval_of(radius_range[0])
+        return PathCertificate(
+            certified=True,
+            message=(
+                f"the path is certified: its distance from the base stays within "
+                f"{radius_range[0]:.3f}..{radius_range[1]:.3f} m, inside the "
+                f"nonsingular annulus {interval[0]:.3f}..{interval[1]:.3f} m"
+            ),
+            radius_range=radius_range,
+            nonsingular_interval=interval,
+        )
+
+    index, when, point = violation
+    r, region, band, message = _violation_sentence(region_map, when, point, unit, time_name)
+    return PathCertificate(
+        certified=False,
+        message=message,
+        radius_range=radius_range,
+        first_violation_index=int(index),
+        first_violation_time=when,
+        first_violation_point=np.array(point, dtype=float),
+        first_violation_radius=r,
+        first_violation_region=region,
+        first_violation_interval=(float(band[0]), float(band[1])),
+    )
+
+
+def _checked_path(points, times, tolerance):
+    """(points, times, tolerance, the time unit, the time's name), refusing a bad shape."""
     points = np.asarray(points, dtype=float)
     if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] == 0:
         raise FreeswingError(
@@ -156,23 +204,11 @@ def certify_path(
                 "(or times that are not finite)"
             )
 
-    rel = points - region_map.center
-    radius = np.linalg.norm(rel, axis=-1)
-    radius_range = (float(radius.min()), float(radius.max()))
-    classes = region_map.classify_radius(radius)
-    if tolerance > 0.0:  # the band of width 2 tolerance about each sample stays inside
-        inner = region_map.classify_radius(np.maximum(radius - tolerance, 0.0))
-        outer = region_map.classify_radius(radius + tolerance)
-        same = np.array(
-            [
-                region_map.nonsingular_interval_of(float(max(r - tolerance, 0.0)))
-                == region_map.nonsingular_interval_of(float(r + tolerance))
-                for r in radius
-            ]
-        )
-        classes = np.where((inner == NONSINGULAR) & (outer == NONSINGULAR) & same, classes, -1)
+    return points, times, tolerance, unit, time_name
 
-    # First offending sample and first offending segment.
+
+def _first_violation(region_map, points, times, rel, radius, classes, tolerance):
+    """(sample index, time, point) where the path first leaves its annulus, or None."""
     bad = np.flatnonzero(classes != NONSINGULAR)
     first_bad = int(bad[0]) if bad.size else points.shape[0]
     violation = None
@@ -199,20 +235,11 @@ def certify_path(
     if violation is None and bad.size:
         violation = (first_bad, float(times[first_bad]), points[first_bad])
 
-    if violation is None:
-        interval = region_map.nonsingular_interval_of(radius_range[0])
-        return PathCertificate(
-            certified=True,
-            message=(
-                f"the path is certified: its distance from the base stays within "
-                f"{radius_range[0]:.3f}..{radius_range[1]:.3f} m, inside the "
-                f"nonsingular annulus {interval[0]:.3f}..{interval[1]:.3f} m"
-            ),
-            radius_range=radius_range,
-            nonsingular_interval=interval,
-        )
+    return violation
 
-    index, when, point = violation
+
+def _violation_sentence(region_map, when, point, unit, time_name):
+    """(radius, region, band, the refusal's sentence) of the path's first offending point."""
     r = float(region_map.radius_of(point))
     region_class = int(region_map.classify_radius(r))
     if region_class == SEMI_SINGULAR:
@@ -234,17 +261,7 @@ def certify_path(
     )
     if not region_map.nonsingular:
         message += " (this arm has no nonsingular region)"
-    return PathCertificate(
-        certified=False,
-        message=message,
-        radius_range=radius_range,
-        first_violation_index=int(index),
-        first_violation_time=when,
-        first_violation_point=np.array(point, dtype=float),
-        first_violation_radius=r,
-        first_violation_region=region,
-        first_violation_interval=(float(band[0]), float(band[1])),
-    )
+    return r, region, band, message
 
 
 def certify_source(
@@ -491,40 +508,53 @@ def certify_scenario(
         return ScenarioCertificate(
             "skipped", True, False, "the arm has no passive joint: nothing to certify"
         )
-    grid = ee.m == 2 and len(joints_to_sample(plant, ee)) <= MAX_GRID_JOINTS
-    if grid:
-        try:
-            if isinstance(scenario.model, PlanarArmModel):
-                regions = region_map_for_arm(
-                    scenario.model.arm_parameters(),
-                    resolution_deg=resolution,
-                    eps=eps,
-                    cache=cache,
-                )
-            else:
-                regions = region_map_for_plant(plant, ee, resolution_deg=resolution, eps=eps)
-        except FreeswingError as error:
-            if "annuli" not in str(error):
-                raise
-            grid = False
-    if grid:
-        certificates = [certify_source(regions, source)]
-        approach = _approach(scenario, source, start_tip)
-        if approach is not None:  # the tip's way onto the path, from its start
-            certificates.insert(0, certify_path(regions, *approach))
-        for certificate in certificates:
-            if not certificate.certified:
-                return ScenarioCertificate(
-                    "regions",
-                    False,
-                    True,
-                    certificate.message,
-                    path=certificates[-1],
-                    unreachable=certificate.first_violation_region == "unreachable",
-                )
-        return ScenarioCertificate(
-            "regions", True, False, certificates[-1].message, path=certificates[-1]
-        )
+    regions = None
+    if ee.m == 2 and len(joints_to_sample(plant, ee)) <= MAX_GRID_JOINTS:
+        regions = _grid_regions(scenario, plant, ee, resolution, eps, cache)
+    if regions is not None:
+        return _grid_certificate(scenario, regions, source, start_tip)
+    return _sampled_certificate(plant, ee, source, start_tip, eps, evidence_points, evidence_seeds)
+
+
+def _grid_regions(scenario, plant, ee, resolution, eps, cache) -> RegionMap | None:
+    """The arm's region map, or None where its regions are not annuli about the base."""
+    try:
+        if isinstance(scenario.model, PlanarArmModel):
+            return region_map_for_arm(
+                scenario.model.arm_parameters(), resolution_deg=resolution, eps=eps, cache=cache
+            )
+        return region_map_for_plant(plant, ee, resolution_deg=resolution, eps=eps)
+    except FreeswingError as error:
+        if "annuli" not in str(error):
+            raise
+        return None
+
+
+def _grid_certificate(scenario, regions, source, start_tip) -> ScenarioCertificate:
+    """Section 4's certificate: the path, and the tip's approach to it, inside one annulus."""
+    certificates = [certify_source(regions, source)]
+    approach = _approach(scenario, source, start_tip)
+    if approach is not None:  # the tip's way onto the path, from its start
+        certificates.insert(0, certify_path(regions, *approach))
+    for certificate in certificates:
+        if not certificate.certified:
+            return ScenarioCertificate(
+                "regions",
+                False,
+                True,
+                certificate.message,
+                path=certificates[-1],
+                unreachable=certificate.first_violation_region == "unreachable",
+            )
+    return ScenarioCertificate(
+        "regions", True, False, certificates[-1].message, path=certificates[-1]
+    )
+
+
+def _sampled_certificate(
+    plant, ee, source, start_tip, eps, evidence_points, evidence_seeds
+) -> ScenarioCertificate:
+    """Sampled evidence at ``evidence_points`` path points (and the explicit start)."""
     times = np.linspace(0.0, source.t_final, int(evidence_points))
     points = source.sample(times)[0]
     if start_tip is not None:

@@ -584,95 +584,23 @@ def singularity_map(
     if unknown:
         raise FreeswingError(f"ranges names unknown joints: {sorted(unknown)!r}")
 
-    invariant = []
-    sampled_joints = []
-    for joint in joints:
-        found = None
-        if not sample_invariant_joints and joint.name() not in ranges:
-            found = _invariance_reason(plant, joint, end_effector.axes)
-        if found is not None:
-            invariant.append(found)
-        else:
-            sampled_joints.append(
-                _sampled_joint(joint, np.radians(resolution), prismatic_step, ranges, max_samples)
-            )
-    if not sampled_joints:
-        raise FreeswingError("every joint leaves the measure invariant; nothing to sample")
-    shape = tuple(j.values.size for j in sampled_joints)
-    total = math.prod(shape)  # a Python int: no overflow
-    if total > max_samples:
-        gigabytes = total * _BYTES_PER_SAMPLE / 1e9
-        raise FreeswingError(
-            f"resolution {resolution:g} deg over {len(shape)} joints needs {total:,} "
-            f"samples (about {gigabytes:,.1f} GB), more than max_samples = {max_samples:,}; "
-            "use a coarser resolution"
-        )
-
+    sampled_joints, invariant = _joints_to_grid(
+        plant,
+        joints,
+        end_effector,
+        ranges,
+        resolution,
+        prismatic_step,
+        sample_invariant_joints,
+        max_samples,
+    )
     context = plant.CreateDefaultContext()
     q_nominal = np.array(plant.GetPositions(context), dtype=float)
     evaluate = _PlantEvaluator(plant, end_effector, context)
-
-    interpolant = None
-    note = "the plant is evaluated at every sample (method='loop')"
-    if method != "loop":
-        not_revolute = [j.name for j in sampled_joints if j.kind != "revolute"]
-        if not_revolute:
-            note = (
-                f"{', '.join(not_revolute)} not revolute, so M and J are not "
-                "trigonometric polynomials; the plant is evaluated at every sample"
-            )
-        elif (2 * _TRIG_DEGREE + 1) ** len(shape) >= total:
-            note = "the grid is smaller than the trigonometric fit; evaluated directly"
-        else:
-            interpolant = _TrigInterpolant(evaluate, q_nominal, sampled_joints, _TRIG_DEGREE)
-            error = _fit_error(
-                evaluate, interpolant, q_nominal, sampled_joints, np.random.default_rng(0)
-            )
-            if error > _FIT_RTOL:
-                note = (
-                    f"the trigonometric fit missed the plant by {error:.1e} (relative) "
-                    "at a check configuration; the plant is evaluated at every sample"
-                )
-                interpolant = None
-            else:
-                note = (
-                    f"exact degree-{_TRIG_DEGREE} trigonometric interpolation from "
-                    f"{interpolant.plant_calls} plant evaluations, checked at "
-                    f"{_FIT_CHECKS} random configurations (mismatch {error:.1e})"
-                )
-        if interpolant is None and method == "trig":
-            raise FreeswingError(f"method='trig' does not apply: {note}")
-
-    measure = np.empty(shape)
-    signed = np.empty(shape)
-    p_WE = np.empty(shape + (3,))
-    speed = np.zeros(len(shape))
-    sampled_columns = [j.position_index for j in sampled_joints]
-    rows_per_chunk = max(1, chunk_samples // max(1, total // shape[0]))
-    rest_values = [j.values for j in sampled_joints[1:]]
-    for row in range(0, shape[0], rows_per_chunk):
-        rows = slice(row, min(shape[0], row + rows_per_chunk))
-        first = sampled_joints[0].values[rows]
-        if interpolant is not None:
-            values = interpolant.on_grid([first, *rest_values])
-        else:
-            values = np.empty(first.shape + shape[1:] + (evaluate.width,))
-            for index in np.ndindex(*values.shape[:-1]):
-                q = q_nominal.copy()
-                q[sampled_joints[0].position_index] = first[index[0]]
-                for joint, k in zip(sampled_joints[1:], index[1:], strict=True):
-                    q[joint.position_index] = joint.values[k]
-                values[index] = evaluate(q)
-        M, J, p = evaluate.split(values)
-        measure[rows], signed[rows] = _measures(M, J, partition.B)
-        p_WE[rows] = p
-        speed = np.maximum(
-            speed,
-            np.linalg.norm(J[..., :, sampled_columns], axis=-2).reshape(-1, len(shape)).max(0),
-        )
-        if progress is not None:
-            progress(rows.stop, shape[0])
-
+    interpolant, note = _choose_interpolant(method, evaluate, q_nominal, sampled_joints)
+    measure, signed, p_WE, speed = _evaluate_grid(
+        evaluate, interpolant, q_nominal, sampled_joints, partition.B, chunk_samples, progress
+    )
     periodic = [j.periodic for j in sampled_joints]
     below = np.abs(measure) <= eps
     crossings = tuple(_sign_changes(signed, axis, wrap) for axis, wrap in enumerate(periodic))
@@ -698,3 +626,105 @@ def singularity_map(
         method_note=note,
         wall_seconds=time.perf_counter() - start,
     )
+
+
+def _joints_to_grid(
+    plant, joints, end_effector, ranges, resolution, prismatic_step, sample_invariant, max_samples
+):
+    """(the joints sampled, the joints the measure provably does not depend on)."""
+    invariant = []
+    sampled_joints = []
+    for joint in joints:
+        found = None
+        if not sample_invariant and joint.name() not in ranges:
+            found = _invariance_reason(plant, joint, end_effector.axes)
+        if found is not None:
+            invariant.append(found)
+        else:
+            sampled_joints.append(
+                _sampled_joint(joint, np.radians(resolution), prismatic_step, ranges, max_samples)
+            )
+    if not sampled_joints:
+        raise FreeswingError("every joint leaves the measure invariant; nothing to sample")
+    shape = tuple(j.values.size for j in sampled_joints)
+    total = math.prod(shape)  # a Python int: no overflow
+    if total > max_samples:
+        gigabytes = total * _BYTES_PER_SAMPLE / 1e9
+        raise FreeswingError(
+            f"resolution {resolution:g} deg over {len(shape)} joints needs {total:,} "
+            f"samples (about {gigabytes:,.1f} GB), more than max_samples = {max_samples:,}; "
+            "use a coarser resolution"
+        )
+    return sampled_joints, invariant
+
+
+def _choose_interpolant(method, evaluate, q_nominal, sampled_joints):
+    """(the exact trigonometric fit, or None to evaluate the plant at every sample; why)."""
+    if method == "loop":
+        return None, "the plant is evaluated at every sample (method='loop')"
+    total = math.prod(j.values.size for j in sampled_joints)
+    interpolant = None
+    not_revolute = [j.name for j in sampled_joints if j.kind != "revolute"]
+    if not_revolute:
+        note = (
+            f"{', '.join(not_revolute)} not revolute, so M and J are not "
+            "trigonometric polynomials; the plant is evaluated at every sample"
+        )
+    elif (2 * _TRIG_DEGREE + 1) ** len(sampled_joints) >= total:
+        note = "the grid is smaller than the trigonometric fit; evaluated directly"
+    else:
+        interpolant = _TrigInterpolant(evaluate, q_nominal, sampled_joints, _TRIG_DEGREE)
+        error = _fit_error(
+            evaluate, interpolant, q_nominal, sampled_joints, np.random.default_rng(0)
+        )
+        if error > _FIT_RTOL:
+            note = (
+                f"the trigonometric fit missed the plant by {error:.1e} (relative) "
+                "at a check configuration; the plant is evaluated at every sample"
+            )
+            interpolant = None
+        else:
+            note = (
+                f"exact degree-{_TRIG_DEGREE} trigonometric interpolation from "
+                f"{interpolant.plant_calls} plant evaluations, checked at "
+                f"{_FIT_CHECKS} random configurations (mismatch {error:.1e})"
+            )
+    if interpolant is None and method == "trig":
+        raise FreeswingError(f"method='trig' does not apply: {note}")
+    return interpolant, note
+
+
+def _evaluate_grid(evaluate, interpolant, q_nominal, sampled_joints, B, chunk_samples, progress):
+    """(det(D D^T), its signed form, the tip, the task speed bound) over the grid, by chunks."""
+    shape = tuple(j.values.size for j in sampled_joints)
+    total = math.prod(shape)
+    measure = np.empty(shape)
+    signed = np.empty(shape)
+    p_WE = np.empty(shape + (3,))
+    speed = np.zeros(len(shape))
+    sampled_columns = [j.position_index for j in sampled_joints]
+    rows_per_chunk = max(1, chunk_samples // max(1, total // shape[0]))
+    rest_values = [j.values for j in sampled_joints[1:]]
+    for row in range(0, shape[0], rows_per_chunk):
+        rows = slice(row, min(shape[0], row + rows_per_chunk))
+        first = sampled_joints[0].values[rows]
+        if interpolant is not None:
+            values = interpolant.on_grid([first, *rest_values])
+        else:
+            values = np.empty(first.shape + shape[1:] + (evaluate.width,))
+            for index in np.ndindex(*values.shape[:-1]):
+                q = q_nominal.copy()
+                q[sampled_joints[0].position_index] = first[index[0]]
+                for joint, k in zip(sampled_joints[1:], index[1:], strict=True):
+                    q[joint.position_index] = joint.values[k]
+                values[index] = evaluate(q)
+        M, J, p = evaluate.split(values)
+        measure[rows], signed[rows] = _measures(M, J, B)
+        p_WE[rows] = p
+        speed = np.maximum(
+            speed,
+            np.linalg.norm(J[..., :, sampled_columns], axis=-2).reshape(-1, len(shape)).max(0),
+        )
+        if progress is not None:
+            progress(rows.stop, shape[0])
+    return measure, signed, p_WE, speed

@@ -17,7 +17,7 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
-from freeswing.sweeps.tasks import DEFAULT_METRIC, OUTCOMES, metric_list
+from freeswing.sweeps.tasks import DEFAULT_METRIC, ROW_OUTCOMES, metric_list
 from freeswing.sweeps.variations import plot_keys
 
 MAX_PANELS = 12
@@ -126,7 +126,7 @@ def draw_sweep_figure(
         if None not in where:
             placed.append((where, row))
 
-    counts = {o: 0 for o in OUTCOMES}
+    counts = {o: 0 for o in ROW_OUTCOMES}
     for row in rows:
         counts[row["outcome"]] = counts.get(row["outcome"], 0) + 1
     tally = ", ".join(f"{n} {o.replace('_', ' ')}" for o, n in counts.items() if n)

@@ -11,11 +11,11 @@ draws a metric over the varied keys (``freeswing.plots.sweeps``).
 
 from freeswing.sweeps.runner import SweepInterrupted, SweepResult, run_sweep
 from freeswing.sweeps.tables import parquet_bytes, read_rows, rows_table, table_csv_bytes
-from freeswing.sweeps.tasks import OUTCOMES, RESULT_COLUMNS, SUMMARY_COLUMNS, run_task
+from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, SUMMARY_COLUMNS, run_task
 from freeswing.sweeps.variations import Task, Variation, describe, expand, parse_vary, task_key
 
 __all__ = [
-    "OUTCOMES",
+    "ROW_OUTCOMES",
     "RESULT_COLUMNS",
     "SUMMARY_COLUMNS",
     "SweepInterrupted",

@@ -21,7 +21,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from freeswing.sweeps.tables import rows_table
-from freeswing.sweeps.tasks import OUTCOMES, RESULT_COLUMNS, empty_row, run_task
+from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, expand
 from freeswing.systems.dynamics import FreeswingError
 
@@ -69,7 +69,7 @@ class SweepResult:
     def counts(self) -> dict[str, int]:
         """Finished rows per outcome (every outcome, zeros included)."""
         counts = Counter(row["outcome"] for row in self.finished.values())
-        return {outcome: counts.get(outcome, 0) for outcome in OUTCOMES}
+        return {outcome: counts.get(outcome, 0) for outcome in ROW_OUTCOMES}
 
     def table(self):
         """The finished rows as a pyarrow Table (``freeswing.sweeps.tables``)."""

@@ -25,7 +25,7 @@ from freeswing.systems.dynamics import FreeswingError
 
 # Every outcome a row can have: those of a simulated run (``runner.run``'s), then the
 # two of a task that never simulated.
-OUTCOMES = (*RUN_OUTCOMES, "refused", "error")
+ROW_OUTCOMES = (*RUN_OUTCOMES, "refused", "error")
 
 # The summary.json numbers copied into each row, under their summary.json names.
 SUMMARY_COLUMNS = (
@@ -113,7 +113,7 @@ def run_task(scenario_yaml: str) -> dict:
     """Runs one scenario given as YAML text; returns its row (never raises for a scenario).
 
     The row holds ``task`` (the key of the YAML text), ``outcome`` (one of
-    OUTCOMES), ``message`` (one line: how the run ended, the certification's
+    ROW_OUTCOMES), ``message`` (one line: how the run ended, the certification's
     refusal, or the exception's type and first line), ``stop_time_s`` (where
     a singularity or an integrator failure stopped the run), ``certified``
     (what certification said of the path: True, False, or None when skipped

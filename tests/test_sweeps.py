@@ -23,8 +23,8 @@ from cli_helpers import FREESWING, assert_one_sentence, freeswing, run_python_bl
 from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
 from freeswing.plots.sweeps import draw_sweep_figure
 from freeswing.sweeps import (
-    OUTCOMES,
     RESULT_COLUMNS,
+    ROW_OUTCOMES,
     expand,
     parquet_bytes,
     parse_vary,
@@ -233,7 +233,8 @@ def test_a_two_worker_cluster_gives_the_rows_of_running_each_task_here(cluster):
     with Client(cluster, set_as_default=False) as client:
         result = run_sweep(base, variations, client=client)
         assert result.submitted == 4 and result.skipped == 0 and result.complete
-        assert result.counts() == {**dict.fromkeys(OUTCOMES, 0), "completed": 2, "singularity": 2}
+        expected = {**dict.fromkeys(ROW_OUTCOMES, 0), "completed": 2, "singularity": 2}
+        assert result.counts() == expected
         workers = client.run(os.getpid)
         assert len(set(workers.values())) == 2 and os.getpid() not in workers.values()
         again = run_sweep(base, variations, client=client, done=result.rows)
@@ -490,7 +491,7 @@ def test_every_outcome_of_a_run_is_counted_in_a_sweep():
     """Rows ending ``limit`` or ``tracking_lost`` were once dropped from the counts."""
     from freeswing.runner import OUTCOMES as RUN_OUTCOMES
 
-    assert set(RUN_OUTCOMES) <= set(OUTCOMES)
+    assert set(RUN_OUTCOMES) <= set(ROW_OUTCOMES)
     off_disc = run_sweep(short_survival(), [parse_vary("path.radius=0.75,1.3")], workers=0)
     # Off the disc the torque bound fires (1e6 N m) before det(D D^T) reaches eps.
     assert [row["outcome"] for row in off_disc.rows] == ["completed", "limit"]
