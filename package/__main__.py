@@ -2,6 +2,6 @@
 
 import sys
 
-from freeswing.scenarios.cli import main
+from freeswing.entry import main
 
 sys.exit(main())

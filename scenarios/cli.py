@@ -12,6 +12,7 @@ exit codes:
   4    the integrator failed, or the run stalled
   5    the operating system refused (disk full, permission, broken pipe)
   130  interrupted (Ctrl-C; nothing written)
+  143  terminated (SIGTERM; nothing written)
 """
 
 from __future__ import annotations

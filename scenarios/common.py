@@ -13,6 +13,7 @@ import sys
 import warnings
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
+from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 from freeswing.systems.dynamics import FreeswingError
 
 
@@ -28,7 +29,7 @@ def execute(command, args) -> int:
 
     0-4 are the command's own (its run's outcome); 2 bad input (FreeswingError);
     5 the operating system refused (disk full, permission, broken pipe); 130
-    interrupted.
+    interrupted (Ctrl-C); 143 terminated (SIGTERM).
     """
     # Overflow and NaN are caught by name (the controller, the guards, strict JSON);
     # numpy's RuntimeWarnings would only add lines of code to that one sentence.
@@ -38,9 +39,12 @@ def execute(command, args) -> int:
     except FreeswingError as error:
         print(f"freeswing: error: {error}", file=sys.stderr)
         return 2
+    except Terminated:
+        print("freeswing: terminated; nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
     except KeyboardInterrupt:
         print("freeswing: interrupted; nothing was written", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:
         # The reader went away (e.g. `| head`): say nothing more on that stream.
         sys.stdout = None

@@ -456,3 +456,27 @@ def test_a_scenario_that_is_not_a_regular_file_is_refused_without_reading_it(tmp
     for path in (tmp_path / "pipe", "/dev/zero", tmp_path):
         result = freeswing("run", path, "--out", tmp_path / "o", "--quiet")
         assert_one_sentence(result, "is not a regular file")
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("after", [0.15, 0.6, 1.2, 3.0])
+def test_a_signal_at_any_moment_is_one_line_and_writes_nothing(tmp_path, signal_name, after):
+    """While the command line loads (pydrake's import: from 0.06 s, Python's own start, to
+    about 1.6 s) and while it runs."""
+    import signal
+
+    out = tmp_path / "out"
+    process = subprocess.Popen(
+        [FREESWING, "run", "figure9", "--set", "path.t_final=30", "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(after)
+    process.send_signal(getattr(signal, signal_name))
+    _, err = process.communicate(timeout=120)
+    expected = {"SIGINT": (130, "interrupted"), "SIGTERM": (143, "terminated")}[signal_name]
+    assert process.returncode == expected[0], err
+    assert err.strip().splitlines() == [f"freeswing: {expected[1]}; nothing was written"], err
+    assert not out.exists() and list(tmp_path.iterdir()) == []

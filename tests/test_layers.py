@@ -24,8 +24,11 @@ LAYERS = [
     ("scenarios", "freeswing.scenarios"),
 ]
 RANK = {package: rank for rank, (_, package) in enumerate(LAYERS)}
-RANK["freeswing.records"] = -1  # the file formats import nothing of freeswing
-RANK["freeswing"] = len(LAYERS)  # __init__ (a docstring) and __main__ (the CLI)
+# The file formats and the signal handling import nothing of freeswing; the root's
+# __init__ is a docstring, its entry and __main__ load the command line.
+LEAVES = ("freeswing.records", "freeswing.signals")
+RANK.update(dict.fromkeys(LEAVES, -1))
+RANK["freeswing"] = len(LAYERS)
 
 
 def modules() -> dict[str, Path]:
@@ -51,10 +54,15 @@ def imported(path: Path, names: set[str]) -> set[str]:
     return out & names
 
 
+PACKAGES = {package for _, package in LAYERS}
+
+
 def layer(module: str) -> str:
-    if module in ("freeswing", "freeswing.records", "freeswing.__main__"):
-        return "freeswing.records" if module == "freeswing.records" else "freeswing"
-    return ".".join(module.split(".")[:2])
+    """The layer a module belongs to: a leaf, a subpackage, or the root package."""
+    if module in LEAVES:
+        return module
+    top = ".".join(module.split(".")[:2])
+    return top if top in PACKAGES else "freeswing"
 
 
 @pytest.fixture(scope="module")

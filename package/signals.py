@@ -1,0 +1,43 @@
+"""Ctrl-C and SIGTERM at any moment of the ``freeswing`` command.
+
+The command line imports pydrake, matplotlib and Dask, which takes seconds.
+While it loads (``while_loading``), a Ctrl-C (SIGINT) or a SIGTERM ends the
+process at once, with one line and exit 130 (143 for SIGTERM): nothing has
+been written yet, so nothing needs cleaning up, and no half-imported module
+gets to print a traceback. Once it is loaded (``while_running``), a Ctrl-C is
+a KeyboardInterrupt and a SIGTERM a ``Terminated``, which each command ends
+cleanly (``freeswing.scenarios.common.execute``).
+"""
+
+import os
+import signal
+
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised like a Ctrl-C so that every ``except KeyboardInterrupt`` cleans up."""
+
+
+def _quit_now(signum, frame):
+    interrupted = signum == signal.SIGINT
+    word = "interrupted" if interrupted else "terminated"
+    os.write(2, f"freeswing: {word}; nothing was written\n".encode())
+    os._exit(EXIT_INTERRUPTED if interrupted else EXIT_TERMINATED)
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+def while_loading() -> None:
+    """Ctrl-C and SIGTERM end the process at once (nothing is written yet)."""
+    signal.signal(signal.SIGINT, _quit_now)
+    signal.signal(signal.SIGTERM, _quit_now)
+
+
+def while_running() -> None:
+    """Ctrl-C raises KeyboardInterrupt, SIGTERM raises Terminated."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _raise_terminated)
