@@ -44,7 +44,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JointIndex, PrismaticJoint, RevoluteJoint
+from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
@@ -232,8 +232,8 @@ def check_eps(eps) -> float:
 
 def _joints_by_position(plant: MultibodyPlant):
     joints = []
-    for i in range(plant.num_joints()):
-        joint = plant.get_joint(JointIndex(i))
+    for i in plant.GetJointIndices():
+        joint = plant.get_joint(i)
         if joint.num_positions() == 0:
             continue  # Weld joints.
         if joint.num_positions() != 1 or joint.num_velocities() != 1:

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
-from pydrake.multibody.tree import BodyIndex, JointIndex
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import PlanarArm, add_planar_arm
@@ -40,6 +40,10 @@ class ModelHandles:
         passive_joints: names of the joints without actuator.
         arm: the planar preset's handles (None for a model file).
         notes: sentences on what was skipped while loading.
+        ratings: each actuator's effort limit from the model file (N m or N; inf
+            where none), in actuation-port order. The plant itself does not clamp
+            to them (Drake would, silently): a scenario's torque limits do,
+            counted.
     """
 
     plant: MultibodyPlant
@@ -48,6 +52,11 @@ class ModelHandles:
     passive_joints: tuple[str, ...]
     arm: PlanarArm | None = None
     notes: tuple[str, ...] = field(default_factory=tuple)
+    ratings: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.ratings is None:
+            object.__setattr__(self, "ratings", np.full(self.plant.num_actuators(), np.inf))
 
 
 def resolve_package_folder(name: str, folder: str) -> str:
@@ -97,7 +106,12 @@ def _failed_check(text: str) -> str | None:
     return match.group(1) if match else None
 
 
-def _parse(plant: MultibodyPlant, model: ModelFile):
+def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
+    """Adds the model file's models to ``plant``; returns the parser's package map.
+
+    Drake's warnings that a tag is unsupported (a URDF's <safety_controller>) are
+    noise on every run: they become one note in ``notes``.
+    """
     parser = Parser(plant)
     for name, folder in model.package_map.items():
         parser.package_map().Add(name, resolve_package_folder(name, folder))
@@ -107,10 +121,12 @@ def _parse(plant: MultibodyPlant, model: ModelFile):
     drake_log.propagate = False
     try:
         if "://" in model.file:
-            return parser.AddModels(url=model.file)
-        if not Path(model.file).is_file():
+            parser.AddModels(url=model.file)
+        elif not Path(model.file).is_file():
             raise FreeswingError(f"model.file {model.file!r} is not a file")
-        return parser.AddModels(file_name=model.file)
+        else:
+            parser.AddModels(file_name=model.file)
+        return parser.package_map()
     except (RuntimeError, ValueError, SystemExit) as error:  # SystemExit: a Drake assertion
         check = _failed_check(str(error))
         reason = f"Drake's check {check!r} failed" if check else _first_line(error)
@@ -118,7 +134,12 @@ def _parse(plant: MultibodyPlant, model: ModelFile):
     finally:
         drake_log.removeHandler(caught)
         drake_log.propagate = propagate
+        ignored = [r for r in caught.records if "is currently unsupported" in r.getMessage()]
+        if ignored and notes is not None:
+            notes.append(f"Drake ignored {len(ignored)} tag(s) it does not support in {model.file}")
         for record in caught.records:
+            if record in ignored:
+                continue
             check = _failed_check(record.getMessage())
             if check is not None:  # e.g. a negative mass, which Drake only warns about
                 where = record.getMessage().split(": warning:")[0]
@@ -148,7 +169,7 @@ def _check_physical(plant: MultibodyPlant, model: ModelFile):
                 "(a negative mass or principal moment, or moments that break the triangle "
                 "inequality)"
             )
-    for joint in (plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())):
+    for joint in (plant.get_joint(i) for i in plant.GetJointIndices()):
         for frame in (joint.frame_on_parent(), joint.frame_on_child()):
             offset = frame.GetFixedPoseInBodyFrame().translation()
             if not np.all(np.isfinite(offset)) or np.abs(offset).max() > MAX_OFFSET_M:
@@ -159,12 +180,113 @@ def _check_physical(plant: MultibodyPlant, model: ModelFile):
 
 
 def _single_dof_joints(plant: MultibodyPlant):
-    joints = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
+    joints = [plant.get_joint(i) for i in plant.GetJointIndices()]
     return [j for j in joints if j.num_velocities() > 0]
 
 
-def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ...]:
-    """Welds the base, removes the passive joints' actuators, sets gravity."""
+def _urdf_effort_limits(model: ModelFile, parser_map) -> dict[str, float]:
+    """joint name -> the <limit effort> of a URDF model file (Drake keeps it only for
+    joints with a <transmission>)."""
+    import xml.etree.ElementTree as ElementTree
+
+    path = parser_map.ResolveUrl(model.file) if "://" in model.file else model.file
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError) as error:
+        raise FreeswingError(
+            f"model.actuators from_limits reads the URDF's effort limits, but {model.file!r} "
+            f"is not readable URDF ({_first_line(error)})"
+        ) from None
+    if root.tag != "robot":
+        raise FreeswingError(
+            f"model.actuators from_limits reads a URDF's <limit effort>; {model.file!r} is "
+            f"not a URDF (its root is <{root.tag}>)"
+        )
+    limits = {}
+    for joint in root.iter("joint"):
+        limit = joint.find("limit")
+        if limit is not None and limit.get("effort") is not None:
+            limits[joint.get("name")] = float(limit.get("effort"))
+    return limits
+
+
+def _actuator_name(joint_name: str) -> str:
+    """ "shoulder_pan_joint" -> "shoulder_pan_motor", "panda_joint1" -> "panda_joint1_motor"."""
+    stem = joint_name.removesuffix("_joint")
+    return f"{stem}_motor"
+
+
+def _add_actuators_from_limits(plant: MultibodyPlant, model: ModelFile, parser_map) -> int:
+    """Adds an actuator, rated at the URDF's effort limit, to every joint that has none."""
+    limits = _urdf_effort_limits(model, parser_map)
+    actuated = {
+        plant.get_joint_actuator(i).joint().index() for i in plant.GetJointActuatorIndices()
+    }
+    added = 0
+    for joint in _single_dof_joints(plant):
+        if joint.index() in actuated or joint.name() in model.passive_joints:
+            continue
+        rating = limits.get(joint.name(), np.inf)
+        if not rating > 0:  # effort 0: a joint the file means to be passive
+            continue
+        plant.AddJointActuator(_actuator_name(joint.name()), joint, rating)
+        added += 1
+    return added
+
+
+def _lock_joints(plant: MultibodyPlant, model: ModelFile, notes: list) -> None:
+    """Replaces each of ``model.locked_joints`` by a weld at its given value."""
+    if not model.locked_joints:
+        return
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RigidTransform, RotationMatrix
+    from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
+
+    joints = {j.name(): j for j in _single_dof_joints(plant)}
+    # A continuous-time plant cannot simulate constraints (a <mimic> becomes one), and a
+    # joint under one cannot be removed: the locked joints' couplings go with them.
+    constraints = list(plant.GetConstraintIds())
+    for constraint in constraints:
+        plant.RemoveConstraint(constraint)
+    if constraints:
+        notes.append(
+            f"removed {len(constraints)} joint coupling(s) (e.g. a <mimic>) with the locked "
+            f"joints {', '.join(model.locked_joints)}"
+        )
+    for name, value in model.locked_joints.items():
+        joint = joints.get(name)
+        if joint is None:
+            raise FreeswingError(
+                f"model.locked_joints names {name!r}, which is not a joint of the model; "
+                f"its joints are {', '.join(joints)}"
+            )
+        if isinstance(joint, PrismaticJoint):
+            X_FM = RigidTransform(np.asarray(joint.translation_axis()) * value)
+        elif isinstance(joint, RevoluteJoint):
+            X_FM = RigidTransform(
+                RotationMatrix(AngleAxis(value, np.asarray(joint.revolute_axis()))), np.zeros(3)
+            )
+        else:
+            raise FreeswingError(
+                f"model.locked_joints: {name!r} is a {joint.type_name()} joint; only revolute "
+                "and prismatic joints can be locked"
+            )
+        for index in list(plant.GetJointActuatorIndices()):
+            if plant.get_joint_actuator(index).joint().index() == joint.index():
+                plant.RemoveJointActuator(plant.get_joint_actuator(index))
+        parent, child = joint.frame_on_parent(), joint.frame_on_child()
+        plant.RemoveJoint(joint)
+        plant.WeldFrames(parent, child, X_FM)
+
+
+def _finish_model_file(
+    plant: MultibodyPlant, model: ModelFile, parser_map, notes: list
+) -> tuple[tuple[str, ...], np.ndarray]:
+    """Locks joints, welds the base, adds and removes actuators, sets gravity, finalizes.
+
+    Returns the passive joints' names and the actuators' ratings.
+    """
+    _lock_joints(plant, model, notes)
     if model.base_frame:
         if not plant.HasFrameNamed(model.base_frame):
             raise FreeswingError(
@@ -189,6 +311,13 @@ def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ..
         actuator = plant.get_joint_actuator(index)
         if actuator.joint().name() in model.passive_joints:
             plant.RemoveJointActuator(actuator)
+    if model.actuators == "from_limits":
+        _add_actuators_from_limits(plant, model, parser_map)
+    # Drake clamps the actuation to the effort limits, without a word, even in a
+    # continuous plant: the ratings are kept here, and only a scenario's torque limits
+    # (counted, before the observer sees the command) saturate.
+    ratings = actuator_effort_limits(plant)
+    plant.RemoveAllJointActuatorEffortLimits()
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, dtype=float))
     _check_physical(plant, model)
     plant.Finalize()
@@ -198,7 +327,7 @@ def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ..
             f"the model has a free-floating base ({', '.join(floating)}); set model.base_frame "
             "to the frame to weld to the world"
         )
-    return tuple(
+    passive = tuple(
         name
         for name, joint in joints.items()
         if not any(
@@ -206,6 +335,7 @@ def _finish_model_file(plant: MultibodyPlant, model: ModelFile) -> tuple[str, ..
             for i in plant.GetJointActuatorIndices()
         )
     )
+    return passive, ratings
 
 
 def _body_names(plant: MultibodyPlant) -> list[str]:
@@ -281,10 +411,11 @@ def _fill(plant, graph, model, notes) -> ModelHandles:
         return ModelHandles(plant, graph, arm.end_effector, passive, arm, tuple(notes))
     if not isinstance(model, ModelFile):
         raise FreeswingError(f"unknown model type {type(model).__name__}")
-    _parse(plant, model)
-    passive = _finish_model_file(plant, model)
+    notes = list(notes)
+    parser_map = _parse(plant, model, notes)
+    passive, ratings = _finish_model_file(plant, model, parser_map, notes)
     end_effector = _model_file_end_effector(plant, model)
-    return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes))
+    return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes), ratings)
 
 
 def actuator_effort_limits(plant: MultibodyPlant) -> np.ndarray:

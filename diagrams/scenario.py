@@ -40,6 +40,7 @@ from freeswing.systems.faults import (
 
 INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
+ACTUATOR_SOURCES = ("file", "from_limits")
 _AXIS_LETTERS = "xyz"
 
 
@@ -158,6 +159,13 @@ class ModelFile:
         end_effector_point: that point in the frame (m).
         axes: the controlled world coordinates, letters of "xyz".
         gravity: the world's gravity vector (m/s^2).
+        actuators: "file" (the actuators the file declares: a URDF's
+            transmissions) or "from_limits" (also one on every joint that has
+            none, rated at the URDF's <limit effort>: the Franka Panda's URDF
+            declares no transmission). A joint in passive_joints gets none.
+        locked_joints: joint name -> value (rad or m): each is replaced by a
+            weld at that value before the plant is finalized (a gripper's
+            fingers the task does not use).
     """
 
     file: str = ""
@@ -168,8 +176,17 @@ class ModelFile:
     end_effector_point: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
     axes: str = "xy"
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])
+    actuators: str = "file"
+    locked_joints: dict[str, float] = field(default_factory=dict)
 
     def __post_init__(self):
+        _one_of("model.actuators", self.actuators, ACTUATOR_SOURCES)
+        for name, value in self.locked_joints.items():
+            _finite(f"model.locked_joints.{name}", value)
+            if name in self.passive_joints:
+                raise FreeswingError(
+                    f"model.locked_joints and model.passive_joints both name {name!r}"
+                )
         if not self.file:
             raise FreeswingError("model.file must name a model file (URDF, SDFormat or MJCF)")
         if not self.end_effector_frame:

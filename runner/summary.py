@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from freeswing.diagrams.closed_loop import ClosedLoop, Log
-from freeswing.diagrams.models import actuator_effort_limits, position_names
+from freeswing.diagrams.models import position_names
 from freeswing.diagrams.paths import PATH_KINDS
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.systems.dynamics import calc_decoupling_terms, damping_schedule
@@ -161,7 +161,7 @@ def run_summary(
     names = position_names(plant)
     travel = np.abs(log.q - log.q[0]).max(axis=0) if len(log.q) else np.zeros(len(names))
     torque = np.zeros(0) if peak_torques is None else np.asarray(peak_torques, dtype=float)
-    ratings = actuator_effort_limits(plant)
+    ratings = model.ratings
     passive_index = [names.index(j) for j in model.passive_joints if j in names]
     limits = scenario.controller.torque_limits
     nu = plant.num_actuators()

@@ -69,3 +69,81 @@ def test_without_null_space_damping_the_self_motion_runs_away():
     )
     run = run_scenario(plain)
     assert max(run.summary["joint_max_travel_rad"]) > 10 * np.pi
+
+
+PANDA = dict(
+    file="package://example-robot-data/robots/panda_description/urdf/panda.urdf",
+    package_map={"example-robot-data": "pip:example-robot-data"},
+    base_frame="panda_link0",
+    end_effector_frame="panda_hand_tcp",
+    axes="xyz",
+    actuators="from_limits",
+    locked_joints={"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02},
+)
+
+
+def applied_generalized_force(plant, tau) -> np.ndarray:
+    """B tau as the plant applies it: M vdot + F from its own time derivatives."""
+    from freeswing.systems.dynamics import calc_nonactuation_forces
+
+    context = plant.CreateDefaultContext()
+    plant.get_actuation_input_port().FixValue(context, tau)
+    vdot = plant.EvalTimeDerivatives(context).CopyToVector()[plant.num_positions() :]
+    return plant.CalcMassMatrix(context) @ vdot + calc_nonactuation_forces(plant, context)
+
+
+def test_the_panda_gets_actuators_from_its_effort_limits_and_its_fingers_locked():
+    """The Panda's URDF has no transmission: actuators rated 87 / 12 N m from <limit effort>."""
+    from freeswing.diagrams.scenario import ModelFile
+
+    handles = make_model_plant(ModelFile(**PANDA))
+    plant = handles.plant
+    assert plant.num_positions() == 7 and plant.num_actuators() == 7
+    np.testing.assert_array_equal(handles.ratings, [87.0] * 4 + [12.0] * 3)
+    assert handles.passive_joints == ()  # the fingers are welded, not passive
+    assert any("<mimic>" in note for note in handles.notes)
+    # The fingers sit at their locked opening: the finger bodies move with the hand.
+    context = plant.CreateDefaultContext()
+    hand = plant.GetBodyByName("panda_hand").EvalPoseInWorld(context)
+    finger = plant.GetBodyByName("panda_leftfinger").EvalPoseInWorld(context)
+    offset = hand.inverse().multiply(finger).translation()
+    assert abs(abs(offset[1]) - 0.02) < 1e-9  # the finger slides along the hand's y axis
+    passive = make_model_plant(ModelFile(**{**PANDA, "passive_joints": ["panda_joint1"]}))
+    assert passive.passive_joints == ("panda_joint1",) and passive.plant.num_actuators() == 6
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_the_plant_does_not_clamp_torques_to_the_ratings_silently(name):
+    """Drake clamps actuation to effort limits without a word; the loader lifts the clamp
+    (the ratings are kept in ModelHandles) so only a scenario's counted limits saturate."""
+    from freeswing.diagrams.scenario import ModelFile
+
+    model = shipped_scenario("ur5_line").model if name == "ur5" else ModelFile(**PANDA)
+    handles = make_model_plant(model)
+    tau = np.full(handles.plant.num_actuators(), 1000.0)  # far above every rating
+    assert handles.ratings.max() < 1000.0
+    applied = applied_generalized_force(handles.plant, tau)
+    B = np.asarray(handles.plant.MakeActuationMatrix())
+    np.testing.assert_allclose(applied, B @ tau, rtol=1e-9, atol=1e-9)
+
+
+def test_bad_real_arm_fields_are_one_sentence():
+    from freeswing.diagrams.scenario import ModelFile
+    from freeswing.systems.dynamics import FreeswingError
+
+    sdf = ModelFile(
+        file="package://drake/examples/acrobot/Acrobot.sdf",
+        end_effector_frame="hand",
+        axes="z",
+        actuators="from_limits",
+    )
+    with pytest.raises(FreeswingError, match="reads a URDF's <limit effort>; .* is not a URDF"):
+        make_model_plant(sdf)
+    with pytest.raises(FreeswingError, match="model.actuators must be one of file, from_limits"):
+        ModelFile(**{**PANDA, "actuators": "all"})
+    with pytest.raises(FreeswingError, match="model.locked_joints names 'panda_thumb'"):
+        make_model_plant(ModelFile(**{**PANDA, "locked_joints": {"panda_thumb": 0.0}}))
+    with pytest.raises(FreeswingError, match="both name 'panda_joint1'"):
+        ModelFile(
+            **{**PANDA, "locked_joints": {"panda_joint1": 0.0}, "passive_joints": ["panda_joint1"]}
+        )
