@@ -54,6 +54,7 @@ from freeswing.systems.faults import (
     actuator_joint_name,
     actuator_names,
 )
+from freeswing.systems.rest import RestPathSource
 from freeswing.systems.trajectories import CartesianPathSource
 
 
@@ -248,8 +249,12 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
     control = control_model(scenario, model)
     plant = model.plant
     source = make_source(scenario.path)
+    if scenario.hold.mode == "rest" and scenario.hold_time > 0:
+        source = _rest_source(source, model, scenario)
     source.set_name("desired_path")
     builder.AddSystem(source)
+    if isinstance(source, RestPathSource):
+        builder.Connect(plant.get_state_output_port(), source.GetInputPort("estimated_state"))
     config = dataclasses.replace(scenario.controller, stop_at_singularity=False)
     limits = config.torque_limit_vector(plant.num_actuators())
     state = plant.get_state_output_port()
@@ -429,3 +434,16 @@ def _add_visualizer(builder, model: ModelHandles, meshcat):
         meshcat,
         MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / 32),
     )
+
+
+def _rest_source(path: CartesianPathSource, model: ModelHandles, scenario: Scenario):
+    """The path followed by the rest phase (``hold: rest``): a RestPathSource."""
+    if scenario.failure is not None:
+        raise FreeswingError("hold: rest cannot be combined with a failure: section")
+    passive = list(model.passive_joints)
+    if len(passive) != 1:
+        raise FreeswingError(
+            f"hold: rest damps one passive link; this model has {len(passive)} passive joints "
+            f"({', '.join(passive) or 'none'})"
+        )
+    return RestPathSource(path, model.plant, model.end_effector, passive[0], scenario.hold)

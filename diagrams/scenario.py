@@ -37,6 +37,7 @@ from freeswing.systems.faults import (
     DETECTION_METHODS,
     FAULT_MODES,
 )
+from freeswing.systems.rest import HoldSettings
 
 INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
@@ -521,6 +522,9 @@ class Scenario:
             how, how it is detected, and the controller's response); the
             model keeps that actuator, which the fault zeroes.
         guard: the scale-aware bounds that stop a run (``GuardSettings``).
+        hold: what the arm does during ``hold_time`` (``HoldSettings``): the
+            tip held (``hold``), or the passive link brought to rest first
+            (``rest``; ``hold: rest`` in YAML).
     """
 
     name: str = "scenario"
@@ -534,6 +538,7 @@ class Scenario:
     certify: str = "refuse"
     failure: FailureSpec | None = None
     guard: GuardSettings = field(default_factory=GuardSettings)
+    hold: HoldSettings = field(default_factory=HoldSettings)
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -549,6 +554,7 @@ class Scenario:
             ("simulator", (SimulatorSettings,)),
             ("guard", (GuardSettings,)),
             ("failure", (FailureSpec, type(None))),
+            ("hold", (HoldSettings,)),
         ):
             value = getattr(self, key)
             if not isinstance(value, kinds):
@@ -737,6 +743,8 @@ def _build(value, schema, key: str):
             chosen = names[name]
         return _build(value, chosen, key)
     if dataclasses.is_dataclass(schema):
+        if isinstance(value, str) and hasattr(schema, "from_text"):  # hold: rest
+            return schema.from_text(value)
         if not isinstance(value, dict):
             raise FreeswingError(f"{key or 'the scenario'} must be {_type_name(schema)}")
         hints = typing.get_type_hints(schema)

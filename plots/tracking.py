@@ -245,7 +245,7 @@ def draw_hold_figure(runs: dict, title: str) -> Figure:
         wrapped = np.angle(np.exp(1j * log.q[after, p]))
         ax.plot(wrapped, log.v[after, p], "C1.", ms=1.5)
         ax.set(xlabel=rf"$q_{{{p + 1}}}$ mod $2\pi$ (rad)", ylabel=rf"$\dot q_{{{p + 1}}}$ (rad/s)")
-        period = hold.get("passive_period_s")
+        period = hold.get("period_s")
         ax.set_title(
             "phase portrait while holding" + (f", period {period:.2f} s" if period else ""),
             fontsize=10,

@@ -184,7 +184,17 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         summary["failure"] = failure_summary(scenario.failure, loop, context, log)
     hold = {}
     if scenario.hold_time > 0:
-        hold = hold_summary(plant, log, scenario.path.t_final, _passive_indices(loop))
+        hold = hold_summary(
+            plant,
+            log,
+            scenario.path.t_final,
+            _passive_indices(loop),
+            end_effector=model.end_effector,
+            passive_joints=model.passive_joints,
+            tip=tip,
+            end=loop.source.sample([scenario.path.t_final])[0][0],
+            settings=scenario.hold,
+        )
         summary["hold"] = {k: v for k, v in hold.items() if not isinstance(v, np.ndarray)}
     summary["damped_log_samples"] = damped_samples(
         loop.control.plant, loop.control.end_effector, log.q, log.v, scenario.controller.damping

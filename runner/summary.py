@@ -10,8 +10,9 @@ from freeswing.diagrams.closed_loop import ClosedLoop, Log
 from freeswing.diagrams.models import actuator_effort_limits, position_names
 from freeswing.diagrams.paths import PATH_KINDS
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
-from freeswing.systems.dynamics import calc_decoupling_terms, damping_schedule
+from freeswing.systems.dynamics import FreeswingError, calc_decoupling_terms, damping_schedule
 from freeswing.systems.faults import actuator_names
+from freeswing.systems.rest import HoldSettings, link_motion, passive_link, swing_period
 
 # A completed run whose tip strays this far (m) beyond its initial error has lost
 # the path: the paper's premise (exact decoupling) is gone.
@@ -87,15 +88,33 @@ def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.sqrt((values**2 * weights[:, None]).sum(axis=0) / weights.sum())
 
 
-def hold_summary(plant, log: Log, t_final: float, passive_index: list[int]) -> dict:
-    """What the arm does while its tip is held at the path's end (t > t_final).
+def hold_summary(
+    plant,
+    log: Log,
+    t_final: float,
+    passive_index: list[int],
+    *,
+    end_effector=None,
+    passive_joints=(),
+    tip: np.ndarray | None = None,
+    end=None,
+    settings: HoldSettings | None = None,
+) -> dict:
+    """What the arm does after the path (t > t_final): held, or brought to rest.
 
     The Cartesian law controls the tip only: the motion that remains is the
     internal (zero) dynamics. Its kinetic energy 1/2 v^T M(q) v is all of the
-    arm's, since the tip is still. The period is the mean time between
-    upward zero crossings of the first passive joint's rate; ``growth`` is the
-    peak torque of the last third of the hold over that of the first third.
+    arm's while the tip is still. The passive link's motion is read from its
+    absolute angle in the plane of the task (``rest.link_motion``; the joint's
+    own angle where the task is not planar): ``period_s`` is the period of
+    that motion (``rest.swing_period``) in the mode ``hold``;
+    ``time_to_rest_s`` the time after the path from which its rate stays at
+    most the settings' tolerance (None if it never does);
+    ``max_tip_excursion_m`` the tip's largest distance from the path's end
+    ``end``; ``growth`` the peak torque of the last third of the phase over
+    that of the first third.
     """
+    settings = HoldSettings() if settings is None else settings
     hold = log.times > t_final
     if np.count_nonzero(hold) < 3:
         return {}
@@ -105,30 +124,58 @@ def hold_summary(plant, log: Log, t_final: float, passive_index: list[int]) -> d
     for k in range(len(times)):
         plant.SetPositions(context, q[k])
         energy[k] = 0.5 * v[k] @ plant.CalcMassMatrix(context) @ v[k]
-    period = None
-    if passive_index:
-        rate = v[:, passive_index[0]]
-        up = np.flatnonzero((rate[:-1] < 0.0) & (rate[1:] >= 0.0))
-        if up.size >= 2:
-            crossing = times[up] - rate[up] * (times[up + 1] - times[up]) / (
-                rate[up + 1] - rate[up]
-            )
-            period = float(np.mean(np.diff(crossing)))
+    angle = rate = None
+    if end_effector is not None and passive_joints:
+        try:
+            link = passive_link(plant, end_effector, passive_joints[0])
+            angle, rate = link_motion(plant, link, end_effector, q, v)
+        except FreeswingError:  # not a planar task, or the tip is on another link
+            angle = rate = None
+    if angle is None and passive_index:
+        angle, rate = q[:, passive_index[0]], v[:, passive_index[0]]
+    period = rest_time = rate_at_end = None
+    if rate is not None:
+        rate_at_end = float(abs(rate[-1]))
+        if settings.mode == "hold":
+            period = swing_period(times, angle, rate)
+        moving = np.flatnonzero(np.abs(rate) > settings.rest_tolerance_rad_per_s)
+        if moving.size == 0:
+            rest_time = 0.0
+        elif moving[-1] + 1 < len(times):
+            rest_time = float(times[moving[-1] + 1] - t_final)
+    excursion = None
+    if tip is not None and end is not None:
+        distance = np.linalg.norm(tip[hold] - np.asarray(end)[None, :], axis=1)
+        excursion = (float(distance.max()), float(distance[-1]))
     third = max(1, len(times) // 3)
     first = float(np.abs(tau[:third]).max()) if tau.size else 0.0
     last = float(np.abs(tau[-third:]).max()) if tau.size else 0.0
-    return {
+    out = {
+        "mode": settings.mode,
         "hold_seconds": float(times[-1] - t_final),
+        "period_s": period,
+        "time_to_rest_s": rest_time,
+        "rest_tolerance_rad_per_s": settings.rest_tolerance_rad_per_s,
+        "passive_rate_at_end_rad_per_s": rate_at_end,
+        "max_tip_excursion_m": None if excursion is None else excursion[0],
+        "tip_offset_at_end_m": None if excursion is None else excursion[1],
+        "max_tip_excursion_bound_m": (
+            settings.max_tip_excursion_m if settings.mode == "rest" else None
+        ),
         "peak_abs_torque_Nm": float(np.abs(tau).max()) if tau.size else 0.0,
         "rms_torque_per_actuator_Nm": _rms(times, tau).tolist(),
         "kinetic_energy_max_J": float(energy.max()),
         "kinetic_energy_mean_J": float(energy.mean()),
-        "passive_period_s": period,
+        "kinetic_energy_at_end_J": float(energy[-1]),
         "peak_torque_growth": last / first if first > 0 else None,
         "q1_travel_turns": float(np.ptp(q[:, 0]) / (2 * np.pi)),
         "times": times,
         "kinetic_energy_J": energy,
     }
+    if angle is not None:
+        out["link_angle_rad"] = np.asarray(angle)
+        out["link_rate_rad_per_s"] = np.asarray(rate)
+    return out
 
 
 def _finite_or_none(x):

@@ -87,7 +87,7 @@ def test_holding_the_tip_after_the_line_keeps_the_arm_moving_periodically():
     tracked_peak = np.abs(run.log.actuation[run.log.times <= 5.0]).max()
     # Measured: 22.5 N m while holding against 3.9 N m while tracking, period 2.74 s.
     assert hold["peak_abs_torque_Nm"] > 4 * tracked_peak
-    assert hold["passive_period_s"] == pytest.approx(2.74, abs=0.05)
+    assert hold["period_s"] == pytest.approx(2.744, abs=1e-3)
     assert hold["peak_torque_growth"] == pytest.approx(1.0, abs=0.02)
     # The tip stays put: the motion is all internal.
     held = run.log.times > 5.0
