@@ -14,6 +14,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+
 from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import (
@@ -32,6 +34,8 @@ from freeswing.systems.dynamics import FreeswingError
 # The self-motion damping of the planar comparison's healthy, redundant phase
 # (r = 3 > m = 2): N m s / rad.
 PLANAR_NULL_SPACE_DAMPING = 10.0
+# The fifth run's key: the switch, with the plain minimum-norm law before the failure.
+PLAIN_VARIANT = "switch_plain"
 # Numbers of each variant copied into the comparison's summary.
 VARIANT_KEYS = ("max_tracking_error_m", "final_tracking_error_m", "max_abs_torque_Nm")
 
@@ -117,6 +121,19 @@ def compare(scenario: Scenario, *, progress=None) -> FailureComparison:
                 failure=dataclasses.replace(failure, variant=variant),
             )
         )
+    if scenario.controller.null_space_damping > 0.0:
+        # The fifth run: the switch with the paper's plain minimum-norm law in the healthy,
+        # redundant phase (no null-space damping), to show what that damping does.
+        if progress is not None:
+            progress(PLAIN_VARIANT)
+        runs[PLAIN_VARIANT] = run(
+            dataclasses.replace(
+                scenario,
+                name=f"{scenario.name}_{PLAIN_VARIANT}",
+                controller=dataclasses.replace(scenario.controller, null_space_damping=0.0),
+                failure=dataclasses.replace(failure, variant="switch"),
+            )
+        )
     return FailureComparison(scenario, runs, _summary(scenario, runs), _arrays(runs))
 
 
@@ -134,12 +151,18 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
         .summary["failure"]
         .get("residual_peak_before_failure_Nm"),
         "residual_threshold_Nm": failure.threshold,
+        "null_space_damping_Nms_per_rad": scenario.controller.null_space_damping,
         "variants": {},
     }
     for variant, result in runs.items():
         entry = {key: result.summary[key] for key in VARIANT_KEYS}
         entry["outcome"], entry["message"] = result.outcome, result.message
-        if variant == "switch" and switch["switch_time_s"] is not None:
+        entry["q1_at_failure_rad"] = float(
+            result.log.q[
+                min(np.searchsorted(result.log.times, failure.time), len(result.log.q) - 1), 0
+            ]
+        )
+        if variant in ("switch", PLAIN_VARIANT) and switch["switch_time_s"] is not None:
             later = result.log.times >= switch["switch_time_s"] + 0.5
             entry["max_error_from_0_5_s_after_switch_m"] = (
                 float(result.tracking_error[later].max()) if later.any() else None

@@ -1,44 +1,82 @@
-"""After the path: the tip held at its end while the internal dynamics go on (Figs. 7-10)."""
+"""After the path (Figs. 7-10): the tip held while the internal dynamics go on, or the
+passive link brought to rest first (``hold: rest``)."""
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
 
-from freeswing.diagrams.scenario import shipped_scenario
-from freeswing.runner import run
+import numpy as np
+
+from freeswing.diagrams.scenario import shipped_scenario, with_value
+from freeswing.runner import Run, data_columns, run
 
 HOLD_SECONDS = 20.0
 FIGURES = (7, 8, 9, 10)
+MODES = ("hold", "rest")
 
 
 @dataclass(frozen=True)
 class HoldStudy:
-    """Each paper run followed by a hold.
+    """Each paper run followed by a hold (or a rest phase).
 
     Attributes:
+        mode: "hold" or "rest".
         runs: label ("Fig. 9 (line, vertical)") -> Run.
-        summary: hold_seconds, and per scenario its outcome and ``hold`` numbers.
-        arrays: per scenario its log (t, q, v, actuation).
+        summary: hold_seconds, mode, and per scenario its outcome and ``hold`` numbers.
+        scenarios: scenario name -> the Scenario run.
     """
 
+    mode: str
     runs: dict
     summary: dict
-    arrays: dict
+    scenarios: dict
+
+    @property
+    def tables(self) -> dict:
+        """Scenario name -> the logged columns of its run (the folder's data.csv)."""
+        return {run.scenario.name: hold_columns(run) for run in self.runs.values()}
 
 
-def hold_after_paths(hold_seconds: float = HOLD_SECONDS, figures=FIGURES) -> HoldStudy:
-    """The shipped scenarios of ``figures``, each with ``hold_seconds`` of hold after the path."""
-    runs, summary, arrays = {}, {"hold_seconds": hold_seconds, "runs": {}}, {}
+# The folder's data.csv keeps every other logged sample (20 ms): the figure's resolution.
+TABLE_STRIDE = 2
+_TABLE_PREFIXES = ("t_", "q_", "v_", "tau_", "tip_", "tracking_error", "link_")
+
+
+def hold_columns(result: Run, stride: int = TABLE_STRIDE) -> dict:
+    """A run's logged columns (time, joints, torques, tip, error), with the passive link's
+    absolute angle and rate after the path, every ``stride``-th sample."""
+    columns = data_columns(result)
+    hold = result.hold
+    if "link_angle_rad" in hold:
+        n = len(result.log.times) - len(hold["times"])
+        columns["link_angle_rad"] = np.r_[np.full(n, np.nan), hold["link_angle_rad"]]
+        columns["link_rate_rad_per_s"] = np.r_[np.full(n, np.nan), hold["link_rate_rad_per_s"]]
+    return {
+        name: np.asarray(values)[::stride]
+        for name, values in columns.items()
+        if name.startswith(_TABLE_PREFIXES)
+    }
+
+
+def hold_scenario(number: int, hold_seconds: float = HOLD_SECONDS, mode: str = "hold"):
+    """Figure ``number``'s shipped scenario with ``hold_seconds`` of ``mode`` after the path."""
+    base = shipped_scenario(f"figure{number}")
+    scenario = dataclasses.replace(base, name=f"{base.name}_{mode}", hold_time=hold_seconds)
+    return with_value(scenario, "hold.mode", mode)
+
+
+def hold_after_paths(
+    hold_seconds: float = HOLD_SECONDS, figures=FIGURES, mode: str = "hold"
+) -> HoldStudy:
+    """The shipped scenarios of ``figures``, each with ``hold_seconds`` of ``mode`` after it."""
+    runs, scenarios = {}, {}
+    summary = {"hold_seconds": hold_seconds, "mode": mode, "runs": {}}
     for number in figures:
-        base = shipped_scenario(f"figure{number}")
-        scenario = dataclasses.replace(base, name=f"{base.name}_hold", hold_time=hold_seconds)
+        scenario = hold_scenario(number, hold_seconds, mode)
         result = run(scenario)
         label = f"Fig. {number} ({result.summary['path']}, {result.summary['plane']})"
         runs[label] = result
+        scenarios[scenario.name] = scenario
         summary["runs"][scenario.name] = {"outcome": result.outcome, **result.summary["hold"]}
-        arrays[f"{scenario.name}_t"] = result.log.times
-        arrays[f"{scenario.name}_q"] = result.log.q
-        arrays[f"{scenario.name}_v"] = result.log.v
-        arrays[f"{scenario.name}_actuation"] = result.log.actuation
-    return HoldStudy(runs, summary, arrays)
+    return HoldStudy(mode, runs, summary, scenarios)

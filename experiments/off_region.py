@@ -5,6 +5,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+
 from freeswing.diagrams.scenario import (
     CirclePath,
     GuardSettings,
@@ -21,6 +23,12 @@ RADII_M = (1.2, 1.5)
 # measured); with its torques limited it completes, bounded, but loses the path.
 DAMPING = 0.1
 TORQUE_LIMIT_NM = 50.0
+
+
+def saturated_share(result, limit: float) -> float:
+    """The share of logged samples at which some actuator's command exceeded ``limit``."""
+    commanded = np.abs(result.log.commanded)
+    return float(np.mean((commanded > limit).any(axis=1))) if len(commanded) else 0.0
 
 
 @dataclass(frozen=True)
@@ -63,6 +71,8 @@ def off_region(radii=RADII_M) -> OffRegionStudy:
             "damped_max_abs_torque_Nm": damped.summary["max_abs_torque_Nm"],
             "damped_max_tracking_error_m": damped.summary["max_tracking_error_m"],
             "damped_log_samples": damped.summary["damped_log_samples"],
+            "exact_max_abs_logged_torque_Nm": float(np.abs(stopped.log.actuation).max()),
+            "damped_saturated_share": saturated_share(damped, TORQUE_LIMIT_NM),
         }
         for name, result in (("exact", stopped), ("damped", damped)):
             arrays[f"r{radius:g}_{name}_t"] = result.log.times

@@ -21,6 +21,8 @@ from freeswing.experiments.paper import REGION_CAPTIONS, REGION_FIGURES
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
+# The figure folder's data.csv samples the map every this many samples (4 deg at 0.5 deg).
+MAP_TABLE_STRIDE = 8
 # Figure 2 is the arm the paper plans its line and circle for.
 FIGURES_WITH_PATHS = (2,)
 
@@ -47,6 +49,27 @@ class RegionStudy:
     def arrays(self) -> dict:
         """The map and the regions as arrays (the figure folder's data.npz)."""
         return map_arrays(self.region_map)
+
+    def table(self, stride: int = MAP_TABLE_STRIDE) -> dict:
+        """The joint-space map every ``stride``-th sample (4 deg at the default 0.5), as
+        columns: the two sampled joints (deg), log10 det(D D^T) (the minimum over any
+        further joints) and whether the sample's cell is singular (the figure folder's
+        data.csv; the full map is in data.npz)."""
+        smap = self.region_map.singularity_map
+        joints = smap.joints[:2]
+        measure, singular = smap.measure, smap.singular_cells
+        extra = tuple(range(2, measure.ndim))
+        if extra:
+            measure, singular = measure.min(axis=extra), singular.any(axis=extra)
+        measure, singular = measure[::stride, ::stride], singular[::stride, ::stride]
+        a, b = (np.degrees(j.values[::stride]) for j in joints)
+        grid_a, grid_b = np.meshgrid(a, b, indexing="ij")
+        return {
+            f"q_{joints[0].name}_deg": grid_a.ravel(),
+            f"q_{joints[1].name}_deg": grid_b.ravel(),
+            "log10_det_DDt": np.log10(np.maximum(measure, 1e-300)).ravel(),
+            "singular_cell": singular.astype(float).ravel(),
+        }
 
 
 def arm_title(params: ArmParameters) -> str:

@@ -42,13 +42,32 @@ def csv_bytes(columns: dict[str, np.ndarray]) -> bytes:
     return ("\n".join(lines) + "\n").encode()
 
 
+def runs_csv_bytes(tables: dict[str, dict[str, np.ndarray]]) -> bytes:
+    """Several runs' columns as one CSV: a first column ``run`` naming each row's run.
+
+    Columns a run lacks are empty in its rows; numbers have 10 significant
+    digits, units in the column names as in ``csv_bytes``.
+    """
+    names = list(dict.fromkeys(name for columns in tables.values() for name in columns))
+    lines = [",".join(["run", *names])]
+    for label, columns in tables.items():
+        arrays = [np.asarray(columns[n], dtype=float) if n in columns else None for n in names]
+        rows = max(len(a) for a in arrays if a is not None)
+        for k in range(rows):
+            cells = [label]
+            for a in arrays:
+                cells.append("" if a is None or not math.isfinite(a[k]) else f"{a[k]:.10g}")
+            lines.append(",".join(cells))
+    return ("\n".join(lines) + "\n").encode()
+
+
 def npz_writer(arrays: dict[str, np.ndarray]):
     """A writer of the arrays as one compressed NPZ file."""
     return lambda stream: np.savez_compressed(stream, **arrays)
 
 
-def figure_writer(figure, fmt: str = "png", dpi: int = 200):
-    """A writer of a matplotlib Figure (PNG at 200 dpi, or SVG), the same bytes each run."""
+def figure_writer(figure, fmt: str = "png", dpi: int = 150):
+    """A writer of a matplotlib Figure (PNG at 150 dpi, or SVG), the same bytes each run."""
 
     def write(stream):
         import matplotlib

@@ -128,8 +128,9 @@ def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
             ylim=(center[1] - zoom, center[1] + zoom),
             aspect="equal",
         )
-        inset.set_title(f"zoom: disc of {small[0]:.3f} m", fontsize=7)
+        inset.set_title(f"zoom: disc of {small[0]:.3f} m", fontsize=7, pad=3)
         inset.tick_params(labelsize=6)
+        inset.locator_params(nbins=3)
 
 
 def _draw_joint_map(figure, joint_ax, smap) -> None:
@@ -169,16 +170,25 @@ def _draw_joint_map(figure, joint_ax, smap) -> None:
         )
         bar = figure.colorbar(mesh, ax=joint_ax, label=r"$\log_{10} \det(D D^T)$")
         bar.ax.axhline(np.log10(smap.eps), color="r", lw=2)
+        # Labels on the bar's left, clear of its tick labels on the right.
         bar.ax.text(
-            1.6,
+            -0.25,
             np.log10(smap.eps),
             r"$\epsilon$",
             color="r",
+            ha="right",
             va="center",
             transform=bar.ax.get_yaxis_transform(),
         )
         bar.ax.text(
-            1.6, floor, "clipped", fontsize=7, va="bottom", transform=bar.ax.get_yaxis_transform()
+            -0.25,
+            floor,
+            "clipped",
+            fontsize=7,
+            ha="right",
+            va="bottom",
+            rotation=90,
+            transform=bar.ax.get_yaxis_transform(),
         )
         crossing_only = flagged & ~below
         marks = []

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import textwrap
 
 import numpy as np
 from matplotlib.colors import LogNorm, Normalize
@@ -48,6 +49,29 @@ OUTCOME_COLORS = {
     "refused": (0.45, 0.45, 0.45),
     "error": (0.0, 0.0, 0.0),
 }
+
+
+# Axis names with units for the keys and metrics a sweep plots; any other key is shown as
+# it is written.
+AXIS_LABELS = {
+    "path.radius": "path radius (m)",
+    "path.t_final": "path duration (s)",
+    "initial.passive_angle_deg": "passive link's start angle (deg)",
+    "controller_model.masses[2]": "link 3's mass, believed (kg)",
+    "controller_model.lengths[2]": "link 3's length, believed (m)",
+    "max_abs_torque_Nm": "peak torque (N m)",
+    "max_tracking_error_m": "largest tracking error (m)",
+    "final_tracking_error_m": "final tracking error (m)",
+    "q1_max_travel_turns": "joint 1's largest travel (turns)",
+    "min_singularity_measure": "smallest det(D D^T)",
+    "sim_seconds": "simulated time (s)",
+    "stop_time_s": "stop time (s)",
+}
+
+
+def axis_label(key: str) -> str:
+    """``key`` named with its unit where it has one (``path.radius`` -> path radius (m))."""
+    return AXIS_LABELS.get(key, key)
 
 
 def _index(variation):
@@ -145,7 +169,7 @@ def draw_sweep_figure(
         for k, name in enumerate(metrics):
             ax = figure.add_subplot(len(metrics), 1, k + 1)
             _lines(ax, groups, axes_vars[0], name, index, legend=k == 0)
-        figure.suptitle(heading)
+        figure.suptitle(textwrap.fill(heading, 60))
         return figure
 
     x_var, y_var = axes_vars
@@ -179,7 +203,7 @@ def draw_sweep_figure(
                 ax.set_title(_combination_label(others, combo), fontsize=9)
             row_axes.append(ax)
         colorbar = figure.colorbar(image, ax=row_axes, shrink=0.9)
-        colorbar.set_label(name)
+        colorbar.set_label(axis_label(name))
     marked = [o for o in LETTERS if counts.get(o)]
     if marked:
         figure.legend(
@@ -198,7 +222,7 @@ def draw_sweep_figure(
         )
     if len(combos) > len(shown):
         heading += f"; the first {len(shown)} of {len(combos)} panels"
-    figure.suptitle(heading)
+    figure.suptitle(textwrap.fill(heading, 60))
     return figure
 
 
@@ -258,7 +282,7 @@ def _heat_map(ax, values, outcomes, x_var, y_var, norm):
                 )
     _ticks(ax, x_var, "x")
     _ticks(ax, y_var, "y")
-    ax.set(xlabel=x_var.key, ylabel=y_var.key)
+    ax.set(xlabel=axis_label(x_var.key), ylabel=axis_label(y_var.key))
     return image
 
 
@@ -311,7 +335,8 @@ def _lines(ax, groups, x_var, metric, index, *, legend: bool = True):
         )
     if not numeric:
         _ticks(ax, x_var, "x")
-    ax.set(xlabel=x_var.key, ylabel=metric)
+    ax.set(xlabel=axis_label(x_var.key), ylabel=axis_label(metric))
     ax.grid(True, alpha=0.3)
     if legend and (any(label for label, _ in groups) or marked):
-        ax.legend(fontsize=8)
+        # Beside the axes, never over the data.
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)

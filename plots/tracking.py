@@ -208,70 +208,13 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     ax.axhline(eps, color="r", ls="--", lw=1, label=rf"$\epsilon$ = {eps:g}")
     ax.set(xlabel="t (s)", ylabel=r"$\det(D D^T)$")
     ax.set_title(r"(g) the singularity measure $\det(D D^T)$ along the run", fontsize=10)
-    ax.legend(fontsize=8, loc="upper right")
+    ax.legend(fontsize=8, loc="center right", framealpha=0.9)  # between eps and the curve
 
     for a in figure.axes:
         if a.get_label() != "<colorbar>" and not hasattr(a, "zaxis"):
             a.grid(True, alpha=0.3)
     if run.outcome != "completed":
         title = f"{title}\n[{run.outcome}] {run.message}"
-    figure.suptitle(title)
-    return figure
-
-
-def draw_hold_figure(runs: dict, title: str) -> Figure:
-    """After the path ends: the tip held, the internal dynamics left to themselves.
-
-    ``runs`` maps a label to a Run with a hold. Per run (one row):
-    the passive joint's angle and rate, its phase portrait, the kinetic
-    energy of the motion the law does not control, the torques while holding.
-    """
-    figure = Figure(figsize=(16, 3.2 * len(runs) + 0.6), layout="constrained")
-    axes = figure.subplots(len(runs), 4, squeeze=False)
-    for row, (label, run) in zip(axes, runs.items(), strict=True):
-        log, summary, hold = run.log, run.summary, run.hold
-        t_f = run.scenario.path.t_final
-        names = summary["joint_names"]
-        p = names.index(summary["passive_joints"][0])
-        after = log.times >= t_f
-        ax = row[0]
-        ax.plot(log.times, log.q[:, p], "C1-", label=f"$q_{{{p + 1}}}$ (rad)")
-        ax.plot(log.times, log.v[:, p], "C0-", lw=0.8, label=rf"$\dot q_{{{p + 1}}}$ (rad/s)")
-        ax.axvline(t_f, color="k", ls=":", lw=1)
-        ax.set_xlabel("t (s)")
-        ax.set_title(f"{label}:\nthe passive joint (dotted: the path ends)", fontsize=10)
-        ax.legend(fontsize=7, loc="upper left")
-        ax = row[1]
-        wrapped = np.angle(np.exp(1j * log.q[after, p]))
-        ax.plot(wrapped, log.v[after, p], "C1.", ms=1.5)
-        ax.set(xlabel=rf"$q_{{{p + 1}}}$ mod $2\pi$ (rad)", ylabel=rf"$\dot q_{{{p + 1}}}$ (rad/s)")
-        period = hold.get("period_s")
-        ax.set_title(
-            "phase portrait while holding" + (f", period {period:.2f} s" if period else ""),
-            fontsize=10,
-        )
-        ax = row[2]
-        ax.plot(hold["times"], hold["kinetic_energy_J"], "C2-")
-        ax.set(
-            xlabel="t (s)",
-            ylabel="J",
-            title=r"kinetic energy $\frac{1}{2} \dot q^T M \dot q$ (tip still)",
-        )
-        ax = row[3]
-        for j, name in enumerate(summary["actuator_names"]):
-            ax.plot(
-                log.times[after], log.actuation[after, j], STYLES[j % 4], label=_tau_label(name)
-            )
-        growth = hold.get("peak_torque_growth")
-        ax.set(
-            xlabel="t (s)",
-            ylabel="N m",
-            title=f"torques while holding, peak {hold['peak_abs_torque_Nm']:.1f} N m"
-            + (f" (last/first third {growth:.2f})" if growth else ""),
-        )
-        ax.legend(fontsize=7)
-        for a in row:
-            a.grid(True, alpha=0.3)
     figure.suptitle(title)
     return figure
 
@@ -368,7 +311,8 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
             stopped.summary["singularity_threshold"], color="r", ls="--", lw=1, label=r"$\epsilon$"
         )
         ax.set(xlabel="t (s)", ylabel=r"$\det(D D^T)$", title="the singularity measure")
-        ax.legend(fontsize=7)
+        ax.set_ylim(1e-8, 1e2)
+        ax.legend(fontsize=7, loc="upper right", ncol=2)
         ax = row[2]
         for j, name in enumerate(damped.summary["actuator_names"]):
             ax.plot(
@@ -385,13 +329,23 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
                 label=f"{_tau_label(name)} exact" if j == 0 else None,
             )
         err = damped.summary["max_tracking_error_m"]
-        ax.set(
-            xlabel="t (s)",
-            ylabel="N m",
-            title=f"torques; damped: peak {damped.summary['max_abs_torque_Nm']:.0f} N m, "
-            f"max error {err:.2g} m",
+        limits = damped.scenario.controller.torque_limits
+        share = (
+            float(np.mean((np.abs(damped.log.commanded) > limits[0]).any(axis=1)))
+            if limits
+            else 0.0
         )
-        ax.legend(fontsize=7)
+        ax.set(xlabel="t (s)", ylabel="N m")
+        ax.set_title(
+            f"torques. Damped: at its limit {100 * share:.0f} % of the time, "
+            f"max error {err:.2g} m\nexact law: peak {stopped.summary['max_abs_torque_Nm']:.1e} "
+            f"N m over the integrator's steps ({np.abs(stopped.log.actuation).max():.0f} N m "
+            "in the 10 ms log)",
+            fontsize=9,
+        )
+        low, high = ax.get_ylim()
+        ax.set_ylim(low, high + 0.25 * (high - low))
+        ax.legend(fontsize=7, loc="upper right", ncol=3)
         for a in row:
             a.grid(True, alpha=0.3)
     figure.suptitle(title)
@@ -401,9 +355,21 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
 VARIANT_STYLES = {
     "no_failure": ("k", "-", "no failure"),
     "no_switch": ("C3", "-", "failure, no switch"),
-    "brake": ("C1", "--", "failure, then brake"),
+    "brake": ("C1", "--", "failure, then brake: joint locked at its angle at detection"),
     "switch": ("C0", "-", "failure, detect, switch (this paper)"),
+    "switch_plain": ("C4", ":", "switch, plain minimum-norm law before (no null-space damping)"),
 }
+
+
+def _variant_label(variant: str, run) -> str:
+    """The legend entry: what the variant does, its outcome, its largest and final error."""
+    _, _, label = VARIANT_STYLES[variant]
+    s = run.summary
+    ended = "" if run.outcome == "completed" else f" [{run.outcome}]"
+    return (
+        f"{label}{ended}: max {s['max_tracking_error_m']:.1e} m, "
+        f"final {s['final_tracking_error_m']:.1e} m"
+    )
 
 
 def draw_failure_figure(runs: dict, title: str) -> Figure:
@@ -433,9 +399,12 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
         log = run.log
         m = run.tip.shape[1]
         error = np.linalg.norm(run.tip - log.desired[:, :m], axis=1)
-        ended = "" if run.outcome == "completed" else f" [{run.outcome}]"
         axes[0, 0].semilogy(
-            log.times, np.maximum(error, 1e-16), color=color, ls=style, label=label + ended
+            log.times,
+            np.maximum(error, 1e-16),
+            color=color,
+            ls=style,
+            label=_variant_label(variant, run),
         )
         axes[0, 1].semilogy(
             log.times,
@@ -456,19 +425,24 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
         ax.grid(True, alpha=0.3)
         ax.set_xlabel("t (s)")
     axes[0, 0].set(ylabel="m", title="(a) tracking error")
-    axes[0, 1].set(ylabel="N m", title=r"(b) largest actuator torque $\max_k |\tau_k|$")
+    axes[0, 1].set(ylabel="N m", title=r"(b) the largest actuator torque $|\tau|$")
     axes[1, 0].set(
         ylabel="rad",
         title=f"(c) the failed joint's angle $q_{{{failed_joint + 1}}}$ ({names[failed_joint]})",
     )
     axes[1, 1].set(ylabel=r"$\det(D D^T)$", title=r"(d) $\det(D D^T)$ of the law in use")
-    axes[0, 0].legend(fontsize=8, loc="lower right")
-    axes[1, 1].legend(fontsize=8, loc="lower left")
+    axes[0, 0].set_ylim(1e-17, 1e6)
+    axes[0, 0].legend(fontsize=7, loc="upper left", framealpha=0.92)
+    axes[1, 1].set_ylim(1e-8, 1e4)
+    axes[1, 1].legend(fontsize=7, loc="upper right", ncol=2, framealpha=0.92)
     delay = failure.get("detection_delay_s")
+    null = any_run.scenario.controller.null_space_damping
     figure.suptitle(
         f"{title}\n{failure['actuator']} fails ({failure['mode']}) at "
         f"t = {failure['failure_time_s'] or 0:g} s; detected by the {failure['detection']}"
         + (f" {delay * 1e3:.0f} ms later" if delay is not None else "")
-        + " (dotted: the failure; dash-dotted: the switch)"
+        + " (dotted: the failure; dash-dotted: the switch).\nBefore the failure (3 motors for "
+        f"2 coordinates) the minimum-norm law damps its self-motion, K = {null:g} N m s/rad, "
+        "except the purple run (K = 0)"
     )
     return figure

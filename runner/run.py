@@ -264,4 +264,5 @@ def data_columns(run: Run) -> dict[str, np.ndarray]:
         columns[f"desired_{axis}dot_m_per_s"] = log.desired[:, m + k]
         columns[f"tip_{axis}_m"] = run.tip[:, k]
     columns["det_DDt"] = log.measure
+    columns["tracking_error_m"] = run.tracking_error
     return columns

@@ -156,4 +156,10 @@ def progress_bar(total: int, label: str, *, quiet: bool = False, unit: str = "st
         file=sys.stderr,
         mininterval=0.2 if sys.stderr.isatty() else 10.0,
         dynamic_ncols=True,
+        # Seconds of simulated time are floats: print them rounded (4.27/5.00 s).
+        bar_format=(
+            "{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]"
+            if unit == "s"
+            else None
+        ),
     )

@@ -136,7 +136,9 @@ def run(args) -> int:
             f"{entry['max_tracking_error_m']:.2e} m, final {entry['final_tracking_error_m']:.2e} m,"
             f" max |tau| {entry['max_abs_torque_Nm']:.3g} N m"
         )
-    print(f"failure: detection delay {summary['detection_delay_s']} s -> {written}")
+    delay = summary["detection_delay_s"]
+    delay_text = "none" if delay is None else f"{delay * 1e3:.1f} ms"
+    print(f"failure: detection delay {delay_text} -> {written}")
     return 0 if summary["outcome"] == "completed" else 3
 
 

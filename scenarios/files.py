@@ -16,7 +16,7 @@ from freeswing.experiments.regions import RegionStudy
 from freeswing.plots.regions import draw_regions_figure
 from freeswing.plots.sweeps import draw_sweep_figure
 from freeswing.plots.tracking import draw_failure_figure, draw_tracking_figure
-from freeswing.records import csv_bytes, figure_writer, json_bytes, npz_writer
+from freeswing.records import csv_bytes, figure_writer, json_bytes, npz_writer, runs_csv_bytes
 from freeswing.runner import Run, data_columns
 from freeswing.scenarios.output import MARKER_KEY
 from freeswing.sweeps.tables import parquet_bytes, table_csv_bytes
@@ -26,14 +26,28 @@ from freeswing.sweeps.tasks import TIMING_COLUMNS
 SWEEP_TABLE = "results.parquet"
 
 
-def figure_files(figure, summary: dict, arrays: dict, command: str) -> dict:
-    """A figure (PNG, SVG), its data (NPZ) and its summary; the summary has an outcome."""
-    return {
+def figure_files(
+    figure, summary: dict, tables: dict, command: str, scenarios: dict | None = None
+) -> dict:
+    """A figure (PNG, SVG), its data (one CSV, a ``run`` column naming each run), its summary
+    (with an outcome) and the scenarios it ran (``scenario.yaml`` for one, else
+    ``scenario_<name>.yaml`` each)."""
+    files = {
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
-        "data.npz": npz_writer(arrays),
+        "data.csv": runs_csv_bytes(tables),
         "summary.json": json_bytes({MARKER_KEY: command, "outcome": "completed", **summary}),
     }
+    files.update(scenario_files(scenarios or {}))
+    return files
+
+
+def scenario_files(scenarios: dict) -> dict:
+    """name -> Scenario as YAML files: ``scenario.yaml`` for one, ``scenario_<name>.yaml`` each."""
+    if len(scenarios) == 1:
+        (scenario,) = scenarios.values()
+        return {"scenario.yaml": dump_scenario(scenario).encode()}
+    return {f"scenario_{name}.yaml": dump_scenario(s).encode() for name, s in scenarios.items()}
 
 
 def run_files(run: Run, title: str, command: str, torque_range=None) -> dict:
@@ -72,20 +86,31 @@ def comparison_files(comparison: FailureComparison, title: str, command: str) ->
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
         "data.npz": npz_writer(comparison.arrays),
+        "data.csv": runs_csv_bytes(
+            {variant: data_columns(run) for variant, run in comparison.runs.items()}
+        ),
         "summary.json": json_bytes({MARKER_KEY: command, **comparison.summary}),
         "scenario.yaml": dump_scenario(comparison.scenario).encode(),
     }
 
 
-def region_files(study: RegionStudy, command: str) -> dict:
-    """The files of a region figure's folder: figure (PNG, SVG), map (NPZ), summary."""
+def region_files(study: RegionStudy, command: str, scenario=None) -> dict:
+    """The files of a region figure's folder: figure (PNG, SVG), map (NPZ, and a coarser
+    CSV), summary, and the arm as a scenario when given."""
     figure = draw_regions_figure(study.region_map, study.title, study.path_points)
-    return {
+    files = {
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
         "data.npz": npz_writer(study.arrays),
+        "data.csv": csv_bytes(study.table()),
         "summary.json": json_bytes({MARKER_KEY: command, **study.summary}),
     }
+    if scenario is not None:
+        files["scenario.yaml"] = (
+            "# The arm of this figure (its model; `freeswing regions` draws its regions).\n"
+            + dump_scenario(scenario)
+        ).encode()
+    return files
 
 
 def sweep_files(

@@ -25,20 +25,23 @@ from pathlib import Path
 import numpy as np
 
 from freeswing.analysis.regions import RegionCache
-from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.diagrams.arm import TABLES
+from freeswing.diagrams.scenario import PlanarArmModel, Scenario, shipped_scenario
 from freeswing.experiments.error_dynamics import INITIAL_OFFSET_M, error_dynamics
 from freeswing.experiments.failure import compare, planar_failure_scenario
 from freeswing.experiments.hold import HOLD_SECONDS, hold_after_paths
 from freeswing.experiments.off_region import DAMPING, TORQUE_LIMIT_NM, off_region
-from freeswing.experiments.paper import REGION_FIGURES, TORQUE_PAIRS, TRACKING_FIGURES
+from freeswing.experiments.paper import REGION_FIGURES, TRACKING_FIGURES
+from freeswing.experiments.pictures import FIGURE1_Q_DEG, joint_path_table, paper_arm_drawings
+from freeswing.experiments.reach import BEYOND, INSIDE, reach_study
 from freeswing.experiments.regions import paper_region_study
 from freeswing.experiments.studies import STUDIES, format_studies, run_study
-from freeswing.plots.tracking import (
-    draw_error_dynamics_figure,
-    draw_hold_figure,
-    draw_off_region_figure,
-)
+from freeswing.plots.hold import draw_hold_figure, draw_rest_figure
+from freeswing.plots.pictures import draw_arm_figure, draw_joint_paths_figure
+from freeswing.plots.reach import draw_reach_figure
+from freeswing.plots.tracking import draw_error_dynamics_figure, draw_off_region_figure
 from freeswing.records import json_bytes
+from freeswing.runner import data_columns
 from freeswing.runner import run as run_scenario
 from freeswing.scenarios.common import progress_bar
 from freeswing.scenarios.files import (
@@ -98,9 +101,7 @@ def _tracking_run(args, number: int, cache, shared: dict):
 def tracking_figure(args, number: int, caption: str, cache, shared) -> tuple[dict, dict]:
     """Figure 7-10: one shipped tracking scenario, certified first."""
     run = _tracking_run(args, number, cache, shared)
-    partner = _tracking_run(args, TORQUE_PAIRS[number], cache, shared)
-    peak = 1.05 * max(np.abs(run.log.actuation).max(), np.abs(partner.log.actuation).max())
-    files = run_files(run, f"Fig. {number}. {caption}", COMMAND, torque_range=(-peak, peak))
+    files = run_files(run, f"Fig. {number}. {caption}", COMMAND)
     s = run.summary
     row = {
         "figure": number,
@@ -124,20 +125,58 @@ def region_figure(args, number: int, table: str, passive: int, cache, shared):
         "nonsingular_radius_intervals": study.summary["nonsingular_radius_intervals"],
         "wall_seconds": study.summary["wall_seconds"],
     }
-    return row, region_files(study, COMMAND)
+    arm = Scenario(
+        name=f"figure{number}_arm",
+        model=PlanarArmModel(
+            lengths=list(TABLES[table][0]), masses=list(TABLES[table][1]), passive_joints=[passive]
+        ),
+        certify="skip",
+    )
+    return row, region_files(study, COMMAND, scenario=arm)
+
+
+def _hold_study(shared: dict, mode: str):
+    """The hold (or rest) after Figs. 7-10's paths, computed once per reproduce."""
+    key = f"hold_{mode}"
+    if key not in shared:
+        shared[key] = hold_after_paths(mode=mode)
+    return shared[key]
 
 
 def hold_figure(args, cache, shared) -> tuple[dict, dict]:
     """Beyond the paper: the tip held at the end point for 20 s after each path."""
-    study = hold_after_paths()
+    study = _hold_study(shared, "hold")
     figure = draw_hold_figure(
         study.runs,
-        f"After the path: the tip held at its end for {HOLD_SECONDS:g} s; the internal "
-        "dynamics the Cartesian law leaves free",
+        f"After the path: the tip held at its end for {HOLD_SECONDS:g} s; the passive link "
+        "swings on as a pendulum about the tip, "
+        r"$\ddot\theta_3 = 3 g \cos\theta_3 / L_3$",
     )
     peak = max(r["peak_abs_torque_Nm"] for r in study.summary["runs"].values())
     row = {"figure": "hold", "scenario": "Figs. 7-10 + 20 s hold", "peak_hold_torque_Nm": peak}
-    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
+    files = figure_files(figure, study.summary, study.tables, COMMAND, study.scenarios)
+    return row, files
+
+
+def rest_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Beyond the paper: hold against rest (``hold: rest``) after each path."""
+    held, rested = _hold_study(shared, "hold"), _hold_study(shared, "rest")
+    bound = next(iter(rested.scenarios.values())).hold.max_tip_excursion_m
+    figure = draw_rest_figure(
+        held.runs,
+        rested.runs,
+        f"After the path, hold: rest. The tip moves within {1e3 * bound:g} mm of the path's end "
+        "until the passive link rests, then holds (grey: the plain hold).\nWith gravity in the "
+        "plane the crane's anti-sway law moves it; without, a shake at 45 degrees to the link",
+    )
+    times = [r["time_to_rest_s"] for r in rested.summary["runs"].values()]
+    row = {
+        "figure": "rest",
+        "scenario": "Figs. 7-10 + 20 s rest",
+        "time_to_rest_s": times,
+    }
+    files = figure_files(figure, rested.summary, rested.tables, COMMAND, rested.scenarios)
+    return row, files
 
 
 def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
@@ -155,7 +194,18 @@ def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
         "scenario": "Fig. 9 + initial error",
         "max_deviation_from_exact_m": study.summary["max_deviation_from_exact_m"],
     }
-    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
+    columns = data_columns(study.run)
+    for k, axis in enumerate(study.run.summary["controlled_axes"]):
+        columns[f"error_{axis}_m"] = study.arrays["e"][:, k]
+        columns[f"exact_error_{axis}_m"] = study.exact[:, k]
+    files = figure_files(
+        figure,
+        study.summary,
+        {study.run.scenario.name: columns},
+        COMMAND,
+        {study.run.scenario.name: study.run.scenario},
+    )
+    return row, files
 
 
 def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
@@ -169,7 +219,78 @@ def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
         "bounded, but loses the path",
     )
     row = {"figure": "off_region", "scenario": "Table I circles R = 1.2, 1.5 m"}
-    return row, figure_files(figure, study.summary, study.arrays, COMMAND)
+    runs = [run for _, *pair in study.rows for run in pair]
+    tables = {run.scenario.name: data_columns(run) for run in runs}
+    scenarios = {run.scenario.name: run.scenario for run in runs}
+    return row, figure_files(figure, study.summary, tables, COMMAND, scenarios)
+
+
+def arm_figure(args, cache, shared) -> tuple[dict, dict]:
+    """The paper's Fig. 1: the arm, from the model's kinematics, in both planes."""
+    drawings = paper_arm_drawings()
+    figure = draw_arm_figure(
+        drawings,
+        "Fig. 1. The arm of Table I with joint 3 passive (free-swinging), joints numbered "
+        "from the base",
+    )
+    summary = {
+        "q_deg": list(FIGURE1_Q_DEG),
+        "joints": next(iter(drawings.values())).joints,
+        "passive": next(iter(drawings.values())).passive,
+    }
+    tables = {label.split(" (")[0]: d.table() for label, d in drawings.items()}
+    scenarios = {d.scenario.name: d.scenario for d in drawings.values()}
+    row = {"figure": "arm", "scenario": "Table I, joint 3 passive"}
+    return row, figure_files(figure, summary, tables, COMMAND, scenarios)
+
+
+def joint_paths_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Each tracking run's (q2, q3) path on the singularity map of its arm (Figure 2's)."""
+    region_map = paper_region_study(2, cache=cache).region_map
+    runs = {}
+    for (path, plane), (number, _) in TRACKING_FIGURES.items():
+        runs[f"Fig. {number} ({path}, {plane})"] = _tracking_run(args, number, cache, shared)
+    runs = dict(sorted(runs.items(), key=lambda item: int(item[0].split()[1])))
+    figure = draw_joint_paths_figure(
+        region_map,
+        runs,
+        "The joint paths of Figs. 7-10 on the singularity map of their arm "
+        "(Table I, Case 1: singular where q2 = 0 or 180 deg)",
+    )
+    summary = {
+        "runs": {
+            run.scenario.name: {
+                "min_singularity_measure": run.summary["min_singularity_measure"],
+                "q2_range_deg": [
+                    float(np.degrees(run.log.q[:, 1].min())),
+                    float(np.degrees(run.log.q[:, 1].max())),
+                ],
+            }
+            for run in runs.values()
+        }
+    }
+    tables = {run.scenario.name: joint_path_table(run) for run in runs.values()}
+    scenarios = {run.scenario.name: run.scenario for run in runs.values()}
+    row = {"figure": "joint_paths", "scenario": "Figs. 7-10 on the Case 1 map"}
+    return row, figure_files(figure, summary, tables, COMMAND, scenarios)
+
+
+def reach_figure(args, cache, shared) -> tuple[dict, dict]:
+    """Theorem 1's reach: the largest initial error whose approach stays nonsingular."""
+    study = reach_study(cache=cache)
+    figure = draw_reach_figure(
+        study,
+        "Theorem 1's reach: the starts from which the approach stays in the nonsingular disc "
+        f"(r <= {study.radius:.3f} m)\nsimulated just inside ({INSIDE:g}x) and beyond "
+        f"({BEYOND:g}x) the predicted reach in {study.summary['directions']} directions",
+    )
+    row = {
+        "figure": "reach",
+        "scenario": "Figs. 7-10 from initial errors",
+        "smallest_reach_m": [f["smallest_reach_m"] for f in study.summary["figures"].values()],
+    }
+    scenarios = {f"figure{n}": s for n, s in study.scenarios.items()}
+    return row, figure_files(figure, study.summary, {"starts": study.table()}, COMMAND, scenarios)
 
 
 def failure_figure(args, path: str, cache, shared) -> tuple[dict, dict]:
@@ -207,8 +328,12 @@ def figure_jobs():
         ("failure_line", "joint 3 fails on the line", failure_figure, ("line",)),
         ("failure_circle", "joint 3 fails on the circle", failure_figure, ("circle",)),
         ("hold", "after the path: 20 s hold", hold_figure, ()),
+        ("rest", "after the path: hold: rest", rest_figure, ()),
         ("error_dynamics", "Theorem 1 from an initial error", error_dynamics_figure, ()),
         ("off_region", "circles off the safe region", off_region_figure, ()),
+        ("arm", "the arm (the paper's Fig. 1)", arm_figure, ()),
+        ("joint_paths", "the joint paths on the map", joint_paths_figure, ()),
+        ("reach", "Theorem 1's reach", reach_figure, ()),
     ]
     return jobs
 

@@ -217,6 +217,7 @@ def test_cli_writes_figure_data_and_summary(tmp_path):
     )
     assert result.code == 0 and result.err == ""
     assert sorted(p.name for p in out.iterdir()) == [
+        "data.csv",
         "data.npz",
         "figure.png",
         "figure.svg",

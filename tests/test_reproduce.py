@@ -14,6 +14,10 @@ FOLDERS = [f"figure{n}" for n in range(2, 11)] + [
     "hold",
     "error_dynamics",
     "off_region",
+    "rest",
+    "arm",
+    "joint_paths",
+    "reach",
     "study_start_pose",
     "study_survival",
     "study_model_error",
@@ -30,7 +34,7 @@ def test_reproduce_writes_every_figure_into_its_output_folder(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == sorted([*FOLDERS, "summary.json"])
     for name in FOLDERS:
         files = {p.name for p in (out / name).iterdir()}
-        data = "results.csv" if name.startswith("study_") else "data.npz"
+        data = "results.csv" if name.startswith("study_") else "data.csv"
         assert {"figure.png", "figure.svg", data, "summary.json"} <= files, name
         summary = json.loads((out / name / "summary.json").read_text())
         assert "freeswing_command" in summary
@@ -56,7 +60,7 @@ def test_the_failure_comparison_makes_the_papers_case(tmp_path):
     assert 0.0 < s["detection_delay_s"] <= 0.05  # measured 2 ms
     assert s["residual_peak_without_failure_Nm"] < s["residual_threshold_Nm"] / 100
     v = s["variants"]
-    assert set(v) == {"no_failure", "no_switch", "brake", "switch"}
+    assert set(v) == {"no_failure", "no_switch", "brake", "switch", "switch_plain"}
     assert (
         v["no_failure"]["outcome"] == "completed" and v["no_failure"]["max_tracking_error_m"] < 1e-6
     )

@@ -1,0 +1,92 @@
+"""Figures a reader of the paper wants: the arm itself (the paper's Fig. 1), and each
+tracking run's joint path on its singularity map."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from freeswing.diagrams.initial import initial_state
+from freeswing.diagrams.models import chain_joints, chain_points, make_model_plant
+from freeswing.diagrams.paths import make_source
+from freeswing.diagrams.scenario import Scenario, shipped_scenario
+from freeswing.runner import Run
+
+
+@dataclass(frozen=True)
+class ArmDrawing:
+    """The arm of a scenario at its initial configuration, from the model's kinematics.
+
+    Attributes:
+        scenario: the scenario drawn.
+        points: (k + 1, 3) world positions: each joint (base first), then the tip.
+        joints: the chain's joint names, base first.
+        passive: for each joint, whether it is passive.
+        q: the configuration (rad).
+        gravity: the world's gravity vector (m/s^2).
+        path: (N, m) points of the scenario's desired path.
+    """
+
+    scenario: Scenario
+    points: np.ndarray
+    joints: list
+    passive: list
+    q: np.ndarray
+    gravity: np.ndarray
+    path: np.ndarray
+
+    def table(self) -> dict:
+        """The drawn points as columns (the folder's data.csv): one row per chain point."""
+        return {
+            "point_index": np.arange(len(self.points), dtype=float),
+            "x_m": self.points[:, 0],
+            "y_m": self.points[:, 1],
+            "z_m": self.points[:, 2],
+        }
+
+
+# The configuration Fig. 1 is drawn at (deg): a pose where every angle shows.
+FIGURE1_Q_DEG = (10.0, 60.0, -100.0)
+
+
+def arm_drawing(scenario: Scenario, q=None) -> ArmDrawing:
+    """The arm of ``scenario`` at ``q`` (default: the configuration its run starts from)."""
+    handles = make_model_plant(scenario.model)
+    plant = handles.plant
+    source = make_source(scenario.path)
+    if q is None:
+        q0, _, _ = initial_state(scenario, handles, source.start_point())
+    else:
+        q0 = np.asarray(q, dtype=float)
+    joints = [j.name() for j in chain_joints(plant, handles.end_effector)]
+    return ArmDrawing(
+        scenario=scenario,
+        points=chain_points(plant, handles.end_effector, q0)[0][1:],
+        joints=joints,
+        passive=[name in handles.passive_joints for name in joints],
+        q=np.asarray(q0),
+        gravity=np.asarray(plant.gravity_field().gravity_vector()),
+        path=source.sample(np.linspace(0.0, source.t_final, 201))[0],
+    )
+
+
+def paper_arm_drawings() -> dict:
+    """Figs. 9 and 7's arm (Table I, joint 3 passive) at FIGURE1_Q_DEG, in both planes."""
+    q = np.radians(FIGURE1_Q_DEG)
+    return {
+        "vertical plane (Figs. 9, 10)": arm_drawing(shipped_scenario("figure9"), q),
+        "horizontal plane (Figs. 7, 8)": arm_drawing(shipped_scenario("figure7"), q),
+    }
+
+
+def joint_path_table(run: Run, joints=("joint2", "joint3")) -> dict:
+    """A run's logged joint path over the map's two joints (deg, each turn as 0..360)."""
+    names = run.summary["joint_names"]
+    columns = {"t_s": run.log.times}
+    for name in joints:
+        q = run.log.q[:, names.index(name)]
+        columns[f"q_{name}_deg"] = np.degrees(q)
+        columns[f"q_{name}_mod_360_deg"] = np.mod(np.degrees(q), 360.0)
+    columns["det_DDt"] = run.log.measure
+    return columns
