@@ -337,10 +337,9 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
         )
         ax.set(xlabel="t (s)", ylabel="N m")
         ax.set_title(
-            f"torques. Damped: at its limit {100 * share:.0f} % of the time, "
-            f"max error {err:.2g} m\nexact law: peak {stopped.summary['max_abs_torque_Nm']:.1e} "
-            f"N m over the integrator's steps ({np.abs(stopped.log.actuation).max():.0f} N m "
-            "in the 10 ms log)",
+            f"torques. Damped: saturated {100 * share:.0f} % of the time, max error {err:.2g} m"
+            f"\nexact: peak {stopped.summary['max_abs_torque_Nm']:.1e} N m over the steps "
+            f"({np.abs(stopped.log.actuation).max():.0f} N m logged)",
             fontsize=9,
         )
         low, high = ax.get_ylim()

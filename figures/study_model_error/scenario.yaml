@@ -44,3 +44,9 @@ guard:
   relative_measure: 1.0e-07
   max_abs_torque_Nm: 1000000.0
   max_abs_joint_rate_rad_per_s: 1000.0
+hold:
+  mode: hold
+  max_tip_excursion_m: 0.05
+  rest_tolerance_rad_per_s: 0.001
+  damping_ratio: 0.7
+  shake_frequency_hz: 3.0
