@@ -21,7 +21,7 @@ import pytest
 from cli_helpers import FREESWING, assert_one_sentence, freeswing, run_python_block
 
 from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
-from freeswing.plots.sweeps import draw_sweep_figure
+from freeswing.plots.sweeps import axis_label, draw_sweep_figure
 from freeswing.sweeps import (
     RESULT_COLUMNS,
     ROW_OUTCOMES,
@@ -430,7 +430,7 @@ def test_a_heat_map_over_two_keys_hatches_the_rows_that_did_not_complete():
 
     rows = _synthetic_rows(variations, outcome_of)
     figure = draw_sweep_figure(rows, variations, metric="max_abs_torque_Nm,sim_seconds")
-    maps = [ax for ax in figure.axes if ax.get_xlabel() == "path.radius"]
+    maps = [ax for ax in figure.axes if ax.get_xlabel() == axis_label("path.radius")]
     assert len(maps) == 4  # two metrics x two planes
     assert {ax.get_title() for ax in maps} == {"model.plane=horizontal", "model.plane=vertical"}
     for ax in maps:
