@@ -3,12 +3,14 @@
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
+    TASK_KINDS,
     ActuationPartition,
     DecouplingEvaluator,
     DecouplingTerms,
     DynamicSingularityError,
     EndEffector,
     FreeswingError,
+    TaskEvaluation,
     actuation_partition,
     calc_decoupling_terms,
 )
@@ -25,6 +27,14 @@ from freeswing.systems.faults import (
     actuator_names,
     saturation_counts,
 )
+from freeswing.systems.tasks import (
+    TaskCommand,
+    TaskMeasurement,
+    commanded_task_acceleration,
+    measure_task,
+    task_command,
+    task_error,
+)
 from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
@@ -38,6 +48,7 @@ __all__ = [
     "DEFAULT_SINGULARITY_THRESHOLD",
     "DETECTION_METHODS",
     "FAULT_MODES",
+    "TASK_KINDS",
     "ActuationPartition",
     "ActuatorFault",
     "ActuatorSaturation",
@@ -56,11 +67,18 @@ __all__ = [
     "LockedJointController",
     "MomentumObserver",
     "StraightLineSource",
+    "TaskCommand",
+    "TaskEvaluation",
+    "TaskMeasurement",
     "WaypointsSource",
     "actuation_partition",
     "actuator_names",
     "calc_decoupling_terms",
+    "commanded_task_acceleration",
+    "measure_task",
     "paper_circle",
     "paper_line",
     "saturation_counts",
+    "task_command",
+    "task_error",
 ]

@@ -18,8 +18,11 @@ Notation (paper -> code):
 - F covers what the plant's force elements and joint damping apply; it does
   not see the plant's applied-force input ports or joint-limit penalty forces
   (a plant that uses those is not exactly linearized).
-- J = [J_a J_p]: Jacobian of the controlled coordinates (a subset of the
-  world position of an end-effector point) with respect to v.
+- J = [J_a J_p]: Jacobian of the task with respect to v: the controlled
+  world coordinates of an end-effector point (the paper's task), followed
+  for the ``pointing`` and ``pose`` kinds by orientation rows of the
+  end-effector frame's angular velocity (``EndEffector``); Jdot v is the
+  matching bias acceleration. The same D, b and measure serve every kind.
 - M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), J~_a = J_a - J_p M_pp^-1 M_pa
   (eq. 9), D = J M^-1 B = J~_a M~_aa^-1 (eq. 10),
   b = Jdot v - J M^-1 F (eq. 11).
@@ -33,6 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.math import inv as drake_inverse
@@ -180,20 +184,43 @@ def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> Actuation
     return ActuationPartition(B=B, active=active, passive=passive, live=live)
 
 
+TASK_KINDS = ("position", "pointing", "pose")
+
+# Orientation rows each task kind adds to the position rows.
+_ORIENTATION_ROWS = {"position": 0, "pointing": 2, "pose": 3}
+
+
 @dataclass(frozen=True)
 class EndEffector:
-    """The controlled point and which of its world coordinates are controlled.
+    """The controlled point, which of its world coordinates are controlled, and the task kind.
+
+    The task's rows are [position rows; orientation rows]:
+
+    - ``position`` (the paper's task): the world coordinates ``axes`` of the
+      point E; m = len(axes).
+    - ``pose``: those, and the world angular velocity of F (3 rows, x y z);
+      m = len(axes) + 3.
+    - ``pointing``: those, and the 2 components of F's angular velocity, in
+      F, orthogonal to ``tool_axis``: u_i^T R_WF^T w_WF, with u_1, u_2 the
+      unit vectors of ``pointing_basis``; the spin about the tool axis is
+      left free. m = len(axes) + 2.
 
     Attributes:
         frame: the frame F the point is fixed in.
         p_FE: position of the end-effector point E in F (3-vector).
         axes: indices (0 = x, 1 = y, 2 = z) of the world coordinates of E
-            that are controlled; m = len(axes).
+            that are controlled; at least one for ``position``, possibly none
+            for the orientation kinds.
+        kind: one of ``TASK_KINDS``; "position" by default.
+        tool_axis: the tool's axis in F (3-vector, normalized here) that a
+            ``pointing`` task points; (0, 0, 1) by default.
     """
 
     frame: Frame
     p_FE: np.ndarray
     axes: tuple[int, ...] = (0, 1)
+    kind: str = "position"
+    tool_axis: np.ndarray = (0.0, 0.0, 1.0)
 
     def __post_init__(self):
         p = np.asarray(self.p_FE, dtype=float).reshape(-1)
@@ -201,23 +228,88 @@ class EndEffector:
             raise FreeswingError(
                 f"the end-effector point must be 3 finite numbers, got {self.p_FE!r}"
             )
+        if not isinstance(self.kind, str) or self.kind not in TASK_KINDS:
+            raise FreeswingError(
+                f"unknown task kind {self.kind!r}: use one of {', '.join(TASK_KINDS)}"
+            )
         axes = tuple(int(a) for a in self.axes)
-        if not axes or len(set(axes)) != len(axes) or any(a not in (0, 1, 2) for a in axes):
+        if (
+            (not axes and self.kind == "position")
+            or len(set(axes)) != len(axes)
+            or any(a not in (0, 1, 2) for a in axes)
+        ):
             raise FreeswingError(
                 "axes must be distinct world coordinates among 0 (x), 1 (y), 2 (z), "
                 f"got {self.axes!r}"
             )
+        try:
+            tool_axis = np.asarray(self.tool_axis, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            tool_axis = np.full(1, np.nan)
+        length = float(np.linalg.norm(tool_axis)) if tool_axis.shape == (3,) else np.nan
+        if not (np.isfinite(length) and length > 0.0):
+            raise FreeswingError(
+                f"tool_axis must be a nonzero vector of 3 finite numbers, got {self.tool_axis!r}"
+            )
         object.__setattr__(self, "p_FE", p)
         object.__setattr__(self, "axes", axes)
+        object.__setattr__(self, "tool_axis", tool_axis / length)
 
     @property
     def m(self) -> int:
-        """Number of controlled coordinates (the paper's m)."""
+        """Number of controlled coordinates (the paper's m): position and orientation rows."""
+        return len(self.axes) + _ORIENTATION_ROWS[self.kind]
+
+    @property
+    def position_size(self) -> int:
+        """Number of position rows, len(axes) (k)."""
         return len(self.axes)
 
     @property
+    def orientation_size(self) -> int:
+        """Number of orientation rows: 0 (position), 2 (pointing) or 3 (pose)."""
+        return _ORIENTATION_ROWS[self.kind]
+
+    @property
     def axis_names(self) -> str:
+        """The controlled position axes as letters, e.g. "xy"."""
         return "".join(_AXIS_NAMES[a] for a in self.axes)
+
+    @property
+    def task_names(self) -> str:
+        """The task's coordinates in words, e.g. "xy" or "xyz and the pointing of the tool axis"."""
+        if self.kind == "position":
+            return self.axis_names
+        rows = "the pointing of the tool axis" if self.kind == "pointing" else "the orientation"
+        return f"{self.axis_names} and {rows}" if self.axes else rows
+
+    @property
+    def desired_state_size(self) -> int:
+        """Size of a controller's ``desired_state``: 2m, or 2k + 7 with an orientation."""
+        k = len(self.axes)
+        return 2 * k if self.kind == "position" else 2 * k + 7
+
+    @property
+    def desired_acceleration_size(self) -> int:
+        """Size of a controller's ``desired_acceleration``: m, or k + 3 with an orientation."""
+        k = len(self.axes)
+        return k if self.kind == "position" else k + 3
+
+    @cached_property
+    def pointing_basis(self) -> np.ndarray:
+        """U (2 x 3): unit rows u_1, u_2 in F, with (u_1, u_2, tool_axis) right-handed.
+
+        u_1 is the unit vector orthogonal to the tool axis in the plane of
+        the tool axis and the coordinate axis of F least aligned with it.
+        """
+        t = self.tool_axis
+        e = np.zeros(3)
+        e[int(np.argmin(np.abs(t)))] = 1.0
+        u1 = e - (e @ t) * t
+        u1 /= np.linalg.norm(u1)
+        basis = np.array([u1, np.cross(t, u1)])
+        basis.flags.writeable = False
+        return basis
 
 
 def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector):
@@ -225,7 +317,7 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
     if partition.r < end_effector.m:
         raise FreeswingError(
             f"the plant has r = {partition.r} actuated joints but {end_effector.m} "
-            f"controlled coordinates ({end_effector.axis_names}); Cartesian control "
+            f"controlled coordinates ({end_effector.task_names}); Cartesian control "
             "needs r >= m (Assumption 1)"
         )
 
@@ -428,26 +520,30 @@ def inverse(A: np.ndarray) -> np.ndarray:
 def _axis_rows(end_effector: EndEffector):
     """An index for the controlled rows of a 3-row array: a slice when contiguous."""
     axes = end_effector.axes
+    if not axes:
+        return slice(0, 0)
     if list(axes) == list(range(axes[0], axes[0] + len(axes))):
         return slice(axes[0], axes[0] + len(axes))
     return np.array(axes)
 
 
 def calc_task_jacobian(plant: MultibodyPlant, context, end_effector: EndEffector):
-    """J (m x nv) of the controlled coordinates with respect to v."""
-    Jv = plant.CalcJacobianTranslationalVelocity(
-        context,
-        JacobianWrtVariable.kV,
-        end_effector.frame,
-        end_effector.p_FE,
-        plant.world_frame(),
-        plant.world_frame(),
-    )
-    return Jv[_axis_rows(end_effector), :]
+    """J (m x nv) of the task rows (position rows, then orientation rows) with respect to v."""
+    if end_effector.kind == "position":
+        Jv = plant.CalcJacobianTranslationalVelocity(
+            context,
+            JacobianWrtVariable.kV,
+            end_effector.frame,
+            end_effector.p_FE,
+            plant.world_frame(),
+            plant.world_frame(),
+        )
+        return Jv[_axis_rows(end_effector), :]
+    return _SpatialRows(plant, end_effector).evaluate(context, with_bias=False)[1]
 
 
 def calc_task_position(plant: MultibodyPlant, context, end_effector: EndEffector):
-    """The controlled coordinates p_e (m,) of the end-effector point in world."""
+    """The controlled position coordinates p_e (k,) of the end-effector point in world."""
     p_WE = plant.CalcPointsPositions(
         context, end_effector.frame, end_effector.p_FE, plant.world_frame()
     )
@@ -469,6 +565,89 @@ def calc_nonactuation_forces(plant: MultibodyPlant, context, forces=None) -> np.
     return plant.CalcInverseDynamics(context, np.zeros(plant.num_velocities()), forces)
 
 
+class _SpatialRows:
+    """The task rows of the orientation kinds from F's spatial velocity, constants precomputed.
+
+    Drake's spatial Jacobian of the point E of F has rows [w_WF; v_WE]
+    (angular, then translational, world components), and the bias spatial
+    acceleration the same layout. A ``pose`` task takes the position rows
+    3 + axes and the angular rows 0-2; a ``pointing`` task takes the position
+    rows and S = U R_WF^T times the angular rows, U = ``pointing_basis``:
+    since d/dt (R^T w) = R^T wdot (the term R^T (w x w) vanishes), those rows'
+    acceleration is S (J_w vdot + bias_w) exactly.
+    """
+
+    def __init__(self, plant: MultibodyPlant, end_effector: EndEffector):
+        self._arguments = (
+            plant,
+            end_effector.frame,
+            end_effector.p_FE,
+            plant.world_frame(),
+            JacobianWrtVariable.kV,
+        )
+        self._pose = end_effector.kind == "pose"
+        self._axes = list(end_effector.axes)
+        self._position_rows = np.array([3 + a for a in end_effector.axes], dtype=int)
+        self._pose_rows = np.concatenate([self._position_rows, [0, 1, 2]])
+        self._basis = end_effector.pointing_basis
+
+    def evaluate(self, context, with_bias: bool = True):
+        """(p, J, Jdot_v, R_WF, J_w, S) at the state in ``context``; Jdot_v None without bias."""
+        plant, frame, p_FE, world, kV = self._arguments
+        X_WF = frame.CalcPoseInWorld(context)
+        R = X_WF.rotation().matrix()
+        p = X_WF.multiply(p_FE)[self._axes]
+        Js = plant.CalcJacobianSpatialVelocity(context, kV, frame, p_FE, world, world)
+        J_w = Js[:3]
+        A = (
+            plant.CalcBiasSpatialAcceleration(context, kV, frame, p_FE, world, world).get_coeffs()
+            if with_bias
+            else None
+        )
+        if self._pose:
+            rows = self._pose_rows
+            return p, Js[rows], None if A is None else A[rows], R, J_w, None
+        S = self._basis.dot(R.T)
+        rows = self._position_rows
+        J = np.concatenate((Js[rows], S.dot(J_w)))
+        Jdot_v = None if A is None else np.concatenate((A[rows], S.dot(A[:3])))
+        return p, J, Jdot_v, R, J_w, S
+
+
+class TaskEvaluation(NamedTuple):
+    """Eqs. (4)-(11) at one state, as ``DecouplingEvaluator.evaluate_task`` returns them.
+
+    Attributes:
+        p: the controlled position coordinates (k,).
+        J: the task Jacobian (m x n), rows [position; orientation].
+        M: mass matrix (n x n).
+        F: non-actuation generalized forces (n,).
+        Jdot_v: the task bias acceleration (m,).
+        D_live: J M^-1 B_live (m x r).
+        b: Jdot_v - J M^-1 F (m,).
+        R_WF: the rotation of F in world (3 x 3); None for a position task.
+        J_w: the Jacobian of F's world angular velocity (3 x n); None for a
+            position task.
+        S: for a pointing task the map U R_WF^T (2 x 3) from world angular
+            quantities to its orientation rows; None otherwise (a pose task's
+            map is the identity).
+        M_inv: M^-1 (n x n), the one inverse D and b were formed with; None
+            unless asked for.
+    """
+
+    p: np.ndarray
+    J: np.ndarray
+    M: np.ndarray
+    F: np.ndarray
+    Jdot_v: np.ndarray
+    D_live: np.ndarray
+    b: np.ndarray
+    R_WF: np.ndarray | None = None
+    J_w: np.ndarray | None = None
+    S: np.ndarray | None = None
+    M_inv: np.ndarray | None = None
+
+
 class DecouplingEvaluator:
     """Evaluates eqs. (4)-(11) at plant states, all constant work done once.
 
@@ -476,10 +655,13 @@ class DecouplingEvaluator:
     partition and index arrays derived from them), so one evaluator serves
     any number of contexts; the mutable work space, a MultibodyForces, is
     passed in by the caller (``make_forces``), who keeps one per context.
+    Every task kind (``EndEffector.kind``) goes through it; a position task
+    takes the path of the fewest plant calls (translational Jacobian and
+    bias of the point only).
 
     Args:
         plant: a finalized MultibodyPlant.
-        end_effector: the controlled point and coordinates.
+        end_effector: the controlled point, coordinates and task kind.
         partition: the actuation partition (``actuation_partition(plant)``
             when omitted).
     """
@@ -501,6 +683,8 @@ class DecouplingEvaluator:
             plant.world_frame(),
             JacobianWrtVariable.kV,
         )
+        self._position_task = end_effector.kind == "position"
+        self._spatial = None if self._position_task else _SpatialRows(plant, end_effector)
         self._zero_vdot = np.zeros(plant.num_velocities())
         self._B_live = self.partition.B_live
         self._live = self.partition.live
@@ -514,8 +698,12 @@ class DecouplingEvaluator:
         """(p, J, M, F, Jdot_v, D_live, b) at the state in the plant ``context``.
 
         D_live = J M^-1 B_live holds the live actuators' columns of D only
-        (all of D when no joint is treated as passive).
+        (all of D when no joint is treated as passive). p holds the position
+        coordinates (k); for the orientation kinds ``evaluate_task`` also
+        gives the frame's rotation.
         """
+        if not self._position_task:
+            return self.evaluate_task(context, forces)[:7]
         plant, rows, frame, p_FE, world, kV = self._call_arguments
         M = plant.CalcMassMatrix(context)
         plant.CalcForceElementsContribution(context, forces)
@@ -527,6 +715,39 @@ class DecouplingEvaluator:
         p = plant.CalcPointsPositions(context, frame, p_FE, world)[rows, 0]
         D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return p, J, M, F, Jdot_v, D_live, b
+
+    def evaluate_task(
+        self, context, forces: MultibodyForces, keep_inverse: bool = False
+    ) -> TaskEvaluation:
+        """The TaskEvaluation at the state in the plant ``context``.
+
+        One inverse of M (Eigen's LU) forms D and b; with ``keep_inverse``
+        it is returned too (the controller's posture term reuses it), and D
+        and b are the same floating-point numbers as without.
+        """
+        plant, rows, frame, p_FE, world, kV = self._call_arguments
+        M = plant.CalcMassMatrix(context)
+        plant.CalcForceElementsContribution(context, forces)
+        F = plant.CalcInverseDynamics(context, self._zero_vdot, forces)
+        if self._position_task:
+            J = plant.CalcJacobianTranslationalVelocity(context, kV, frame, p_FE, world, world)[
+                rows
+            ]
+            Jdot_v = plant.CalcBiasTranslationalAcceleration(
+                context, kV, frame, p_FE, world, world
+            )[rows, 0]
+            p = plant.CalcPointsPositions(context, frame, p_FE, world)[rows, 0]
+            R = J_w = S = None
+        else:
+            p, J, Jdot_v, R, J_w, S = self._spatial.evaluate(context)
+        if keep_inverse:
+            M_inv = drake_inverse(M)
+            J_Minv = J.dot(M_inv)
+            D_live, b = J_Minv.dot(self._B_live), Jdot_v - J_Minv.dot(F)
+        else:
+            M_inv = None
+            D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
+        return TaskEvaluation(p, J, M, F, Jdot_v, D_live, b, R, J_w, S, M_inv)
 
     def full_columns(self, D_live: np.ndarray) -> np.ndarray:
         """D (m x nu) from its live columns: zero columns for the dead actuators."""
@@ -540,17 +761,20 @@ class DecouplingEvaluator:
         """The DecouplingTerms at the state in the plant ``context``."""
         if forces is None:
             forces = self.make_forces()
-        p, J, M, F, Jdot_v, D_live, b = self.evaluate(context, forces)
+        evaluation = self.evaluate_task(context, forces)
+        v = self.plant.GetVelocities(context)
         return DecouplingTerms(
-            p=p,
-            pdot=J @ self.plant.GetVelocities(context),
-            M=M,
-            F=F,
-            J=J,
-            Jdot_v=Jdot_v,
-            D=self.full_columns(D_live),
-            b=b,
+            p=evaluation.p,
+            pdot=evaluation.J @ v,
+            M=evaluation.M,
+            F=evaluation.F,
+            J=evaluation.J,
+            Jdot_v=evaluation.Jdot_v,
+            D=self.full_columns(evaluation.D_live),
+            b=evaluation.b,
             partition=self.partition,
+            R_WF=evaluation.R_WF,
+            w_WF=None if evaluation.J_w is None else evaluation.J_w @ v,
         )
 
 
@@ -559,8 +783,10 @@ class DecouplingTerms:
     """The paper's quantities at one state; see the module docstring.
 
     Attributes:
-        p: controlled coordinates of the end-effector (m,).
-        pdot: their velocity J v (m,).
+        p: controlled position coordinates of the end-effector point (k,;
+            k = m for a position task).
+        pdot: the task velocity J v (m,): the position coordinates' rates,
+            then the orientation rows (``EndEffector``).
         M: mass matrix (n x n).
         F: non-actuation generalized forces C v + G (+ damping) (n,).
         J: task Jacobian (m x n).
@@ -569,6 +795,9 @@ class DecouplingTerms:
             dead actuators (joints treated as passive) are zero.
         b: drift Jdot v - J M^-1 F (m,), eq. (11).
         partition: the active/passive split and B.
+        R_WF: rotation of the end-effector frame in world (3 x 3); None for
+            a position task.
+        w_WF: its angular velocity in world (3,); None for a position task.
     """
 
     p: np.ndarray
@@ -580,6 +809,8 @@ class DecouplingTerms:
     D: np.ndarray
     b: np.ndarray
     partition: ActuationPartition
+    R_WF: np.ndarray | None = None
+    w_WF: np.ndarray | None = None
 
     @cached_property
     def measure(self) -> float:

@@ -1,0 +1,303 @@
+"""Task errors and commanded task accelerations, one implementation for every task kind.
+
+A task (``EndEffector``) has rows [position; orientation]. Its desired motion
+arrives on two vectors, as the path sources output it and the controllers
+read it (k = len(axes)):
+
+- position kind: ``desired_state`` = [p_d (k); pdot_d (k)],
+  ``desired_acceleration`` = pddot_d (k), as in the paper;
+- pointing and pose: ``desired_state`` = [p_d (k); quaternion_d (w, x, y, z)
+  (4); pdot_d (k); w_d (3, world)], ``desired_acceleration`` = [pddot_d (k);
+  alpha_d (3, world)]. The quaternion is normalized here; a pointing task
+  points its tool axis along R_d tool_axis.
+
+``task_error`` turns the measured and the desired motion into the stack
+[e; e_dot; a_ff] (3m) of the task rows, and ``commanded_task_acceleration``
+into the outer loop's v_cmd = a_ff + Kd e_dot + Kp e; every controller
+(``CartesianUnderactuatedController``, ``LockedJointController``) calls these.
+
+Orientation errors, in world components:
+
+- pose: e_o = log(R_d R^T), the rotation vector that takes R to R_d
+  (R_d = exp(e_o) R), from the quaternion q_d q^* with its scalar part made
+  >= 0 (the shorter way round; at exactly pi the sign is a choice). With
+  alpha_cmd = alpha_d + Kd (w_d - w) + Kp e_o and Drake's world angular
+  velocity (R' = [w]x R), a constant R_d and an initial error theta0 about a
+  fixed axis at rest give theta(t) = (1 + w t) e^(-w t) theta0 for Kp = w^2,
+  Kd = 2 w (tests/test_tasks.py).
+- pointing: with a = R tool_axis and a_d = R_d tool_axis, e_o = phi n, the
+  rotation vector of the shortest rotation from a to a_d (n = a x a_d / |a x
+  a_d|, phi = atan2(|a x a_d|, a . a_d)): to first order a x a_d, linear in
+  the angle for large errors. The rows are S = U R^T (``pointing_basis``) of
+  the world quantities: e = S e_o, e_dot = S (w_d - w), a_ff = S alpha_d;
+  S a = 0, so the spin about the tool axis is neither measured nor
+  commanded. (At a = -a_d exactly the direction is undefined and e_o = 0:
+  an unstable equilibrium that any motion leaves.)
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from freeswing.systems.dynamics import EndEffector, FreeswingError, TaskEvaluation
+
+
+def quaternion_to_rotation(quaternion) -> np.ndarray:
+    """R (3 x 3) of the quaternion (w, x, y, z), which is normalized first."""
+    w, x, y, z = _unit_quaternion(quaternion, "quaternion")
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def rotation_to_quaternion(R) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+    trace = r00 + r11 + r22
+    if trace >= max(r00, r11, r22):
+        s = 2.0 * math.sqrt(1.0 + trace)
+        q = (0.25 * s, (r21 - r12) / s, (r02 - r20) / s, (r10 - r01) / s)
+    elif r00 >= r11 and r00 >= r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        q = ((r21 - r12) / s, 0.25 * s, (r01 + r10) / s, (r02 + r20) / s)
+    elif r11 >= r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        q = ((r02 - r20) / s, (r01 + r10) / s, 0.25 * s, (r12 + r21) / s)
+    else:
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
+    return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+
+
+def rotation_vector(quaternion) -> np.ndarray:
+    """The rotation vector (log) of a quaternion (w, x, y, z): angle (<= pi) times unit axis."""
+    w, x, y, z = _unit_quaternion(quaternion, "quaternion")
+    return np.array(_log(w, x, y, z))
+
+
+def _log(w, x, y, z) -> tuple[float, float, float]:
+    if w < 0.0:  # the same rotation the shorter way round
+        w, x, y, z = -w, -x, -y, -z
+    sine = math.sqrt(x * x + y * y + z * z)  # sin(theta / 2)
+    if sine < 1e-12:  # theta / sin(theta / 2) -> 2 / w, to rounding
+        scale = 2.0 / w
+    else:
+        scale = 2.0 * math.atan2(sine, w) / sine
+    return scale * x, scale * y, scale * z
+
+
+def _unit_quaternion(quaternion, name: str) -> tuple[float, float, float, float]:
+    w, x, y, z = (float(c) for c in np.asarray(quaternion, dtype=float).reshape(4))
+    norm = math.sqrt(w * w + x * x + y * y + z * z)
+    if not (math.isfinite(norm) and norm > 0.0):
+        raise FreeswingError(
+            f"the {name} (w, x, y, z) must be nonzero and finite, got {[w, x, y, z]!r}"
+        )
+    return w / norm, x / norm, y / norm, z / norm
+
+
+class TaskMeasurement:
+    """The measured task quantities at one state (see ``measure_task``).
+
+    Attributes:
+        p: the position coordinates (k,).
+        velocity: the task velocity J v (m,).
+        drift: the drift b (m,) that ``task_error`` subtracts from its
+            feed-forward block; zeros unless given.
+        R_WF: the frame's rotation in world; None for a position task.
+        w_WF: its world angular velocity (3,); None for a position task.
+        S: a pointing task's row map U R_WF^T (2 x 3); None otherwise.
+        quaternion: (w, x, y, z) of R_WF (pose), None otherwise.
+        tool_axis_W: R_WF tool_axis (pointing), None otherwise.
+        position_state: [p; J v; drift] (3m) of a position task, None
+            otherwise.
+    """
+
+    __slots__ = (
+        "p",
+        "velocity",
+        "drift",
+        "R_WF",
+        "w_WF",
+        "S",
+        "quaternion",
+        "tool_axis_W",
+        "position_state",
+    )
+
+    def __init__(self, p, velocity, R_WF=None, w_WF=None, S=None, tool_axis=None, drift=None):
+        self.p = p
+        self.velocity = velocity
+        self.drift = np.zeros(velocity.size) if drift is None else drift
+        self.R_WF = R_WF
+        self.w_WF = w_WF
+        self.S = S
+        self.quaternion = self.tool_axis_W = self.position_state = None
+        if R_WF is None:
+            self.position_state = np.concatenate((p, velocity, self.drift))
+        elif S is None:
+            self.quaternion = rotation_to_quaternion(R_WF)
+        else:
+            self.tool_axis_W = R_WF.dot(tool_axis).tolist()
+
+    def refill_position(self, p, J, v, drift) -> TaskMeasurement:
+        """Overwrites a position task's measurement in place with p, J v and the drift.
+
+        For a per-Context scratch measurement on a hot path: no new arrays
+        but the velocity's view; the numbers are those of the constructor's.
+        """
+        state = self.position_state
+        m = p.size
+        state[:m] = p
+        self.velocity = J.dot(v, out=state[m : 2 * m])
+        state[2 * m :] = drift
+        self.p, self.drift = p, drift
+        return self
+
+
+def measure_task(
+    end_effector: EndEffector, evaluation: TaskEvaluation, v, with_drift: bool = False
+) -> TaskMeasurement:
+    """The TaskMeasurement from a DecouplingEvaluator's TaskEvaluation and the velocities v.
+
+    ``with_drift``: carry the evaluation's b, so that ``task_error`` returns
+    [e; e_dot; a_ff - b] (what the controller multiplies by D# [Kp Kd I]).
+    """
+    velocity = evaluation.J.dot(v)
+    drift = evaluation.b if with_drift else None
+    if evaluation.R_WF is None:
+        return TaskMeasurement(evaluation.p, velocity, drift=drift)
+    return TaskMeasurement(
+        evaluation.p,
+        velocity,
+        evaluation.R_WF,
+        evaluation.J_w.dot(v),
+        evaluation.S,
+        end_effector.tool_axis,
+        drift,
+    )
+
+
+def task_error(
+    end_effector: EndEffector, measured: TaskMeasurement, desired_state, desired_acceleration
+) -> np.ndarray:
+    """[e; e_dot; a_ff - drift] (3m, each block in task rows), measured against desired.
+
+    e = desired - measured (position rows: p_d - p; orientation rows: see
+    the module docstring), e_dot likewise for the rates, a_ff the desired
+    acceleration in task rows, less the measurement's drift (zero unless
+    it carries b). A new array; for a position task it is [p_d; pdot_d;
+    pddot_d] - [p; pdot; drift], element for element.
+    """
+    if measured.position_state is not None:
+        return np.concatenate((desired_state, desired_acceleration)) - measured.position_state
+    k = end_effector.position_size
+    ds = np.asarray(desired_state, dtype=float)
+    da = np.asarray(desired_acceleration, dtype=float)
+    qd = _unit_quaternion(ds[k : k + 4], "desired quaternion")
+    w_error = ds[2 * k + 4 : 2 * k + 7] - measured.w_WF
+    alpha_d = da[k : k + 3]
+    position_error = ds[:k] - measured.p
+    position_rate_error = ds[k + 4 : 2 * k + 4] - measured.velocity[:k]
+    if measured.S is None:  # pose: log(R_d R^T) from q_d q^*
+        w, x, y, z = qd
+        a, b, c, d = measured.quaternion
+        e_o = _log(
+            w * a + x * b + y * c + z * d,
+            -w * b + x * a - y * d + z * c,
+            -w * c + x * d + y * a - z * b,
+            -w * d - x * c + y * b + z * a,
+        )
+        stack = np.concatenate((position_error, e_o, position_rate_error, w_error, da[:k], alpha_d))
+        stack[2 * (k + 3) :] -= measured.drift
+        return stack
+    S = measured.S
+    e_o = _shortest_arc(measured.tool_axis_W, _rotate(qd, end_effector.tool_axis.tolist()))
+    stack = np.concatenate(
+        (
+            position_error,
+            S.dot(e_o),
+            position_rate_error,
+            S.dot(w_error),
+            da[:k],
+            S.dot(alpha_d),
+        )
+    )
+    stack[2 * (k + 2) :] -= measured.drift
+    return stack
+
+
+def _rotate(q, u) -> list[float]:
+    """R(q) u for a unit quaternion q = (w, x, y, z): u + 2 w (r x u) + 2 r x (r x u)."""
+    w, x, y, z = q
+    ux, uy, uz = u
+    tx, ty, tz = 2.0 * (y * uz - z * uy), 2.0 * (z * ux - x * uz), 2.0 * (x * uy - y * ux)
+    return [
+        ux + w * tx + y * tz - z * ty,
+        uy + w * ty + z * tx - x * tz,
+        uz + w * tz + x * ty - y * tx,
+    ]
+
+
+def _shortest_arc(a, a_d) -> list[float]:
+    """The rotation vector phi n of the shortest rotation taking unit a to unit a_d."""
+    ax, ay, az = a
+    bx, by, bz = a_d
+    cx, cy, cz = ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
+    sine = math.sqrt(cx * cx + cy * cy + cz * cz)
+    if sine == 0.0:
+        return [0.0, 0.0, 0.0]
+    scale = math.atan2(sine, ax * bx + ay * by + az * bz) / sine
+    return [scale * cx, scale * cy, scale * cz]
+
+
+class TaskCommand(NamedTuple):
+    """The outer loop at one state, in task rows (m each).
+
+    Attributes:
+        error: e (desired minus measured).
+        error_rate: e_dot.
+        acceleration: v_cmd = a_ff + Kd e_dot + Kp e.
+    """
+
+    error: np.ndarray
+    error_rate: np.ndarray
+    acceleration: np.ndarray
+
+
+def commanded_task_acceleration(stack: np.ndarray, kp, kd) -> np.ndarray:
+    """v_cmd = a_ff + Kd e_dot + Kp e from the stack [e; e_dot; a_ff] of ``task_error``.
+
+    (v_cmd - b when the measurement carried the drift b.)
+    """
+    m = stack.size // 3
+    return stack[2 * m :] + kd * stack[m : 2 * m] + kp * stack[:m]
+
+
+def task_command(
+    end_effector: EndEffector,
+    measured: TaskMeasurement,
+    desired_state,
+    desired_acceleration,
+    kp,
+    kd,
+) -> TaskCommand:
+    """The task error and the commanded task acceleration, for every task kind.
+
+    Args:
+        end_effector: the task.
+        measured: the measured task quantities (``measure_task``).
+        desired_state, desired_acceleration: the desired motion, laid out as
+            the module docstring says.
+        kp, kd: the gains, one value or one per task coordinate (m each).
+    """
+    stack = task_error(end_effector, measured, desired_state, desired_acceleration)
+    m = end_effector.m
+    return TaskCommand(stack[:m], stack[m : 2 * m], commanded_task_acceleration(stack, kp, kd))
