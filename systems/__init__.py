@@ -38,6 +38,7 @@ from freeswing.systems.tasks import (
 from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
+    PathSample,
     StraightLineSource,
     WaypointsSource,
     paper_circle,
@@ -66,6 +67,7 @@ __all__ = [
     "JointBrake",
     "LockedJointController",
     "MomentumObserver",
+    "PathSample",
     "StraightLineSource",
     "TaskCommand",
     "TaskEvaluation",

@@ -13,16 +13,32 @@ TrajectorySource of a PiecewisePolynomial gives [p; pdot]
 after the motion holds the end point exactly, with zero rates. The circle
 is not polynomial in time: one Python output computes [p; pdot; pddot] and
 a C++ Demultiplexer splits it into the two ports.
+
+Orientation (optional, every source): ``R_start`` alone holds the
+end-effector frame's rotation constant; with ``R_end`` too it turns from
+R_start to R_end by SLERP, R(t) = exp(s(t) theta k) R_start, with k, theta
+the world axis-angle of R_end R_start^T (theta in [0, pi]) and s(t) the
+rest-to-rest quintic 0 -> 1 over ``t_final`` (for the line and the circle,
+the same time law as their own; for waypoints one quintic over the whole
+motion, not one per segment), so w = sdot theta k and alpha = sddot theta k
+(world), and the end rotation is held after t_final. One Python system
+computes [quaternion; w; alpha]; C++ Demultiplexers and Multiplexers lay
+the ports out as the pointing and pose tasks read them (k coordinates):
+``desired_state`` = [p_d (k); quaternion_d (w, x, y, z) (4); pdot_d (k);
+w_d (3)], ``desired_acceleration`` = [pddot_d (k); alpha_d (3)].
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 from pydrake.polynomial import Polynomial
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Demultiplexer, TrajectorySource
+from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from freeswing.systems.dynamics import FreeswingError
@@ -111,6 +127,24 @@ def _quintic_segments(points: np.ndarray, breaks: np.ndarray) -> PiecewisePolyno
     return PiecewisePolynomial(segments, [*breaks.tolist(), 2.0 * breaks[-1]])
 
 
+class PathSample(NamedTuple):
+    """A path with orientation sampled at N times (``CartesianPathSource.sample``).
+
+    Attributes:
+        p, pdot, pddot: the position coordinates and their rates (N, k).
+        quaternion: the rotation R_d (w, x, y, z), continuous in time (N, 4).
+        w: the world angular velocity w_d (N, 3).
+        alpha: the world angular acceleration alpha_d (N, 3).
+    """
+
+    p: np.ndarray
+    pdot: np.ndarray
+    pddot: np.ndarray
+    quaternion: np.ndarray
+    w: np.ndarray
+    alpha: np.ndarray
+
+
 class CartesianPathSource(Diagram):
     """Base of the path sources: outputs a desired end-effector motion in time.
 
@@ -122,8 +156,10 @@ class CartesianPathSource(Diagram):
         - desired_acceleration
 
     Ports:
-        desired_state: [p_d; pdot_d] (2m).
-        desired_acceleration: pddot_d (m).
+        desired_state: [p_d; pdot_d] (2m); with an orientation
+            [p_d (m); quaternion_d (4); pdot_d (m); w_d (3)] (2m + 7).
+        desired_acceleration: pddot_d (m); with an orientation
+            [pddot_d (m); alpha_d (3)] (m + 3).
 
     A Diagram, of Drake's C++ systems where they exist (see the module
     docstring). Subclasses add their systems to a DiagramBuilder and call
@@ -131,19 +167,24 @@ class CartesianPathSource(Diagram):
     path certification reads) evaluates those same ports.
     """
 
-    def __init__(self, m: int, t_final: float):
+    def __init__(self, m: int, t_final: float, R_start=None, R_end=None):
         super().__init__()
         self._m = int(m)
         self._t_final = _check_t_final(t_final)
+        self._orientation = _orientation_path(R_start, R_end)
 
     def _export_and_build(self, builder: DiagramBuilder, state_port, acceleration_port):
+        if self._orientation is not None:
+            state_port, acceleration_port = _add_orientation(
+                builder, self._m, self._t_final, self._orientation, state_port, acceleration_port
+            )
         builder.ExportOutput(state_port, "desired_state")
         builder.ExportOutput(acceleration_port, "desired_acceleration")
         builder.BuildInto(self)
 
     @property
     def m(self) -> int:
-        """Number of coordinates of the path."""
+        """Number of position coordinates of the path (k; the orientation is extra)."""
         return self._m
 
     @property
@@ -151,29 +192,174 @@ class CartesianPathSource(Diagram):
         """Time at which the path reaches its end point (held afterwards)."""
         return self._t_final
 
+    @property
+    def has_orientation(self) -> bool:
+        """True when the path carries an orientation (R_start given)."""
+        return self._orientation is not None
+
+    @property
+    def rotation_axis_angle(self) -> tuple[np.ndarray, float] | None:
+        """(k, theta): the world axis-angle of R_end R_start^T; None without orientation."""
+        if self._orientation is None:
+            return None
+        _, axis, angle = self._orientation
+        return np.array(axis), angle
+
     def sample(self, times):
-        """Returns p, pdot, pddot, each of shape (len(times), m), from the ports."""
+        """The path at ``times``, from the ports.
+
+        Returns p, pdot, pddot, each of shape (len(times), m); with an
+        orientation a PathSample, which adds quaternion (N, 4), w and alpha
+        (N, 3) in world.
+        """
         t = np.asarray(times, dtype=float).reshape(-1)
         context = self.CreateDefaultContext()
         state_port = self.GetOutputPort("desired_state")
         acceleration_port = self.GetOutputPort("desired_acceleration")
-        out = np.empty((t.size, 3 * self._m))
+        ns, na = state_port.size(), acceleration_port.size()
+        out = np.empty((t.size, ns + na))
         for k, time in enumerate(t.tolist()):
             context.SetTime(time)
-            out[k, : 2 * self._m] = state_port.Eval(context)
-            out[k, 2 * self._m :] = acceleration_port.Eval(context)
+            out[k, :ns] = state_port.Eval(context)
+            out[k, ns:] = acceleration_port.Eval(context)
         m = self._m
-        return out[:, :m], out[:, m : 2 * m], out[:, 2 * m :]
+        if self._orientation is None:
+            return out[:, :m], out[:, m : 2 * m], out[:, 2 * m :]
+        return PathSample(
+            p=out[:, :m],
+            pdot=out[:, m + 4 : 2 * m + 4],
+            pddot=out[:, ns : ns + m],
+            quaternion=out[:, m : m + 4],
+            w=out[:, 2 * m + 4 : ns],
+            alpha=out[:, ns + m :],
+        )
 
     def start_point(self) -> np.ndarray:
         return self.sample([0.0])[0][0]
+
+    def start_rotation(self) -> RotationMatrix | None:
+        """R_d(0), the rotation at the start; None without orientation."""
+        if self._orientation is None:
+            return None
+        return RotationMatrix(Quaternion(self._orientation[0]))
+
+
+def _check_rotation(name: str, value) -> np.ndarray:
+    """A rotation as a unit quaternion (w, x, y, z) array, from a RotationMatrix, a Drake
+    Quaternion, a 3 x 3 rotation matrix or 4 numbers (w, x, y, z)."""
+    if isinstance(value, RotationMatrix):
+        value = value.matrix()
+    elif isinstance(value, Quaternion):
+        value = value.wxyz()
+    try:
+        if isinstance(value, str | bytes):
+            raise ValueError
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise FreeswingError(
+            f"{name} must be a rotation (RotationMatrix, 3 x 3 matrix or quaternion w, x, y, z), "
+            f"got {value!r}"
+        ) from None
+    if array.shape == (4,) and np.all(np.isfinite(array)) and np.linalg.norm(array) > 0.0:
+        return array / np.linalg.norm(array)
+    if (
+        array.shape == (3, 3)
+        and np.all(np.isfinite(array))
+        and np.allclose(array.T @ array, np.eye(3), atol=1e-9)
+        and np.linalg.det(array) > 0.0
+    ):
+        return RotationMatrix(array).ToQuaternion().wxyz()
+    raise FreeswingError(
+        f"{name} must be a rotation (an orthonormal 3 x 3 matrix with det +1, or a nonzero "
+        f"quaternion w, x, y, z), got {np.asarray(value).tolist()!r}"
+    )
+
+
+def _orientation_path(R_start, R_end):
+    """(q_start, k, theta) of the SLERP from R_start to R_end, or None without R_start."""
+    if R_start is None:
+        if R_end is not None:
+            raise FreeswingError("R_end needs R_start: give the rotation the path starts from")
+        return None
+    q_start = _check_rotation("R_start", R_start)
+    if R_end is None:
+        return q_start, (0.0, 0.0, 1.0), 0.0
+    q_end = _check_rotation("R_end", R_end)
+    relative = (
+        RotationMatrix(Quaternion(q_end)) @ RotationMatrix(Quaternion(q_start)).inverse()
+    ).ToAngleAxis()
+    return q_start, tuple(relative.axis().tolist()), float(relative.angle())
+
+
+def _add_orientation(builder, m, t_final, orientation, state_port, acceleration_port):
+    """The orientation system and the C++ muxes; returns the two ports to export."""
+    q_start, axis, angle = orientation
+    slerp = builder.AddNamedSystem("orientation", _SlerpOrientation(q_start, axis, angle, t_final))
+    split_state = builder.AddNamedSystem("split_position_state", Demultiplexer([m, m]))
+    split_orientation = builder.AddNamedSystem("split_orientation", Demultiplexer([4, 3, 3]))
+    state = builder.AddNamedSystem("desired_state_mux", Multiplexer([m, 4, m, 3]))
+    acceleration = builder.AddNamedSystem("desired_acceleration_mux", Multiplexer([m, 3]))
+    builder.Connect(state_port, split_state.get_input_port())
+    builder.Connect(slerp.get_output_port(), split_orientation.get_input_port())
+    builder.Connect(split_state.get_output_port(0), state.get_input_port(0))
+    builder.Connect(split_orientation.get_output_port(0), state.get_input_port(1))
+    builder.Connect(split_state.get_output_port(1), state.get_input_port(2))
+    builder.Connect(split_orientation.get_output_port(1), state.get_input_port(3))
+    builder.Connect(acceleration_port, acceleration.get_input_port(0))
+    builder.Connect(split_orientation.get_output_port(2), acceleration.get_input_port(1))
+    return state.get_output_port(), acceleration.get_output_port()
+
+
+class _SlerpOrientation(LeafSystem):
+    """[quaternion (4); w (3); alpha (3)] of R(t) = exp(s(t) theta k) R_start, in Python floats.
+
+    q(t) = (cos(s theta / 2), sin(s theta / 2) k) q_start (Hamilton product,
+    w first), w = sdot theta k, alpha = sddot theta k, s the 0 -> 1 quintic
+    over t_final, held outside [0, t_final].
+    """
+
+    def __init__(self, q_start, axis, angle, t_final):
+        super().__init__()
+        self._q_start = tuple(float(c) for c in q_start)
+        self._axis = tuple(float(c) for c in axis)
+        self._angle = float(angle)
+        self._t_final = float(t_final)
+        self.DeclareVectorOutputPort(
+            "quaternion_rate_acceleration",
+            10,
+            self._calc,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+
+    def _calc(self, context, output):
+        s, sdot, sddot = quintic_blend(float(context.get_time()), self._t_final)
+        kx, ky, kz = self._axis
+        half = 0.5 * s * self._angle
+        c, h = math.cos(half), math.sin(half)
+        a, b, cc, d = c, h * kx, h * ky, h * kz  # exp(s theta k) as a quaternion
+        w, x, y, z = self._q_start
+        rate, acceleration = sdot * self._angle, sddot * self._angle
+        output.SetFromVector(
+            [
+                a * w - b * x - cc * y - d * z,
+                a * x + b * w + cc * z - d * y,
+                a * y - b * z + cc * w + d * x,
+                a * z + b * y - cc * x + d * w,
+                rate * kx,
+                rate * ky,
+                rate * kz,
+                acceleration * kx,
+                acceleration * ky,
+                acceleration * kz,
+            ]
+        )
 
 
 class _PiecewiseQuinticSource(CartesianPathSource):
     """A path whose coordinates are a piecewise polynomial in time."""
 
-    def __init__(self, trajectory: PiecewisePolynomial, t_final: float):
-        super().__init__(trajectory.rows(), t_final)
+    def __init__(self, trajectory: PiecewisePolynomial, t_final: float, R_start=None, R_end=None):
+        super().__init__(trajectory.rows(), t_final, R_start, R_end)
         self._trajectory = trajectory
         builder = DiagramBuilder()
         state = builder.AddNamedSystem(
@@ -209,14 +395,22 @@ class StraightLineSource(_PiecewiseQuinticSource):
         start: the initial point (m coordinates).
         end: the final point (m coordinates).
         t_final: duration of the motion in seconds.
+        R_start: optional rotation of the end-effector frame at the start
+            (RotationMatrix, 3 x 3 matrix or quaternion w, x, y, z); held
+            constant unless ``R_end`` is given too.
+        R_end: optional rotation at t_final, reached by SLERP with the
+            line's quintic time law (see the module docstring).
     """
 
-    def __init__(self, start, end, t_final: float):
+    def __init__(self, start, end, t_final: float, *, R_start=None, R_end=None):
         start = _check_point("start", start)
         end = _check_point("end", end, start.size)
         t_final = _check_t_final(t_final)
         super().__init__(
-            _quintic_segments(np.stack([start, end]), np.array([0.0, t_final])), t_final
+            _quintic_segments(np.stack([start, end]), np.array([0.0, t_final])),
+            t_final,
+            R_start,
+            R_end,
         )
         self._start = start
         self._end = end
@@ -244,9 +438,12 @@ class WaypointsSource(_PiecewiseQuinticSource):
     Args:
         points: the waypoints, k x m (k >= 2), in order.
         t_final: duration of the whole motion in seconds.
+        R_start, R_end: an optional orientation, as for StraightLineSource;
+            the rotation turns by one quintic over t_final, not one per
+            segment (it does not stop at the waypoints).
     """
 
-    def __init__(self, points, t_final: float):
+    def __init__(self, points, t_final: float, *, R_start=None, R_end=None):
         try:
             points = np.array(points, dtype=float)
         except (TypeError, ValueError):
@@ -269,7 +466,7 @@ class WaypointsSource(_PiecewiseQuinticSource):
             )
         times = np.concatenate([[0.0], np.cumsum(t_final * lengths / lengths.sum())])
         times[-1] = t_final
-        super().__init__(_quintic_segments(points, times), t_final)
+        super().__init__(_quintic_segments(points, times), t_final, R_start, R_end)
         self._points = points
         self._times = times
 
@@ -313,6 +510,8 @@ class CircleSource(CartesianPathSource):
         normal: the circle's axis (3-D only); normalized here.
         reference: the direction of theta = 0 (3-D only), any vector not
             parallel to the normal.
+        R_start, R_end: an optional orientation, as for StraightLineSource,
+            timed by the circle's quintic.
     """
 
     def __init__(
@@ -324,6 +523,9 @@ class CircleSource(CartesianPathSource):
         theta_end: float = 2 * np.pi,
         normal=None,
         reference=None,
+        *,
+        R_start=None,
+        R_end=None,
     ):
         center = _check_point("center", center, (2, 3))
         radius = float(radius)
@@ -341,7 +543,7 @@ class CircleSource(CartesianPathSource):
             u, w, n = np.array([1.0, 0.0]), np.array([0.0, 1.0]), None
         else:
             u, w, n = _circle_axes(normal, reference)
-        super().__init__(center.size, t_final)
+        super().__init__(center.size, t_final, R_start, R_end)
         self._center = center
         self._radius = radius
         self._theta = theta

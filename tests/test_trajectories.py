@@ -241,3 +241,134 @@ def test_waypoints_source_in_3d_ports():
         source.GetOutputPort("desired_state").Eval(context), np.concatenate([p[0], v[0]])
     )
     np.testing.assert_array_equal(source.GetOutputPort("desired_acceleration").Eval(context), a[0])
+
+
+# ---------------------------------------------------------------------------
+# Paths with an orientation.
+# ---------------------------------------------------------------------------
+
+
+def _rotation(angle, axis):
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    return RotationMatrix(AngleAxis(angle, np.asarray(axis, float) / np.linalg.norm(axis)))
+
+
+def _oriented_sources(R_start, R_end):
+    return {
+        "line": StraightLineSource(
+            (0.1, 0.2, 0.3), (0.4, -0.2, 0.9), 2.0, R_start=R_start, R_end=R_end
+        ),
+        "circle": CircleSource((0.0, 0.1), 0.3, 2.0, R_start=R_start, R_end=R_end),
+        "waypoints": WaypointsSource(
+            [[0.0, 0.0, 0.5], [0.2, 0.0, 0.5], [0.2, 0.3, 0.6]], 2.0, R_start=R_start, R_end=R_end
+        ),
+    }
+
+
+def _matrices(quaternions):
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    return np.array([RotationMatrix(Quaternion(q)).matrix() for q in quaternions])
+
+
+R_START = _rotation(0.7, (1.0, 2.0, -0.5))
+R_END = _rotation(2.1, (-0.3, 0.4, 1.0)) @ R_START
+
+
+@pytest.mark.parametrize("name", ["line", "circle", "waypoints"])
+def test_an_oriented_path_turns_from_R_start_to_R_end(name):
+    source = _oriented_sources(R_START, R_END)[name]
+    assert source.has_orientation
+    plain = {
+        "line": StraightLineSource((0.1, 0.2, 0.3), (0.4, -0.2, 0.9), 2.0),
+        "circle": CircleSource((0.0, 0.1), 0.3, 2.0),
+        "waypoints": WaypointsSource([[0.0, 0.0, 0.5], [0.2, 0.0, 0.5], [0.2, 0.3, 0.6]], 2.0),
+    }[name]
+    t = np.linspace(0.0, 2.0, 41)
+    sample = source.sample(t)
+    # The position part is the position-only source's, number for number.
+    for ours, theirs in zip(sample[:3], plain.sample(t)):
+        np.testing.assert_array_equal(ours, theirs)
+    R = _matrices(sample.quaternion)
+    np.testing.assert_allclose(R[0], R_START.matrix(), atol=1e-14)
+    np.testing.assert_allclose(R[-1], R_END.matrix(), atol=1e-14)
+    np.testing.assert_allclose(source.start_rotation().matrix(), R_START.matrix(), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.norm(sample.quaternion, axis=1), 1.0, atol=1e-15)
+    # The rotation is exp(s theta k) R_start with the 0 -> 1 quintic s over t_final.
+    axis, angle = source.rotation_axis_angle
+    s, sdot, sddot = quintic_blend(t, 2.0)
+    expected = np.array([(_rotation(x * angle, axis) @ R_START).matrix() for x in s])
+    np.testing.assert_allclose(R, expected, atol=1e-14)
+    np.testing.assert_allclose(sample.w, sdot[:, None] * angle * axis, atol=1e-14)
+    np.testing.assert_allclose(sample.alpha, sddot[:, None] * angle * axis, atol=1e-13)
+
+
+@pytest.mark.parametrize("name", ["line", "circle", "waypoints"])
+def test_oriented_rates_are_the_derivatives_and_the_end_is_held(name):
+    """w from dR/dt R^T = [w]x numerically, alpha = dw/dt; after t_final all held."""
+    source = _oriented_sources(R_START, R_END)[name]
+    t = np.linspace(0.05, 1.95, 20)
+    h = 1e-5
+    sample, plus, minus = source.sample(t), source.sample(t + h), source.sample(t - h)
+    R, R_plus, R_minus = (_matrices(x.quaternion) for x in (sample, plus, minus))
+    skew = (R_plus - R_minus) / (2 * h) @ np.transpose(R, (0, 2, 1))
+    w = np.stack([skew[:, 2, 1], skew[:, 0, 2], skew[:, 1, 0]], axis=1)
+    np.testing.assert_allclose(w, sample.w, atol=1e-8)
+    np.testing.assert_allclose((plus.w - minus.w) / (2 * h), sample.alpha, atol=1e-8)
+    end = source.sample([2.0, 2.5, 40.0])
+    np.testing.assert_array_equal(end.quaternion, np.tile(end.quaternion[0], (3, 1)))
+    np.testing.assert_array_equal(end.w, 0.0)
+    np.testing.assert_array_equal(end.alpha, 0.0)
+    np.testing.assert_allclose(_matrices(end.quaternion)[0], R_END.matrix(), atol=1e-14)
+
+
+def test_an_orientation_held_constant_and_the_ports_layout():
+    line = StraightLineSource((0.1, 0.2, 0.3), (0.4, -0.2, 0.9), 2.0, R_start=R_START.matrix())
+    sample = line.sample([0.0, 0.8, 3.0])
+    np.testing.assert_allclose(_matrices(sample.quaternion), [R_START.matrix()] * 3, atol=1e-14)
+    np.testing.assert_array_equal(sample.w, 0.0)
+    np.testing.assert_array_equal(sample.alpha, 0.0)
+    # desired_state = [p; quaternion; pdot; w], desired_acceleration = [pddot; alpha]
+    source = _oriented_sources(R_START, R_END)["circle"]
+    assert source.GetOutputPort("desired_state").size() == 2 * 2 + 7
+    assert source.GetOutputPort("desired_acceleration").size() == 2 + 3
+    context = source.CreateDefaultContext()
+    context.SetTime(0.9)
+    s = source.sample([0.9])
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_state").Eval(context),
+        np.concatenate([s.p[0], s.quaternion[0], s.pdot[0], s.w[0]]),
+    )
+    np.testing.assert_array_equal(
+        source.GetOutputPort("desired_acceleration").Eval(context),
+        np.concatenate([s.pddot[0], s.alpha[0]]),
+    )
+    # Position-only sources keep the old (p, pdot, pddot) return.
+    assert len(paper_line().sample([1.0])) == 3 and not paper_line().has_orientation
+
+
+def test_waypoints_turn_by_one_quintic_not_per_segment():
+    source = _oriented_sources(R_START, R_END)["waypoints"]
+    inner = source.times[1]
+    sample = source.sample([inner])
+    np.testing.assert_allclose(sample.pdot, 0.0, atol=1e-15)  # the point stops there
+    assert np.linalg.norm(sample.w) > 0.1  # the rotation does not
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(R_start=np.eye(3) * 2.0), "R_start must be a rotation"),
+        (dict(R_start=np.diag([1.0, 1.0, -1.0])), "R_start must be a rotation"),
+        (dict(R_start=[0.0, 0.0, 0.0, 0.0]), "R_start must be a rotation"),
+        (dict(R_start="up"), "R_start must be a rotation"),
+        (dict(R_end=np.eye(3)), "R_end needs R_start"),
+        (dict(R_start=np.eye(3), R_end=np.ones((3, 3))), "R_end must be a rotation"),
+    ],
+)
+def test_bad_orientations(kwargs, message):
+    with pytest.raises(FreeswingError, match=message):
+        StraightLineSource((0.0, 0.0), (1.0, 1.0), 1.0, **kwargs)
