@@ -1,4 +1,4 @@
-"""The paper's Cartesian feedback-linearizing controller, eqs. (15)-(16)."""
+"""The paper's Cartesian feedback-linearizing controller, eqs. (15)-(16), for every task kind."""
 
 # No `from __future__ import annotations` here: pydrake's yaml_dump_typed
 # reads ControllerConfig's field types, which must be types, not strings.
@@ -22,9 +22,11 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     check_assumption_1,
     damping_schedule,
+    inverse,
     pseudoinverse,
     pseudoinverse_factors,
 )
+from freeswing.systems.tasks import TaskMeasurement, measure_task, task_error
 
 DEFAULT_KP = 1000.0
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
@@ -80,6 +82,18 @@ class ControllerConfig:
             diagram. False: the output stays finite there (the damped inverse
             with lambda^2 = the threshold), for a caller that stops the run
             itself on accepted steps, as ``run_tracking``'s monitor does.
+        posture_frequency: w_n (rad/s) of the null-space posture term, >= 0;
+            0 (the default) = off. With r > m the controller adds a torque in
+            the null space of D (so the task acceleration is unchanged) that
+            makes the live joints' self-motion acceleration follow the
+            joint-space PD a_0 = w_n^2 (q* - q) - 2 zeta w_n v (see
+            CartesianUnderactuatedController): the self-motion is held at
+            the posture q*, not only slowed. A frequency, so one value suits
+            any arm; 5 rad/s holds the UR5's and the planar arms'.
+        posture_damping_ratio: zeta of that PD, > 0; 1 (critical) by default.
+        posture: q* (the plant's nq joint positions); empty (the default):
+            the configuration at the start, latched from ``estimated_state``
+            by an initialization event into the controller's Context.
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])
@@ -89,6 +103,9 @@ class ControllerConfig:
     torque_limits: list[float] = field(default_factory=list)
     null_space_damping: float = 0.0
     stop_at_singularity: bool = True
+    posture_frequency: float = 0.0
+    posture_damping_ratio: float = 1.0
+    posture: list[float] = field(default_factory=list)
 
     def __post_init__(self):
         for name in ("kp", "kd"):
@@ -120,9 +137,21 @@ class ControllerConfig:
             )
         null = _finite_number("null_space_damping", self.null_space_damping)
         object.__setattr__(self, "null_space_damping", null)
+        frequency = _finite_number("posture_frequency", self.posture_frequency)
+        object.__setattr__(self, "posture_frequency", frequency)
+        ratio = _finite_number("posture_damping_ratio", self.posture_damping_ratio)
+        if ratio <= 0.0:
+            raise FreeswingError(
+                f"posture_damping_ratio must be positive, got {self.posture_damping_ratio!r}"
+            )
+        object.__setattr__(self, "posture_damping_ratio", ratio)
+        posture = _number_list("posture", self.posture)
+        if not all(math.isfinite(x) for x in posture):
+            raise FreeswingError(f"posture must be finite joint positions, got {self.posture!r}")
+        object.__setattr__(self, "posture", posture)
 
     def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:
-        """(kp, kd) as arrays of the m controlled axes."""
+        """(kp, kd) as arrays of the m task coordinates."""
         return _per_axis(self.kp, "kp", m), _per_axis(self.kd, "kd", m)
 
     def torque_limit_vector(self, num_actuators: int) -> np.ndarray | None:
@@ -145,7 +174,7 @@ def _per_axis(values: list[float], name: str, m: int) -> np.ndarray:
         return np.full(m, values[0])
     if len(values) != m:
         raise FreeswingError(
-            f"{name} must be a scalar or {m} values (one per controlled axis), got {values!r}"
+            f"{name} must be a scalar or {m} values (one per task coordinate), got {values!r}"
         )
     return np.array(values)
 
@@ -154,12 +183,13 @@ class _Scratch:
     """Per-Context work space and state-only results of the controller.
 
     With D# the pseudoinverse (exact or damped) of the live columns of D,
-    the live actuators' torques are an affine function of the desired inputs,
+    the live actuators' torques are linear in the task error stack of
+    ``task_error``,
 
-        tau = D# (pddot_d + Kd pdot_d + Kp p_d - Kd pdot - Kp p - b)
-            = gain ([p_d; pdot_d; pddot_d] - [p; pdot; b]),
+        tau = D# (a_ff + Kd e_dot + Kp e - b) = gain [e; e_dot; a_ff - b],
 
-    so everything but that product is computed once per state.
+    so everything but that product (and the posture term's product with
+    q*) is computed once per state.
 
     Attributes:
         plant_context: the scratch plant context the state is written into.
@@ -168,18 +198,32 @@ class _Scratch:
         measure: det(D D^T).
         gain: D# [Kp Kd I] (r x 3m, live actuators), None at a singular
             state (undamped).
-        state: [p; pdot; b] (3m), so tau = gain ([p_d; pdot_d; pddot_d] -
-            state).
+        measured: the TaskMeasurement at the state, carrying the drift b.
+        position_measurement: the one a position task refills in place.
         null: the null-space damping torque (I - D# D) tau_0 of the live
             actuators, None without it.
+        posture: (P, D, G = W^-1 Pi, G W, c = B^T M^-1 F, B^T q, B^T v)
+            for the posture term, None without it.
     """
 
-    __slots__ = ("plant_context", "forces", "q", "measure", "gain", "state", "null")
+    __slots__ = (
+        "plant_context",
+        "forces",
+        "q",
+        "measure",
+        "gain",
+        "measured",
+        "position_measurement",
+        "null",
+        "posture",
+    )
 
-    def __init__(self, plant_context, forces):
+    def __init__(self, plant_context, forces, m):
         self.plant_context = plant_context
         self.forces = forces
-        self.q = self.gain = self.state = self.null = None
+        # Refilled in place on the position fast path (no new object per state).
+        self.position_measurement = TaskMeasurement(np.zeros(m), np.zeros(m))
+        self.q = self.gain = self.measured = self.null = self.posture = None
         self.measure = 0.0
 
 
@@ -194,7 +238,10 @@ class CartesianUnderactuatedController(LeafSystem):
     which gives the closed loop e_ddot + Kd e_dot + Kp e = 0 (eq. 17) while
     D has full row rank. The passive joints are the plant's joints without
     actuators, plus any listed in ``passive_joints``; nothing assumes a
-    planar arm or a number of links.
+    planar arm or a number of links. The task is the EndEffector's kind:
+    the paper's position task, or with orientation rows (``pointing``,
+    ``pose``), whose error and feed-forward ``freeswing.systems.tasks``
+    defines; D, b and the measure are the same formulas on the task's J.
 
     .. pydrake_system::
 
@@ -209,9 +256,13 @@ class CartesianUnderactuatedController(LeafSystem):
 
     Ports:
         estimated_state: the plant state [q; v] (nq + nv).
-        desired_state: [p_d; pdot_d] (2m), the desired controlled
-            coordinates of the end-effector and their rates.
-        desired_acceleration: pddot_d (m).
+        desired_state: position task: [p_d; pdot_d] (2m), the desired
+            controlled coordinates of the end-effector and their rates.
+            Pointing and pose: [p_d (k); quaternion_d (w, x, y, z) (4);
+            pdot_d (k); w_d (3, world)] (2k + 7), k = len(axes); a pointing
+            task points the tool axis along the quaternion's.
+        desired_acceleration: position task: pddot_d (m); pointing and
+            pose: [pddot_d (k); alpha_d (3, world)] (k + 3).
         actuation: tau_a (nu), in the order of the plant's ``actuation``
             input port, to which it connects directly; exactly 0 for the
             actuators of ``passive_joints``.
@@ -225,6 +276,44 @@ class CartesianUnderactuatedController(LeafSystem):
     (``damping_schedule``); it stays bounded at singular states and is the
     paper's exact inverse elsewhere.
 
+    Null space (r > m). The minimum-norm law leaves the self-motion free;
+    the controller adds (I - D# D) tau_0, which changes no task acceleration
+    (D (I - D# D) = 0, Property 1), with tau_0 the sum of
+
+    - ``null_space_damping`` K: tau_0 = -K B_live^T v (damps the self-motion);
+    - the posture term (``posture_frequency`` w_n > 0). With W = B_live^T
+      M^-1 B_live (the inverse of the live joints' effective inertia M~_aa,
+      eq. 8), c = B_live^T M^-1 F, J~ = D W^-1 (eq. 9's J~_a, the task
+      Jacobian of the live joints with the passive ones swinging), Pi =
+      I - J~^+ J~ (the orthogonal projector onto the live joints'
+      self-motion) and u = D# (v_cmd - b) the paper's torque:
+
+          tau_0 = W^-1 Pi (a_0 + c - W u),
+          a_0 = w_n^2 (q* - q) - 2 zeta w_n v   (live joints, B_live^T).
+
+      tau_0 lies in the null space of D (J~ Pi = 0), and the live joints'
+      acceleration B_live^T vdot = W tau - c becomes
+      (I - Pi)(W u - c) + Pi a_0: its self-motion component is exactly
+      Pi a_0, the PD, with gravity and the coupling to the passive joints
+      compensated (c) and the self-motion that the minimum-norm torque u
+      itself drives cancelled (-W u). That last part matters: u is small
+      in torque, not in acceleration, so on a joint of small inertia (the
+      UR5's wrist) it spins the self-motion fast; a PD torque scaled by the
+      inertia alone (B^T M a_0, or Khatib's dynamically consistent null
+      space, orthogonal in the kinetic-energy metric) leaves that spin and
+      lets such a joint drift by many radians. The projection is
+      orthogonal in joint space (rad, or m for prismatic joints), so the
+      posture is held equally on every joint. On a fully actuated arm
+      this is the resolved-acceleration law vdot = J^+ (v_cmd - Jdot v) +
+      (I - J^+ J) a_0. A passive joint's own motion is not commanded (r - m
+      of the n - m self-motion directions are); null_space_damping adds to
+      the PD's damping.
+
+    The posture q* lives in this system's Context (discrete state), latched
+    from ``estimated_state`` by an initialization event unless the config
+    gives it; until that event runs (``Simulator.Initialize``,
+    ``ExecuteInitializationEvents``) it is the plant's default positions.
+
     Everything that depends on the state alone (the plant calls, D, b, the
     inverse and the measure) is computed once per state in a cache entry of
     this system's Context, with its scratch plant context and MultibodyForces,
@@ -234,7 +323,8 @@ class CartesianUnderactuatedController(LeafSystem):
     Args:
         plant: a finalized MultibodyPlant (float).
         end_effector: an EndEffector, or the Frame the end-effector point is
-            fixed in (then ``point`` and ``axes`` complete it).
+            fixed in (then ``point`` and ``axes`` complete it, a position
+            task).
         config: a ControllerConfig (its defaults when omitted).
         point: position of the end-effector point in the frame; (0, 0, 0)
             by default.
@@ -291,6 +381,17 @@ class CartesianUnderactuatedController(LeafSystem):
         m = end_effector.m
         kp_axes, kd_axes = config.gains(m)
         config.torque_limit_vector(partition.nu)  # checks their number
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        if config.posture and len(config.posture) != nq:
+            raise FreeswingError(
+                f"posture must be {nq} joint positions (the plant's nq), got {config.posture!r}"
+            )
+        posture_on = config.posture_frequency > 0.0 and partition.r > m
+        if posture_on and nq != nv:
+            raise FreeswingError(
+                f"the posture term needs as many positions as velocities; this plant has "
+                f"nq = {nq}, nv = {nv} (a floating or ball joint): set posture_frequency to 0"
+            )
 
         # Constant configuration, set once here and never mutated.
         self._plant = plant
@@ -300,40 +401,63 @@ class CartesianUnderactuatedController(LeafSystem):
         self._evaluator = DecouplingEvaluator(plant, end_effector, partition)
         self._threshold = config.singularity_threshold
         self._damping = config.damping
-        self._nq = plant.num_positions()
+        self._nq = nq
+        self._m = m
         self._live = None if partition.r == partition.nu else partition.live
         self._nu = partition.nu
         self._feedback = np.hstack([np.diag(kp_axes), np.diag(kd_axes), np.eye(m)])
         # The live actuators' joint rates (B_live^T v), for the null-space term.
         self._null_gain = config.null_space_damping if partition.r > m else 0.0
         self._live_rates = partition.B[:, partition.live].T.copy()
+        self._posture_gains = None
+        self._fast_path = end_effector.kind == "position" and not posture_on
+        self._eye_live = np.eye(partition.r)
+        if posture_on:
+            w_n, zeta = config.posture_frequency, config.posture_damping_ratio
+            self._posture_gains = (w_n * w_n, 2.0 * zeta * w_n)
 
-        nx = plant.num_positions() + plant.num_velocities()
+        nx = nq + nv
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
-        self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * m)
-        self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", m)
+        self._desired_state_port = self.DeclareVectorInputPort(
+            "desired_state", end_effector.desired_state_size
+        )
+        self._desired_acceleration_port = self.DeclareVectorInputPort(
+            "desired_acceleration", end_effector.desired_acceleration_size
+        )
 
         # One cache entry holds the scratch plant context and forces, and the
         # state-only terms evaluated with them; it is cloned (deep-copied)
         # with each Context.
         scratch_model = AbstractValue.Make(
-            _Scratch(plant.CreateDefaultContext(), self._evaluator.make_forces())
+            _Scratch(plant.CreateDefaultContext(), self._evaluator.make_forces(), m)
         )
         self._terms_cache = self.DeclareCacheEntry(
             description="plant_context_and_decoupling_terms",
             value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
             prerequisites_of_calc={self._state_port.ticket()},
         )
+        inputs = {
+            self._terms_cache.ticket(),
+            self._desired_state_port.ticket(),
+            self._desired_acceleration_port.ticket(),
+        }
+
+        # The posture q*: discrete state, latched at initialization unless given.
+        self._posture_state = None
+        latch = posture_on and not config.posture
+        if posture_on:
+            default = config.posture or plant.GetPositions(plant.CreateDefaultContext()).tolist()
+            self._posture_state = self.DeclareDiscreteState(np.array(default, dtype=float))
+            inputs.add(self.discrete_state_ticket(self._posture_state))
+
+        if latch:
+            self.DeclareInitializationDiscreteUpdateEvent(self._latch_posture)
 
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation",
             partition.nu,
             self._calc_actuation,
-            prerequisites_of_calc={
-                self._terms_cache.ticket(),
-                self._desired_state_port.ticket(),
-                self._desired_acceleration_port.ticket(),
-            },
+            prerequisites_of_calc=inputs,
         )
         self._measure_port = self.DeclareVectorOutputPort(
             "singularity_measure",
@@ -349,7 +473,7 @@ class CartesianUnderactuatedController(LeafSystem):
 
     @property
     def end_effector(self) -> EndEffector:
-        """The controlled point and axes."""
+        """The controlled point, axes and task kind."""
         return self._end_effector
 
     @property
@@ -365,58 +489,112 @@ class CartesianUnderactuatedController(LeafSystem):
     def damping(self) -> float:
         return self._damping
 
+    def posture(self, context) -> np.ndarray | None:
+        """The posture q* held in this system's ``context``; None without the posture term."""
+        if self._posture_state is None:
+            return None
+        return context.get_discrete_state(self._posture_state).CopyToVector()
+
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
         x = self._state_port.Eval(context)
-        if not np.isfinite(x).all():
+        # A sum is finite for finite entries (short of overflow): the cheap test first.
+        if not math.isfinite(x.sum()) and not np.isfinite(x).all():
             raise FreeswingError(
                 f"estimated_state holds a value that is not finite at t = "
                 f"{context.get_time():.4f} s: {x.tolist()!r}"
             )
         nq = self._nq
         self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
-        p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
+        posture = self._posture_gains is not None
+        if self._fast_path:  # a position task without posture: the fewest calls
+            p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
+        else:
+            evaluation = self._evaluator.evaluate_task(
+                scratch.plant_context, scratch.forces, keep_inverse=posture
+            )
+            D = evaluation.D_live
         scratch.q = x[:nq]
         measure, factor = pseudoinverse_factors(D)
         scratch.measure = measure
         if self._damping > 0.0:
-            P = pseudoinverse(D, damping_schedule(D, self._damping, measure), factor)
+            lam = damping_schedule(D, self._damping, measure)
         elif measure <= self._threshold and self._config.stop_at_singularity:
-            scratch.gain = scratch.state = None  # the actuation output raises
+            scratch.gain = scratch.measured = None  # the actuation output raises
             return
         elif measure <= self._threshold:  # finite; the caller's monitor stops the run
-            P = pseudoinverse(D, float(np.sqrt(max(self._threshold, 1e-300))), factor)
+            lam = float(np.sqrt(max(self._threshold, 1e-300)))
         else:
-            P = pseudoinverse(D, 0.0, factor)
+            lam = 0.0
+        P = pseudoinverse(D, lam, factor)
+        v = x[nq:]
         scratch.gain = P.dot(self._feedback)
-        scratch.state = np.concatenate((p, J.dot(x[nq:]), b))  # pdot = J v
+        # The measurement carries b: task_error gives [e; e_dot; a_ff - b].
+        if self._fast_path:
+            scratch.measured = scratch.position_measurement.refill_position(p, J, v, b)
+        else:
+            scratch.measured = measure_task(self._end_effector, evaluation, v, with_drift=True)
         if self._null_gain > 0.0:  # (I - D# D) tau_0, tau_0 = -K_null qdot_live
-            tau_0 = -self._null_gain * self._live_rates.dot(x[nq:])
+            tau_0 = -self._null_gain * self._live_rates.dot(v)
             scratch.null = tau_0 - P.dot(D.dot(tau_0))
         else:
             scratch.null = None
+        if posture:
+            scratch.posture = self._posture_terms(evaluation, P, D, lam, x)
 
-    def _calc_actuation(self, context, output):
+    def _posture_terms(self, evaluation, P, D, lam, x):
+        """The state-only factors of the posture term (see the class docstring)."""
+        B = self._live_rates  # B_live^T
+        M_inv_B = evaluation.M_inv.dot(B.T)
+        W = B.dot(M_inv_B)
+        W_inverse = inverse(W)
+        J_tilde = D.dot(W_inverse)
+        gram = J_tilde.dot(J_tilde.T)
+        if lam > 0.0:  # near a singularity: damped like D#, scaled to J~
+            gram.flat[:: gram.shape[0] + 1] += (
+                lam * lam * np.trace(gram) / max(np.trace(D.dot(D.T)), 1e-300)
+            )
+        projector = self._eye_live - J_tilde.T.dot(inverse(gram).dot(J_tilde))
+        G = W_inverse.dot(projector)
+        c = M_inv_B.T.dot(evaluation.F)  # B^T M^-1 F
+        nq = self._nq
+        return (P, D, G, G.dot(W), c, B.dot(x[:nq]), B.dot(x[nq:]))
+
+    def _torque(self, context, posture=None) -> np.ndarray:
+        """tau (nu) at the context's inputs; ``posture`` overrides the Context's q*."""
         scratch = self._terms_cache.Eval(context)
         if scratch.gain is None:
             raise DynamicSingularityError(
                 context.get_time(), scratch.q, scratch.measure, self._threshold
             )
-        desired = np.concatenate(
-            (
-                self._desired_state_port.Eval(context),
-                self._desired_acceleration_port.Eval(context),
-            )
+        desired_state = self._desired_state_port.Eval(context)
+        desired_acceleration = self._desired_acceleration_port.Eval(context)
+        # [e; e_dot; a_ff - b]: for a position task [p_d; pdot_d; pddot_d] - [p; pdot; b].
+        stack = task_error(
+            self._end_effector, scratch.measured, desired_state, desired_acceleration
         )
         # A sum is finite for finite entries (short of overflow): the cheap test first.
-        if not math.isfinite(desired.sum()) and not np.isfinite(desired).all():
-            raise FreeswingError(
-                f"desired_state or desired_acceleration holds a value that is not finite at "
-                f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
-            )
-        tau = scratch.gain.dot(desired - scratch.state)
+        if not math.isfinite(stack.sum()) and not np.isfinite(stack).all():
+            desired = np.concatenate((desired_state, desired_acceleration))
+            if not np.isfinite(desired).all():
+                raise FreeswingError(
+                    f"desired_state or desired_acceleration holds a value that is not finite at "
+                    f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
+                )
+            # Else the measured rates overflowed (a runaway state): the torque check names it.
+        tau = scratch.gain.dot(stack)  # u = D# (v_cmd - b)
+        if scratch.posture is not None:
+            if posture is None:
+                posture = context.get_discrete_state(self._posture_state).get_value()
+            P, D, G, GW, c, Bq, Bv = scratch.posture
+            stiffness, damping = self._posture_gains
+            a_0 = stiffness * (self._live_rates.dot(posture) - Bq) - damping * Bv
+            tau_0 = G.dot(a_0 + c) - GW.dot(tau)  # W^-1 Pi (a_0 + c - W u)
+            tau_0 = tau_0 - P.dot(D.dot(tau_0))  # (I - D# D) tau_0: exact in the null space
         if scratch.null is not None:
             tau = tau + scratch.null
+        if scratch.posture is not None:
+            tau = tau + tau_0
         if not math.isfinite(tau.sum()) and not np.isfinite(tau).all():
             raise FreeswingError(
                 f"the actuation overflowed at t = {context.get_time():.4f} s: "
@@ -426,10 +604,17 @@ class CartesianUnderactuatedController(LeafSystem):
         if self._live is not None:  # dead actuators get exactly zero
             live_tau, tau = tau, np.zeros(self._nu)
             tau[self._live] = live_tau
-        output.SetFromVector(tau)
+        return tau
+
+    def _calc_actuation(self, context, output):
+        output.SetFromVector(self._torque(context))
 
     def _calc_measure(self, context, output):
         output.SetAtIndex(0, self._terms_cache.Eval(context).measure)
+
+    def _latch_posture(self, context, discrete_state):
+        q = self._state_port.Eval(context)[: self._nq]
+        discrete_state.get_mutable_vector(self._posture_state).SetFromVector(q)
 
 
 def _make_end_effector(end_effector, point, axes) -> EndEffector:

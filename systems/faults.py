@@ -41,10 +41,10 @@ from pydrake.systems.framework import (
 
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
+    DecouplingEvaluator,
     DynamicSingularityError,
     FreeswingError,
     actuation_partition,
-    calc_decoupling_terms,
     calc_nonactuation_forces,
     check_assumption_1,
     damping_schedule,
@@ -52,6 +52,7 @@ from freeswing.systems.dynamics import (
     pseudoinverse_solve,
     singularity_measure,
 )
+from freeswing.systems.tasks import measure_task, task_command
 
 FAULT_MODES = ("free_swinging", "locked", "stuck")
 DETECTION_METHODS = ("told", "observer")
@@ -427,11 +428,12 @@ class _Scratch:
     shifted state (the observer's central difference).
     """
 
-    __slots__ = ("plant_context", "shifted_context", "value")
+    __slots__ = ("plant_context", "shifted_context", "forces", "value")
 
     def __init__(self, plant):
         self.plant_context = plant.CreateDefaultContext()
         self.shifted_context = plant.CreateDefaultContext()
+        self.forces = None  # a MultibodyForces work space, made on first use
         self.value = None
 
 
@@ -708,10 +710,11 @@ class LockedJointController(LeafSystem):
     M_oo vdot_o + F_o = B_o tau and p_ddot = J_o vdot_o + Jdot v, so the
     locked arm's decoupling matrix and drift are eqs. (10)-(11) of that
     reduced model, D_L = J_o M_oo^-1 B_o and b_L = Jdot v - J_o M_oo^-1 F_o,
-    computed by ``decoupling_matrix_and_drift`` from the terms of
-    ``calc_decoupling_terms``. The law is the paper's eq. (12) on them,
+    computed by ``decoupling_matrix_and_drift`` from the terms of the
+    ``DecouplingEvaluator`` (any task kind). The law is the paper's eq. (12)
+    on them, with the outer loop of ``task_command`` (the controller's),
 
-        v = pddot_d - Kd e_dot - Kp e,   tau = D_L# (v - b_L),
+        v = a_ff + Kd e_dot + Kp e,   tau = D_L# (v - b_L),
 
     exact while the brake holds (a ``JointBrake`` is a stiff spring, so
     nearly). D_L loses rank where the locked arm does (the workspace of the
@@ -729,13 +732,13 @@ class LockedJointController(LeafSystem):
         - actuation
         - singularity_measure
 
-    Ports as CartesianUnderactuatedController's; ``actuation`` is exactly 0
-    for the locked joints' actuators, ``singularity_measure`` is
-    det(D_L D_L^T).
+    Ports as CartesianUnderactuatedController's (their sizes follow the task
+    kind); ``actuation`` is exactly 0 for the locked joints' actuators,
+    ``singularity_measure`` is det(D_L D_L^T).
 
     Args:
         plant: the finalized plant.
-        end_effector: the controlled point and axes.
+        end_effector: the controlled point, axes and task kind.
         locked_joints: names of the braked joints (their actuators are dead).
         config: a ControllerConfig (gains, threshold, damping).
     """
@@ -748,6 +751,7 @@ class LockedJointController(LeafSystem):
         self._plant = plant
         self._end_effector = end_effector
         self._partition = partition
+        self._evaluator = DecouplingEvaluator(plant, end_effector, partition)
         self._kp, self._kd = config.gains(end_effector.m)
         self._threshold = config.singularity_threshold
         self._damping = config.damping
@@ -760,11 +764,14 @@ class LockedJointController(LeafSystem):
         self._others = np.array([i for i in range(plant.num_velocities()) if i not in locked])
         self._B_others = partition.B[np.ix_(self._others, partition.live)]
         self._nq = plant.num_positions()
-        m = end_effector.m
         nx = plant.num_positions() + plant.num_velocities()
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
-        self._desired_state_port = self.DeclareVectorInputPort("desired_state", 2 * m)
-        self._desired_acceleration_port = self.DeclareVectorInputPort("desired_acceleration", m)
+        self._desired_state_port = self.DeclareVectorInputPort(
+            "desired_state", end_effector.desired_state_size
+        )
+        self._desired_acceleration_port = self.DeclareVectorInputPort(
+            "desired_acceleration", end_effector.desired_acceleration_size
+        )
         self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
         self.DeclareVectorOutputPort(
             "actuation",
@@ -785,25 +792,32 @@ class LockedJointController(LeafSystem):
 
     def _calc_terms(self, context, abstract_value):
         scratch = abstract_value.get_mutable_value()
-        self._plant.SetPositionsAndVelocities(scratch.plant_context, self._state_port.Eval(context))
-        terms = calc_decoupling_terms(
-            self._plant, scratch.plant_context, self._end_effector, self._partition
-        )
+        x = self._state_port.Eval(context)
+        self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
+        if scratch.forces is None:
+            scratch.forces = self._evaluator.make_forces()
+        evaluation = self._evaluator.evaluate_task(scratch.plant_context, scratch.forces)
         o = self._others
         D, b = decoupling_matrix_and_drift(
-            terms.M[np.ix_(o, o)], terms.J[:, o], self._B_others, terms.F[o], terms.Jdot_v
+            evaluation.M[np.ix_(o, o)],
+            evaluation.J[:, o],
+            self._B_others,
+            evaluation.F[o],
+            evaluation.Jdot_v,
         )
-        scratch.value = (terms.p, terms.pdot, D, b, float(singularity_measure(D)))
+        measured = measure_task(self._end_effector, evaluation, x[self._nq :])
+        scratch.value = (measured, D, b, float(singularity_measure(D)))
 
     def _calc_actuation(self, context, output):
-        p, pdot, D, b, measure = self._terms_cache.Eval(context).value
-        m = self._end_effector.m
-        desired = self._desired_state_port.Eval(context)
-        v = (
-            self._desired_acceleration_port.Eval(context)
-            - self._kd * (pdot - desired[m:])
-            - self._kp * (p - desired[:m])
-        )
+        measured, D, b, measure = self._terms_cache.Eval(context).value
+        v = task_command(
+            self._end_effector,
+            measured,
+            self._desired_state_port.Eval(context),
+            self._desired_acceleration_port.Eval(context),
+            self._kp,
+            self._kd,
+        ).acceleration
         damping = 0.0
         if self._damping > 0.0:
             damping = damping_schedule(D, self._damping)
@@ -819,4 +833,4 @@ class LockedJointController(LeafSystem):
         output.SetFromVector(tau)
 
     def _calc_measure(self, context, output):
-        output.SetAtIndex(0, self._terms_cache.Eval(context).value[4])
+        output.SetAtIndex(0, self._terms_cache.Eval(context).value[3])

@@ -1,8 +1,9 @@
-"""Task kinds (position, pointing, pose) on a spatial arm: rows, bias and errors.
+"""Task kinds (position, pointing, pose) and the null-space posture term, on a spatial arm.
 
 The references are derived here, independently of freeswing.systems: Drake's
-own Jacobians (translational, angular), rotations and mass matrix on the
-same states, and numerical derivatives.
+own Jacobians (translational, angular), rotations, mass matrix and forward
+dynamics on the same states, numerical derivatives, and the closed-form
+solution of the pose error dynamics.
 """
 
 import numpy as np
@@ -11,7 +12,12 @@ from pydrake.math import RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
 
+from freeswing.diagrams.arm import ArmParameters, make_arm_plant
+from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     TASK_KINDS,
     DecouplingEvaluator,
@@ -21,6 +27,7 @@ from freeswing.systems.dynamics import (
     calc_decoupling_terms,
     calc_task_jacobian,
 )
+from freeswing.systems.faults import LockedJointController
 from freeswing.systems.tasks import (
     quaternion_to_rotation,
     rotation_to_quaternion,
@@ -254,6 +261,444 @@ def test_rotation_helpers_agree_with_drake():
         rotation_vector([0.0, 0.0, 0.0, 0.0])
 
 
+# ---------------------------------------------------------------------------
+# The controller on every kind: the task acceleration is v_cmd.
+# ---------------------------------------------------------------------------
+
+
+def desired_inputs(rng, ee):
+    """Random desired inputs in the ports' layout, and R_d."""
+    k = ee.position_size
+    if ee.kind == "position":
+        return rng.uniform(-1, 1, 2 * k), rng.uniform(-1, 1, k), None
+    q_d = rng.normal(size=4)
+    desired_state = np.concatenate(
+        [rng.uniform(-1, 1, k), 2.5 * q_d, rng.uniform(-1, 1, k), rng.uniform(-1, 1, 3)]
+    )
+    R_d = RotationMatrix(q_to_drake(q_d / np.linalg.norm(q_d))).matrix()
+    return desired_state, rng.uniform(-1, 1, k + 3), R_d
+
+
+def reference_command(plant, context, frame, ee, kp, kd, desired_state, desired_acc, R_d):
+    """v_cmd in the test, from Drake's kinematics and the task definitions."""
+    k, m = ee.position_size, ee.m
+    world, kV = plant.world_frame(), JacobianWrtVariable.kV
+    v = plant.GetVelocities(context)
+    p = plant.CalcPointsPositions(context, frame, TOOL_POINT, world)[list(ee.axes), 0]
+    Jt = plant.CalcJacobianTranslationalVelocity(context, kV, frame, TOOL_POINT, world, world)
+    pdot = Jt[list(ee.axes)] @ v
+    if ee.kind == "position":
+        e, edot, ff = desired_state[:k] - p, desired_state[k:] - pdot, desired_acc
+    else:
+        R = plant.CalcRelativeRotationMatrix(context, world, frame).matrix()
+        w = plant.CalcJacobianAngularVelocity(context, kV, frame, world, world) @ v
+        w_d, alpha_d = desired_state[2 * k + 4 :], desired_acc[k:]
+        if ee.kind == "pose":
+            S, e_o = np.eye(3), axis_angle_vector(R_d @ R.T)
+        else:
+            S = ee.pointing_basis @ R.T
+            a, a_d = R @ ee.tool_axis, R_d @ ee.tool_axis
+            cross = np.cross(a, a_d)
+            angle = np.arctan2(np.linalg.norm(cross), a @ a_d)
+            e_o = angle * cross / np.linalg.norm(cross)
+        e = np.concatenate([desired_state[:k] - p, S @ e_o])
+        edot = np.concatenate([desired_state[k + 4 : 2 * k + 4] - pdot, S @ (w_d - w)])
+        ff = np.concatenate([desired_acc[:k], S @ alpha_d])
+    assert e.size == edot.size == ff.size == m
+    return ff + kd * edot + kp * e
+
+
+def applied_task_acceleration(plant, context, frame, ee, tau):
+    """J vdot + Jdot v with vdot from Drake's forward dynamics under tau; also checks M vdot + F."""
+    plant.get_actuation_input_port().FixValue(context, tau)
+    nq = plant.num_positions()
+    vdot = plant.EvalTimeDerivatives(context).CopyToVector()[nq:]
+    terms = calc_decoupling_terms(plant, context, ee)
+    np.testing.assert_allclose(terms.M @ vdot + terms.F, terms.partition.B @ tau, atol=1e-8)
+    return terms.J @ vdot + terms.Jdot_v
+
+
+CONTROLLED = [
+    ("position", (0, 1, 2), (3,)),
+    ("pointing", (0, 1, 2), (3,)),
+    ("pose", (0, 1, 2), ()),
+    ("pose", (0, 2), (3,)),
+]
+
+
+@pytest.mark.parametrize("posture", [0.0, 5.0], ids=["paper", "posture"])
+@pytest.mark.parametrize("kind, axes, passive", CONTROLLED)
+def test_the_controller_linearizes_every_task_kind(kind, axes, passive, posture):
+    """Applying the actuation gives J vdot + Jdot v = v_cmd. With the posture term the
+    live joints' self-motion acceleration is the PD: Pi B^T vdot = Pi a_0, Pi the
+    orthogonal projector onto null(J~), J~ = D W^-1, W = B^T M^-1 B (from Drake's M)."""
+    plant, frame = spatial_arm(passive=passive)
+    ee = end_effector(frame, kind, axes, tool_axis=(0.3, 0.1, 1.0))
+    m = ee.m
+    kp, kd = np.linspace(400, 900, m), np.linspace(40, 60, m)
+    q_star = Q_NOMINAL + 0.2
+    omega, zeta = posture, 0.8
+    config = ControllerConfig(
+        kp=kp.tolist(),
+        kd=kd.tolist(),
+        posture_frequency=omega,
+        posture_damping_ratio=zeta,
+        posture=q_star.tolist(),
+        null_space_damping=0.0 if posture else 1.0,
+    )
+    controller = CartesianUnderactuatedController(plant, ee, config)
+    assert controller.GetInputPort("desired_state").size() == ee.desired_state_size
+    context = controller.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    B = plant.MakeActuationMatrix()
+    rng = np.random.default_rng(21)
+    for _ in range(4):
+        x = random_state(rng, 7)
+        desired_state, desired_acc, R_d = desired_inputs(rng, ee)
+        controller.GetInputPort("estimated_state").FixValue(context, x)
+        controller.GetInputPort("desired_state").FixValue(context, desired_state)
+        controller.GetInputPort("desired_acceleration").FixValue(context, desired_acc)
+        tau = controller.GetOutputPort("actuation").Eval(context)
+        plant.SetPositionsAndVelocities(plant_context, x)
+        v_cmd = reference_command(
+            plant, plant_context, frame, ee, kp, kd, desired_state, desired_acc, R_d
+        )
+        achieved = applied_task_acceleration(plant, plant_context, frame, ee, tau)
+        np.testing.assert_allclose(achieved, v_cmd, atol=1e-8 * max(1.0, np.abs(v_cmd).max()))
+        if posture:
+            vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[7:]
+            M = plant.CalcMassMatrixViaInverseDynamics(plant_context)
+            J = reference_rows(plant, plant_context, frame, kind, axes, ee.tool_axis)
+            W = B.T @ np.linalg.solve(M, B)
+            J_tilde = J @ np.linalg.solve(M, B) @ np.linalg.inv(W)
+            Pi = np.eye(B.shape[1]) - np.linalg.pinv(J_tilde) @ J_tilde
+            a_0 = B.T @ (omega**2 * (q_star - x[:7]) - 2 * zeta * omega * x[7:])
+            np.testing.assert_allclose(Pi @ (B.T @ vdot), Pi @ a_0, atol=1e-8)
+
+
+def test_the_posture_term_changes_the_torque_only_in_the_null_space():
+    plant, frame = spatial_arm(passive=(3,))
+    ee = end_effector(frame, "position")
+    posture = (Q_NOMINAL + 0.3).tolist()
+    plain = CartesianUnderactuatedController(plant, ee, ControllerConfig(posture=posture))
+    held = CartesianUnderactuatedController(
+        plant, ee, ControllerConfig(posture=posture, posture_frequency=5.0)
+    )
+    rng = np.random.default_rng(4)
+    x = random_state(rng, 7)
+    taus = []
+    for controller in (plain, held):
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("estimated_state").FixValue(context, x)
+        controller.GetInputPort("desired_state").FixValue(context, rng.uniform(-1, 1, 6))
+        controller.GetInputPort("desired_acceleration").FixValue(context, np.zeros(3))
+        taus.append(controller.GetOutputPort("actuation").Eval(context).copy())
+        rng = np.random.default_rng(4)
+        random_state(rng, 7)
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(plant_context, x)
+    D = calc_decoupling_terms(plant, plant_context, ee).D
+    difference = taus[1] - taus[0]
+    assert np.linalg.norm(difference) > 1e-3  # it acts
+    np.testing.assert_allclose(D @ difference, 0.0, atol=1e-9)  # and only in the null space
+
+
+def test_spin_about_the_tool_axis_is_free_in_a_pointing_task():
+    """Desired spin (w_d, alpha_d along the tool axis) changes no torque: S a = 0."""
+    plant, frame = spatial_arm(passive=(3,))
+    ee = end_effector(frame, "pointing", tool_axis=(0.3, 0.1, 1.0))
+    controller = CartesianUnderactuatedController(plant, ee)
+    context = controller.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(8)
+    x = random_state(rng, 7)
+    plant.SetPositionsAndVelocities(plant_context, x)
+    R = plant.CalcRelativeRotationMatrix(plant_context, plant.world_frame(), frame).matrix()
+    a = R @ ee.tool_axis
+    desired_state, desired_acc, _ = desired_inputs(rng, ee)
+    controller.GetInputPort("estimated_state").FixValue(context, x)
+    controller.GetInputPort("desired_acceleration").FixValue(context, desired_acc)
+    port = controller.GetOutputPort("actuation")
+    controller.GetInputPort("desired_state").FixValue(context, desired_state)
+    tau = port.Eval(context).copy()
+    spun = desired_state.copy()
+    spun[-3:] += 7.0 * a
+    controller.GetInputPort("desired_state").FixValue(context, spun)
+    np.testing.assert_allclose(port.Eval(context), tau, atol=1e-9)
+    tilted = desired_state.copy()
+    tilted[-3:] += 7.0 * np.cross(a, [1.0, 0.0, 0.0])
+    controller.GetInputPort("desired_state").FixValue(context, tilted)
+    assert np.abs(port.Eval(context) - tau).max() > 1e-3  # a tilt rate does change it
+
+
+@pytest.mark.parametrize("kind", ["position", "pose", "pointing"])
+def test_the_locked_joint_law_follows_the_task_kind(kind):
+    """LockedJointController uses the same task error: with joint 3 held, task acc = v_cmd."""
+    plant, frame = spatial_arm()
+    ee = end_effector(frame, kind, (0, 1) if kind == "pose" else (0, 1, 2))
+    m = ee.m
+    kp, kd = np.linspace(300, 600, m), np.linspace(30, 50, m)
+    law = LockedJointController(plant, ee, ["joint3"], ControllerConfig(kp=kp, kd=kd))
+    assert law.GetInputPort("desired_state").size() == ee.desired_state_size
+    context = law.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    rng = np.random.default_rng(31)
+    for _ in range(3):
+        x = random_state(rng, 7)
+        desired_state, desired_acc, R_d = desired_inputs(rng, ee)
+        law.GetInputPort("estimated_state").FixValue(context, x)
+        law.GetInputPort("desired_state").FixValue(context, desired_state)
+        law.GetInputPort("desired_acceleration").FixValue(context, desired_acc)
+        tau = law.GetOutputPort("actuation").Eval(context)
+        assert tau[2] == 0.0
+        plant.SetPositionsAndVelocities(plant_context, x)
+        v_cmd = reference_command(
+            plant, plant_context, frame, ee, kp, kd, desired_state, desired_acc, R_d
+        )
+        terms = calc_decoupling_terms(plant, plant_context, ee)
+        # M vdot + F = B tau + e3 lambda with e3 . vdot = 0: the KKT system of the lock.
+        e3 = np.zeros(7)
+        e3[2] = 1.0
+        kkt = np.block([[terms.M, -e3[:, None]], [e3[None, :], np.zeros((1, 1))]])
+        rhs = np.concatenate([terms.partition.B @ tau - terms.F, [0.0]])
+        vdot = np.linalg.solve(kkt, rhs)[:7]
+        np.testing.assert_allclose(terms.J @ vdot + terms.Jdot_v, v_cmd, atol=1e-7)
+
+
+# ---------------------------------------------------------------------------
+# Closed-loop behaviour: the pose error dynamics, and the posture held.
+# ---------------------------------------------------------------------------
+
+
+def closed_loop(plant, controller, desired_state, desired_acc):
+    builder = DiagramBuilder()
+    builder.AddSystem(plant)
+    builder.AddSystem(controller)
+    state = builder.AddSystem(ConstantVectorSource(desired_state))
+    acc = builder.AddSystem(ConstantVectorSource(desired_acc))
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    builder.Connect(state.get_output_port(), controller.GetInputPort("desired_state"))
+    builder.Connect(acc.get_output_port(), controller.GetInputPort("desired_acceleration"))
+    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    return builder.Build()
+
+
+def simulator_for(diagram, plant, x0, accuracy=1e-11):
+    simulator = Simulator(diagram)
+    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    simulator.get_mutable_integrator().set_maximum_step_size(2e-3)
+    context = simulator.get_mutable_context()
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+    simulator.Initialize()
+    return simulator
+
+
+@pytest.mark.parametrize(
+    "passive, axes, times",
+    [
+        ((), (0, 1, 2), [0.1, 0.3, 0.6, 1.0, 1.5]),
+        # Orientation only, joint 3 swinging freely: its motion (not commanded,
+        # r - m = 3 < n - m = 4) soon gets fast, so the run is short.
+        ((3,), (), [0.1, 0.3, 0.6]),
+    ],
+    ids=["fully actuated, pose", "joint 3 passive, orientation"],
+)
+def test_pose_error_follows_the_closed_form(passive, axes, times):
+    """Constant R_d, an error theta0 about a fixed axis, at rest: the error stays on that axis
+    with theta(t) = (1 + w t) e^(-w t) theta0 (Kp = w^2, Kd = 2 w)."""
+    plant, frame = spatial_arm(passive=passive)
+    ee = end_effector(frame, "pose", axes)
+    omega, theta0 = 8.0, 0.5
+    n = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    config = ControllerConfig(kp=[omega**2], kd=[2 * omega], posture_frequency=3.0)
+    controller = CartesianUnderactuatedController(plant, ee, config)
+    x0 = np.concatenate([Q_NOMINAL, np.zeros(7)])
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x0)
+    R0 = plant.CalcRelativeRotationMatrix(context, plant.world_frame(), frame)
+    p0 = plant.CalcPointsPositions(context, frame, TOOL_POINT, plant.world_frame())[:, 0]
+    R_d = RotationMatrix(_angle_axis(theta0, n)) @ R0
+    q_d = R_d.ToQuaternion().wxyz()
+    k = len(axes)
+    desired_state = np.concatenate([p0[list(axes)], q_d, np.zeros(k + 3)])
+    diagram = closed_loop(plant, controller, desired_state, np.zeros(k + 3))
+    simulator = simulator_for(diagram, plant, x0, accuracy=1e-10)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    for t in times:
+        simulator.AdvanceTo(t)
+        R = plant.CalcRelativeRotationMatrix(plant_context, plant.world_frame(), frame)
+        error = axis_angle_vector((R_d @ R.inverse()).matrix())
+        expected = (1 + omega * t) * np.exp(-omega * t) * theta0
+        np.testing.assert_allclose(error, expected * n, atol=1e-9)
+        p = plant.CalcPointsPositions(plant_context, frame, TOOL_POINT, plant.world_frame())
+        np.testing.assert_allclose(p[list(axes), 0], p0[list(axes)], atol=1e-9)
+
+
+def _angle_axis(angle, axis):
+    from pydrake.common.eigen_geometry import AngleAxis
+
+    return AngleAxis(angle, axis)
+
+
+def test_a_pointing_task_converges():
+    plant, frame = spatial_arm()
+    ee = end_effector(frame, "pointing", (0, 1, 2), tool_axis=(0.0, 0.0, 1.0))
+    controller = CartesianUnderactuatedController(
+        plant, ee, ControllerConfig(kp=[100.0], kd=[20.0], posture_frequency=3.0)
+    )
+    x0 = np.concatenate([Q_NOMINAL, np.zeros(7)])
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x0)
+    R0 = plant.CalcRelativeRotationMatrix(context, plant.world_frame(), frame)
+    p0 = plant.CalcPointsPositions(context, frame, TOOL_POINT, plant.world_frame())[:, 0]
+    tilt = np.cross(R0.matrix() @ ee.tool_axis, [1.0, 0.0, 0.0])  # orthogonal to the tool axis
+    R_d = RotationMatrix(_angle_axis(0.4, tilt / np.linalg.norm(tilt))) @ R0
+    desired_state = np.concatenate([p0, R_d.ToQuaternion().wxyz(), np.zeros(6)])
+    diagram = closed_loop(plant, controller, desired_state, np.zeros(6))
+    simulator = simulator_for(diagram, plant, x0, accuracy=1e-8)
+
+    def angle():
+        plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+        R = plant.CalcRelativeRotationMatrix(plant_context, plant.world_frame(), frame).matrix()
+        a, a_d = R @ ee.tool_axis, R_d.matrix() @ ee.tool_axis
+        return np.arctan2(np.linalg.norm(np.cross(a, a_d)), a @ a_d)
+
+    assert angle() == pytest.approx(0.4, abs=1e-12)
+    simulator.AdvanceTo(2.0)
+    assert angle() < 1e-5
+
+
+def null_space_velocity(plant, ee, q, speed):
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q)
+    J = calc_task_jacobian(plant, context, ee)
+    basis = np.linalg.svd(J)[2][J.shape[0] :]  # rows span null(J)
+    direction = basis.T @ np.ones(basis.shape[0])
+    return speed * direction / np.linalg.norm(direction)
+
+
+def planar_redundant_arm():
+    params = ArmParameters(lengths=(1, 1, 1), masses=(1, 1, 1), passive=(), plane="vertical")
+    plant, arm = make_arm_plant(params)
+    return plant, arm.end_effector, np.array([0.4, 0.9, -0.7])
+
+
+def spatial_redundant_arm():
+    plant, frame = spatial_arm()
+    return plant, end_effector(frame, "position"), Q_NOMINAL.copy()
+
+
+@pytest.mark.parametrize("make", [planar_redundant_arm, spatial_redundant_arm])
+def test_the_posture_term_brings_the_self_motion_to_rest_at_the_posture(make):
+    """A self-motion kick v0 at q*: with the posture term q returns to q* as the linearized
+    null-space dynamics eta'' + 2 w eta' + w^2 eta = 0 say, |q - q*| = |v0| t e^(-w t);
+    with null-space damping alone the self-motion sags under gravity, far from q*."""
+    plant, ee, q_star = make()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q_star)
+    p0 = calc_decoupling_terms(plant, context, ee).p
+    speed, omega = 0.02, 4.0
+    v0 = null_space_velocity(plant, ee, q_star, speed)
+    desired = np.concatenate([p0, np.zeros(ee.m)])
+    x0 = np.concatenate([q_star, v0])
+    runs = {
+        "posture": (ControllerConfig(posture_frequency=omega), [0.25, 0.5, 1.0, 2.0, 4.0]),
+        "damping only": (ControllerConfig(null_space_damping=10.0), [0.5]),
+    }
+    final = {}
+    for name, (config, times) in runs.items():
+        plant, ee, _ = make()  # a plant per diagram
+        controller = CartesianUnderactuatedController(plant, ee, config)
+        diagram = closed_loop(plant, controller, desired, np.zeros(ee.m))
+        simulator = simulator_for(diagram, plant, x0, accuracy=1e-9)
+        if name == "posture":  # latched from the state at initialization
+            controller_context = controller.GetMyContextFromRoot(simulator.get_context())
+            np.testing.assert_array_equal(controller.posture(controller_context), q_star)
+        plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+        for t in times:
+            simulator.AdvanceTo(t)
+            error = np.linalg.norm(plant.GetPositions(plant_context) - q_star)
+            if name == "posture":
+                assert error == pytest.approx(speed * t * np.exp(-omega * t), rel=0.01)
+        tip = calc_decoupling_terms(plant, plant_context, ee).p
+        np.testing.assert_allclose(tip, p0, atol=1e-7)
+        final[name] = error
+    assert final["posture"] < 1e-8
+    assert final["damping only"] > 0.1
+
+
+@pytest.mark.parametrize("make", [planar_redundant_arm, spatial_redundant_arm])
+def test_the_posture_holds_against_gravity(make):
+    """At rest at q* on the task point the law gives vdot = 0; the paper's law lets it sag."""
+    plant, ee, q_star = make()
+    n = plant.num_positions()
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q_star)
+    p0 = calc_decoupling_terms(plant, context, ee).p
+    accelerations = {}
+    for name, frequency in {"posture": 4.0, "paper": 0.0}.items():
+        controller = CartesianUnderactuatedController(
+            plant, ee, ControllerConfig(posture_frequency=frequency, posture=q_star.tolist())
+        )
+        controller_context = controller.CreateDefaultContext()
+        controller.GetInputPort("estimated_state").FixValue(
+            controller_context, np.concatenate([q_star, np.zeros(n)])
+        )
+        controller.GetInputPort("desired_state").FixValue(
+            controller_context, np.concatenate([p0, np.zeros(ee.m)])
+        )
+        controller.GetInputPort("desired_acceleration").FixValue(controller_context, np.zeros(ee.m))
+        tau = controller.GetOutputPort("actuation").Eval(controller_context)
+        plant.get_actuation_input_port().FixValue(context, tau)
+        accelerations[name] = plant.EvalTimeDerivatives(context).CopyToVector()[n:]
+    np.testing.assert_allclose(accelerations["posture"], 0.0, atol=1e-9)
+    assert np.abs(accelerations["paper"]).max() > 1e-2
+
+
+# ---------------------------------------------------------------------------
+# Bad values.
+# ---------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(posture_frequency=-1.0), r"posture_frequency must be a finite number >= 0"),
+        (dict(posture_damping_ratio=0.0), r"posture_damping_ratio must be positive, got 0.0"),
+        (dict(posture=[0.0, float("nan")]), r"posture must be finite joint positions"),
+        (dict(posture="upright"), r"posture must be numbers, got 'upright'"),
+    ],
+)
+def test_config_refuses_bad_values(kwargs, message):
+    with pytest.raises(FreeswingError, match=message):
+        ControllerConfig(**kwargs)
+
+
+def test_controller_refuses_bad_task_values():
+    plant, frame = spatial_arm(passive=(3,))
+    pose = end_effector(frame, "pose", (0, 2))
+    with pytest.raises(FreeswingError, match=r"kp must be a scalar or 5 values \(one per task"):
+        CartesianUnderactuatedController(plant, pose, ControllerConfig(kp=[1.0, 2.0, 3.0]))
+    with pytest.raises(FreeswingError, match=r"posture must be 7 joint positions .* got \[0.0\]"):
+        CartesianUnderactuatedController(plant, pose, ControllerConfig(posture=[0.0]))
+    with pytest.raises(
+        FreeswingError,
+        match=r"r = 5 actuated .* 6 controlled coordinates \(xyz and the orientation\)",
+    ):
+        CartesianUnderactuatedController(
+            plant, end_effector(frame, "pose"), passive_joints=["joint1"]
+        )
+    controller = CartesianUnderactuatedController(plant, pose)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("estimated_state").FixValue(
+        context, np.concatenate([Q_NOMINAL, np.zeros(7)])
+    )
+    controller.GetInputPort("desired_state").FixValue(context, np.zeros(11))
+    controller.GetInputPort("desired_acceleration").FixValue(context, np.zeros(5))
+    with pytest.raises(FreeswingError, match=r"desired quaternion \(w, x, y, z\) must be nonzero"):
+        controller.GetOutputPort("actuation").Eval(context)
+
+
 def test_evaluator_serves_any_context_for_every_kind():
     """One DecouplingEvaluator, two states: no state kept between evaluations."""
     plant, frame = spatial_arm(passive=(3,))
@@ -270,3 +715,51 @@ def test_evaluator_serves_any_context_for_every_kind():
         for a, b in zip(first, again):
             np.testing.assert_array_equal(a, b)
         assert first[1].shape == (ee.m, 7)
+
+
+# ---------------------------------------------------------------------------
+# The UR5 (example-robot-data): the posture term holds its self-motion.
+# ---------------------------------------------------------------------------
+
+
+def _ur5_run(name, healthy, **controller):
+    import dataclasses
+    import importlib.metadata
+
+    from replay_helpers import skip_unless
+
+    try:
+        importlib.metadata.distribution("example-robot-data")
+        installed = True
+    except importlib.metadata.PackageNotFoundError:
+        installed = False
+    skip_unless(installed, "example-robot-data is not installed (pip install 'freeswing[robots]')")
+    from freeswing.diagrams.scenario import shipped_scenario
+    from freeswing.diagrams.tracking import run_tracking
+
+    scenario = shipped_scenario(name)
+    if healthy:
+        scenario = dataclasses.replace(
+            scenario, model=dataclasses.replace(scenario.model, passive_joints=[])
+        )
+    scenario = dataclasses.replace(
+        scenario, controller=dataclasses.replace(scenario.controller, **controller)
+    )
+    return run_tracking(scenario=scenario)
+
+
+@pytest.mark.parametrize(
+    "name, healthy",
+    [("ur5_line", False), ("ur5_circle", False), ("ur5_line", True)],
+    ids=["line, wrist_1 failed", "circle, wrist_1 failed", "line, healthy"],
+)
+def test_the_posture_term_holds_the_ur5s_self_motion(name, healthy):
+    """With posture_frequency 5 rad/s (no null-space damping) every joint stays within 1 rad."""
+    run = _ur5_run(name, healthy, posture_frequency=5.0, null_space_damping=0.0)
+    assert run.outcome == "completed"
+    assert run.summary["max_tracking_error_m"] <= 1e-6
+    assert max(run.summary["joint_max_travel_rad"]) < 1.0
+    if healthy:  # the paper's law with null-space damping alone loses this path
+        damped = _ur5_run(name, healthy, null_space_damping=5.0)
+        assert damped.outcome == "tracking_lost"
+        assert max(damped.summary["joint_max_travel_rad"]) > 3.0
