@@ -27,6 +27,7 @@ from freeswing.systems.faults import (
     actuator_names,
     saturation_counts,
 )
+from freeswing.systems.sensing import JointStateSensor
 from freeswing.systems.tasks import (
     TaskCommand,
     TaskMeasurement,
@@ -65,6 +66,7 @@ __all__ = [
     "FailureSupervisor",
     "FreeswingError",
     "JointBrake",
+    "JointStateSensor",
     "LockedJointController",
     "MomentumObserver",
     "PathSample",

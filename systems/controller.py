@@ -94,6 +94,10 @@ class ControllerConfig:
         posture: q* (the plant's nq joint positions); empty (the default):
             the configuration at the start, latched from ``estimated_state``
             by an initialization event into the controller's Context.
+        period: the sampling period (s) of a digital controller, >= 0; 0 (the
+            default): the continuous law. With a period the controller
+            samples its inputs every ``period`` s (first at initialization),
+            computes tau and the measure, and holds them (zero-order hold).
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])
@@ -106,6 +110,7 @@ class ControllerConfig:
     posture_frequency: float = 0.0
     posture_damping_ratio: float = 1.0
     posture: list[float] = field(default_factory=list)
+    period: float = 0.0
 
     def __post_init__(self):
         for name in ("kp", "kd"):
@@ -149,6 +154,8 @@ class ControllerConfig:
         if not all(math.isfinite(x) for x in posture):
             raise FreeswingError(f"posture must be finite joint positions, got {self.posture!r}")
         object.__setattr__(self, "posture", posture)
+        period = _finite_number("period", self.period)
+        object.__setattr__(self, "period", period)
 
     def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) as arrays of the m task coordinates."""
@@ -314,6 +321,12 @@ class CartesianUnderactuatedController(LeafSystem):
     gives it; until that event runs (``Simulator.Initialize``,
     ``ExecuteInitializationEvents``) it is the plant's default positions.
 
+    Sampled law (``period`` > 0): a periodic discrete update (offset 0, and
+    once at initialization) samples the three inputs, computes tau and the
+    measure as the continuous law would at those inputs, and holds them in
+    discrete state [tau (nu); measure]; both outputs read the held values.
+    A singular state raises DynamicSingularityError at the update.
+
     Everything that depends on the state alone (the plant calls, D, b, the
     inverse and the measure) is computed once per state in a cache entry of
     this system's Context, with its scratch plant context and MultibodyForces,
@@ -450,20 +463,35 @@ class CartesianUnderactuatedController(LeafSystem):
             self._posture_state = self.DeclareDiscreteState(np.array(default, dtype=float))
             inputs.add(self.discrete_state_ticket(self._posture_state))
 
-        if latch:
-            self.DeclareInitializationDiscreteUpdateEvent(self._latch_posture)
+        self._period = config.period
+        if self._period > 0.0:
+            # [tau (nu); measure], sampled and held.
+            self._held = self.DeclareDiscreteState(partition.nu + 1)
+            held = {self.discrete_state_ticket(self._held)}
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._sample)
+            self.DeclareInitializationDiscreteUpdateEvent(
+                self._initialize_latch_and_sample if latch else self._sample
+            )
+            actuation_calc, measure_calc = self._output_held_actuation, self._output_held_measure
+            actuation_prerequisites = measure_prerequisites = held
+        else:
+            if latch:
+                self.DeclareInitializationDiscreteUpdateEvent(self._latch_posture)
+            actuation_calc, measure_calc = self._calc_actuation, self._calc_measure
+            actuation_prerequisites = inputs
+            measure_prerequisites = {self._terms_cache.ticket()}
 
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation",
             partition.nu,
-            self._calc_actuation,
-            prerequisites_of_calc=inputs,
+            actuation_calc,
+            prerequisites_of_calc=actuation_prerequisites,
         )
         self._measure_port = self.DeclareVectorOutputPort(
             "singularity_measure",
             1,
-            self._calc_measure,
-            prerequisites_of_calc={self._terms_cache.ticket()},
+            measure_calc,
+            prerequisites_of_calc=measure_prerequisites,
         )
 
     @property
@@ -488,6 +516,11 @@ class CartesianUnderactuatedController(LeafSystem):
     @property
     def damping(self) -> float:
         return self._damping
+
+    @property
+    def period(self) -> float:
+        """The sampling period (s); 0 for the continuous law."""
+        return self._period
 
     def posture(self, context) -> np.ndarray | None:
         """The posture q* held in this system's ``context``; None without the posture term."""
@@ -615,6 +648,23 @@ class CartesianUnderactuatedController(LeafSystem):
     def _latch_posture(self, context, discrete_state):
         q = self._state_port.Eval(context)[: self._nq]
         discrete_state.get_mutable_vector(self._posture_state).SetFromVector(q)
+
+    def _sample(self, context, discrete_state, posture=None):
+        tau = self._torque(context, posture)
+        held = discrete_state.get_mutable_vector(self._held)
+        held.SetFromVector(np.append(tau, self._terms_cache.Eval(context).measure))
+
+    def _initialize_latch_and_sample(self, context, discrete_state):
+        # One handler: the sample must use the posture latched at the same instant.
+        q = self._state_port.Eval(context)[: self._nq].copy()
+        discrete_state.get_mutable_vector(self._posture_state).SetFromVector(q)
+        self._sample(context, discrete_state, posture=q)
+
+    def _output_held_actuation(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._held).get_value()[: self._nu])
+
+    def _output_held_measure(self, context, output):
+        output.SetAtIndex(0, context.get_discrete_state(self._held).get_value()[self._nu])
 
 
 def _make_end_effector(end_effector, point, axes) -> EndEffector:

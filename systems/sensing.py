@@ -1,0 +1,146 @@
+"""Sensors between the plant and a controller: sampled, noisy, delayed joint measurements."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import LeafSystem
+
+from freeswing.systems.dynamics import FreeswingError
+
+
+def _standard_deviations(name: str, value, size: int) -> np.ndarray:
+    try:
+        values = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"{name} must be numbers, got {value!r}") from None
+    if values.size == 1:
+        values = np.full(size, values.item())
+    if values.size != size or not np.all(np.isfinite(values)) or np.any(values < 0.0):
+        raise FreeswingError(
+            f"{name} must be one finite number >= 0 or {size} of them, got {value!r}"
+        )
+    return values
+
+
+class JointStateSensor(LeafSystem):
+    """Samples the plant state every ``period`` s, with seeded Gaussian noise and optional delay.
+
+    .. pydrake_system::
+
+        name: JointStateSensor
+        input_ports:
+        - state
+        output_ports:
+        - measured_state
+
+    Ports:
+        state: the plant state [q; v] (nq + nv).
+        measured_state: the last sample, [q + n_q; v + n_v], held between
+            samples (zero-order hold); with ``delay`` the sample before it
+            (one sample old; at the first sample, that sample itself).
+
+    Each sample draws n_q ~ N(0, position_std^2) and n_v ~ N(0,
+    velocity_std^2), independent per coordinate, from a numpy Generator
+    seeded with ``seed``. The generator is this system's abstract state,
+    so it lives in the Context: a run from a fresh context is repeatable,
+    and two contexts (or clones) draw independently of each other. The
+    samples are discrete state [latest (nx); previous (nx)].
+
+    Sampling is an unrestricted update at initialization and every
+    ``period`` (offset 0). Drake applies unrestricted updates before
+    discrete ones at the same instant, so a sampled controller
+    (``ControllerConfig.period``) with the same period reads the sample of
+    that instant, at initialization too.
+
+    Args:
+        plant: the finalized MultibodyPlant whose state is measured (for nq
+            and nv).
+        period: sampling period (s), > 0.
+        position_std: noise standard deviation of q (rad or m), one value
+            or nq; 0 by default.
+        velocity_std: of v (rad/s or m/s), one value or nv; 0 by default.
+        delay: True for a one-sample delay.
+        seed: the generator's seed (an int >= 0).
+    """
+
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        period: float,
+        *,
+        position_std=0.0,
+        velocity_std=0.0,
+        delay: bool = False,
+        seed: int = 0,
+    ):
+        super().__init__()
+        try:
+            period = float(period)
+        except (TypeError, ValueError):
+            raise FreeswingError(f"period must be a number of seconds, got {period!r}") from None
+        if not (math.isfinite(period) and period > 0.0):
+            raise FreeswingError(f"period must be a positive number of seconds, got {period!r}")
+        if not isinstance(delay, bool):
+            raise FreeswingError(f"delay must be true or false, got {delay!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+            raise FreeswingError(f"seed must be an integer >= 0, got {seed!r}")
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        self._nx = nq + nv
+        self._period = period
+        self._delay = delay
+        self._std = np.concatenate(
+            (
+                _standard_deviations("position_std", position_std, nq),
+                _standard_deviations("velocity_std", velocity_std, nv),
+            )
+        )
+        self._state_port = self.DeclareVectorInputPort("state", self._nx)
+        self._generator = self.DeclareAbstractState(
+            AbstractValue.Make(np.random.default_rng(int(seed)))
+        )
+        self._samples = self.DeclareDiscreteState(2 * self._nx)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._first_sample)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._sample)
+        self.DeclareVectorOutputPort(
+            "measured_state",
+            self._nx,
+            self._calc_measured_state,
+            prerequisites_of_calc={self.discrete_state_ticket(self._samples)},
+        )
+
+    @property
+    def period(self) -> float:
+        return self._period
+
+    @property
+    def delay(self) -> bool:
+        return self._delay
+
+    def _draw(self, context, state) -> np.ndarray:
+        # A copy: the context's generator is not changed in place, only the new state's.
+        generator = copy.deepcopy(context.get_abstract_state(self._generator).get_value())
+        noisy = self._state_port.Eval(context) + self._std * generator.standard_normal(self._nx)
+        state.get_mutable_abstract_state(self._generator).set_value(generator)
+        return noisy
+
+    def _first_sample(self, context, state):
+        noisy = self._draw(context, state)
+        samples = state.get_mutable_discrete_state(self._samples)
+        samples.SetFromVector(np.concatenate((noisy, noisy)))
+
+    def _sample(self, context, state):
+        latest = context.get_discrete_state(self._samples).get_value()[: self._nx]
+        noisy = self._draw(context, state)
+        state.get_mutable_discrete_state(self._samples).SetFromVector(
+            np.concatenate((noisy, latest))
+        )
+
+    def _calc_measured_state(self, context, output):
+        samples = context.get_discrete_state(self._samples).get_value()
+        nx = self._nx
+        output.SetFromVector(samples[nx:] if self._delay else samples[:nx])
