@@ -76,12 +76,6 @@ class ControllerConfig:
             (I - D# D) tau_0, tau_0 = -K_null qdot_live, which damps it and
             (with the exact inverse) changes no end-effector acceleration,
             since D (I - D# D) = 0 (Property 1). 0: the paper's law.
-        stop_at_singularity: True (the default): at det(D D^T) <= the
-            threshold (undamped) the actuation output raises
-            DynamicSingularityError, so a singularity is never silent in any
-            diagram. False: the output stays finite there (the damped inverse
-            with lambda^2 = the threshold), for a caller that stops the run
-            itself on accepted steps, as ``run_tracking``'s monitor does.
         posture_frequency: w_n (rad/s) of the null-space posture term, >= 0;
             0 (the default) = off. With r > m the controller adds a torque in
             the null space of D (so the task acceleration is unchanged) that
@@ -98,6 +92,12 @@ class ControllerConfig:
             default): the continuous law. With a period the controller
             samples its inputs every ``period`` s (first at initialization),
             computes tau and the measure, and holds them (zero-order hold).
+        stop_at_singularity: True (the default): at det(D D^T) <= the
+            threshold (undamped) the actuation output raises
+            DynamicSingularityError, so a singularity is never silent in any
+            diagram. False: the output stays finite there (the damped inverse
+            with lambda^2 = the threshold), for a caller that stops the run
+            itself on accepted steps, as ``run_tracking``'s monitor does.
     """
 
     kp: list[float] = field(default_factory=lambda: [DEFAULT_KP])

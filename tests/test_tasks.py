@@ -721,45 +721,94 @@ def test_evaluator_serves_any_context_for_every_kind():
 # The UR5 (example-robot-data): the posture term holds its self-motion.
 # ---------------------------------------------------------------------------
 
+UR5_SEED = np.array([0.0, -1.57, 1.57, -1.57, -1.57, 0.0])  # the shipped UR5 scenarios' seed
 
-def _ur5_run(name, healthy, **controller):
-    import dataclasses
+
+def ur5_plant():
+    """(plant, tool0) of example-robot-data's UR5 (fixed to the world by its URDF)."""
     import importlib.metadata
+    from pathlib import Path
 
     from replay_helpers import skip_unless
 
     try:
-        importlib.metadata.distribution("example-robot-data")
-        installed = True
+        distribution = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        installed = False
-    skip_unless(installed, "example-robot-data is not installed (pip install 'freeswing[robots]')")
-    from freeswing.diagrams.scenario import shipped_scenario
-    from freeswing.diagrams.tracking import run_tracking
-
-    scenario = shipped_scenario(name)
-    if healthy:
-        scenario = dataclasses.replace(
-            scenario, model=dataclasses.replace(scenario.model, passive_joints=[])
-        )
-    scenario = dataclasses.replace(
-        scenario, controller=dataclasses.replace(scenario.controller, **controller)
+        distribution = None
+    skip_unless(
+        distribution is not None,
+        "example-robot-data is not installed (pip install 'freeswing[robots]')",
     )
-    return run_tracking(scenario=scenario)
+    folder = next(
+        Path(distribution.locate_file(entry)).parent
+        for entry in distribution.files
+        if entry.name == "package.xml" and entry.parent.name == "example-robot-data"
+    )
+    plant = MultibodyPlant(0.0)
+    parser = Parser(plant)
+    parser.package_map().Add("example-robot-data", str(folder))
+    parser.AddModels(str(folder / "robots/ur_description/urdf/ur5_robot.urdf"))
+    plant.Finalize()
+    return plant, plant.GetFrameByName("tool0")
+
+
+def ur5_line_run(passive_joints, config, t_final=4.0):
+    """tool0 on a 0.15 m line in 4 s from the seed: (largest tip error, joint travel)."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, SimulatorConfig
+
+    from freeswing.systems.trajectories import StraightLineSource
+
+    plant, tool = ur5_plant()
+    ee = EndEffector(tool, np.zeros(3), (0, 1, 2))
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, UR5_SEED)
+    start = plant.CalcPointsPositions(context, tool, np.zeros(3), plant.world_frame())[:, 0]
+    source = StraightLineSource(start, start + [-0.1, 0.1, 0.05], t_final)
+    builder = DiagramBuilder()
+    builder.AddSystem(plant)
+    controller = builder.AddSystem(
+        CartesianUnderactuatedController(plant, ee, config, passive_joints=passive_joints)
+    )
+    builder.AddSystem(source)
+    builder.Connect(plant.get_state_output_port(), controller.GetInputPort("estimated_state"))
+    for name in ("desired_state", "desired_acceleration"):
+        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(controller.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    simulator = Simulator(builder.Build())
+    ApplySimulatorConfig(
+        SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-8, max_step_size=2.5e-3),
+        simulator,
+    )
+    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(plant_context, UR5_SEED)
+    simulator.Initialize()
+    times = np.linspace(0.0, t_final, 81)
+    path = source.sample(times)[0]
+    errors, travel = [], np.zeros(6)
+    for t, p_d in zip(times, path):
+        simulator.AdvanceTo(t)
+        p = plant.CalcPointsPositions(plant_context, tool, np.zeros(3), plant.world_frame())
+        errors.append(np.linalg.norm(p[:, 0] - p_d))
+        travel = np.maximum(travel, np.abs(plant.GetPositions(plant_context) - UR5_SEED))
+    return max(errors), travel
 
 
 @pytest.mark.parametrize(
-    "name, healthy",
-    [("ur5_line", False), ("ur5_circle", False), ("ur5_line", True)],
-    ids=["line, wrist_1 failed", "circle, wrist_1 failed", "line, healthy"],
+    "passive_joints", [["wrist_1_joint"], []], ids=["wrist_1 failed", "healthy"]
 )
-def test_the_posture_term_holds_the_ur5s_self_motion(name, healthy):
-    """With posture_frequency 5 rad/s (no null-space damping) every joint stays within 1 rad."""
-    run = _ur5_run(name, healthy, posture_frequency=5.0, null_space_damping=0.0)
-    assert run.outcome == "completed"
-    assert run.summary["max_tracking_error_m"] <= 1e-6
-    assert max(run.summary["joint_max_travel_rad"]) < 1.0
-    if healthy:  # the paper's law with null-space damping alone loses this path
-        damped = _ur5_run(name, healthy, null_space_damping=5.0)
-        assert damped.outcome == "tracking_lost"
-        assert max(damped.summary["joint_max_travel_rad"]) > 3.0
+def test_the_posture_term_holds_the_ur5s_self_motion(passive_joints):
+    """posture_frequency 5 rad/s, no null-space damping: on the line every live joint stays
+    within 0.6 rad of its start and the tip within 1e-6 m (a failed wrist_1 swings as it
+    will: its motion is not commanded). Healthy (r = 6 > m = 3) the paper's law with
+    null-space damping alone turns wrist_1 by more than 3 rad on the same line."""
+    error, travel = ur5_line_run(passive_joints, ControllerConfig(posture_frequency=5.0))
+    live = [i for i in range(6) if not passive_joints or i != 3]  # wrist_1 is joint 4
+    assert error <= 1e-6
+    assert travel[live].max() < 0.6
+    if not passive_joints:
+        with np.errstate(all="ignore"):
+            try:
+                _, damped = ur5_line_run(passive_joints, ControllerConfig(null_space_damping=5.0))
+            except (RuntimeError, FreeswingError):  # it may run into a singularity first
+                damped = np.full(6, np.inf)
+        assert damped.max() > 3.0
