@@ -305,12 +305,14 @@ class CartesianUnderactuatedController(LeafSystem):
       compensated (c) and the self-motion that the minimum-norm torque u
       itself drives cancelled (-W u). That last part matters: u is small
       in torque, not in acceleration, so on a joint of small inertia (the
-      UR5's wrist) it spins the self-motion fast; a PD torque scaled by the
-      inertia alone (B^T M a_0, or Khatib's dynamically consistent null
-      space, orthogonal in the kinetic-energy metric) leaves that spin and
-      lets such a joint drift by many radians. The projection is
-      orthogonal in joint space (rad, or m for prismatic joints), so the
-      posture is held equally on every joint. On a fully actuated arm
+      UR5's wrist_3) it drives the self-motion fast. The inertia-scaled PD
+      torque alone, tau_0 = W^-1 (B^T a_0 + c) (the collocated form of
+      B^T M a_0 + F; tried first), leaves that drive, and wrist_3 drifted
+      by 6-30 rad on the UR5 scenarios. Khatib's dynamically consistent
+      null space projects in the kinetic-energy metric, in which such a
+      joint weighs next to nothing; the projection here is orthogonal in
+      joint space (rad, or m for prismatic joints), so the posture is held
+      equally on every joint. On a fully actuated arm
       this is the resolved-acceleration law vdot = J^+ (v_cmd - Jdot v) +
       (I - J^+ J) a_0. A passive joint's own motion is not commanded (r - m
       of the n - m self-motion directions are); null_space_damping adds to
