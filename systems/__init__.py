@@ -3,12 +3,14 @@
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
+    TASK_KINDS,
     ActuationPartition,
     DecouplingEvaluator,
     DecouplingTerms,
     DynamicSingularityError,
     EndEffector,
     FreeswingError,
+    TaskEvaluation,
     actuation_partition,
     calc_decoupling_terms,
 )
@@ -25,9 +27,19 @@ from freeswing.systems.faults import (
     actuator_names,
     saturation_counts,
 )
+from freeswing.systems.sensing import JointStateSensor
+from freeswing.systems.tasks import (
+    TaskCommand,
+    TaskMeasurement,
+    commanded_task_acceleration,
+    measure_task,
+    task_command,
+    task_error,
+)
 from freeswing.systems.trajectories import (
     CartesianPathSource,
     CircleSource,
+    PathSample,
     StraightLineSource,
     WaypointsSource,
     paper_circle,
@@ -38,6 +50,7 @@ __all__ = [
     "DEFAULT_SINGULARITY_THRESHOLD",
     "DETECTION_METHODS",
     "FAULT_MODES",
+    "TASK_KINDS",
     "ActuationPartition",
     "ActuatorFault",
     "ActuatorSaturation",
@@ -53,14 +66,23 @@ __all__ = [
     "FailureSupervisor",
     "FreeswingError",
     "JointBrake",
+    "JointStateSensor",
     "LockedJointController",
     "MomentumObserver",
+    "PathSample",
     "StraightLineSource",
+    "TaskCommand",
+    "TaskEvaluation",
+    "TaskMeasurement",
     "WaypointsSource",
     "actuation_partition",
     "actuator_names",
     "calc_decoupling_terms",
+    "commanded_task_acceleration",
+    "measure_task",
     "paper_circle",
     "paper_line",
     "saturation_counts",
+    "task_command",
+    "task_error",
 ]
