@@ -14,6 +14,8 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
 
 from freeswing.analysis.regions import (
     NONSINGULAR,
@@ -371,8 +373,12 @@ def sample_path_evidence(
     seeds: int = DEFAULT_EVIDENCE_SEEDS,
     rng=None,
     max_seconds: float = DEFAULT_EVIDENCE_SECONDS,
+    rotations=None,
 ) -> SamplingEvidence:
     """Samples configurations reaching each point (IK from random seeds) and their measure.
+
+    For a pointing or pose task, ``rotations`` (N, 3, 3) are the frame's
+    orientations at the points, which each configuration meets too.
 
     D comes from ``freeswing.systems.dynamics.calc_decoupling_terms``, the one
     implementation. Seeds are uniform over each joint's limits (a full turn
@@ -395,6 +401,7 @@ def sample_path_evidence(
     unreachable = None
     start = time.perf_counter()
     for k, point in enumerate(points):
+        rotation = None if rotations is None else rotations[k]
         found = 0
         for _ in range(int(seeds)):
             if time.perf_counter() - start > max_seconds:
@@ -406,7 +413,13 @@ def sample_path_evidence(
             seed = rng.uniform(lower, upper)
             try:
                 q = ik_configuration(
-                    plant, end_effector, point, seed=seed, equilibrium=False, restarts=0
+                    plant,
+                    end_effector,
+                    point,
+                    seed=seed,
+                    equilibrium=False,
+                    restarts=0,
+                    rotation=rotation,
                 )
             except FreeswingError:
                 continue
@@ -469,7 +482,8 @@ def _approach(scenario, source, start_tip, num_samples: int = DEFAULT_PATH_SAMPL
     else:
         return None
     times = np.linspace(0.0, source.t_final, int(num_samples))
-    p_d, pdot_d, _ = source.sample(times)
+    sample = source.sample(times)
+    p_d, pdot_d = sample[0], sample[1]
     kp, kd = scenario.controller.gains(len(e0))
     points = p_d + error_response(times, e0, -pdot_d[0], kp, kd)
     return points, times
@@ -509,7 +523,8 @@ def certify_scenario(
             "skipped", True, False, "the arm has no passive joint: nothing to certify"
         )
     regions = None
-    if ee.m == 2 and len(joints_to_sample(plant, ee)) <= MAX_GRID_JOINTS:
+    planar = ee.kind == "position" and ee.m == 2
+    if planar and len(joints_to_sample(plant, ee)) <= MAX_GRID_JOINTS:
         regions = _grid_regions(scenario, plant, ee, resolution, eps, cache)
     if regions is not None:
         return _grid_certificate(scenario, regions, source, start_tip)
@@ -554,12 +569,20 @@ def _grid_certificate(scenario, regions, source, start_tip) -> ScenarioCertifica
 def _sampled_certificate(
     plant, ee, source, start_tip, eps, evidence_points, evidence_seeds
 ) -> ScenarioCertificate:
-    """Sampled evidence at ``evidence_points`` path points (and the explicit start)."""
+    """Sampled evidence at ``evidence_points`` path points (and the explicit start).
+
+    A pointing or pose task's configurations meet the path's orientation too (the
+    explicit start's point is taken with the path's starting orientation).
+    """
     times = np.linspace(0.0, source.t_final, int(evidence_points))
-    points = source.sample(times)[0]
+    sample = source.sample(times)
+    points, rotations = sample[0], None
+    if source.has_orientation:
+        rotations = [RotationMatrix(Quaternion(q)).matrix() for q in sample.quaternion]
     if start_tip is not None:
         points = np.vstack([start_tip, points])
-    evidence = sample_path_evidence(plant, ee, points, seeds=evidence_seeds)
+        rotations = None if rotations is None else [rotations[0], *rotations]
+    evidence = sample_path_evidence(plant, ee, points, seeds=evidence_seeds, rotations=rotations)
     total = sum(evidence.configurations_per_point)
     if evidence.unreachable_point_index is not None:
         k = evidence.unreachable_point_index

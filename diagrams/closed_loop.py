@@ -85,10 +85,16 @@ def add_cartesian_controller(
     (a failed motor).
     """
     config = ControllerConfig() if config is None else config
-    if source.m != end_effector.m:
+    if source.m != end_effector.position_size:
         raise FreeswingError(
             f"the path has {source.m} coordinates but the controller controls "
-            f"{end_effector.m} ({end_effector.axis_names})"
+            f"{end_effector.position_size} ({end_effector.axis_names})"
+        )
+    if source.has_orientation != (end_effector.kind != "position"):
+        raise FreeswingError(
+            f"a {end_effector.kind} task needs a path "
+            + ("with" if end_effector.kind != "position" else "without")
+            + " an orientation"
         )
     if control_plant is None:
         control_plant, control_end_effector = plant, end_effector

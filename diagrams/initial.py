@@ -22,14 +22,100 @@ from freeswing.diagrams.arm import hanging_configuration
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 
-# How close (m) the solved tip must be to the target.
+# How close (m, and rad for an orientation) the solved tip must be to the target.
 IK_TOLERANCE = 1e-6
 
 
-def _miss(plant, end_effector: EndEffector, q, target) -> float:
+def orientation_miss(end_effector: EndEffector, R_WF, R_target) -> float:
+    """The angle (rad) between the frame and the target: the whole rotation for a pose,
+    the tool axis's direction for pointing, 0 for a position task."""
+    if end_effector.kind == "position" or R_target is None:
+        return 0.0
+    R_WF, R_target = np.asarray(R_WF), np.asarray(R_target)
+    if end_effector.kind == "pointing":
+        a, a_d = R_WF @ end_effector.tool_axis, R_target @ end_effector.tool_axis
+        return float(np.arctan2(np.linalg.norm(np.cross(a, a_d)), a @ a_d))
+    relative = R_target @ R_WF.T
+    skew = relative - relative.T  # 2 sin(angle) [axis]x: precise where arccos is not
+    sine = 0.5 * np.linalg.norm([skew[2, 1], skew[0, 2], skew[1, 0]])
+    return float(np.arctan2(sine, (np.trace(relative) - 1.0) / 2.0))
+
+
+def _miss(plant, end_effector: EndEffector, q, target, rotation=None) -> float:
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, q)
-    return float(np.linalg.norm(calc_task_position(plant, context, end_effector) - target))
+    miss = float(np.linalg.norm(calc_task_position(plant, context, end_effector) - target))
+    if rotation is not None:
+        R_WF = end_effector.frame.CalcRotationMatrixInWorld(context).matrix()
+        miss = max(miss, orientation_miss(end_effector, R_WF, rotation))
+    return miss
+
+
+# The lever (m) of the points along the frame's axes that pin its orientation.
+ORIENTATION_LEVER_M = 0.1
+
+
+def _frame_with_z(direction) -> np.ndarray:
+    """A rotation (3 x 3) whose third column is the unit vector ``direction``."""
+    z = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    helper = np.eye(3)[int(np.argmin(np.abs(z)))]
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def _add_orientation_constraint(ik, plant, end_effector: EndEffector, rotation, target) -> None:
+    """The frame's orientation (pose) or its tool axis's direction (pointing) at ``rotation``.
+
+    With all three position axes controlled (``target`` the point's world position), as
+    points along the frame's axes (or the tool axis), ORIENTATION_LEVER_M from the
+    controlled point, each placed where the target rotation puts it: position
+    constraints, well conditioned at the solution (Drake's angle bounds are on a
+    cosine, flat where the angle is 0). Else Drake's orientation or angle constraint.
+    """
+    from pydrake.math import RigidTransform, RotationMatrix
+
+    R_target = np.asarray(rotation)
+    if end_effector.position_size == 3:
+        # (point along, its frame A's rotation in world, lower, upper bounds in A): full rank.
+        # The first point fixes an axis's direction (2 rows: x = y = 0 in A, whose z is
+        # that axis; z >= 0 keeps it from pointing the other way); for a pose the second
+        # fixes the spin about it (1 row: its z in A = R_target, y >= 0).
+        axis = end_effector.tool_axis if end_effector.kind == "pointing" else np.eye(3)[0]
+        direction = R_target @ axis
+        rows = [
+            (axis, _frame_with_z(direction), [0.0, 0.0, 0.0], [0.0, 0.0, np.inf]),
+        ]
+        if end_effector.kind == "pose":
+            rows.append((np.eye(3)[1], R_target, [-np.inf, 0.0, 0.0], [np.inf, np.inf, 0.0]))
+        for along, R_WA, lower, upper in rows:
+            ik.AddPositionConstraint(
+                frameB=end_effector.frame,
+                p_BQ=np.asarray(end_effector.p_FE) + ORIENTATION_LEVER_M * np.asarray(along),
+                frameAbar=plant.world_frame(),
+                X_AbarA=RigidTransform(RotationMatrix(R_WA), np.asarray(target, dtype=float)),
+                p_AQ_lower=np.array(lower),
+                p_AQ_upper=np.array(upper),
+            )
+        return
+    if end_effector.kind == "pose":
+        ik.AddOrientationConstraint(
+            frameAbar=plant.world_frame(),
+            R_AbarA=RotationMatrix(R_target),
+            frameBbar=end_effector.frame,
+            R_BbarB=RotationMatrix(),
+            theta_bound=IK_TOLERANCE,
+        )
+    else:
+        axis = np.asarray(end_effector.tool_axis)
+        ik.AddAngleBetweenVectorsConstraint(
+            frameA=plant.world_frame(),
+            na_A=R_target @ axis,
+            frameB=end_effector.frame,
+            nb_B=axis,
+            angle_lower=0.0,
+            angle_upper=IK_TOLERANCE,
+        )
 
 
 def ik_configuration(
@@ -41,8 +127,12 @@ def ik_configuration(
     passive_joints=(),
     equilibrium: bool = True,
     restarts: int | None = None,
+    rotation=None,
 ) -> np.ndarray:
     """A configuration whose controlled coordinates equal ``target``.
+
+    For a pointing or pose task, ``rotation`` (3 x 3, R_WF) is the frame's
+    target orientation (its tool axis's direction, for pointing).
 
     Minimizes |q - seed|^2 subject to the tip constraint and the joint
     limits; with ``equilibrium``, also asks that gravity exert no torque on
@@ -79,6 +169,8 @@ def ik_configuration(
             p_AQ_lower=lower,
             p_AQ_upper=upper,
         )
+        if rotation is not None and end_effector.kind != "position":
+            _add_orientation_constraint(ik, plant, end_effector, rotation, target)
         prog = ik.get_mutable_prog()
         q = ik.q()
         prog.AddQuadraticErrorCost(np.eye(nq), seed, q)
@@ -86,16 +178,18 @@ def ik_configuration(
             _add_equilibrium_constraint(prog, plant, q, passive_v)
         result = Solve(prog, guess)
         q_sol = result.GetSolution(q)
-        miss = _miss(plant, end_effector, q_sol, target)
+        miss = _miss(plant, end_effector, q_sol, target, rotation)
         if result.is_success() and miss <= IK_TOLERANCE:
             return q_sol
         if miss < best_miss:
             best_miss = miss
     coordinates = ", ".join(f"{x:g}" for x in target)
+    oriented = " with its orientation" if rotation is not None else ""
+    units = "m or rad" if rotation is not None else "m"
     raise FreeswingError(
-        f"the path's start point ({coordinates}) is out of reach: the closest configuration "
-        f"inverse kinematics found (from {len(guesses)} starting guesses) misses it by "
-        f"{best_miss:.3g} m"
+        f"the path's start point ({coordinates}){oriented} is out of reach: the closest "
+        f"configuration inverse kinematics found (from {len(guesses)} starting guesses) misses "
+        f"it by {best_miss:.3g} {units}"
     )
 
 
@@ -140,8 +234,14 @@ def _add_equilibrium_constraint(prog, plant, q, passive_v):
     )
 
 
-def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, np.ndarray, str]:
-    """(q0, v0, rule used) for a scenario built into ``model`` (ModelHandles)."""
+def initial_state(
+    scenario: Scenario, model, start_point, start_rotation=None
+) -> tuple[np.ndarray, np.ndarray, str]:
+    """(q0, v0, rule used) for a scenario built into ``model`` (ModelHandles).
+
+    ``start_rotation`` (R_WF at the path's start) is what the inverse kinematics
+    of a pointing or pose task's start also meets.
+    """
     plant = model.plant
     nq, nv = plant.num_positions(), plant.num_velocities()
     initial = scenario.initial
@@ -179,6 +279,11 @@ def initial_state(scenario: Scenario, model, start_point) -> tuple[np.ndarray, n
             return hanging_configuration(params, start_point, passive_angle=angle), v0, "hanging"
     seed = initial.seed or None
     q0 = ik_configuration(
-        plant, model.end_effector, start_point, seed=seed, passive_joints=model.passive_joints
+        plant,
+        model.end_effector,
+        start_point,
+        seed=seed,
+        passive_joints=model.passive_joints,
+        rotation=start_rotation,
     )
     return q0, v0, "ik"

@@ -355,6 +355,8 @@ def _model_file_end_effector(plant: MultibodyPlant, model: ModelFile) -> EndEffe
         frame=plant.GetFrameByName(model.end_effector_frame),
         p_FE=model.end_effector_point,
         axes=axis_indices(model.axes),
+        kind=model.task,
+        tool_axis=model.tool_axis,
     )
 
 
@@ -443,13 +445,23 @@ def control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
 
 
 def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
-    """The controlled coordinates of the end-effector at each configuration of ``q`` (N, m)."""
+    """The controlled position coordinates of the end-effector at each row of ``q`` (N, k)."""
     context = plant.CreateDefaultContext()
-    tip = np.empty((len(q), end_effector.m))
+    tip = np.empty((len(q), end_effector.position_size))
     for k, q_k in enumerate(q):
         plant.SetPositions(context, q_k)
         tip[k] = calc_task_position(plant, context, end_effector)
     return tip
+
+
+def frame_rotations(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+    """R_WF of the end-effector frame at each row of ``q`` (N, 3, 3)."""
+    context = plant.CreateDefaultContext()
+    out = np.empty((len(q), 3, 3))
+    for k, q_k in enumerate(q):
+        plant.SetPositions(context, q_k)
+        out[k] = end_effector.frame.CalcRotationMatrixInWorld(context).matrix()
+    return out
 
 
 def position_names(plant: MultibodyPlant) -> list[str]:

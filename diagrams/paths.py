@@ -16,8 +16,11 @@ PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"
 
 def make_source(path) -> CartesianPathSource:
     """The Drake source of a scenario's path (a new system each call)."""
+    rotations = {}
+    if getattr(path, "orientation", None) is not None:
+        rotations["R_start"], rotations["R_end"] = path.orientation.rotations()
     if isinstance(path, LinePath):
-        return StraightLineSource(start=path.start, end=path.end, t_final=path.t_final)
+        return StraightLineSource(start=path.start, end=path.end, t_final=path.t_final, **rotations)
     if isinstance(path, CirclePath):
         return CircleSource(
             center=path.center,
@@ -26,7 +29,8 @@ def make_source(path) -> CartesianPathSource:
             theta_start=path.start_angle,
             theta_end=path.start_angle + path.sweep,
             normal=path.normal if len(path.center) == 3 else None,
+            **rotations,
         )
     if isinstance(path, WaypointsPath):
-        return WaypointsSource(points=path.points, t_final=path.t_final)
+        return WaypointsSource(points=path.points, t_final=path.t_final, **rotations)
     raise FreeswingError(f"unknown path type {type(path).__name__}")

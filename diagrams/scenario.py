@@ -42,6 +42,7 @@ from freeswing.systems.rest import HoldSettings
 INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
 ACTUATOR_SOURCES = ("file", "from_limits")
+TASK_KINDS = ("position", "pointing", "pose")
 _AXIS_LETTERS = "xyz"
 
 
@@ -141,6 +142,10 @@ class PlanarArmModel:
     def axes(self) -> str:
         return "xy"
 
+    @property
+    def task(self) -> str:
+        return "position"
+
 
 @dataclass(frozen=True)
 class ModelFile:
@@ -167,6 +172,11 @@ class ModelFile:
         locked_joints: joint name -> value (rad or m): each is replaced by a
             weld at that value before the plant is finalized (a gripper's
             fingers the task does not use).
+        task: what is controlled: "position" (the point's world ``axes``),
+            "pointing" (those and the direction of ``tool_axis``: 2 more
+            coordinates) or "pose" (those and the frame's whole orientation: 3
+            more); the orientation comes from the path's ``orientation``.
+        tool_axis: the tool's axis in the end-effector frame (pointing).
     """
 
     file: str = ""
@@ -179,9 +189,15 @@ class ModelFile:
     gravity: list[float] = field(default_factory=lambda: [0.0, 0.0, -9.81])
     actuators: str = "file"
     locked_joints: dict[str, float] = field(default_factory=dict)
+    task: str = "position"
+    tool_axis: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
 
     def __post_init__(self):
         _one_of("model.actuators", self.actuators, ACTUATOR_SOURCES)
+        _one_of("model.task", self.task, TASK_KINDS)
+        axis = _finite_list("model.tool_axis", self.tool_axis, size=3)
+        if math.hypot(*axis) == 0.0:
+            raise FreeswingError("model.tool_axis must not be the zero vector")
         for name, value in self.locked_joints.items():
             _finite(f"model.locked_joints.{name}", value)
             if name in self.passive_joints:
@@ -221,6 +237,40 @@ def _check_t_final(t_final) -> float:
 
 
 @dataclass(frozen=True)
+class Orientation:
+    """The end-effector frame's orientation along a path (pointing and pose tasks).
+
+    Roll, pitch and yaw in degrees (Drake's RollPitchYaw: R = Rz(yaw) Ry(pitch)
+    Rx(roll)), of the frame in world. Held at ``start_rpy_deg`` when
+    ``end_rpy_deg`` is empty; else turned from start to end about one world
+    axis (SLERP) on the path's own quintic time law. A pointing task points
+    its tool axis along R tool_axis (the spin about it is free).
+    """
+
+    start_rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    end_rpy_deg: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        _finite_list("path.orientation.start_rpy_deg", self.start_rpy_deg, size=3)
+        _finite_list("path.orientation.end_rpy_deg", self.end_rpy_deg, sizes=(0, 3))
+
+    def rotations(self):
+        """(R_start, R_end or None) as Drake RotationMatrix."""
+        from pydrake.math import RollPitchYaw
+
+        def rotation(rpy):
+            return RollPitchYaw(*(math.radians(a) for a in rpy)).ToRotationMatrix()
+
+        end = rotation(self.end_rpy_deg) if self.end_rpy_deg else None
+        return rotation(self.start_rpy_deg), end
+
+
+def _check_orientation(orientation):
+    if orientation is not None and not isinstance(orientation, Orientation):
+        raise FreeswingError(f"path.orientation must be an Orientation, got {orientation!r}")
+
+
+@dataclass(frozen=True)
 class LinePath:
     """A straight line with a rest-to-rest quintic time law; default the paper's.
 
@@ -230,8 +280,10 @@ class LinePath:
     start: list[float] = field(default_factory=lambda: [0.5, -0.5])
     end: list[float] = field(default_factory=lambda: [-0.5, 0.5])
     t_final: float = 5.0
+    orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_orientation(self.orientation)
         start = _finite_list("path.start", self.start, sizes=(1, 2, 3))
         end = _finite_list("path.end", self.end, sizes=(1, 2, 3))
         if len(end) != len(start):
@@ -260,8 +312,10 @@ class CirclePath:
     start_angle: float = 0.0
     sweep: float = 2 * math.pi
     t_final: float = 5.0
+    orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_orientation(self.orientation)
         _finite_list("path.center", self.center, sizes=(2, 3))
         _finite("path.radius", self.radius, positive=True)
         normal = _finite_list("path.normal", self.normal, size=3)
@@ -288,8 +342,10 @@ class WaypointsPath:
         default_factory=lambda: [[0.5, -0.5], [0.0, 0.5], [-0.5, -0.5]]
     )
     t_final: float = 5.0
+    orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_orientation(self.orientation)
         if len(self.points) < 2:
             raise FreeswingError(f"path.points needs at least two waypoints, got {self.points!r}")
         first = _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
@@ -582,6 +638,17 @@ class Scenario:
             raise FreeswingError(
                 f"the path has {self.path.m} coordinates but the model controls {m} "
                 f"({self.model.axes})"
+            )
+        oriented = self.model.task != "position"
+        if oriented and self.path.orientation is None:
+            raise FreeswingError(
+                f"a {self.model.task} task needs the path's orientation (path.orientation: "
+                "start_rpy_deg, and end_rpy_deg to turn)"
+            )
+        if not oriented and self.path.orientation is not None:
+            raise FreeswingError(
+                "path.orientation needs a pointing or pose task (model.task); this model "
+                "controls a position"
             )
         if self.initial.tip_offset and len(self.initial.tip_offset) != m:
             raise FreeswingError(

@@ -28,14 +28,21 @@ from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams import visualization
 from freeswing.diagrams.closed_loop import ClosedLoop, Log, add_closed_loop
 from freeswing.diagrams.initial import initial_state
-from freeswing.diagrams.models import chain_joints, chain_points, task_positions
+from freeswing.diagrams.models import (
+    chain_joints,
+    chain_points,
+    frame_rotations,
+    task_positions,
+)
 from freeswing.diagrams.scenario import Scenario, check_scenario_argument
 from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
 from freeswing.runner.summary import (
     damped_samples,
+    desired_parts,
     failure_summary,
     hold_summary,
     lost_tracking,
+    orientation_errors,
     run_summary,
 )
 from freeswing.systems.dynamics import FreeswingError
@@ -66,6 +73,9 @@ class Run:
         hold: ``hold_summary`` of the hold after the path (with its times and
             kinetic energy arrays), empty without a hold.
         summary: the headline numbers (``summary.run_summary``).
+        orientation_error: (N,) the angle (rad) between the end-effector frame
+            and its desired orientation (pose), or between the tool axis and
+            its desired direction (pointing); None for a position task.
         certificate: what certification said (None when skipped).
         pictures: extra files the run made (``animation.html`` when
             recorded), name -> bytes.
@@ -85,6 +95,7 @@ class Run:
     hold: dict
     summary: dict
     certificate: ScenarioCertificate | None = None
+    orientation_error: np.ndarray | None = None
     pictures: dict = field(default_factory=dict)
     diagram: object = field(default=None, repr=False)
 
@@ -133,7 +144,13 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     diagram = builder.Build()
     diagram.set_name(f"freeswing_{scenario.name}")
     model, plant = loop.model, loop.plant
-    q0, v0, q0_rule = initial_state(scenario, model, loop.source.start_point())
+    start_rotation = loop.source.start_rotation()
+    q0, v0, q0_rule = initial_state(
+        scenario,
+        model,
+        loop.source.start_point(),
+        None if start_rotation is None else start_rotation.matrix(),
+    )
     simulator = new_simulator(diagram, plant, q0, v0, scenario.simulator.simulator_config())
     context = simulator.get_mutable_context()
     _start_replay(loop, meshcat)
@@ -162,8 +179,15 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     if len(log.times) == 0:  # the first sample itself failed: nothing was simulated
         raise FreeswingError(f"the run cannot start: {message}")
     tip = task_positions(plant, model.end_effector, log.q)
+    orientation_error = None
+    if model.end_effector.kind != "position":
+        orientation_error = orientation_errors(
+            frame_rotations(plant, model.end_effector, log.q),
+            desired_parts(log, "pose", model.end_effector.position_size)["quaternion"],
+            model.end_effector,
+        )
     if outcome == "completed":
-        lost = lost_tracking(log, tip)
+        lost = lost_tracking(log, tip, orientation_error)
         if lost is not None:
             outcome, message = "tracking_lost", lost[0]
             stop = {"time_s": lost[1]}
@@ -179,6 +203,9 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         integrator_steps=simulator.get_num_steps_taken(),
         peak_torques=monitor.peak,
     )
+    if orientation_error is not None:
+        summary["max_orientation_error_rad"] = float(orientation_error.max())
+        summary["final_orientation_error_rad"] = float(orientation_error[-1])
     summary["stop"] = stop
     if scenario.failure is not None:
         summary["failure"] = failure_summary(scenario.failure, loop, context, log)
@@ -222,6 +249,7 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         hold=hold,
         summary=summary,
         certificate=certificate,
+        orientation_error=orientation_error,
         pictures=pictures,
         diagram=diagram,
     )
@@ -257,12 +285,18 @@ def data_columns(run: Run) -> dict[str, np.ndarray]:
         columns[f"v_{name}_rad_per_s"] = log.v[:, j]
     for j, name in enumerate(summary["actuator_names"]):
         columns[f"tau_{name}_Nm"] = log.actuation[:, j]
-    axes = summary["controlled_axes"]
-    m = len(axes)
-    for k, axis in enumerate(axes):
-        columns[f"desired_{axis}_m"] = log.desired[:, k]
-        columns[f"desired_{axis}dot_m_per_s"] = log.desired[:, m + k]
+    kind = summary.get("task", {"kind": "position"})["kind"]
+    desired = desired_parts(log, kind, len(summary["controlled_axes"]))
+    for k, axis in enumerate(summary["controlled_axes"]):
+        columns[f"desired_{axis}_m"] = desired["p"][:, k]
+        columns[f"desired_{axis}dot_m_per_s"] = desired["pdot"][:, k]
         columns[f"tip_{axis}_m"] = run.tip[:, k]
+    if desired["quaternion"] is not None:
+        for k, name in enumerate("wxyz"):
+            columns[f"desired_quaternion_{name}"] = desired["quaternion"][:, k]
+        for k, name in enumerate("xyz"):
+            columns[f"desired_w{name}_rad_per_s"] = desired["w"][:, k]
+        columns["orientation_error_rad"] = run.orientation_error
     columns["det_DDt"] = log.measure
     columns["tracking_error_m"] = run.tracking_error
     return columns

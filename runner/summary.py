@@ -19,20 +19,62 @@ from freeswing.systems.rest import HoldSettings, link_motion, passive_link, swin
 TRACKING_LOST_M = 1e-3
 
 
-def lost_tracking(log: Log, tip: np.ndarray):
-    """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error."""
+# A completed run whose tool turns this far (rad) beyond its initial orientation error
+# has lost its orientation task.
+TRACKING_LOST_RAD = 1e-2
+
+
+def desired_parts(log: Log, kind: str, k: int) -> dict[str, np.ndarray | None]:
+    """The logged desired state split by the task's layout (``kind``, k position
+    coordinates): p (N, k), pdot (N, k), and for a pointing or pose task quaternion
+    (N, 4, w x y z) and w (N, 3, world)."""
+    if kind == "position":
+        return {
+            "p": log.desired[:, :k],
+            "pdot": log.desired[:, k : 2 * k],
+            "quaternion": None,
+            "w": None,
+        }
+    return {
+        "p": log.desired[:, :k],
+        "quaternion": log.desired[:, k : k + 4],
+        "pdot": log.desired[:, k + 4 : 2 * k + 4],
+        "w": log.desired[:, 2 * k + 4 : 2 * k + 7],
+    }
+
+
+def orientation_errors(rotations: np.ndarray, quaternions: np.ndarray, end_effector) -> np.ndarray:
+    """The angle (rad) between each frame R_WF (N, 3, 3) and its desired orientation."""
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    from freeswing.diagrams.initial import orientation_miss
+
+    out = np.empty(len(rotations))
+    for i, (R, q) in enumerate(zip(rotations, quaternions, strict=True)):
+        R_d = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        out[i] = orientation_miss(end_effector, R, R_d)
+    return out
+
+
+def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | None = None):
+    """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error (or the
+    tool TRACKING_LOST_RAD beyond its start orientation error)."""
     m = tip.shape[1]
-    error = np.linalg.norm(tip - log.desired[:, :m], axis=1)
-    bound = TRACKING_LOST_M + error[0]
-    beyond = np.flatnonzero(error > bound)
-    if beyond.size == 0:
-        return None
-    k = int(beyond[0])
-    return (
-        f"the tip lost the path: its error reached {error.max():.3g} m (first above "
-        f"{bound:.3g} m at t = {log.times[k]:.3f} s)",
-        float(log.times[k]),
-    )
+    checks = [(np.linalg.norm(tip - log.desired[:, :m], axis=1), TRACKING_LOST_M, "tip", "m")]
+    if orientation_error is not None:
+        checks.append((orientation_error, TRACKING_LOST_RAD, "tool's orientation", "rad"))
+    for error, allowed, what, unit in checks:
+        bound = allowed + error[0]
+        beyond = np.flatnonzero(error > bound)
+        if beyond.size:
+            k = int(beyond[0])
+            return (
+                f"the {what} lost the path: its error reached {error.max():.3g} {unit} (first "
+                f"above {bound:.3g} {unit} at t = {log.times[k]:.3f} s)",
+                float(log.times[k]),
+            )
+    return None
 
 
 def damped_samples(plant, end_effector, q, v, damping: float) -> int:
@@ -229,6 +271,7 @@ def run_summary(
         "path": PATH_KINDS[type(scenario.path)],
         "path_parameters": dataclasses.asdict(scenario.path),
         "controlled_axes": model.end_effector.axis_names,
+        "task": {"kind": model.end_effector.kind, "m": model.end_effector.m},
         "gravity_m_per_s2": np.asarray(plant.gravity_field().gravity_vector()).tolist(),
         "joint_names": names,
         "actuator_names": actuator_names(plant),

@@ -147,3 +147,67 @@ def test_bad_real_arm_fields_are_one_sentence():
         ModelFile(
             **{**PANDA, "locked_joints": {"panda_joint1": 0.0}, "passive_joints": ["panda_joint1"]}
         )
+
+
+def oriented_scenario(name: str):
+    """The UR5 pointing its tool down along a line, or the Panda turning its hand 25 deg."""
+    from freeswing.diagrams.scenario import scenario_from_yaml
+
+    if name == "ur5_pointing":
+        model = (
+            "!ModelFile {file: package://example-robot-data/robots/ur_description/urdf/"
+            "ur5_robot.urdf, package_map: {example-robot-data: pip:example-robot-data}, "
+            "passive_joints: [wrist_3_joint], end_effector_frame: tool0, axes: xyz, "
+            "task: pointing}"
+        )
+        path = "{start: [0.45, -0.15, 0.35], end: [0.45, 0.15, 0.55], t_final: 4.0, "
+        path += "orientation: {start_rpy_deg: [180, 0, 0]}}"
+        seed = "[0.0, -1.57, 1.57, -1.57, -1.57, 0.0]"
+    else:
+        model = (
+            "!ModelFile {file: package://example-robot-data/robots/panda_description/urdf/"
+            "panda.urdf, package_map: {example-robot-data: pip:example-robot-data}, "
+            "base_frame: panda_link0, actuators: from_limits, locked_joints: "
+            "{panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}, passive_joints: "
+            "[panda_joint1], end_effector_frame: panda_hand_tcp, axes: xyz, task: pose}"
+        )
+        path = "{start: [0.30, 0.0, 0.55], end: [0.50, 0.0, 0.40], t_final: 3.0, "
+        path += "orientation: {start_rpy_deg: [180, 0, 0], end_rpy_deg: [180, 0, 25]}}"
+        seed = "[0.0, -0.750, 0.0, -2.168, 0.0, 1.418, 0.785]"
+    return scenario_from_yaml(
+        f"name: {name}\nmodel: {model}\npath: {path}\ninitial: {{rule: ik, seed: {seed}}}\n"
+        "certify: skip\n"
+    )
+
+
+@pytest.mark.parametrize("name", ["ur5_pointing", "panda_pose"])
+def test_a_real_arm_holds_its_tool_orientation_along_the_path(name):
+    """r = m: the paper's square case on a real arm, with its orientation task."""
+    from freeswing.diagrams.models import frame_rotations
+    from freeswing.diagrams.paths import make_source
+
+    scenario = oriented_scenario(name)
+    run = run_scenario(scenario)
+    s = run.summary
+    assert run.outcome == "completed", run.message
+    assert s["task"] == {"kind": name.split("_")[1], "m": 5 if "ur5" in name else 6}
+    assert s["max_tracking_error_m"] <= 1e-6 and s["max_orientation_error_rad"] <= 1e-6
+    ratio = np.array(s["max_abs_torque_per_actuator_Nm"]) / np.array(s["torque_ratings_Nm"])
+    assert ratio.max() < 1.0
+    # The orientation error, computed anew from the plant's kinematics and the path.
+    handles = make_model_plant(scenario.model)
+    ee = handles.end_effector
+    R = frame_rotations(handles.plant, ee, run.log.q)
+    sample = make_source(scenario.path).sample(run.log.times)
+    from pydrake.common.eigen_geometry import Quaternion
+    from pydrake.math import RotationMatrix
+
+    R_d = np.array([RotationMatrix(Quaternion(q)).matrix() for q in sample.quaternion])
+    if ee.kind == "pose":
+        cosines = (np.einsum("nij,nij->n", R_d, R) - 1.0) / 2.0  # trace(R_d^T R)
+        assert np.arccos(np.clip(cosines, -1, 1)).max() <= 1e-4  # arccos: 1e-8 at best
+        assert np.abs(R - R_d).max() <= 1e-6
+    else:
+        a, a_d = R @ ee.tool_axis, R_d @ ee.tool_axis
+        assert np.linalg.norm(a - a_d, axis=1).max() <= 1e-6
+    np.testing.assert_allclose(run.orientation_error.max(), s["max_orientation_error_rad"])
