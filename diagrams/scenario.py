@@ -232,8 +232,19 @@ def axis_indices(axes: str) -> tuple[int, ...]:
 # ---------------------------------------------------------------------------
 
 
+# A run's durations (s): a path shorter than a millisecond is no path to track, and past
+# 1e9 s (32 years) the simulated time has no precision left for a 1 ms step.
+MIN_T_FINAL_S = 1e-3
+MAX_DURATION_S = 1e9
+
+
 def _check_t_final(t_final) -> float:
-    return _finite("path.t_final", t_final, positive=True)
+    t = _finite("path.t_final", t_final, positive=True)
+    if not MIN_T_FINAL_S <= t <= MAX_DURATION_S:
+        raise FreeswingError(
+            f"path.t_final must lie within {MIN_T_FINAL_S:g}..{MAX_DURATION_S:g} s, got {t_final!r}"
+        )
+    return t
 
 
 @dataclass(frozen=True)
@@ -616,7 +627,10 @@ class Scenario:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
-        _finite("hold_time", self.hold_time, nonnegative=True)
+        if _finite("hold_time", self.hold_time, nonnegative=True) > MAX_DURATION_S:
+            raise FreeswingError(
+                f"hold_time must lie within 0..{MAX_DURATION_S:g} s, got {self.hold_time!r}"
+            )
         _one_of("certify", self.certify, CERTIFY_POLICIES)
         for key, kinds in (
             ("model", (PlanarArmModel, ModelFile)),

@@ -54,7 +54,13 @@ from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
-from freeswing.sweeps.runner import DEFAULT_CONNECT_TIMEOUT, SweepInterrupted, connect, run_sweep
+from freeswing.sweeps.runner import (
+    DEFAULT_CONNECT_TIMEOUT,
+    SweepInterrupted,
+    check_connect_timeout,
+    connect,
+    run_sweep,
+)
 from freeswing.sweeps.tables import read_rows
 from freeswing.sweeps.tasks import DEFAULT_METRIC, METRICS, metric_list
 from freeswing.sweeps.variations import describe, expand, parse_vary
@@ -194,11 +200,7 @@ def _plan(args) -> _Plan:
     metrics = metric_list(args.metric)
     requested = [k.strip() for k in args.plot.split(",")] if args.plot else None
     keys = figure_keys(variations, zip=args.zip, keys=requested)
-    if not math.isfinite(args.connect_timeout) or args.connect_timeout <= 0:
-        raise FreeswingError(
-            "--connect-timeout must be a finite positive number of seconds, got "
-            f"{args.connect_timeout!r}"
-        )
+    check_connect_timeout(args.connect_timeout)
     if not math.isfinite(args.checkpoint_seconds) or args.checkpoint_seconds < 0:
         raise FreeswingError(
             "--checkpoint-seconds must be a finite number of seconds >= 0, got "

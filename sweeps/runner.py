@@ -20,12 +20,15 @@ import sys
 from collections import Counter
 from dataclasses import dataclass, field
 
+from freeswing.diagrams.scenario import check_scenario_argument
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, expand
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
+# The longest wait for a scheduler (s): an hour is patience enough.
+MAX_CONNECT_TIMEOUT = 3600.0
 _DASK_LOGGERS = ("distributed", "tornado", "asyncio")
 
 
@@ -115,14 +118,31 @@ def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
         return _connect(scheduler, timeout)
 
 
+def check_connect_timeout(timeout) -> float:
+    """A finite timeout (s) above 0 and at most MAX_CONNECT_TIMEOUT."""
+    if isinstance(timeout, bool) or not isinstance(timeout, int | float):
+        raise FreeswingError(f"--connect-timeout must be a number of seconds, got {timeout!r}")
+    if not 0.0 < timeout <= MAX_CONNECT_TIMEOUT:
+        raise FreeswingError(
+            f"--connect-timeout must lie within 0..{MAX_CONNECT_TIMEOUT:g} s (above 0), got "
+            f"{timeout!r}"
+        )
+    return float(timeout)
+
+
 def _connect(scheduler: str, timeout: float):
     from distributed import Client
     from distributed.comm.addressing import parse_address, parse_host_port
     from distributed.comm.registry import get_backend
 
+    if not isinstance(scheduler, str):
+        raise FreeswingError(f"--scheduler must be an address (tcp://host:8786), got {scheduler!r}")
+    timeout = check_connect_timeout(timeout)
     try:  # before a Client exists: a half-made one prints a traceback when collected
         scheme, location = parse_address(scheduler)
         get_backend(scheme)  # an unknown scheme is a ValueError
+        if scheme not in ("tcp", "tls", "ucx", "ws", "wss"):
+            raise ValueError(f"the {scheme}:// scheme reaches no scheduler outside this process")
         if scheme in ("tcp", "tls"):
             parse_host_port(location)
     except (ValueError, TypeError) as error:
@@ -230,7 +250,20 @@ def run_sweep(
             scheduler.
         SweepInterrupted: Ctrl-C; its ``result`` holds the finished rows.
     """
+    check_scenario_argument(base, "run_sweep")
+    if isinstance(variations, str | bytes) or not hasattr(variations, "__iter__"):
+        raise FreeswingError(
+            f"run_sweep needs a list of variations (parse_vary), got {variations!r}"
+        )
     variations = list(variations)
+    if not all(isinstance(v, Variation) for v in variations):
+        raise FreeswingError(
+            f'run_sweep needs Variation objects (parse_vary("key=values")), got {variations!r}'
+        )
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise FreeswingError(f"workers must be a whole number, got {workers!r}")
+    if on_row is not None and not callable(on_row):
+        raise FreeswingError(f"on_row must be a function on_row(row, result), got {on_row!r}")
     if client is not None and scheduler is not None:
         raise FreeswingError("give a Dask client or a scheduler address, not both")
     if workers is not None and (client is not None or scheduler is not None):

@@ -122,6 +122,12 @@ def run_task(scenario_yaml: str) -> dict:
     ``finished_at`` (UTC, ISO 8601).
     """
     start = time.perf_counter()
+    if not isinstance(scenario_yaml, str):
+        return empty_row(
+            "",
+            "error",
+            f"run_task needs a scenario's YAML text, got {type(scenario_yaml).__name__}",
+        )
     task = yaml_key(scenario_yaml)
     try:
         result = run(scenario_from_yaml(scenario_yaml), cache=_WORKER_REGIONS)

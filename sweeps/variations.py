@@ -183,6 +183,8 @@ def parse_vary(text: str) -> Variation:
         FreeswingError: no ``=``, a malformed key, an empty list, a range
             with no values or a value listed twice, in one sentence.
     """
+    if not isinstance(text, str):
+        raise FreeswingError(f"--vary takes KEY=VALUES text, got {text!r}")
     key, sep, spec = text.partition("=")
     key, spec = key.strip(), spec.strip()
     if not sep or not key:

@@ -85,6 +85,12 @@ def quintic_blend(times, t_final: float):
     return s, sdot, sddot
 
 
+# The range of a path's duration (s) in which its quintic's coefficients (d / t_final^5)
+# are ordinary floats.
+MIN_T_FINAL_S = 1e-6
+MAX_T_FINAL_S = 1e12
+
+
 def _check_t_final(t_final) -> float:
     if isinstance(t_final, str | bytes | bool):
         raise FreeswingError(f"t_final must be a number of seconds, got {t_final!r}")
@@ -94,6 +100,11 @@ def _check_t_final(t_final) -> float:
         raise FreeswingError(f"t_final must be a number of seconds, got {t_final!r}") from None
     if not np.isfinite(t_final) or t_final <= 0.0:
         raise FreeswingError(f"t_final must be a positive number of seconds, got {t_final!r}")
+    if not MIN_T_FINAL_S <= t_final <= MAX_T_FINAL_S:
+        raise FreeswingError(
+            f"t_final must lie within {MIN_T_FINAL_S:g}..{MAX_T_FINAL_S:g} s (the quintic's "
+            f"t_final^5 must neither overflow nor vanish), got {t_final!r}"
+        )
     return t_final
 
 

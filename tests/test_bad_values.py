@@ -150,6 +150,13 @@ CASES = {
         "plant must be a MultibodyPlant, got NoneType",
     ),
     "path t_final text": (lambda: LinePath(t_final="5"), "path.t_final must be a number"),
+    "path t_final 1e308": (lambda: LinePath(t_final=1e308), "path.t_final must lie within"),
+    "path t_final 5e-324": (lambda: LinePath(t_final=5e-324), "path.t_final must lie within"),
+    "hold 1e308": (lambda: Scenario(hold_time=1e308), r"hold_time must lie within 0..1e\+09 s"),
+    "source t_final 1e308": (
+        lambda: StraightLineSource(start=[0.0], end=[1.0], t_final=1e308),
+        "t_final must lie within 1e-06..1e\\+12 s",
+    ),
     "path t_final True": (lambda: LinePath(t_final=True), "path.t_final must be a number"),
     "accuracy text": (
         lambda: SimulatorSettings(accuracy="high"),
@@ -224,9 +231,9 @@ def test_a_runaway_state_is_named_not_silent():
 
 
 def test_a_run_has_a_wall_clock_budget():
-    """A path of 1e12 s: the review's unbounded API run ends named within its budget."""
+    """A path of 1e9 s: the review's unbounded API run ends named within its budget."""
     endless = Scenario(
-        path=LinePath(t_final=1e12),
+        path=LinePath(t_final=1e9),
         simulator=SimulatorSettings(max_wall_seconds=0.5),
         certify="skip",
     )
@@ -236,7 +243,7 @@ def test_a_run_has_a_wall_clock_budget():
     assert result.stop["criterion"] == "simulator.max_wall_seconds"
     assert "wall-clock budget at t = " in result.message
     assert "the run overran its 0.5 s" in result.message
-    assert 0 < result.stop["time_s"] < 1e12
+    assert 0 < result.stop["time_s"] < 1e9
     assert time.perf_counter() - start < 30
 
 

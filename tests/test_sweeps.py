@@ -20,7 +20,7 @@ import pyarrow.parquet as pq
 import pytest
 from cli_helpers import FREESWING, assert_one_sentence, freeswing, run_python_block
 
-from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
+from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenario, with_value
 from freeswing.plots.sweeps import axis_label, draw_sweep_figure
 from freeswing.sweeps import (
     RESULT_COLUMNS,
@@ -505,3 +505,48 @@ def test_every_outcome_of_a_run_is_counted_in_a_sweep():
         counts = result.counts()
         assert sum(counts.values()) == len(result.rows) == 2
         assert counts["completed"] == 1
+
+
+@pytest.mark.parametrize(
+    "call, needle",
+    [
+        (lambda: parse_vary(None), "--vary takes KEY=VALUES text, got None"),
+        (lambda: run_sweep(Scenario(), "str"), "needs a list of variations"),
+        (lambda: run_sweep("x", []), "run_sweep needs a Scenario, got str"),
+        (
+            lambda: run_sweep(Scenario(), [parse_vary("hold_time=0,1")], workers="2"),
+            "workers must be a whole number, got '2'",
+        ),
+        (
+            lambda: run_sweep(Scenario(), [parse_vary("hold_time=0,1")], workers=0, on_row=5),
+            "on_row must be a function",
+        ),
+    ],
+)
+def test_the_sweeps_api_refuses_wrong_arguments_in_one_sentence(call, needle):
+    from freeswing.systems.dynamics import FreeswingError
+
+    with pytest.raises(FreeswingError, match=needle):
+        call()
+
+
+def test_run_task_never_raises_even_for_no_text():
+    row = run_task(None)
+    assert row["outcome"] == "error" and "needs a scenario's YAML text" in row["message"]
+
+
+@pytest.mark.parametrize(
+    "arguments, needle",
+    [
+        (["--connect-timeout", "1e308"], "--connect-timeout must lie within 0..3600 s"),
+        (["--scheduler", "inproc://x"], "reaches no scheduler outside this process"),
+    ],
+)
+def test_an_unbounded_wait_or_an_in_process_scheduler_is_refused(tmp_path, arguments, needle):
+    out = tmp_path / "out"
+    argv = ["sweep", "study_survival", "--vary", "path.radius=0.5,1", "--out", out]
+    if "--scheduler" not in arguments:
+        argv += ["--scheduler", "tcp://127.0.0.1:1"]
+    result = freeswing(*argv, *arguments)
+    assert_one_sentence(result, needle)
+    assert not out.exists()
