@@ -114,11 +114,17 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
     """
     parser = Parser(plant)
     for name, folder in model.package_map.items():
-        parser.package_map().Add(name, resolve_package_folder(name, folder))
+        try:
+            parser.package_map().Add(name, resolve_package_folder(name, folder))
+        except RuntimeError as error:  # e.g. Drake's own package "drake" elsewhere
+            raise FreeswingError(
+                f"model.package_map.{name}: Drake refuses {folder!r}: {_first_line(error)}"
+            ) from None
     drake_log = logging.getLogger("drake")
     caught, propagate = _DrakeWarnings(), drake_log.propagate
     drake_log.addHandler(caught)
     drake_log.propagate = False
+    parsed = False
     try:
         if "://" in model.file:
             parser.AddModels(url=model.file)
@@ -126,6 +132,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
             raise FreeswingError(f"model.file {model.file!r} is not a file")
         else:
             parser.AddModels(file_name=model.file)
+        parsed = True
         return parser.package_map()
     except (RuntimeError, ValueError, SystemExit) as error:  # SystemExit: a Drake assertion
         check = _failed_check(str(error))
@@ -147,7 +154,8 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
                     f"the model file {model.file!r} is not physical: Drake's check {check!r} "
                     f"failed ({Path(where).name})"
                 ) from None
-            drake_log.handle(record)
+            if parsed:  # a file that does not parse is its one sentence, nothing before it
+                drake_log.handle(record)
 
 
 # The largest joint offset (m) a model may have: beyond it, positions overflow in the

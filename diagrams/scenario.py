@@ -204,8 +204,13 @@ class ModelFile:
                 raise FreeswingError(
                     f"model.locked_joints and model.passive_joints both name {name!r}"
                 )
-        if not self.file:
+        if not isinstance(self.file, str) or not self.file:
             raise FreeswingError("model.file must name a model file (URDF, SDFormat or MJCF)")
+        if "://" in self.file and ".." in self.file.split("://", 1)[1].split("/"):
+            raise FreeswingError(
+                f"model.file {self.file!r} climbs out of its package ('..'); name the file "
+                "inside it"
+            )
         if not self.end_effector_frame:
             raise FreeswingError("model.end_effector_frame must name a frame of the model")
         _finite_list("model.end_effector_point", self.end_effector_point, size=3)

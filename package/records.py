@@ -70,11 +70,16 @@ def figure_writer(figure, fmt: str = "png", dpi: int = 150):
     """A writer of a matplotlib Figure (PNG at 150 dpi, or SVG), the same bytes each run."""
 
     def write(stream):
+        import warnings
+
         import matplotlib
 
         metadata = {"Date": None} if fmt == "svg" else {"Software": None}
         # A fixed salt makes the SVG's element ids the same from run to run.
-        with matplotlib.rc_context({"svg.hashsalt": "freeswing"}):
+        with matplotlib.rc_context({"svg.hashsalt": "freeswing"}), warnings.catch_warnings():
+            # A crowded figure (a region map with nothing under its threshold) keeps the
+            # layout it had; that is not worth a warning on the command's stderr.
+            warnings.filterwarnings("ignore", "constrained_layout not applied", UserWarning)
             figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
 
     return write

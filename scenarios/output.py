@@ -26,6 +26,9 @@ from pathlib import Path
 from freeswing.systems.dynamics import FreeswingError
 
 MARKER_KEY = "freeswing_command"
+# The longest --out folder name: file systems stop at 255 bytes, and the hidden staging
+# sibling a write makes (".NAME.XXXXXXXX.new") adds 15.
+MAX_NAME_BYTES = 200
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
 
@@ -94,6 +97,12 @@ class OutputFolder:
     def __init__(self, path, command: str):
         if not str(path).strip():
             raise FreeswingError("--out must name a folder, got ''")
+        name = os.fsencode(Path(path).name)
+        if len(name) > MAX_NAME_BYTES:  # its hidden staging sibling adds ~15 bytes
+            raise FreeswingError(
+                f"--out's folder name is {len(name)} bytes long, more than {MAX_NAME_BYTES} (a "
+                "file system's names stop at 255 bytes)"
+            )
         self.path = _followed(Path(path))
         self.command = command
         self._check()

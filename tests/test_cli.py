@@ -480,3 +480,39 @@ def test_a_signal_at_any_moment_is_one_line_and_writes_nothing(tmp_path, signal_
     assert process.returncode == expected[0], err
     assert err.strip().splitlines() == [f"freeswing: {expected[1]}; nothing was written"], err
     assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (
+            [
+                "--set",
+                "model=!ModelFile {file: package://drake/examples/acrobot/Acrobot.urdf, "
+                "package_map: {drake: /etc}, end_effector_frame: hand, axes: z}",
+                "--set",
+                "path=!LinePath {start: [-2.9], end: [-2.0]}",
+            ],
+            "model.package_map.drake: Drake refuses '/etc'",
+        ),
+        (
+            [
+                "--set",
+                "model=!ModelFile {file: package://drake/../../etc/passwd, end_effector_frame: x}",
+            ],
+            "climbs out of its package",
+        ),
+        (["--set", "path.t_final=1e308"], "path.t_final must lie within 0.001..1e+09 s"),
+        (["--set", "hold_time=1e308"], "hold_time must lie within 0..1e+09 s"),
+    ],
+)
+def test_values_drake_or_python_would_choke_on_are_refused_first(tmp_path, argv, needle):
+    result = freeswing("run", "figure7", *argv, "--out", tmp_path / "o", "--quiet")
+    assert_one_sentence(result, needle)
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_out_name_too_long_is_bad_input(tmp_path):
+    result = freeswing("run", "figure7", "--out", tmp_path / ("x" * 250), "--quiet")
+    assert_one_sentence(result, "--out's folder name is 250 bytes long, more than 200")
+    assert list(tmp_path.iterdir()) == []
