@@ -75,7 +75,10 @@ def script_main(module, argv=None) -> int:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     module.add_arguments(parser)
-    return execute(module.run, parser.parse_args(argv))
+    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
+    args = parser.parse_args(argv)
+    args.argv = [module.COMMAND, *argv]
+    return execute(module.run, args)
 
 
 def add_arm_arguments(parser: argparse.ArgumentParser, *, default_passive: int = 3):

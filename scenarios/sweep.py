@@ -43,6 +43,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -214,9 +217,15 @@ def _plan(args) -> _Plan:
     return _Plan(base, variations, tasks, description, base_yaml, metrics, keys, out, done)
 
 
+# Set in the environment of a sweep that runs in its own session (``_in_own_session``).
+SESSION_ENV = "FREESWING_SWEEP_SESSION"
+
+
 def run(args) -> int:
     started = time.perf_counter()
     plan = _plan(args)
+    if args.scheduler is None and args.workers != 0 and os.environ.get(SESSION_ENV) != "1":
+        return _in_own_session(args)
     client = None
     if args.scheduler is not None:  # reached (or refused) before any work
         client = connect(args.scheduler, timeout=args.connect_timeout)
@@ -225,6 +234,46 @@ def run(args) -> int:
     finally:
         if client is not None:
             client.close()
+
+
+def _in_own_session(args) -> int:
+    """Runs this sweep again in a session of its own, passing Ctrl-C and SIGTERM on to it.
+
+    A terminal's Ctrl-C goes to every process of its foreground group, and the
+    LocalCluster's worker processes would each answer it with a traceback of their
+    own (one caught while it imports prints it whatever we do). In a session of its
+    own the sweep and its workers hear only what this process passes on: the sweep
+    writes its finished rows, closes its cluster and exits 130 (143), and so does this
+    process. The sweep is told to stop when this process dies (PR_SET_PDEATHSIG).
+    """
+    from freeswing.signals import Terminated
+
+    command = [sys.executable, "-m", "freeswing", *args.argv]
+    child = subprocess.Popen(
+        command,
+        start_new_session=True,
+        env={**os.environ, SESSION_ENV: "1"},
+        preexec_fn=_stop_with_parent,
+    )
+    while True:
+        try:
+            return child.wait()
+        except Terminated:
+            child.send_signal(signal.SIGTERM)
+        except KeyboardInterrupt:
+            child.send_signal(signal.SIGINT)
+
+
+def _stop_with_parent() -> None:
+    """In the child before it starts: SIGTERM when its parent dies (Linux; elsewhere none)."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _run(args, plan: _Plan, client, started: float) -> int:
@@ -273,8 +322,12 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         )
     except SweepInterrupted as interrupt:
         result = interrupt.result
-        if result.finished:
-            write(result, figure=False)
+        if not result.finished:
+            print(
+                "freeswing: interrupted; no row had finished, nothing was written", file=sys.stderr
+            )
+            return 130
+        write(result, figure=False)
         print(
             f"freeswing: interrupted; {len(result.finished)} of {len(result.tasks)} rows "
             f"are in {out.path / TABLE} (run the same command to resume)",

@@ -178,20 +178,46 @@ def local_client(workers: int):
     import dask
     from distributed import Client, LocalCluster
 
-    with dask.config.set({"distributed.scheduler.http.routes": []}):
-        cluster = LocalCluster(
-            n_workers=int(workers),
-            threads_per_worker=1,
-            processes=True,
-            host="127.0.0.1",
-            dashboard_address=None,
-            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
-            # Workers log only what is fatal: a task's error reaches its row, and a heartbeat
-            # that outlives the scheduler at Ctrl-C would print a traceback.
-            silence_logs=logging.CRITICAL,
-            preload=["freeswing.sweeps.workers"],
-        )
-    return Client(cluster, set_as_default=False)
+    cluster = client = None
+    try:
+        with dask.config.set({"distributed.scheduler.http.routes": []}):
+            cluster = LocalCluster(
+                n_workers=int(workers),
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=None,
+                scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                # Workers log only what is fatal: a task's error reaches its row, and a
+                # heartbeat that outlives the scheduler at Ctrl-C would print a traceback.
+                silence_logs=logging.CRITICAL,
+                preload=["freeswing.sweeps.workers"],
+            )
+            client = Client(cluster, set_as_default=False)
+        return client
+    except BaseException:  # a Ctrl-C while it starts: close what has started
+        if client is not None:
+            close_client(client)
+        _close_half_started_clusters()
+        raise
+
+
+def _close_half_started_clusters() -> None:
+    """Closes the clusters a Ctrl-C caught while starting, before Python's exit does.
+
+    dask.distributed closes every cluster it knows of at exit, and a cluster whose
+    start was interrupted answers that with an AssertionError printed to stderr.
+    """
+    try:
+        from distributed.deploy.spec import SpecCluster
+    except ImportError:  # pragma: no cover
+        return
+    with _quiet_dask(logging.CRITICAL):
+        for cluster in list(getattr(SpecCluster, "_instances", ())):
+            with contextlib.suppress(BaseException):
+                cluster.close(timeout=2)
+            with contextlib.suppress(BaseException):
+                SpecCluster._instances.discard(cluster)
 
 
 def _progress_bar(total: int, done: int, enabled: bool):

@@ -550,3 +550,30 @@ def test_an_unbounded_wait_or_an_in_process_scheduler_is_refused(tmp_path, argum
     result = freeswing(*argv, *arguments)
     assert_one_sentence(result, needle)
     assert not out.exists()
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("after", [2.0, 3.0, 4.5])
+def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, after):
+    """No 'Exception ignored in atexit callback' from a cluster whose start was interrupted."""
+    out = tmp_path / "sweep"
+    command = ["sweep", "study_survival", "--vary", "path.radius=0.5,0.75", "--out", out]
+    process = subprocess.Popen(
+        [FREESWING, *map(str, command), "--workers", "2", "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        time.sleep(after)
+        os.killpg(process.pid, signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    if process.returncode == 0:  # the two tasks finished first: a fast machine
+        return
+    assert process.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("freeswing: interrupted;"), err
