@@ -322,18 +322,17 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         )
     except SweepInterrupted as interrupt:
         result = interrupt.result
+        code, word = (143, "terminated") if interrupt.terminated else (130, "interrupted")
         if not result.finished:
-            print(
-                "freeswing: interrupted; no row had finished, nothing was written", file=sys.stderr
-            )
-            return 130
+            print(f"freeswing: {word}; no row had finished, nothing was written", file=sys.stderr)
+            return code
         write(result, figure=False)
         print(
-            f"freeswing: interrupted; {len(result.finished)} of {len(result.tasks)} rows "
+            f"freeswing: {word}; {len(result.finished)} of {len(result.tasks)} rows "
             f"are in {out.path / TABLE} (run the same command to resume)",
             file=sys.stderr,
         )
-        return 130
+        return code
     try:
         written = write(result, figure=True)
     except KeyboardInterrupt:  # the folder still holds the last checkpoint, whole

@@ -21,6 +21,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from freeswing.diagrams.scenario import check_scenario_argument
+from freeswing.signals import Terminated
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, expand
@@ -80,11 +81,12 @@ class SweepResult:
 
 
 class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C stopped a sweep; ``result`` holds the rows that finished."""
+    """Ctrl-C (or SIGTERM: ``terminated``) stopped a sweep; ``result`` holds the finished rows."""
 
-    def __init__(self, result: SweepResult):
+    def __init__(self, result: SweepResult, terminated: bool = False):
         super().__init__("the sweep was interrupted")
         self.result = result
+        self.terminated = terminated
 
 
 def _row(task: Task, result: dict) -> dict:
@@ -321,9 +323,9 @@ def run_sweep(
                 for task in todo:
                     result.submitted += 1
                     finish(task, run_task(task.yaml), bar)
-            except KeyboardInterrupt:
+            except KeyboardInterrupt as interrupt:
                 result.interrupted = True
-                raise SweepInterrupted(result) from None
+                raise SweepInterrupted(result, isinstance(interrupt, Terminated)) from None
         return result
     with _quiet_dask():
         own = client is None
@@ -334,13 +336,13 @@ def run_sweep(
         try:
             with _progress_bar(len(todo), result.skipped, progress) as bar:
                 _run_on(client, todo, result, finish, bar)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as interrupt:
             result.interrupted = True
             with _quiet_dask(logging.CRITICAL):
                 if own:
                     _close(client)
                 own = False
-            raise SweepInterrupted(result) from None
+            raise SweepInterrupted(result, isinstance(interrupt, Terminated)) from None
         finally:
             if own:
                 _close(client)
