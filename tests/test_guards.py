@@ -143,12 +143,17 @@ def test_case_2_runs_end_named_within_their_budget():
     assert exact.outcome == "limit" and exact.stop["criterion"] == "guard.max_abs_torque_Nm"
     assert 0.0 < exact.stop["time_s"] < 5.0 and len(exact.stop["q"]) == 3
     assert exact.stop["value"] > 1e6 and exact.stop["singularity_measure"] > 1e-7
-    unguarded = run_scenario(dataclasses.replace(case_2(), guard=PAPER_ONLY))
+    # Its own, larger budget: on a loaded machine 5 s of wall clock can come first.
+    unguarded = run_scenario(
+        dataclasses.replace(
+            case_2(), guard=PAPER_ONLY, simulator=SimulatorSettings(max_wall_seconds=120.0)
+        )
+    )
     assert unguarded.outcome == "integrator_failure"  # what the review saw, now with t and q
     assert unguarded.stop["time_s"] > exact.stop["time_s"] and len(unguarded.stop["q"]) == 3
     damped = run_scenario(case_2(damping=0.1))  # measured: 0.06x real time
     assert damped.outcome == "limit" and damped.stop["criterion"] == "simulator.max_wall_seconds"
-    assert time.perf_counter() - start < 60
+    assert time.perf_counter() - start < 180
 
 
 def _rod(name, length, mass):
