@@ -52,12 +52,12 @@ def _parse_passive(passive, n: int) -> tuple[int, ...]:
         passive = (passive,)
     numbers = []
     for item in passive:
-        if isinstance(item, str) and item.startswith("joint"):
-            item = item[len("joint") :]
-        try:
-            number = int(item)
-        except (TypeError, ValueError):
-            number = None
+        text = item[len("joint") :] if isinstance(item, str) and item.startswith("joint") else item
+        number = None
+        if isinstance(text, str) and text.strip().isdigit():
+            number = int(text)
+        elif isinstance(text, int | np.integer) and not isinstance(text, bool):
+            number = int(text)  # not a bool (True is no joint) nor a float (2.7 is none either)
         if number is None or not 1 <= number <= n:
             raise FreeswingError(
                 f"unknown passive joint {item!r}: this arm has joints 1..{n} "
@@ -129,7 +129,13 @@ class ArmParameters:
             raise FreeswingError(f"got {len(lengths)} link lengths but {len(masses)} masses")
         if self.plane not in PLANES:
             raise FreeswingError(f"unknown plane {self.plane!r}: use 'horizontal' or 'vertical'")
-        damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
+        try:
+            damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
+        except (TypeError, ValueError):
+            raise FreeswingError(
+                f"joint damping must be one number or {len(lengths)} (one per joint), got "
+                f"{self.damping!r}"
+            ) from None
         if not np.all(np.isfinite(damping)) or np.any(damping < 0):
             raise FreeswingError(f"joint damping must be >= 0, got {self.damping!r}")
         if not np.isfinite(self.gravity) or self.gravity < 0:

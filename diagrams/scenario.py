@@ -362,6 +362,8 @@ class WaypointsPath:
 
     def __post_init__(self):
         _check_orientation(self.orientation)
+        if isinstance(self.points, str | bytes) or not hasattr(self.points, "__len__"):
+            raise FreeswingError(f"path.points must be a list of waypoints, got {self.points!r}")
         if len(self.points) < 2:
             raise FreeswingError(f"path.points needs at least two waypoints, got {self.points!r}")
         first = _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
@@ -467,6 +469,10 @@ class SimulatorSettings:
         _finite("simulator.log_period", self.log_period, nonnegative=True)
         _finite("simulator.max_wall_seconds", self.max_wall_seconds, nonnegative=True)
         _finite("simulator.stall_seconds", self.stall_seconds, nonnegative=True)
+        if not isinstance(self.use_error_control, bool):
+            raise FreeswingError(
+                f"simulator.use_error_control must be true or false, got {self.use_error_control!r}"
+            )
 
     def simulator_config(self):
         from pydrake.systems.analysis import SimulatorConfig

@@ -22,9 +22,11 @@ from freeswing.diagrams.scenario import (
     GuardSettings,
     InitialState,
     LinePath,
+    ModelFile,
     PlanarArmModel,
     Scenario,
     SimulatorSettings,
+    WaypointsPath,
     dump_scenario,
     load_scenario,
     with_value,
@@ -167,6 +169,24 @@ CASES = {
         "simulator.max_wall_seconds must be >= 0",
     ),
     "run None": (lambda: run(None), "run needs a Scenario, got NoneType"),
+    "passive 2.7": (
+        lambda: PlanarArmModel(passive_joints=[2.7]),
+        "unknown passive joint 2.7: this arm has joints 1..3",
+    ),
+    "passive True": (lambda: PlanarArmModel(passive_joints=[True]), "unknown passive joint True"),
+    "damping two of three": (
+        lambda: PlanarArmModel(damping=[0.1, 0.2]),
+        r"joint damping must be one number or 3 \(one per joint\), got \[0.1, 0.2\]",
+    ),
+    "error control 'no'": (
+        lambda: SimulatorSettings(use_error_control="no"),
+        "simulator.use_error_control must be true or false, got 'no'",
+    ),
+    "model file 5": (
+        lambda: ModelFile(file=5, end_effector_frame="tip"),
+        "model.file must name a model file",
+    ),
+    "waypoints None": (lambda: WaypointsPath(points=None), "path.points must be a list"),
     "line start text": (
         lambda: StraightLineSource(start="ab", end=[1.0, 0.0], t_final=5.0),
         "start must be coordinates",
