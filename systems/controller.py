@@ -26,7 +26,7 @@ from freeswing.systems.dynamics import (
     pseudoinverse,
     pseudoinverse_factors,
 )
-from freeswing.systems.tasks import TaskMeasurement, measure_task, task_error
+from freeswing.systems.tasks import measure_task, task_error
 
 DEFAULT_KP = 1000.0
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
@@ -196,17 +196,26 @@ class _Scratch:
         tau = D# (a_ff + Kd e_dot + Kp e - b) = gain [e; e_dot; a_ff - b],
 
     so everything but that product (and the posture term's product with
-    q*) is computed once per state.
+    q*) is computed once per state. "Once per state" is kept by the state's
+    value: ``key`` holds the bytes of the [q; v] the terms were computed at,
+    and the terms are recomputed when the input differs in any bit. So a
+    time-only change (the loggers, the step monitor) and the integrator's
+    next step from the state it just evaluated (Runge-Kutta 5's first stage
+    is its last one's state) reuse them, which Drake's cache, notified of
+    every write to the state, would recompute.
 
     Attributes:
         plant_context: the scratch plant context the state is written into.
         forces: a MultibodyForces work space for F.
-        q: the positions the terms were computed at (for error messages).
+        key: the bytes of the state the terms below hold (None before any).
+        q: the state [q; v] the terms were computed at (for error messages).
         measure: det(D D^T).
         gain: D# [Kp Kd I] (r x 3m, live actuators), None at a singular
             state (undamped).
         measured: the TaskMeasurement at the state, carrying the drift b.
-        position_measurement: the one a position task refills in place.
+        position_state: [p; J v; b] (3m) of a position task without the
+            posture term (the fast path; ``measured`` is None there), None
+            otherwise.
         null: the null-space damping torque (I - D# D) tau_0 of the live
             actuators, None without it.
         posture: (P, D, G = W^-1 Pi, G W, c = B^T M^-1 F, B^T q, B^T v)
@@ -216,22 +225,26 @@ class _Scratch:
     __slots__ = (
         "plant_context",
         "forces",
+        "key",
         "q",
         "measure",
         "gain",
         "measured",
-        "position_measurement",
+        "position_state",
         "null",
         "posture",
     )
 
-    def __init__(self, plant_context, forces, m):
+    def __init__(self, plant_context, forces):
         self.plant_context = plant_context
         self.forces = forces
-        # Refilled in place on the position fast path (no new object per state).
-        self.position_measurement = TaskMeasurement(np.zeros(m), np.zeros(m))
-        self.q = self.gain = self.measured = self.null = self.posture = None
+        self.key = self.q = self.gain = self.measured = self.null = self.posture = None
+        self.position_state = None
         self.measure = 0.0
+
+
+def _keep(context, abstract_value):
+    """The scratch cache entry's calc: nothing (its value is a work space, see _Scratch)."""
 
 
 class CartesianUnderactuatedController(LeafSystem):
@@ -330,10 +343,12 @@ class CartesianUnderactuatedController(LeafSystem):
     A singular state raises DynamicSingularityError at the update.
 
     Everything that depends on the state alone (the plant calls, D, b, the
-    inverse and the measure) is computed once per state in a cache entry of
-    this system's Context, with its scratch plant context and MultibodyForces,
-    and both output ports read it; so one controller can serve several
-    simulators at once.
+    inverse and the measure) is computed once per state and kept, by the
+    state's value, in a cache entry of this system's Context with its scratch
+    plant context and MultibodyForces; both output ports read it, each in one
+    Python call, and a new time at the same state (the loggers, a step
+    monitor, the next integration step) recomputes only the product with the
+    desired motion. One controller can serve several simulators at once.
 
     Args:
         plant: a finalized MultibodyPlant (float).
@@ -441,18 +456,19 @@ class CartesianUnderactuatedController(LeafSystem):
         )
 
         # One cache entry holds the scratch plant context and forces, and the
-        # state-only terms evaluated with them; it is cloned (deep-copied)
-        # with each Context.
+        # state-only terms evaluated with them, kept by the state's value
+        # (_Scratch); it depends on nothing, so Drake computes it once per
+        # Context (its value is cloned, deep-copied, with each Context).
         scratch_model = AbstractValue.Make(
-            _Scratch(plant.CreateDefaultContext(), self._evaluator.make_forces(), m)
+            _Scratch(plant.CreateDefaultContext(), self._evaluator.make_forces())
         )
-        self._terms_cache = self.DeclareCacheEntry(
+        self._scratch_cache = self.DeclareCacheEntry(
             description="plant_context_and_decoupling_terms",
-            value_producer=ValueProducer(allocate=scratch_model.Clone, calc=self._calc_terms),
-            prerequisites_of_calc={self._state_port.ticket()},
+            value_producer=ValueProducer(allocate=scratch_model.Clone, calc=_keep),
+            prerequisites_of_calc={self.nothing_ticket()},
         )
         inputs = {
-            self._terms_cache.ticket(),
+            self._state_port.ticket(),
             self._desired_state_port.ticket(),
             self._desired_acceleration_port.ticket(),
         }
@@ -481,7 +497,7 @@ class CartesianUnderactuatedController(LeafSystem):
                 self.DeclareInitializationDiscreteUpdateEvent(self._latch_posture)
             actuation_calc, measure_calc = self._calc_actuation, self._calc_measure
             actuation_prerequisites = inputs
-            measure_prerequisites = {self._terms_cache.ticket()}
+            measure_prerequisites = {self._state_port.ticket()}
 
         self._actuation_port = self.DeclareVectorOutputPort(
             "actuation",
@@ -530,11 +546,19 @@ class CartesianUnderactuatedController(LeafSystem):
             return None
         return context.get_discrete_state(self._posture_state).CopyToVector()
 
-    def _calc_terms(self, context, abstract_value):
-        scratch = abstract_value.get_mutable_value()
+    def _terms(self, context):
+        """(scratch, x): the state-only terms at the state input, recomputed when it changed."""
+        scratch = self._scratch_cache.Eval(context)
         x = self._state_port.Eval(context)
-        # A sum is finite for finite entries (short of overflow): the cheap test first.
-        if not math.isfinite(x.sum()) and not np.isfinite(x).all():
+        key = x.tobytes()
+        if key != scratch.key:
+            self._calc_terms(context, scratch, x)
+            scratch.key = key  # after the terms: a refused state is refused again
+        return scratch, x
+
+    def _calc_terms(self, context, scratch, x):
+        # x.x is finite for finite entries (short of overflow): the cheap test first.
+        if not math.isfinite(x.dot(x)) and not np.isfinite(x).all():
             raise FreeswingError(
                 f"estimated_state holds a value that is not finite at t = "
                 f"{context.get_time():.4f} s: {x.tolist()!r}"
@@ -543,13 +567,16 @@ class CartesianUnderactuatedController(LeafSystem):
         self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
         posture = self._posture_gains is not None
         if self._fast_path:  # a position task without posture: the fewest calls
-            p, J, _, _, _, D, b = self._evaluator.evaluate(scratch.plant_context, scratch.forces)
+            v = x[nq:]
+            D, scratch.position_state = self._evaluator.evaluate_position(
+                scratch.plant_context, scratch.forces, v
+            )
         else:
             evaluation = self._evaluator.evaluate_task(
                 scratch.plant_context, scratch.forces, keep_inverse=posture
             )
             D = evaluation.D_live
-        scratch.q = x[:nq]
+        scratch.q = x
         measure, factor = pseudoinverse_factors(D)
         scratch.measure = measure
         if self._damping > 0.0:
@@ -562,12 +589,10 @@ class CartesianUnderactuatedController(LeafSystem):
         else:
             lam = 0.0
         P = pseudoinverse(D, lam, factor)
-        v = x[nq:]
         scratch.gain = P.dot(self._feedback)
-        # The measurement carries b: task_error gives [e; e_dot; a_ff - b].
-        if self._fast_path:
-            scratch.measured = scratch.position_measurement.refill_position(p, J, v, b)
-        else:
+        if not self._fast_path:
+            v = x[nq:]
+            # The measurement carries b: task_error gives [e; e_dot; a_ff - b].
             scratch.measured = measure_task(self._end_effector, evaluation, v, with_drift=True)
         if self._null_gain > 0.0:  # (I - D# D) tau_0, tau_0 = -K_null qdot_live
             tau_0 = -self._null_gain * self._live_rates.dot(v)
@@ -597,26 +622,22 @@ class CartesianUnderactuatedController(LeafSystem):
 
     def _torque(self, context, posture=None) -> np.ndarray:
         """tau (nu) at the context's inputs; ``posture`` overrides the Context's q*."""
-        scratch = self._terms_cache.Eval(context)
+        scratch, _ = self._terms(context)
         if scratch.gain is None:
             raise DynamicSingularityError(
-                context.get_time(), scratch.q, scratch.measure, self._threshold
+                context.get_time(), scratch.q[: self._nq], scratch.measure, self._threshold
             )
         desired_state = self._desired_state_port.Eval(context)
         desired_acceleration = self._desired_acceleration_port.Eval(context)
-        # [e; e_dot; a_ff - b]: for a position task [p_d; pdot_d; pddot_d] - [p; pdot; b].
-        stack = task_error(
-            self._end_effector, scratch.measured, desired_state, desired_acceleration
-        )
-        # A sum is finite for finite entries (short of overflow): the cheap test first.
-        if not math.isfinite(stack.sum()) and not np.isfinite(stack).all():
-            desired = np.concatenate((desired_state, desired_acceleration))
-            if not np.isfinite(desired).all():
-                raise FreeswingError(
-                    f"desired_state or desired_acceleration holds a value that is not finite at "
-                    f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
-                )
-            # Else the measured rates overflowed (a runaway state): the torque check names it.
+        if scratch.position_state is not None:
+            # [p_d; pdot_d; pddot_d] - [p; pdot; b]: task_error's stack, element for element.
+            stack = np.concatenate((desired_state, desired_acceleration))
+            stack -= scratch.position_state
+        else:
+            # [e; e_dot; a_ff - b].
+            stack = task_error(
+                self._end_effector, scratch.measured, desired_state, desired_acceleration
+            )
         tau = scratch.gain.dot(stack)  # u = D# (v_cmd - b)
         if scratch.posture is not None:
             if posture is None:
@@ -630,7 +651,15 @@ class CartesianUnderactuatedController(LeafSystem):
             tau = tau + scratch.null
         if scratch.posture is not None:
             tau = tau + tau_0
-        if not math.isfinite(tau.sum()) and not np.isfinite(tau).all():
+        # tau.tau is finite for finite entries (short of overflow): the cheap test first.
+        # A non-finite desired input reaches tau (D# has no zero column), so it is named here.
+        if not math.isfinite(tau.dot(tau)) and not np.isfinite(tau).all():
+            desired = np.concatenate((desired_state, desired_acceleration))
+            if not np.isfinite(desired).all():
+                raise FreeswingError(
+                    f"desired_state or desired_acceleration holds a value that is not finite at "
+                    f"t = {context.get_time():.4f} s: {desired.tolist()!r}"
+                )
             raise FreeswingError(
                 f"the actuation overflowed at t = {context.get_time():.4f} s: "
                 f"tau = {tau.tolist()!r} from finite inputs (the gains times the error, or the "
@@ -645,7 +674,7 @@ class CartesianUnderactuatedController(LeafSystem):
         output.SetFromVector(self._torque(context))
 
     def _calc_measure(self, context, output):
-        output.SetAtIndex(0, self._terms_cache.Eval(context).measure)
+        output.SetAtIndex(0, self._terms(context)[0].measure)
 
     def _latch_posture(self, context, discrete_state):
         q = self._state_port.Eval(context)[: self._nq]
@@ -654,7 +683,7 @@ class CartesianUnderactuatedController(LeafSystem):
     def _sample(self, context, discrete_state, posture=None):
         tau = self._torque(context, posture)
         held = discrete_state.get_mutable_vector(self._held)
-        held.SetFromVector(np.append(tau, self._terms_cache.Eval(context).measure))
+        held.SetFromVector(np.append(tau, self._terms(context)[0].measure))
 
     def _initialize_latch_and_sample(self, context, discrete_state):
         # One handler: the sample must use the posture latched at the same instant.

@@ -440,11 +440,33 @@ def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
     live columns only).
     """
     if D.shape[0] == D.shape[1]:
-        det = determinant(D)
-        return det * det, (inverse(D) if det != 0.0 else None)
+        det, D_inverse = determinant_and_inverse(D)
+        return det * det, D_inverse
     gram = D.dot(D.T)
-    measure = determinant(gram)
-    return measure, (inverse(gram) if measure != 0.0 else None)
+    measure, gram_inverse = determinant_and_inverse(gram)
+    return measure, gram_inverse
+
+
+def determinant_and_inverse(A: np.ndarray) -> tuple[float, np.ndarray | None]:
+    """(det(A), A^-1) of one square matrix; the inverse None when det(A) is exactly 0.
+
+    Up to 2 x 2 both come from one list of A's entries (the inverse is the
+    adjugate over the determinant), since numpy's and Eigen's per-call costs
+    exceed the arithmetic there; larger matrices take ``determinant`` and
+    Eigen's LU (``inverse``).
+    """
+    size = A.shape[0]
+    if size > 2:
+        det = determinant(A)
+        return det, (inverse(A) if det != 0.0 else None)
+    if size == 1:
+        a = A.item(0)
+        return a, (np.array([[1.0 / a]]) if a != 0.0 else None)
+    (a, b), (c, d) = A.tolist()
+    det = a * d - b * c
+    if det == 0.0:
+        return det, None
+    return det, np.array([[d / det, -b / det], [-c / det, a / det]])
 
 
 def pseudoinverse(
@@ -715,6 +737,24 @@ class DecouplingEvaluator:
         p = plant.CalcPointsPositions(context, frame, p_FE, world)[rows, 0]
         D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return p, J, M, F, Jdot_v, D_live, b
+
+    def evaluate_position(self, context, forces: MultibodyForces, v):
+        """(D_live, [p; J v; b]) of a position task at the state in ``context``, velocities v.
+
+        The controller's hot path: the numbers ``evaluate`` gives (p, J v and
+        b = Jdot v - J M^-1 F, element for element) stacked in one array, with
+        the fewest numpy calls.
+        """
+        plant, rows, frame, p_FE, world, kV = self._call_arguments
+        M = plant.CalcMassMatrix(context)
+        plant.CalcForceElementsContribution(context, forces)
+        F = plant.CalcInverseDynamics(context, self._zero_vdot, forces)
+        J = plant.CalcJacobianTranslationalVelocity(context, kV, frame, p_FE, world, world)[rows]
+        Jdot_v = plant.CalcBiasTranslationalAcceleration(context, kV, frame, p_FE, world, world)
+        p = plant.CalcPointsPositions(context, frame, p_FE, world)
+        J_Minv = J.dot(drake_inverse(M))
+        state = np.concatenate((p[rows, 0], J.dot(v), Jdot_v[rows, 0] - J_Minv.dot(F)))
+        return J_Minv.dot(self._B_live), state
 
     def evaluate_task(
         self, context, forces: MultibodyForces, keep_inverse: bool = False

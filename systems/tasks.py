@@ -147,20 +147,6 @@ class TaskMeasurement:
         else:
             self.tool_axis_W = R_WF.dot(tool_axis).tolist()
 
-    def refill_position(self, p, J, v, drift) -> TaskMeasurement:
-        """Overwrites a position task's measurement in place with p, J v and the drift.
-
-        For a per-Context scratch measurement on a hot path: no new arrays
-        but the velocity's view; the numbers are those of the constructor's.
-        """
-        state = self.position_state
-        m = p.size
-        state[:m] = p
-        self.velocity = J.dot(v, out=state[m : 2 * m])
-        state[2 * m :] = drift
-        self.p, self.drift = p, drift
-        return self
-
 
 def measure_task(
     end_effector: EndEffector, evaluation: TaskEvaluation, v, with_drift: bool = False
