@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import EventStatus
 
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
 
@@ -117,6 +118,8 @@ class StepMonitor:
         self._start = time.perf_counter()
         self._last_report = self._start
         self._measure_0 = None
+        self._root = None  # the root context the subcontexts below belong to
+        self._contexts = None  # (measure's, actuation's, plant's) subcontexts of it
         self.peak = None
         self.stop = None  # (outcome, message, stop dict)
 
@@ -124,10 +127,22 @@ class StepMonitor:
     def _eval(port, root_context):
         return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
 
+    def _subcontexts(self, root_context):
+        """(measure's, actuation's, plant's) contexts in ``root_context``, looked up once."""
+        if root_context is not self._root:
+            self._root = root_context
+            self._contexts = tuple(
+                system.GetMyContextFromRoot(root_context)
+                for system in (
+                    self._measure.get_system(),
+                    self._actuation.get_system(),
+                    self._plant,
+                )
+            )
+        return self._contexts
+
     def _stopped(self, root_context, outcome, criterion, value, bound, message):
         """Ends the run; ``message`` is "what: detail" (the time and q are added)."""
-        from pydrake.systems.framework import EventStatus
-
         plant_context = self._plant.GetMyContextFromRoot(root_context)
         t = root_context.get_time()
         q = np.array(self._plant.GetPositions(plant_context))
@@ -155,14 +170,13 @@ class StepMonitor:
         return f" with det(D D^T) = {measure:.3e} ({ratio:.1e} of its start value)"
 
     def __call__(self, root_context):
-        from pydrake.systems.framework import EventStatus
-
         g = self._guard
-        measure = float(self._eval(self._measure, root_context)[0])
+        measure_context, actuation_context, plant_context = self._subcontexts(root_context)
+        measure = self._measure.Eval(measure_context).item(0)
         if self._measure_0 is None:
             self._measure_0 = measure
         # The rates first: they need no torque, which a runaway state may overflow.
-        rates = np.abs(self._plant.GetVelocities(self._plant.GetMyContextFromRoot(root_context)))
+        rates = np.abs(self._plant.GetVelocities(plant_context))
         limit = g.max_abs_joint_rate_rad_per_s
         if limit > 0 and rates.size and rates.max() > limit:
             return self._stopped(
@@ -174,8 +188,11 @@ class StepMonitor:
                 f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
                 f"{limit:g} rad/s{self._measure_note(measure)}",
             )
-        tau = np.abs(self._eval(self._actuation, root_context))
-        self.peak = tau if self.peak is None else np.maximum(self.peak, tau)
+        tau = np.abs(self._actuation.Eval(actuation_context))
+        if self.peak is None:
+            self.peak = tau
+        else:
+            np.maximum(self.peak, tau, out=self.peak)
         if self._exact and measure <= self._threshold:
             return self._stopped(
                 root_context,
