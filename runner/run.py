@@ -227,6 +227,7 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         loop.control.plant, loop.control.end_effector, log.q, log.v, scenario.controller.damping
     )
     summary["notes"] = list(model.notes)
+    _note_rejected_steps(summary, simulator, scenario.simulator.integration_scheme)
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
         summary["certificate"] = certificate.message
@@ -253,6 +254,26 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         pictures=pictures,
         diagram=diagram,
     )
+
+
+# Drake 1.51's error control restores a rejected step's state without marking it
+# changed, so the caches that depend on the state alone (the plant's kinematics, its
+# state output) keep the values of the rejected attempt's last stage; the integrators
+# that end an attempt by evaluating there (first same as last) retry from them.
+# benchmarks/bench_closed_loop.py shows it: the same runs with caching disabled.
+STALE_RETRY_SCHEMES = ("runge_kutta5", "bogacki_shampine3")
+
+
+def _note_rejected_steps(summary: dict, simulator, scheme: str) -> None:
+    """summary["integrator_rejected_steps"], and a note when a retry may have been stale."""
+    rejected = int(simulator.get_integrator().get_num_step_shrinkages_from_error_control())
+    summary["integrator_rejected_steps"] = rejected
+    if rejected and scheme in STALE_RETRY_SCHEMES:
+        summary["notes"].append(
+            f"the integrator rejected {rejected} steps; Drake's {scheme} retries a rejected "
+            "step from the rejected attempt's kinematics, which costs accuracy: a smaller "
+            "simulator.max_step_size (no step rejected) or runge_kutta3 avoids it"
+        )
 
 
 def _passive_indices(loop: ClosedLoop) -> list[int]:
