@@ -51,10 +51,16 @@ _AXIS_LETTERS = "xyz"
 # within 1e-4 rad of a tight reference over the whole run (tests/test_accuracy.py), with
 # 2.5x fewer evaluations than RK3 needs for that; there the cap, not the error control,
 # sets the steps (none is rejected), and the error control guards faster motions.
-# benchmarks/bench_closed_loop.py compares the settings.
+# The cap is the one with the fewest evaluations that meets both bounds on all four
+# (benchmarks/bench_closed_loop.py searches the settings): the loggers' 10 ms samples end
+# steps, so a cap takes ceil(10 ms / cap) steps per sample, and the vertical line's joints
+# need steps of about 3 ms or less: four steps per sample. Not 2.5 ms: four steps of
+# exactly 2.5 ms land a rounding error short of a quarter of the samples, and the
+# integrator then spent a sliver step there (11 % more evaluations). Caps of 2.51-3 ms
+# take 14,007-14,014 evaluations; 2.6 ms keeps the joints within 2.2e-5 rad.
 DEFAULT_INTEGRATOR = "runge_kutta5"
 DEFAULT_ACCURACY = 1e-5
-DEFAULT_MAX_STEP_SIZE = 0.0025
+DEFAULT_MAX_STEP_SIZE = 0.0026
 # The loggers sample every 10 ms. Logging every integration step (period 0) costs a third
 # of the run: each publish evaluates the controller again.
 DEFAULT_LOG_PERIOD = 0.01
@@ -413,7 +419,7 @@ class InitialState:
 class SimulatorSettings:
     """The integrator, in the field names of Drake's SimulatorConfig.
 
-    The defaults (RK5, accuracy 1e-5, steps of at most 2.5 ms) keep the tip
+    The defaults (RK5, accuracy 1e-5, steps of at most 2.6 ms) keep the tip
     within 1e-6 m and the joints within 1e-4 rad of a tight reference on all
     four paper scenarios (tests/test_accuracy.py; benchmarks/bench_closed_loop.py).
 

@@ -31,7 +31,7 @@ controller_model: null
 simulator:
   integration_scheme: runge_kutta5
   accuracy: 1.0e-05
-  max_step_size: 0.0025
+  max_step_size: 0.0026
   use_error_control: true
   log_period: 0.01
   max_wall_seconds: 600.0
