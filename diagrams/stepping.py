@@ -120,12 +120,17 @@ class StepMonitor:
         self._measure_0 = None
         self._root = None  # the root context the subcontexts below belong to
         self._contexts = None  # (measure's, actuation's, plant's) subcontexts of it
-        self.peak = None
+        self._peak = None  # the largest |tau| per actuator so far, Python floats
         self.stop = None  # (outcome, message, stop dict)
 
     @staticmethod
     def _eval(port, root_context):
         return port.Eval(port.get_system().GetMyContextFromRoot(root_context))
+
+    @property
+    def peak(self) -> np.ndarray | None:
+        """The largest |tau| per actuator over the accepted steps so far (None before any)."""
+        return None if self._peak is None else np.array(self._peak)
 
     def _subcontexts(self, root_context):
         """(measure's, actuation's, plant's) contexts in ``root_context``, looked up once."""
@@ -176,23 +181,23 @@ class StepMonitor:
         if self._measure_0 is None:
             self._measure_0 = measure
         # The rates first: they need no torque, which a runaway state may overflow.
-        rates = np.abs(self._plant.GetVelocities(plant_context))
+        # Python floats: numpy's per-call cost exceeds the arithmetic on a few joints.
+        rates = self._plant.GetVelocities(plant_context).tolist()
+        rate = max(map(abs, rates), default=0.0)
         limit = g.max_abs_joint_rate_rad_per_s
-        if limit > 0 and rates.size and rates.max() > limit:
+        if limit > 0 and rate > limit:
             return self._stopped(
                 root_context,
                 "limit",
                 "guard.max_abs_joint_rate_rad_per_s",
-                rates.max(),
+                rate,
                 limit,
-                f"joint-rate bound: a joint rate of {rates.max():.3g} rad/s exceeds "
+                f"joint-rate bound: a joint rate of {rate:.3g} rad/s exceeds "
                 f"{limit:g} rad/s{self._measure_note(measure)}",
             )
-        tau = np.abs(self._actuation.Eval(actuation_context))
-        if self.peak is None:
-            self.peak = tau
-        else:
-            np.maximum(self.peak, tau, out=self.peak)
+        tau = list(map(abs, self._actuation.Eval(actuation_context).tolist()))
+        self._peak = tau if self._peak is None else list(map(max, self._peak, tau))
+        torque = max(tau, default=0.0)
         if self._exact and measure <= self._threshold:
             return self._stopped(
                 root_context,
@@ -213,14 +218,14 @@ class StepMonitor:
                 f"dynamic singularity: det(D D^T) fell to {ratio:.3e} of its start value "
                 f"(<= {g.relative_measure:g})",
             )
-        if g.max_abs_torque_Nm > 0 and tau.size and tau.max() > g.max_abs_torque_Nm:
+        if g.max_abs_torque_Nm > 0 and torque > g.max_abs_torque_Nm:
             return self._stopped(
                 root_context,
                 "limit",
                 "guard.max_abs_torque_Nm",
-                tau.max(),
+                torque,
                 g.max_abs_torque_Nm,
-                f"torque bound: a torque of {tau.max():.3g} N m exceeds "
+                f"torque bound: a torque of {torque:.3g} N m exceeds "
                 f"{g.max_abs_torque_Nm:g} N m{self._measure_note(measure)}",
             )
         now = time.perf_counter()

@@ -220,6 +220,9 @@ class _Scratch:
             actuators, None without it.
         posture: (P, D, G = W^-1 Pi, G W, c = B^T M^-1 F, B^T q, B^T v)
             for the posture term, None without it.
+        tau, tau_key, inputs_key: the fast path's last torque, the ``key`` of
+            the state and the bytes of the desired motion it was computed at
+            (a step monitor's evaluation at the same time and state reuses it).
     """
 
     __slots__ = (
@@ -233,13 +236,16 @@ class _Scratch:
         "position_state",
         "null",
         "posture",
+        "tau",
+        "tau_key",
+        "inputs_key",
     )
 
     def __init__(self, plant_context, forces):
         self.plant_context = plant_context
         self.forces = forces
         self.key = self.q = self.gain = self.measured = self.null = self.posture = None
-        self.position_state = None
+        self.position_state = self.tau = self.tau_key = self.inputs_key = None
         self.measure = 0.0
 
 
@@ -630,14 +636,30 @@ class CartesianUnderactuatedController(LeafSystem):
         desired_state = self._desired_state_port.Eval(context)
         desired_acceleration = self._desired_acceleration_port.Eval(context)
         if scratch.position_state is not None:
-            # [p_d; pdot_d; pddot_d] - [p; pdot; b]: task_error's stack, element for element.
-            stack = np.concatenate((desired_state, desired_acceleration))
-            stack -= scratch.position_state
-        else:
-            # [e; e_dot; a_ff - b].
-            stack = task_error(
-                self._end_effector, scratch.measured, desired_state, desired_acceleration
-            )
+            inputs = desired_state.tobytes() + desired_acceleration.tobytes()
+            if scratch.tau_key is scratch.key and inputs == scratch.inputs_key:
+                return scratch.tau  # the same state and desired motion: the same torque
+            tau = self._position_torque(context, scratch, desired_state, desired_acceleration)
+            scratch.tau, scratch.tau_key, scratch.inputs_key = tau, scratch.key, inputs
+            return tau
+        return self._general_torque(context, scratch, desired_state, desired_acceleration, posture)
+
+    def _position_torque(self, context, scratch, desired_state, desired_acceleration):
+        """tau of a position task without the posture term: D# ([p_d; pdot_d; pddot_d] - ...)."""
+        # [p_d; pdot_d; pddot_d] - [p; pdot; b]: task_error's stack, element for element.
+        stack = np.concatenate((desired_state, desired_acceleration))
+        stack -= scratch.position_state
+        tau = scratch.gain.dot(stack)  # u = D# (v_cmd - b)
+        if scratch.null is not None:
+            tau = tau + scratch.null
+        return self._checked(context, tau, desired_state, desired_acceleration)
+
+    def _general_torque(self, context, scratch, desired_state, desired_acceleration, posture):
+        """tau of any task, with the null-space and posture terms."""
+        # [e; e_dot; a_ff - b].
+        stack = task_error(
+            self._end_effector, scratch.measured, desired_state, desired_acceleration
+        )
         tau = scratch.gain.dot(stack)  # u = D# (v_cmd - b)
         if scratch.posture is not None:
             if posture is None:
@@ -651,6 +673,10 @@ class CartesianUnderactuatedController(LeafSystem):
             tau = tau + scratch.null
         if scratch.posture is not None:
             tau = tau + tau_0
+        return self._checked(context, tau, desired_state, desired_acceleration)
+
+    def _checked(self, context, tau, desired_state, desired_acceleration) -> np.ndarray:
+        """tau of the live actuators, refused if not finite, as the nu actuators' torques."""
         # tau.tau is finite for finite entries (short of overflow): the cheap test first.
         # A non-finite desired input reaches tau (D# has no zero column), so it is named here.
         if not math.isfinite(tau.dot(tau)) and not np.isfinite(tau).all():

@@ -618,7 +618,8 @@ class _SpatialRows:
         plant, frame, p_FE, world, kV = self._arguments
         X_WF = frame.CalcPoseInWorld(context)
         R = X_WF.rotation().matrix()
-        p = X_WF.multiply(p_FE)[self._axes]
+        # R p_FE + p_WF: RigidTransform.multiply's numbers without its Python shape wrapper.
+        p = (R.dot(p_FE) + X_WF.translation())[self._axes]
         Js = plant.CalcJacobianSpatialVelocity(context, kV, frame, p_FE, world, world)
         J_w = Js[:3]
         A = (
