@@ -165,9 +165,9 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         duration=scenario.duration,
         progress=progress,
     )
-    start = time.perf_counter()
+    start, cpu_start = time.perf_counter(), time.process_time()
     outcome, message, stop = advance(simulator, monitor, scenario.duration)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu_start
     if outcome == "completed":
         message = f"simulated {scenario.duration:g} s"
     pictures = {}
@@ -228,6 +228,11 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     )
     summary["notes"] = list(model.notes)
     _note_rejected_steps(summary, simulator, scenario.simulator.integration_scheme)
+    # The process CPU time of the simulation (the monitor and the loggers included).
+    summary["simulation_cpu_seconds"] = float(cpu)
+    summary["derivative_evaluations"] = int(
+        simulator.get_integrator().get_num_derivative_evaluations()
+    )
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
         summary["certificate"] = certificate.message
