@@ -3,22 +3,28 @@
 For each of the paper's four tracking scenarios (Table I, joint 3 passive; line and
 circle, horizontal and vertical plane; 5 s) this prints, in one run:
 
-1. Drake's integrators side by side: derivative evaluations, steps, CPU time, real-time
-   ratio, the tip's largest distance from the path and the joints' largest difference
-   from a tight reference over the whole run (logged every 10 ms). The reference is the
-   closed-form planar model below integrated by scipy's DOP853 at rtol = atol = 1e-12,
-   independent of Drake. The best setting per scenario is the one with the fewest
-   evaluations that meets both bounds (tip <= 1e-6 m, joints <= 1e-4 rad).
-2. The cost of one evaluation of the closed loop from a fresh time and state, next to
+1. Drake's integrators side by side: derivative evaluations, steps, rejected steps, CPU
+   time, real-time ratio, the tip's largest distance from the path and the joints'
+   largest difference from a tight reference over the whole run (logged every 10 ms).
+   The reference is the closed-form planar model below integrated by scipy's DOP853 at
+   rtol = atol = 1e-12, independent of Drake. The best setting per scenario is the one
+   with the fewest evaluations that meets both bounds (tip <= 1e-6 m, joints <= 1e-4
+   rad), and the best setting for all four at once is what the defaults should be.
+2. Rejected steps: the same setting with the plant's caching on and off (Drake 1.51's
+   runge_kutta5 retries a rejected step from the rejected attempt's kinematics).
+3. The cost of one evaluation of the closed loop from a fresh time and state, next to
    its floor: the plant calls the controller needs plus the plant's own derivatives.
-3. The summary table: the defaults of a run (``freeswing.runner.run``: real-time ratio,
-   evaluations, us per evaluation, tip and joint error), the best Drake setting, and the
-   scipy peer (the
-   closed loop written with numpy, integrated by DOP853 at the loosest tolerance that
-   meets the same bounds), and what the floor allows.
+4. The summary table: the defaults of a run (``freeswing.runner.run``, the step
+   monitor, guards, torque peak and loggers included: real-time ratio, evaluations, us
+   per evaluation next to the bare closed-loop diagram's, tip and joint error), the best
+   Drake setting, and the scipy peer (the closed loop written with numpy, integrated by
+   DOP853 at the loosest tolerance that meets the same bounds), and what the floor allows.
+5. Real arms (the UR5 and the Panda, with the ``robots`` extra): the cost per evaluation
+   and its floor where the matrices are larger, and the defaults' run.
 
 Real-time ratios are simulated seconds over process CPU seconds (less sensitive to other
-load on a shared machine than wall time); per-call costs are CPU time per call.
+load on a shared machine than wall time); per-call costs are CPU time per call, the best
+of many short rounds.
 
 Run: python benchmarks/bench_closed_loop.py [--quick] [--repeats N]
 """
@@ -26,6 +32,7 @@ Run: python benchmarks/bench_closed_loop.py [--quick] [--repeats N]
 import argparse
 import dataclasses
 import importlib.metadata
+import os
 import platform
 import time
 from dataclasses import dataclass
@@ -42,13 +49,15 @@ from freeswing.diagrams.scenario import (
     DEFAULT_ACCURACY,
     DEFAULT_INTEGRATOR,
     DEFAULT_MAX_STEP_SIZE,
+    SimulatorSettings,
 )
 from freeswing.diagrams.stepping import new_simulator
 from freeswing.experiments.paper import paper_scenario
 from freeswing.runner import run as run_scenario
-from freeswing.systems import DecouplingEvaluator, paper_circle, paper_line
+from freeswing.systems import paper_circle, paper_line
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 
+DEFAULT_ERROR_CONTROL = SimulatorSettings().use_error_control
 T_FINAL = 5.0
 TIP_BOUND = 1e-6
 JOINT_BOUND = 1e-4
@@ -90,12 +99,26 @@ class Setting:
         )
 
 
-DEFAULT = Setting(DEFAULT_INTEGRATOR, DEFAULT_ACCURACY, DEFAULT_MAX_STEP_SIZE, "default")
+DEFAULT = Setting(
+    DEFAULT_INTEGRATOR,
+    DEFAULT_ACCURACY if DEFAULT_ERROR_CONTROL else None,
+    DEFAULT_MAX_STEP_SIZE,
+    "default",
+)
+# Candidates for the defaults: Runge-Kutta 5 whose steps the cap sets (no step
+# rejected), with and without error control, about the largest cap that meets
+# both bounds on all four scenarios (the vertical line is the binding one). The
+# loggers' 10 ms samples end steps, so a cap takes ceil(10 ms / cap) steps per
+# sample; 2.6 ms takes four where 2.5 ms sometimes took a fifth, a sliver.
+CAPPED = [
+    *(Setting("runge_kutta5", 1e-5, h) for h in (0.01, 0.005, 1 / 300, 0.003, 0.0026, 0.0025)),
+    *(Setting("runge_kutta5", None, h) for h in (1 / 300, 0.003, 0.0025)),
+]
 EXPLICIT = [
     *(Setting("runge_kutta3", a) for a in (1e-5, 1e-6, 3e-7, 1e-7)),
     *(Setting("bogacki_shampine3", a) for a in (1e-8, 1e-9)),
     *(Setting("runge_kutta5", a) for a in (1e-7, 1e-8, 1e-9, 1e-10)),
-    *(Setting("runge_kutta5", 1e-5, h) for h in (0.01, 0.005, 1 / 300, 0.0025, 0.002)),
+    *CAPPED,
     *(Setting("runge_kutta5", a, 0.0025) for a in (1e-7, 1e-8)),
 ]
 # Implicit and first-order methods, tried on the easiest scenario only: they
@@ -110,9 +133,8 @@ OTHERS = [
 QUICK = [
     Setting("runge_kutta3", 1e-7),
     Setting("runge_kutta5", 1e-10),
-    Setting("runge_kutta5", 1e-5, 0.01),
-    Setting("runge_kutta5", 1e-5, 0.005),
     Setting("runge_kutta5", 1e-8, 0.0025),
+    *CAPPED,
 ]
 
 
@@ -279,12 +301,18 @@ def errors(params, source, times, q, reference):
     return tip_error, joint_error
 
 
-def run_drake(scenario, setting: Setting) -> Run:
-    """The closed loop alone under ``setting``, with the integrator's statistics and a budget."""
+def run_drake(scenario, setting: Setting, caching: bool = True) -> Run:
+    """The closed loop alone under ``setting``, with the integrator's statistics and a budget.
+
+    ``caching`` False disables the Context's caching: every value is computed afresh
+    at every evaluation, so a rejected step cannot be retried from stale values.
+    """
     params, source, tracking, q0, times, reference = scenario
     plant = tracking.plant
     simulator = new_simulator(tracking.diagram, plant, q0, None, setting.config())
     context = simulator.get_mutable_context()
+    if not caching:
+        context.DisableCaching()
     start = time.process_time()
     simulator.Initialize()
     finished = True
@@ -338,8 +366,11 @@ def stale_after_restore() -> bool:
     IntegratorBase::StepOnceErrorControlledAtMost keeps a reference to the
     continuous state, and after a rejected step writes the saved state back
     through it (SetTime, then xc.SetFromVector): caches that depend on the
-    state only -- the plant's kinematics -- are not invalidated, so the
-    retried step's first derivative uses the rejected attempt's kinematics.
+    state only -- the plant's kinematics, its state output port -- are not
+    invalidated. runge_kutta5 ends every attempt by evaluating the derivative
+    at the attempt's end (its first-same-as-last stage), so those caches hold
+    the rejected end state and the retry's first stage uses them; runge_kutta3
+    ends its attempt by marking the state changed, so it is not affected.
     Returns True when the derivative after such a restore is stale.
     """
     plant = build("line", "vertical").plant
@@ -362,18 +393,75 @@ def stale_after_restore() -> bool:
 # ---------------------------------------------------------------------------
 
 
-def evaluation_costs(path, plane):
+def law_plant_calls(plant, end_effector):
+    """The plant calls the controller's evaluator makes per state, for its task kind.
+
+    A position task: M, the force elements and the inverse dynamics (F), the
+    point's translational Jacobian and bias acceleration, and its position. A
+    pointing or pose task: M, F, the frame's pose, the spatial Jacobian and bias.
+    """
+    from pydrake.multibody.tree import MultibodyForces
+
+    forces = MultibodyForces(plant)
+    world, kV = plant.world_frame(), JacobianWrtVariable.kV
+    zero = np.zeros(plant.num_velocities())
+    frame, p_FE = end_effector.frame, end_effector.p_FE
+
+    if getattr(end_effector, "kind", "position") == "position":
+
+        def calls(context):
+            plant.CalcMassMatrix(context)
+            plant.CalcForceElementsContribution(context, forces)
+            plant.CalcInverseDynamics(context, zero, forces)
+            plant.CalcJacobianTranslationalVelocity(context, kV, frame, p_FE, world, world)
+            plant.CalcBiasTranslationalAcceleration(context, kV, frame, p_FE, world, world)
+            plant.CalcPointsPositions(context, frame, p_FE, world)
+
+        return calls
+
+    def calls(context):
+        plant.CalcMassMatrix(context)
+        plant.CalcForceElementsContribution(context, forces)
+        plant.CalcInverseDynamics(context, zero, forces)
+        frame.CalcPoseInWorld(context)
+        plant.CalcJacobianSpatialVelocity(context, kV, frame, p_FE, world, world)
+        plant.CalcBiasSpatialAcceleration(context, kV, frame, p_FE, world, world)
+
+    return calls
+
+
+def precise_cpu_per_call(function):
+    """cpu_per_call with many short rounds: the best round shows the least interference."""
+    return cpu_per_call(function, seconds=0.6, rounds=30)
+
+
+CONTROLLER = "controller actuation (its inputs included)"
+ALONE = "controller alone (less its path source)"
+PLANT_CALLS = "controller's plant calls (its evaluator's)"
+FLOOR = "floor: plant calls + plant derivatives"
+LOOP = "closed loop (diagram CalcTimeDerivatives)"
+
+
+def evaluation_costs(scenario):
     """CPU us per call from a fresh time and state, inside the closed-loop diagram."""
-    params = preset("I", 3, plane)
-    tracking = build(path, plane)
-    diagram, plant = tracking.diagram, tracking.plant
-    controller, source = tracking.loop.laws[0], tracking.loop.source
+    from freeswing.diagrams.initial import initial_state
+
+    builder = DiagramBuilder()
+    loop = add_closed_loop(builder, scenario)
+    diagram = builder.Build()
+    plant = loop.plant
+    controller, source = loop.laws[0], loop.source
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     controller_context = controller.GetMyContextFromRoot(context)
     source_context = source.GetMyContextFromRoot(context)
-    q0 = hanging_configuration(params, source.start_point())
-    states = [np.concatenate([q0, [0.4, -0.3, 0.8]]), np.concatenate([q0 + 1e-3, [0.4, -0.3, 0.8]])]
+    rotation = source.start_rotation() if hasattr(source, "start_rotation") else None
+    q0 = initial_state(
+        scenario, loop.model, source.start_point(), None if rotation is None else rotation.matrix()
+    )[0]
+    nv = plant.num_velocities()
+    v = 0.3 * np.cos(np.arange(nv) + 1.0)
+    states = [np.concatenate([q0, v]), np.concatenate([q0 + 1e-3, v])]
     times, flip = [1.3, 1.3001], [0]
 
     def fresh():
@@ -381,55 +469,160 @@ def evaluation_costs(path, plane):
         context.SetTime(times[flip[0]])
         plant.SetPositionsAndVelocities(plant_context, states[flip[0]])
 
+    def fresh_time():
+        flip[0] ^= 1
+        context.SetTime(times[flip[0]])
+
     derivatives = diagram.AllocateTimeDerivatives()
     actuation = controller.GetOutputPort("actuation")
     desired = source.GetOutputPort("desired_state"), source.GetOutputPort("desired_acceleration")
-    base = cpu_per_call(fresh)
+    base, base_time = precise_cpu_per_call(fresh), precise_cpu_per_call(fresh_time)
     costs = {
-        "closed loop (diagram CalcTimeDerivatives)": cpu_per_call(
+        LOOP: precise_cpu_per_call(
             lambda: (fresh(), diagram.CalcTimeDerivatives(context, derivatives))
         )
         - base,
-        "controller actuation (its inputs included)": cpu_per_call(
-            lambda: (fresh(), actuation.Eval(controller_context))
-        )
+        CONTROLLER: precise_cpu_per_call(lambda: (fresh(), actuation.Eval(controller_context)))
         - base,
-        "path source, both ports": cpu_per_call(
-            lambda: (fresh(), desired[0].Eval(source_context), desired[1].Eval(source_context))
+        "path source, both ports": precise_cpu_per_call(
+            lambda: (fresh_time(), desired[0].Eval(source_context), desired[1].Eval(source_context))
         )
-        - base,
+        - base_time,
+        "controller at a new time only (monitor, loggers)": precise_cpu_per_call(
+            lambda: (fresh_time(), actuation.Eval(controller_context))
+        )
+        - base_time,
     }
+    costs[ALONE] = costs[CONTROLLER] - costs["path source, both ports"]
     # The floor: the plant calls the controller needs, and the plant's own
     # derivatives, each from a fresh state, in a standalone plant context.
     standalone = plant.CreateDefaultContext()
     plant.get_actuation_input_port().FixValue(standalone, np.zeros(plant.num_actuators()))
-    ee = tracking.loop.model.end_effector
-    evaluator = DecouplingEvaluator(plant, ee)
-    forces = evaluator.make_forces()
-    world, kV = plant.world_frame(), JacobianWrtVariable.kV
-    zero = np.zeros(plant.num_velocities())
+    calls = law_plant_calls(plant, loop.control.end_effector)
 
     def fresh_plant():
         flip[0] ^= 1
         plant.SetPositionsAndVelocities(standalone, states[flip[0]])
 
-    def plant_calls():
-        plant.CalcMassMatrix(standalone)
-        plant.CalcForceElementsContribution(standalone, forces)
-        plant.CalcInverseDynamics(standalone, zero, forces)
-        plant.CalcJacobianTranslationalVelocity(standalone, kV, ee.frame, ee.p_FE, world, world)
-        plant.CalcBiasTranslationalAcceleration(standalone, kV, ee.frame, ee.p_FE, world, world)
-        plant.CalcPointsPositions(standalone, ee.frame, ee.p_FE, world)
-
-    base_plant = cpu_per_call(fresh_plant)
-    floor_calls = cpu_per_call(lambda: (fresh_plant(), plant_calls())) - base_plant
+    base_plant = precise_cpu_per_call(fresh_plant)
+    floor_calls = precise_cpu_per_call(lambda: (fresh_plant(), calls(standalone))) - base_plant
     floor_derivatives = (
-        cpu_per_call(lambda: (fresh_plant(), plant.EvalTimeDerivatives(standalone))) - base_plant
+        precise_cpu_per_call(lambda: (fresh_plant(), plant.EvalTimeDerivatives(standalone)))
+        - base_plant
     )
-    costs["controller's plant calls (M, F, J, Jdot v, p)"] = floor_calls
+    costs[PLANT_CALLS] = floor_calls
     costs["plant's own time derivatives"] = floor_derivatives
-    costs["floor: plant calls + plant derivatives"] = floor_calls + floor_derivatives
+    costs[FLOOR] = floor_calls + floor_derivatives
     return costs
+
+
+def print_costs(costs: dict):
+    """The cost table (one column per scenario) and its ratios."""
+    names = list(next(iter(costs.values())))
+    print(f"  {'':<50}" + "".join(f"{label:>16}" for label in costs))
+    for name in names:
+        print(f"  {name:<50}" + "".join(f"{c[name]:>16.1f}" for c in costs.values()))
+    for label, c in costs.items():
+        print(
+            f"  {label}: closed loop / floor {c[LOOP] / c[FLOOR]:.1f}x; controller / its plant "
+            f"calls {c[CONTROLLER] / c[PLANT_CALLS]:.2f}x (alone: {c[ALONE] / c[PLANT_CALLS]:.2f}x)"
+        )
+
+
+# ---------------------------------------------------------------------------
+# Real arms.
+# ---------------------------------------------------------------------------
+
+# The real-arm scenarios of tests/test_robots.py (oriented_scenario), used where
+# package/data does not ship them.
+_REAL_ARM_YAML = {
+    "ur5_pointing": (
+        "model: !ModelFile {file: package://example-robot-data/robots/ur_description/urdf/"
+        "ur5_robot.urdf, package_map: {example-robot-data: pip:example-robot-data}, "
+        "passive_joints: [wrist_3_joint], end_effector_frame: tool0, axes: xyz, task: pointing}\n"
+        "path: {start: [0.45, -0.15, 0.35], end: [0.45, 0.15, 0.55], t_final: 4.0, "
+        "orientation: {start_rpy_deg: [180, 0, 0]}}\n"
+        "initial: {rule: ik, seed: [0.0, -1.57, 1.57, -1.57, -1.57, 0.0]}\n"
+    ),
+    "panda_pose": (
+        "model: !ModelFile {file: package://example-robot-data/robots/panda_description/urdf/"
+        "panda.urdf, package_map: {example-robot-data: pip:example-robot-data}, "
+        "base_frame: panda_link0, actuators: from_limits, locked_joints: "
+        "{panda_finger_joint1: 0.02, panda_finger_joint2: 0.02}, passive_joints: "
+        "[panda_joint1], end_effector_frame: panda_hand_tcp, axes: xyz, task: pose}\n"
+        "path: {start: [0.30, 0.0, 0.55], end: [0.50, 0.0, 0.40], t_final: 3.0, "
+        "orientation: {start_rpy_deg: [180, 0, 0], end_rpy_deg: [180, 0, 25]}}\n"
+        "initial: {rule: ik, seed: [0.0, -0.750, 0.0, -2.168, 0.0, 1.418, 0.785]}\n"
+    ),
+}
+REAL_ARMS = ["ur5_line", "ur5_pointing", "panda_pose"]
+
+
+def real_arm_scenario(name):
+    """A shipped scenario by name, else the test's; certification skipped (not timed)."""
+    from freeswing.diagrams.scenario import (
+        scenario_from_yaml,
+        shipped_scenario,
+        shipped_scenario_names,
+    )
+
+    if name in shipped_scenario_names():
+        scenario = shipped_scenario(name)
+    else:
+        scenario = scenario_from_yaml(f"name: {name}\n{_REAL_ARM_YAML[name]}")
+    return dataclasses.replace(scenario, certify="skip")
+
+
+def robots_installed() -> bool:
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    return True
+
+
+def timed_run(scenario):
+    """(CPU seconds of runner.run, its summary, the Run)."""
+    start = time.process_time()
+    result = run_scenario(scenario)
+    return time.process_time() - start, result.summary, result
+
+
+def run_and_bare(scenario, repeats):
+    """runner.run and the bare diagram timed in turn, the best of each: (run CPU s, its
+    summary with the best simulation_cpu_seconds, the Run, bare CPU s, evaluations)."""
+    runs, bares = [], []
+    for _ in range(repeats):
+        runs.append(timed_run(scenario))
+        bares.append(bare_run(scenario))
+    simulation = min(r[1].get("simulation_cpu_seconds", np.nan) for r in runs)
+    summary = dict(runs[-1][1], simulation_cpu_seconds=simulation)
+    bare_cpu, evaluations, _ = min(bares)
+    return min(r[0] for r in runs), summary, runs[-1][2], bare_cpu, evaluations
+
+
+def bare_run(scenario):
+    """(CPU seconds, evaluations, steps) of the bare closed-loop diagram at the scenario's
+    settings: Initialize and one AdvanceTo, no monitor, nothing built or summarized."""
+    from freeswing.diagrams.initial import initial_state
+
+    builder = DiagramBuilder()
+    loop = add_closed_loop(builder, scenario)
+    diagram = builder.Build()
+    rotation = loop.source.start_rotation() if hasattr(loop.source, "start_rotation") else None
+    q0, v0, _ = initial_state(
+        scenario,
+        loop.model,
+        loop.source.start_point(),
+        None if rotation is None else rotation.matrix(),
+    )
+    simulator = new_simulator(diagram, loop.plant, q0, v0, scenario.simulator.simulator_config())
+    start = time.process_time()
+    simulator.Initialize()
+    simulator.AdvanceTo(scenario.duration)
+    cpu = time.process_time() - start
+    integrator = simulator.get_integrator()
+    return cpu, integrator.get_num_derivative_evaluations(), integrator.get_num_steps_taken()
 
 
 # ---------------------------------------------------------------------------
@@ -450,22 +643,17 @@ def main():
         f"defaults of a run: {DEFAULT.label}. Reference: closed-form planar model, "
         f"scipy DOP853 at rtol = atol = {REFERENCE_RTOL:g}."
     )
+    print(f"load average at the start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
-    if stale_after_restore():
-        print(
-            "Note: in this Drake a rejected step is retried from stale kinematics (the state\n"
-            "is restored without invalidating state-only caches), so settings whose error\n"
-            "control rejects steps ('rej.') can lose accuracy as the accuracy is tightened;\n"
-            "the defaults reject none on these paths."
-        )
     print("\n1. Drake's integrators (CPU time; x real time = 5 s / CPU s)")
     header = (
         f"  {'setting':<40} {'evals':>8} {'steps':>7} {'rej.':>5} {'cpu s':>7} {'x rt':>7} "
         f"{'tip m':>9} {'joints':>9}"
     )
-    results = {}
+    results, passing_everywhere, scenarios = {}, {}, {}
     for figure, path, plane in SCENARIOS:
         scenario, self_check = make_scenario(path, plane)
+        scenarios[figure] = scenario
         print(
             f"\n{figure}: {path}, {plane} plane "
             f"(reference vs itself at rtol {10 * REFERENCE_RTOL:g}: {self_check:.1e} rad)"
@@ -479,16 +667,13 @@ def main():
         best = min(passing, key=lambda r: (r.evaluations, r.cpu)) if passing else None
         for run in runs:
             print_run(run, "<- best" if run is best else "")
+            passing_everywhere.setdefault(run.setting, []).append(run)
         print_run(default_run, "<- default" + (", best" if default_run is best else ""))
         # The default, timed through a whole run (certification left out).
-        cpu = []
         params, source, _, q0, times, reference = scenario
-        for _ in range(args.repeats):
-            skipped = dataclasses.replace(paper_scenario(path, plane), certify="skip")
-            start = time.process_time()
-            log = run_scenario(skipped).log
-            cpu.append(time.process_time() - start)
-        tip, joints = errors(params, source, log.times, log.q, reference)
+        skipped = dataclasses.replace(paper_scenario(path, plane), certify="skip")
+        run_cpu, summary, result, bare_cpu, _ = run_and_bare(skipped, args.repeats)
+        tip, joints = errors(params, source, result.log.times, result.log.q, reference)
         peer = None
         for tolerance in PEER_TOLERANCES:
             q_peer, evaluations, _ = run_peer(params, path, q0, times, tolerance)
@@ -505,7 +690,10 @@ def main():
             path=path,
             plane=plane,
             default=default_run,
-            default_cpu=min(cpu),
+            default_cpu=run_cpu,
+            simulation_cpu=summary.get("simulation_cpu_seconds", np.nan),
+            bare_cpu=bare_cpu,
+            default_steps=summary.get("integrator_steps"),
             default_tip=tip,
             default_joints=joints,
             best=best,
@@ -519,56 +707,123 @@ def main():
                 why += "rejected, and 5th order pays off"
             print(f"  best: {best.setting.label}, {best.evaluations:,} evaluations: {why}")
 
-    print("\n2. Cost of one closed-loop evaluation from a fresh time and state (CPU us/call)")
-    costs = {(path, plane): evaluation_costs(path, plane) for _, path, plane in SCENARIOS[2:]}
-    names = list(next(iter(costs.values())))
-    print(f"  {'':<48}" + "".join(f"{p + ', ' + pl[:4] + '.':>16}" for p, pl in costs))
-    for name in names:
-        print(f"  {name:<48}" + "".join(f"{c[name]:>16.1f}" for c in costs.values()))
-    for key, c in costs.items():
-        ratio = (
-            c["closed loop (diagram CalcTimeDerivatives)"]
-            / c["floor: plant calls + plant derivatives"]
-        )
-        controller_ratio = (
-            c["controller actuation (its inputs included)"]
-            / c["controller's plant calls (M, F, J, Jdot v, p)"]
+    # The defaults keep error control (near a singularity or a failure the step must be
+    # able to shrink): among the error-controlled settings that meet both bounds on all
+    # four, the fewest evaluations (the most of any scenario); ties within 0.2 % go to
+    # the smaller joint error.
+    everywhere = [
+        (max(r.evaluations for r in runs), max(r.joints for r in runs), setting)
+        for setting, runs in passing_everywhere.items()
+        if len(runs) == len(SCENARIOS) and all(r.ok for r in runs)
+    ]
+    controlled = [item for item in everywhere if item[2].accuracy is not None]
+    if controlled:
+        fewest = min(item[0] for item in controlled)
+        evaluations, joints, setting = min(
+            (item for item in controlled if item[0] <= 1.002 * fewest), key=lambda item: item[1]
         )
         print(
-            f"  {key[0]}, {key[1]}: closed loop / floor {ratio:.1f}x; controller / its plant "
-            f"calls {controller_ratio:.1f}x"
+            f"\nThe fewest evaluations that meet both bounds on all four scenarios, error "
+            f"control on: {setting.label} ({evaluations:,} at most, joints {joints:.1e} rad); "
+            f"the defaults: {DEFAULT.label}"
         )
+        for evaluations, joints, setting in sorted(everywhere, key=lambda item: item[:2])[:4]:
+            print(f"  {setting.label:<40} {evaluations:>8,} evaluations, joints {joints:.1e} rad")
 
-    print("\n3. Summary (the defaults timed through runner.run; CPU time)")
+    print("\n2. Rejected steps, Fig. 9: the same setting with the Context's caching on and off")
+    stale = stale_after_restore()
     print(
-        f"  {'scenario':<24} {'x real time':>11} {'evals':>7} {'us/eval':>8} {'floor':>6} "
-        f"{'tip m':>8} {'joints':>8} | {'best Drake':>10} | {'peer rtol':>9} {'evals':>6} "
-        f"{'x rt':>6} | {'x rt at floor':>13}"
+        "  (a derivative evaluated after Drake's restore of a rejected step is "
+        + ("STALE" if stale else "fresh")
+        + " in this Drake)"
     )
-    floor = np.mean([c["floor: plant calls + plant derivatives"] for c in costs.values()])
+    print(header)
+    for setting in (Setting("runge_kutta5", 1e-8, 0.0025), Setting("runge_kutta3", 1e-7)):
+        for caching in (True, False):
+            run = run_drake(scenarios["Fig. 9"], setting, caching=caching)
+            print_run(run, "caching on" if caching else "caching off")
+    print(
+        "  runge_kutta5 retries a rejected step from the rejected attempt's kinematics (its\n"
+        "  caches, valid at the attempt's end, survive the restore), so its rejections cost\n"
+        "  accuracy; with caching off the same setting rejects fewer steps and meets the\n"
+        "  bounds. runge_kutta3 is unaffected (identical rows). The defaults avoid it: their\n"
+        "  step cap sets every step (no step rejected on these paths), and a run's summary\n"
+        "  counts the rejected steps (integrator_rejected_steps) with a note when there are any."
+    )
+
+    print("\n3. Cost of one closed-loop evaluation from a fresh time and state (CPU us/call)")
+    costs = {
+        f"{path}, {plane[:4]}.": evaluation_costs(paper_scenario(path, plane))
+        for _, path, plane in SCENARIOS[2:]
+    }
+    print_costs(costs)
+
+    print("\n4. Summary (the defaults timed through runner.run; CPU time)")
+    print(
+        f"  {'scenario':<22} {'x rt':>6} {'evals':>6} {'us/eval':>7} {'sim.':>5} {'bare':>5} "
+        f"{'sim/bare':>8} {'run/bare':>8} "
+        f"{'tip m':>8} {'joints':>8} | {'best Drake':>10} | {'peer rtol':>9} {'evals':>6} "
+        f"{'x rt':>6} | {'vs peer':>7} | {'x rt at floor':>13}"
+    )
+    floor = np.mean([c[FLOOR] for c in costs.values()])
     for figure, r in results.items():
         d = r["default"]
         per_eval = r["default_cpu"] / d.evaluations * 1e6
+        bare = r["bare_cpu"] / d.evaluations * 1e6
+        simulation = r["simulation_cpu"] / d.evaluations * 1e6
         best = r["best"]
         best_text = f"{best.realtime:.1f}x" if best else "none"
         peer = r["peer"]
         peer_text = (
             f"{peer[0]:>9.0e} {peer[1]:>6,} {T_FINAL / peer[2]:>5.1f}x" if peer else f"{'none':>22}"
         )
+        versus = f"{peer[2] / r['default_cpu']:>6.2f}x" if peer else f"{'-':>7}"
         fewest = best.evaluations if best else d.evaluations
         at_floor = T_FINAL / (fewest * floor * 1e-6)
         print(
-            f"  {figure + ' ' + r['path'] + ', ' + r['plane'][:4] + '.':<24} "
-            f"{T_FINAL / r['default_cpu']:>10.1f}x {d.evaluations:>7,} {per_eval:>8.1f} "
-            f"{floor:>6.1f} {r['default_tip']:>8.1e} {r['default_joints']:>8.1e} | "
-            f"{best_text:>10} | {peer_text} | {at_floor:>12.1f}x"
+            f"  {figure + ' ' + r['path'] + ', ' + r['plane'][:4] + '.':<22} "
+            f"{T_FINAL / r['default_cpu']:>5.1f}x {d.evaluations:>6,} {per_eval:>7.1f} "
+            f"{simulation:>5.1f} {bare:>5.1f} {simulation / bare:>7.2f}x {per_eval / bare:>7.2f}x "
+            f"{r['default_tip']:>8.1e} {r['default_joints']:>8.1e} | "
+            f"{best_text:>10} | {peer_text} | {versus} | {at_floor:>12.1f}x"
         )
+        if r["default_steps"] is not None and r["default_steps"] != d.steps:
+            print(f"    (the run took {r['default_steps']:,} steps, the bare diagram {d.steps:,})")
     print(
-        "  us/eval: CPU of the whole run per derivative evaluation (integrator, logging and\n"
-        "  publishing included); floor: plant calls + plant derivatives per evaluation;\n"
-        "  'x rt at floor': the real-time ratio if the best setting's evaluations cost only\n"
-        "  the floor -- no Python controller over pydrake can beat it with these integrators."
+        "  us/eval: CPU of the whole runner.run per derivative evaluation (building, the initial\n"
+        "  state, the step monitor, guards, torque peak, loggers and the summary included);\n"
+        "  sim.: its simulation alone (the summary's simulation_cpu_seconds: the monitor,\n"
+        "  guards, torque peak and loggers included); bare: the same diagram's Initialize and\n"
+        "  AdvanceTo with nothing else; vs peer: the peer's CPU\n"
+        "  over the run's (>= 1: freeswing ahead); floor: plant calls + plant derivatives per\n"
+        "  evaluation; 'x rt at floor': the real-time ratio if the best setting's evaluations\n"
+        "  cost only the floor."
     )
+
+    print("\n5. Real arms: cost per evaluation (CPU us/call) and the defaults' run")
+    if not robots_installed():
+        print("  skipped: example-robot-data is not installed (pip install 'freeswing[robots]')")
+        return
+    arms = {name: real_arm_scenario(name) for name in REAL_ARMS}
+    print_costs({name: evaluation_costs(scenario) for name, scenario in arms.items()})
+    print(
+        f"\n  {'scenario':<14} {'kind':<9} {'n':>2} {'m':>2} {'r':>2} {'sim s':>5} {'x rt':>6} "
+        f"{'evals':>7} {'us/eval':>7} {'sim.':>6} {'bare':>6} {'sim/bare':>8} {'run/bare':>8} "
+        f"{'outcome':>10}"
+    )
+    for name, scenario in arms.items():
+        run_cpu, summary, result, bare_cpu, evaluations = run_and_bare(scenario, args.repeats)
+        simulation = summary.get("simulation_cpu_seconds", np.nan)
+        task = summary.get("task", {"kind": "position", "m": len(summary["controlled_axes"])})
+        print(
+            f"  {name:<14} {task['kind']:<9} {len(summary['joint_names']):>2} {task['m']:>2} "
+            f"{len(summary['actuator_names']):>2} {scenario.duration:>5.1f} "
+            f"{scenario.duration / run_cpu:>5.1f}x {evaluations:>7,} "
+            f"{run_cpu / evaluations * 1e6:>7.1f} {simulation / evaluations * 1e6:>6.1f} "
+            f"{bare_cpu / evaluations * 1e6:>6.1f} {simulation / bare_cpu:>7.2f}x "
+            f"{run_cpu / bare_cpu:>7.2f}x {result.outcome:>10}"
+        )
+    print(f"\nload average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":
