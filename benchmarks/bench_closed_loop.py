@@ -595,7 +595,7 @@ def run_and_bare(scenario, repeats):
     for _ in range(repeats):
         runs.append(timed_run(scenario))
         bares.append(bare_run(scenario))
-    simulation = min(r[1].get("simulation_cpu_seconds", np.nan) for r in runs)
+    simulation = min(r[1]["timings"].get("simulation_cpu_seconds", np.nan) for r in runs)
     summary = dict(runs[-1][1], simulation_cpu_seconds=simulation)
     bare_cpu, evaluations, _ = min(bares)
     return min(r[0] for r in runs), summary, runs[-1][2], bare_cpu, evaluations
@@ -792,7 +792,7 @@ def main():
     print(
         "  us/eval: CPU of the whole runner.run per derivative evaluation (building, the initial\n"
         "  state, the step monitor, guards, torque peak, loggers and the summary included);\n"
-        "  sim.: its simulation alone (the summary's simulation_cpu_seconds: the monitor,\n"
+        "  sim.: its simulation alone (the summary's timings.simulation_cpu_seconds: monitor,\n"
         "  guards, torque peak and loggers included); bare: the same diagram's Initialize and\n"
         "  AdvanceTo with nothing else; vs peer: the peer's CPU\n"
         "  over the run's (>= 1: freeswing ahead); floor: plant calls + plant derivatives per\n"

@@ -229,7 +229,7 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     summary["notes"] = list(model.notes)
     _note_rejected_steps(summary, simulator, scenario.simulator.integration_scheme)
     # The process CPU time of the simulation (the monitor and the loggers included).
-    summary["simulation_cpu_seconds"] = float(cpu)
+    summary["timings"]["simulation_cpu_seconds"] = float(cpu)
     summary["derivative_evaluations"] = int(
         simulator.get_integrator().get_num_derivative_evaluations()
     )
