@@ -365,6 +365,22 @@ Path_ = LinePath | CirclePath | WaypointsPath
 # Initial state, simulator, scenario.
 # ---------------------------------------------------------------------------
 
+# The null-space posture term's natural frequency (rad/s) in a scenario's controller: on
+# by default wherever it acts (r > m), so a redundant arm's self-motion is held, not left
+# to gravity (README, "The arm's posture"). ControllerConfig's own default stays 0 (the
+# paper's minimum-norm law) for the controller composed into any diagram.
+SCENARIO_POSTURE_FREQUENCY = 5.0
+
+
+def scenario_controller(**fields) -> ControllerConfig:
+    """A scenario's controller settings: ControllerConfig's defaults, with the posture term
+    on (``posture_frequency`` SCENARIO_POSTURE_FREQUENCY; it acts only where r > m).
+
+    What a scenario file's ``controller:`` section starts from (a field it leaves out takes
+    this value), and ``Scenario()``'s controller."""
+    return ControllerConfig(**{"posture_frequency": SCENARIO_POSTURE_FREQUENCY, **fields})
+
+
 
 @dataclass(frozen=True)
 class InitialState:
@@ -584,7 +600,8 @@ class Scenario:
         hold_time: seconds simulated after the path ends (the tip held at
             its end point).
         initial: the initial state.
-        controller: the controller's settings.
+        controller: the controller's settings (``scenario_controller``:
+            ControllerConfig's defaults with the posture term on where r > m).
         controller_model: the model the controller believes (default: the
             simulated one); it must have the same joints, in the same order.
         simulator: the integrator.
@@ -605,7 +622,7 @@ class Scenario:
     path: Path_ = field(default_factory=LinePath)
     hold_time: float = 0.0
     initial: InitialState = field(default_factory=InitialState)
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller: ControllerConfig = field(default_factory=scenario_controller)
     controller_model: Model | None = None
     simulator: SimulatorSettings = field(default_factory=SimulatorSettings)
     certify: str = "refuse"
@@ -808,8 +825,22 @@ def _number(value, key: str) -> float:
     raise FreeswingError(f"{key} must be a number, got {value!r}")
 
 
-def _build(value, schema, key: str):
-    """``value`` (plain data) as ``schema``, every dataclass made by its constructor."""
+def _field_default(schema, name: str):
+    """The default value of dataclass ``schema``'s field ``name`` (None without one)."""
+    for f in dataclasses.fields(schema):
+        if f.name == name:
+            if f.default_factory is not dataclasses.MISSING:
+                return f.default_factory()
+            return None if f.default is dataclasses.MISSING else f.default
+    return None
+
+
+def _build(value, schema, key: str, default=None):
+    """``value`` (plain data) as ``schema``, every dataclass made by its constructor.
+
+    ``default`` is the enclosing field's default: a mapping of the same dataclass
+    takes the fields it leaves out from it (a scenario's ``controller:`` section
+    from ``scenario_controller()``), else from the class."""
     origin = typing.get_origin(schema)
     if origin in (typing.Union, types.UnionType):
         options = [a for a in typing.get_args(schema) if a is not type(None)]
@@ -825,7 +856,7 @@ def _build(value, schema, key: str):
                 valid = ", ".join(f"!{n}" for n in names)
                 raise FreeswingError(f"{key} has the tag !{name}; use one of {valid}")
             chosen = names[name]
-        return _build(value, chosen, key)
+        return _build(value, chosen, key, default)
     if dataclasses.is_dataclass(schema):
         if isinstance(value, str) and hasattr(schema, "from_text"):  # hold: rest
             return schema.from_text(value)
@@ -842,7 +873,10 @@ def _build(value, schema, key: str):
                     f"{child_key} is not a field of {schema.__name__}; its fields are "
                     + ", ".join(hints)
                 )
-            fields[name] = _build(child, hints[name], child_key)
+            fields[name] = _build(child, hints[name], child_key, _field_default(schema, name))
+        if type(default) is schema:
+            inherited = {f.name: getattr(default, f.name) for f in dataclasses.fields(schema)}
+            fields = {**inherited, **fields}
         return schema(**fields)
     if origin is list:
         if not isinstance(value, list):

@@ -53,7 +53,10 @@ def planar_failure_scenario(
         name=f"failure_{path}_{plane}_joint{joint}",
         model=PlanarArmModel(passive_joints=[], plane=plane),
         path=LinePath() if path == "line" else CirclePath(),
-        controller=ControllerConfig(null_space_damping=null_space_damping),
+        # The healthy phase's self-motion damped, as the committed figures show it, and no
+        # posture term (a scenario's default where r > m): these figures compare the
+        # paper's minimum-norm law, with and without that damping.
+        controller=ControllerConfig(null_space_damping=null_space_damping, posture_frequency=0.0),
         failure=FailureSpec(actuator=f"motor{joint}", time=at, detection=detect),
         certify="skip",
     )

@@ -26,11 +26,12 @@ from freeswing.diagrams.scenario import (
     PlanarArmModel,
     Scenario,
     SimulatorSettings,
+    scenario_controller,
 )
 from freeswing.experiments.paper import paper_figure_number, scenario_title
 from freeswing.scenarios.common import add_arm_arguments, arm_from_arguments
 from freeswing.scenarios.run import add_run_arguments, apply_overrides, execute
-from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP, ControllerConfig
+from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 
 COMMAND = "track"
@@ -115,7 +116,7 @@ def scenario_from_arguments(args) -> Scenario:
         path=PATHS[args.path](),
         hold_time=args.hold,
         initial=InitialState(q0=list(args.q0 or [])),
-        controller=ControllerConfig(
+        controller=scenario_controller(
             kp=[args.kp], kd=[args.kd], singularity_threshold=args.eps, damping=args.damping
         ),
         simulator=SimulatorSettings(accuracy=args.accuracy),

@@ -55,17 +55,37 @@ def test_the_ur5_tracks_a_3d_path_with_a_free_swinging_wrist(name):
     assert s["torque_ratings_Nm"] == [150.0, 150.0, 150.0, 28.0, 28.0]
     ratio = np.array(s["max_abs_torque_per_actuator_Nm"]) / np.array(s["torque_ratings_Nm"])
     assert ratio.max() < 1.0
-    # The null-space damping keeps the self-motion small: no joint turns a full round.
-    assert max(s["joint_max_travel_rad"]) < 2 * np.pi
+    # The posture term holds the self-motion: no joint travels even 1 rad (the task itself
+    # needs up to 0.6 rad of some; measured: 0.24 rad at most on the line, 0.59 on the circle).
+    assert max(s["joint_max_travel_rad"]) < 1.0
 
 
-def test_without_null_space_damping_the_self_motion_runs_away():
+@pytest.mark.parametrize("name", ["ur5_line", "ur5_circle"])
+def test_the_healthy_ur5_holds_its_posture_on_the_path(name):
+    """All six motors (r = 6 > m = 3): the null space is 3-D, and the posture term (a
+    scenario's default) holds it. Without it (null-space damping 5 alone) wrist_1 turned
+    5.2 rad on the line and 12.5 rad on the circle, and the tip left the path by 2e-6 m."""
+    from freeswing.diagrams.scenario import with_value
+
+    scenario = with_value(shipped_scenario(name), "model.passive_joints", [])
+    run = run_scenario(scenario)
+    s = run.summary
+    assert run.outcome == "completed", run.message
+    assert s["passive_joints"] == [] and len(s["actuator_names"]) == 6
+    desired = make_source(scenario.path).sample(run.log.times)[0]
+    assert np.linalg.norm(run.tip - desired, axis=1).max() <= 1e-6
+    assert max(s["joint_max_travel_rad"]) < 1.0
+    # The posture held is the start's: the arm ends near where it began.
+    assert np.abs(np.array(s["q_final"]) - np.array(s["q_initial"])).max() < 1.0
+
+
+def test_without_the_posture_term_the_self_motion_runs_away():
     """The minimum-norm law alone leaves wrist_3 free: it spins (measured > 500 rad)."""
-    import dataclasses
+    from freeswing.diagrams.scenario import with_values
 
-    scenario = shipped_scenario("ur5_line")
-    plain = dataclasses.replace(
-        scenario, controller=dataclasses.replace(scenario.controller, null_space_damping=0.0)
+    plain = with_values(
+        shipped_scenario("ur5_line"),
+        [("controller.posture_frequency", 0.0), ("controller.null_space_damping", 0.0)],
     )
     run = run_scenario(plain)
     assert max(run.summary["joint_max_travel_rad"]) > 10 * np.pi

@@ -1,7 +1,9 @@
 # A 6-axis industrial arm, the UR5 of the example-robot-data package (pip install
 # 'freeswing[robots]'), with its wrist_1 motor failed: the joint swings freely and the
 # five remaining motors keep tool0 (m = 3, r = 5 > m: the pseudoinverse case) on
-# a straight line of 0.15 m in 4 s. Null-space damping holds the self-motion the minimum-norm law leaves free.
+# a straight line of 0.15 m in 4 s. The null-space posture term (posture_frequency, rad/s: a
+# scenario's default) holds the self-motion the minimum-norm law leaves free at the
+# start's posture, without changing the tip's acceleration.
 name: ur5_line
 model: !ModelFile
   file: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
@@ -31,7 +33,9 @@ controller:
   singularity_threshold: 1.0e-07
   damping: 0.0
   torque_limits: []
-  null_space_damping: 5.0
+  null_space_damping: 0.0
+  posture_frequency: 5.0
+  posture_damping_ratio: 1.0
 controller_model: null
 simulator:
   integration_scheme: runge_kutta5
