@@ -381,7 +381,6 @@ def scenario_controller(**fields) -> ControllerConfig:
     return ControllerConfig(**{"posture_frequency": SCENARIO_POSTURE_FREQUENCY, **fields})
 
 
-
 @dataclass(frozen=True)
 class InitialState:
     """Where the arm starts.
