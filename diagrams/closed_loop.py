@@ -191,6 +191,8 @@ class ClosedLoop:
             desired, measure, and with a failure mode and (observer) residual.
         measure_port: det(D D^T) of the law in use.
         applied_actuation_port: the torques the plant receives.
+        torque_limits: the |tau| bound of each actuator the saturation applies
+            (inf where none), None without a saturation.
     """
 
     model: ModelHandles
@@ -207,6 +209,7 @@ class ClosedLoop:
     loggers: dict
     measure_port: object
     applied_actuation_port: object
+    torque_limits: np.ndarray | None = None
 
     @property
     def plant(self) -> MultibodyPlant:
@@ -263,6 +266,8 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         builder.Connect(plant.get_state_output_port(), source.GetInputPort("estimated_state"))
     config = dataclasses.replace(scenario.controller, stop_at_singularity=False)
     limits = config.torque_limit_vector(plant.num_actuators())
+    if scenario.saturation == "ratings":
+        limits = _rating_limits(model)
     state = plant.get_state_output_port()
 
     stage = {"switch": None, "supervisor": None, "observer": None, "fault": None, "brake": None}
@@ -322,8 +327,21 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         loggers=loggers,
         measure_port=measure,
         applied_actuation_port=applied,
+        torque_limits=limits,
         **stage,
     )
+
+
+def _rating_limits(model: ModelHandles) -> np.ndarray:
+    """The actuators' ratings as torque limits (``saturation: ratings``)."""
+    ratings = np.asarray(model.ratings, dtype=float)
+    if not np.isfinite(ratings).any():
+        raise FreeswingError(
+            "saturation: ratings needs the actuators' ratings, and this model has none (a URDF "
+            "gives them in its transmissions' joints' <limit effort>, read with model.actuators "
+            "from_limits too); give controller.torque_limits instead"
+        )
+    return ratings
 
 
 def _add_laws_and_supervisor(builder, model, source, failure, config, stage):

@@ -106,11 +106,13 @@ def _failed_check(text: str) -> str | None:
     return match.group(1) if match else None
 
 
-def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
+def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, text=None):
     """Adds the model file's models to ``plant``; returns the parser's package map.
 
-    Drake's warnings that a tag is unsupported (a URDF's <safety_controller>) are
-    noise on every run: they become one note in ``notes``.
+    ``text``: the URDF's text to parse instead of its file (its meshes made
+    readable by ``meshes.drake_ready_urdf``). Drake's warnings that a tag is
+    unsupported (a URDF's <safety_controller>) are noise on every run: they become
+    one note in ``notes``.
     """
     parser = Parser(plant)
     for name, folder in model.package_map.items():
@@ -120,7 +122,9 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
     drake_log.addHandler(caught)
     drake_log.propagate = False
     try:
-        if "://" in model.file:
+        if text is not None:
+            parser.AddModelsFromString(text, "urdf")
+        elif "://" in model.file:
             parser.AddModels(url=model.file)
         elif not Path(model.file).is_file():
             raise FreeswingError(f"model.file {model.file!r} is not a file")
@@ -366,15 +370,48 @@ def _frame_indices(plant: MultibodyPlant):
     return [FrameIndex(i) for i in range(plant.num_frames())]
 
 
-def _geometry_loads(model: ModelFile) -> str | None:
+def _geometry_loads(model: ModelFile, text=None) -> str | None:
     """None when the model's geometry loads into a SceneGraph, else the reason."""
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     try:
-        _parse(plant, model)
+        _parse(plant, model, text=text)
     except FreeswingError as error:
         return str(error).split(": ", 1)[-1]
     return None
+
+
+def _model_path(model: ModelFile):
+    """(the model file's path, the package map its URLs resolve in)."""
+    from pydrake.multibody.parsing import PackageMap
+
+    package_map = PackageMap()
+    for name, folder in model.package_map.items():
+        package_map.Add(name, resolve_package_folder(name, folder))
+    if "://" not in model.file:
+        return Path(model.file), package_map
+    try:
+        return Path(package_map.ResolveUrl(model.file)), package_map
+    except RuntimeError as error:
+        raise FreeswingError(
+            f"the model file {model.file!r} does not parse: {_first_line(error)}"
+        ) from None
+
+
+def _drake_ready_text(model: ModelFile, notes: list) -> str | None:
+    """The URDF's text with its meshes converted for Drake, or None when none needs it."""
+    from freeswing.diagrams import meshes
+
+    path, package_map = _model_path(model)
+    if not meshes.needs_conversion(path):
+        return None
+    text, counts = meshes.drake_ready_urdf(path, package_map)
+    notes.append(
+        f"{counts['converted'] + counts['cached']} meshes of {path.name} in formats Drake does "
+        f"not read shown as glTF (visual) and OBJ (collision): {counts['converted']} converted "
+        f"now, {counts['cached']} from the cache"
+    )
+    return text
 
 
 def add_model(builder: DiagramBuilder, model, *, scene_graph: bool = False) -> ModelHandles:
@@ -383,21 +420,39 @@ def add_model(builder: DiagramBuilder, model, *, scene_graph: bool = False) -> M
     Args:
         builder: the diagram builder.
         model: a ``PlanarArmModel`` or a ``ModelFile``.
-        scene_graph: add a SceneGraph (for visualization). A model file
-            whose geometry a SceneGraph cannot hold gets none, with a note.
+        scene_graph: add a SceneGraph (for visualization, which needs it). A
+            URDF's meshes in formats Drake does not read (STL, COLLADA) are
+            converted first (``meshes.drake_ready_urdf``, cached).
+
+    Raises:
+        FreeswingError: with ``scene_graph``, a model whose geometry a
+            SceneGraph cannot hold, or that has no visual geometry: an
+            animation of it could not show the arm.
     """
     notes = []
+    text = None
     if isinstance(model, ModelFile) and scene_graph:
-        reason = _geometry_loads(model)
+        text = _drake_ready_text(model, notes)
+        reason = _geometry_loads(model, text)
         if reason is not None:
-            _parse(MultibodyPlant(time_step=0.0), model)  # a dynamics-only parse must work
-            notes.append(f"skipped all geometry of {model.file} (no SceneGraph): {reason}")
-            scene_graph = False
+            raise FreeswingError(
+                f"an animation of {model.file} needs its geometry, which Drake cannot load "
+                f"into a SceneGraph: {reason}"
+            )
     if scene_graph:
         plant, graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     else:
         plant, graph = builder.AddNamedSystem("plant", MultibodyPlant(time_step=0.0)), None
-    return _fill(plant, graph, model, notes)
+    handles = _fill(plant, graph, model, notes, text)
+    if graph is not None and isinstance(model, ModelFile):
+        from pydrake.geometry import Role
+
+        if not graph.model_inspector().GetAllGeometryIds(Role.kIllustration):
+            raise FreeswingError(
+                f"an animation of {model.file} would show nothing: the model has no visual "
+                "geometry (<visual> elements)"
+            )
+    return handles
 
 
 def make_model_plant(model) -> ModelHandles:
@@ -405,7 +460,7 @@ def make_model_plant(model) -> ModelHandles:
     return _fill(MultibodyPlant(time_step=0.0), None, model, [])
 
 
-def _fill(plant, graph, model, notes) -> ModelHandles:
+def _fill(plant, graph, model, notes, text=None) -> ModelHandles:
     if isinstance(model, PlanarArmModel):
         arm = add_planar_arm(plant, model.arm_parameters())
         plant.Finalize()
@@ -414,7 +469,7 @@ def _fill(plant, graph, model, notes) -> ModelHandles:
     if not isinstance(model, ModelFile):
         raise FreeswingError(f"unknown model type {type(model).__name__}")
     notes = list(notes)
-    parser_map = _parse(plant, model, notes)
+    parser_map = _parse(plant, model, notes, text)
     passive, ratings = _finish_model_file(plant, model, parser_map, notes)
     end_effector = _model_file_end_effector(plant, model)
     return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes), ratings)

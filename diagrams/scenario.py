@@ -43,6 +43,8 @@ INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
 ACTUATOR_SOURCES = ("file", "from_limits")
 TASK_KINDS = ("position", "pointing", "pose")
+# Where the actuators saturate (``Scenario.saturation``).
+SATURATION_SOURCES = ("torque_limits", "ratings")
 _AXIS_LETTERS = "xyz"
 
 
@@ -614,6 +616,11 @@ class Scenario:
         hold: what the arm does during ``hold_time`` (``HoldSettings``): the
             tip held (``hold``), or the passive link brought to rest first
             (``rest``; ``hold: rest`` in YAML).
+        saturation: where the actuators saturate: "torque_limits" (at
+            ``controller.torque_limits``; none when it is empty) or "ratings"
+            (each actuator at its rating, the model's ``torque_ratings_Nm``: a
+            URDF's transmissions' or <limit effort>). Either way the samples
+            beyond the limits are counted.
     """
 
     name: str = "scenario"
@@ -628,10 +635,17 @@ class Scenario:
     failure: FailureSpec | None = None
     guard: GuardSettings = field(default_factory=GuardSettings)
     hold: HoldSettings = field(default_factory=HoldSettings)
+    saturation: str = "torque_limits"
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
+        _one_of("saturation", self.saturation, SATURATION_SOURCES)
+        if self.saturation == "ratings" and self.controller.torque_limits:
+            raise FreeswingError(
+                "saturation: ratings saturates at the model's ratings; controller.torque_limits "
+                f"({self.controller.torque_limits!r}) must then be empty"
+            )
         _finite("hold_time", self.hold_time, nonnegative=True)
         _one_of("certify", self.certify, CERTIFY_POLICIES)
         for key, kinds in (

@@ -178,6 +178,39 @@ def start_replay(meshcat, visualizer, points_xy, *, reach: float) -> None:
     visualizer.StartRecording()
 
 
+# The camera of a spatial arm's replay: looking at the middle of base and path, from this
+# direction (front right, above), at this many times the path's largest distance from
+# the base.
+SPATIAL_VIEW_DIRECTION = (1.0, -1.0, 0.7)
+SPATIAL_VIEW_DISTANCE = 2.2
+
+
+def start_spatial_replay(meshcat, visualizer, points_xyz) -> None:
+    """Draws a spatial path (N, 3; world, m), points the camera at it and starts recording.
+
+    For a model file's arm: the view from front right and above, the base at
+    the world origin; the path is the green line. Call before the simulation.
+    """
+    if visualizer is None:
+        raise FreeswingError("no MeshcatVisualizer: build the diagram with a meshcat")
+    points = np.asarray(points_xyz, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
+        raise FreeswingError(
+            f"a spatial path to draw is N >= 2 points (x, y, z), got an array of {points.shape}"
+        )
+    meshcat.SetLine(
+        PATH_MESHCAT_PATH,
+        np.asfortranarray(points.T),
+        line_width=PATH_LINE_WIDTH,
+        rgba=Rgba(*PATH_RGBA),
+    )
+    target = 0.5 * points.mean(axis=0)
+    extent = max(float(np.linalg.norm(points, axis=1).max()), 0.3)
+    direction = np.asarray(SPATIAL_VIEW_DIRECTION) / np.linalg.norm(SPATIAL_VIEW_DIRECTION)
+    meshcat.SetCameraPose(target + SPATIAL_VIEW_DISTANCE * extent * direction, target)
+    visualizer.StartRecording()
+
+
 def finish_replay(meshcat, visualizer) -> str:
     """Stops recording, publishes the animation and returns the page.
 

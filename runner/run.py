@@ -36,6 +36,7 @@ from freeswing.diagrams.models import (
 )
 from freeswing.diagrams.scenario import Scenario, check_scenario_argument
 from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
+from freeswing.runner.notes import judge_start, rating_notes, saturation_notes
 from freeswing.runner.summary import (
     damped_samples,
     desired_parts,
@@ -227,6 +228,11 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
         loop.control.plant, loop.control.end_effector, log.q, log.v, scenario.controller.damping
     )
     summary["notes"] = list(model.notes)
+    start, poor_start = judge_start(log.times, log.commanded, log.v, scenario.path.t_final)
+    summary["start"] = start
+    summary["notes"] += saturation_notes(summary) + rating_notes(summary)
+    if poor_start is not None:
+        summary["notes"].append(poor_start)
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
         summary["certificate"] = certificate.message
@@ -267,7 +273,12 @@ def _start_replay(loop: ClosedLoop, meshcat) -> None:
         return
     arm = loop.model.arm
     if arm is None:
-        loop.visualizer.StartRecording()
+        source = loop.source
+        points = source.sample(np.linspace(0.0, source.t_final, 200))[0]
+        if points.shape[1] == 3:
+            visualization.start_spatial_replay(meshcat, loop.visualizer, points)
+        else:
+            loop.visualizer.StartRecording()
         return
     # The planar preset: the top-down view with the desired path drawn.
     source = loop.source

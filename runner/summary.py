@@ -220,6 +220,22 @@ def hold_summary(
     return out
 
 
+def rating_ratios(peaks: np.ndarray, ratings: np.ndarray) -> dict:
+    """``max_torque_to_rating`` (the largest |tau| / rating over the actuators, None when no
+    actuator has a rating) and ``torque_to_rating_per_actuator`` (None where unrated)."""
+    peaks = np.asarray(peaks, dtype=float)
+    ratings = np.asarray(ratings, dtype=float)
+    if peaks.shape != ratings.shape:  # no step was monitored
+        return {"max_torque_to_rating": None, "torque_to_rating_per_actuator": []}
+    rated = np.isfinite(ratings) & (ratings > 0)
+    ratios = [float(p / r) if ok else None for p, r, ok in zip(peaks, ratings, rated)]
+    known = [x for x in ratios if x is not None]
+    return {
+        "max_torque_to_rating": max(known) if known else None,
+        "torque_to_rating_per_actuator": ratios,
+    }
+
+
 def _finite_or_none(x):
     x = float(x)
     return x if np.isfinite(x) else None
@@ -252,13 +268,13 @@ def run_summary(
     torque = np.zeros(0) if peak_torques is None else np.asarray(peak_torques, dtype=float)
     ratings = model.ratings
     passive_index = [names.index(j) for j in model.passive_joints if j in names]
-    limits = scenario.controller.torque_limits
+    limits = loop.torque_limits
     nu = plant.num_actuators()
     saturated = (
         (np.abs(log.commanded) > np.broadcast_to(np.asarray(limits, dtype=float), (nu,)))
         .sum(axis=0)
         .tolist()
-        if limits
+        if limits is not None
         else [0] * nu
     )
     min_measure = float(log.measure.min()) if len(log.measure) else float("nan")
@@ -281,6 +297,11 @@ def run_summary(
         "max_abs_torque_Nm": float(torque.max()) if torque.size else 0.0,
         "max_abs_torque_per_actuator_Nm": torque.tolist(),
         "torque_ratings_Nm": [_finite_or_none(x) for x in ratings],
+        **rating_ratios(torque, ratings),
+        "saturation": scenario.saturation,
+        "torque_limits_Nm": (
+            None if limits is None else [_finite_or_none(x) for x in np.broadcast_to(limits, (nu,))]
+        ),
         "saturated_log_samples_per_actuator": saturated,
         "min_singularity_measure": _finite_or_none(min_measure),
         "singularity_threshold": scenario.controller.singularity_threshold,

@@ -112,6 +112,8 @@ def execute(args, scenario, *, command: str, title: str | None = None) -> int:
         run = run_scenario(scenario, meshcat=meshcat, progress=advance)
     if run.certificate is not None and not run.certificate.certified:
         progress(args, f"{command}: warning: {run.certificate.message}")
+    if args.animate and "animation.html" not in run.pictures:
+        raise FreeswingError(f"{scenario.name}: no animation was recorded, so none is written")
     files = run_files(run, title or scenario_title(scenario), command)
     if "diagram.svg" not in files:
         progress(

@@ -1,0 +1,110 @@
+"""What a run's summary says in words beyond its numbers: saturation, ratings, a poor start.
+
+Each function returns sentences for the summary's ``notes`` (which ``freeswing run``
+also prints on stderr), so a run that completed but did something a real cell would
+stop (a motor past its rating, a start that needs a torque far above what the path
+does) says so instead of passing silently.
+
+**The start is judged** against what the path itself needs. A configuration the
+automatic start chooses (inverse kinematics from the seed) can put the tip on the
+path's first point in a pose from which following the path costs far more torque, or
+far faster joints, than the rest of the path does: near a singular configuration, or
+with the passive link away from its rest. A start is named poor when, over its first
+``START_WINDOW_FRACTION`` of the path, the largest |tau| (or |qdot|) is more than
+``START_FACTOR`` times its median over the path, and above a floor
+(``START_TORQUE_FLOOR_NM``, ``START_RATE_FLOOR_RAD_PER_S``) that keeps a nearly idle
+run from being judged by its noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# The start transient: this fraction of the path's duration (at least two log samples).
+START_WINDOW_FRACTION = 0.05
+# A start needing more than this many times the path's median torque (or rate) is poor.
+START_FACTOR = 10.0
+# Floors below which a start is not judged (N m, rad/s).
+START_TORQUE_FLOOR_NM = 1.0
+START_RATE_FLOOR_RAD_PER_S = 0.5
+
+
+def saturation_notes(summary: dict) -> list[str]:
+    """One sentence per actuator whose command passed its limit in the log."""
+    notes = []
+    limits = summary.get("torque_limits_Nm")
+    samples = summary.get("logged_samples", 0)
+    source = "its rating" if summary.get("saturation") == "ratings" else "its torque limit"
+    for name, count, limit in zip(
+        summary["actuator_names"],
+        summary.get("saturated_log_samples_per_actuator", []),
+        limits or [],
+        strict=False,
+    ):
+        if count:
+            notes.append(
+                f"{name} saturated at {source}, {limit:g} N m, in {count} of {samples} log samples"
+            )
+    return notes
+
+
+def rating_notes(summary: dict) -> list[str]:
+    """One sentence per actuator whose peak |tau| exceeded its rating (no saturation there)."""
+    notes = []
+    ratios = summary.get("torque_to_rating_per_actuator") or []
+    for name, ratio, rating, peak in zip(
+        summary["actuator_names"],
+        ratios,
+        summary["torque_ratings_Nm"],
+        summary["max_abs_torque_per_actuator_Nm"],
+        strict=False,
+    ):
+        if ratio is not None and ratio > 1.0 + 1e-9:
+            notes.append(
+                f"{name} peaked at {peak:.4g} N m, {ratio:.3g} times its rating of {rating:g} N m"
+            )
+    return notes
+
+
+def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_final: float):
+    """How the start compares with the path: a dict of the numbers and a sentence (None
+    for a fair start).
+
+    Args:
+        times: (N,) log times (s).
+        torque: (N, nu) commanded torques.
+        rates: (N, nv) joint rates.
+        t_final: the path's duration (s); the hold after it is not judged.
+    """
+    times = np.asarray(times, dtype=float)
+    on_path = times <= t_final + 1e-12
+    out = {"window_s": START_WINDOW_FRACTION * t_final, "factor": START_FACTOR, "poor": False}
+    if np.count_nonzero(on_path) < 4 or torque.size == 0:
+        return out, None
+    window = on_path & (times <= times[0] + out["window_s"])
+    window[: min(2, len(window))] = True
+    sentences = []
+    for key, values, floor, unit, what in (
+        ("torque", np.abs(torque), START_TORQUE_FLOOR_NM, "N m", "|tau|"),
+        ("rate", np.abs(rates), START_RATE_FLOOR_RAD_PER_S, "rad/s", "joint rate"),
+    ):
+        largest = values.max(axis=1)
+        start, median = float(largest[window].max()), float(np.median(largest[on_path]))
+        out[f"start_{key}"] = start
+        out[f"median_{key}"] = median
+        if start > floor and start > START_FACTOR * median:
+            ratio = start / median if median > 0 else float("inf")
+            k = int(np.flatnonzero(window)[np.argmax(largest[window])])
+            sentences.append(
+                f"its {what} reaches {start:.3g} {unit} at t = {times[k]:.2f} s, "
+                f"{ratio:.3g} times the path's median of {median:.3g} {unit}"
+            )
+    if not sentences:
+        return out, None
+    out["poor"] = True
+    sentence = (
+        "the start is poor for this path: "
+        + "; ".join(sentences)
+        + " (give initial.q0, or an initial.seed nearer a good pose)"
+    )
+    return out, sentence
