@@ -153,9 +153,11 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
 
     ax = figure.add_subplot(grid[0, 2])
     e = np.linalg.norm(run.tip - desired, axis=1)
-    ax.semilogy(times, np.maximum(e, 1e-16), "C3-")
+    ax.semilogy(times, np.maximum(e, 1e-16), "C3-", label="position (m)")
     ax.set(xlabel="t (s)", ylabel=r"$\|p_e - p_d\|$ (m)", ylim=(1e-12, None))
     ax.set_title("(e) tracking error", fontsize=10)
+    if getattr(run, "orientation_error", None) is not None:  # a pointing or pose task
+        _draw_orientation_error(ax, run)
 
     ax = figure.add_subplot(grid[1, 0])
     for j, name in enumerate(joint_names):
@@ -217,6 +219,19 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
         title = f"{title}\n[{run.outcome}] {run.message}"
     figure.suptitle(title)
     return figure
+
+
+def _draw_orientation_error(ax, run) -> None:
+    """The orientation error (rad) beside the position error in panel (e)."""
+    kind = run.summary.get("task", {}).get("kind", "pose")
+    what = "tool axis" if kind == "pointing" else "orientation"
+    angle = np.maximum(np.asarray(run.orientation_error, dtype=float), 1e-16)
+    ax.semilogy(run.log.times, angle, "C4--", label=f"{what} angle (rad)")
+    ax.set_ylabel(r"$\|p_e - p_d\|$ (m), angle (rad)")
+    peak = run.summary.get("max_orientation_error_rad")
+    peak_text = "" if peak is None else f"\n({what} angle: max {peak:.1e} rad)"
+    ax.set_title(f"(e) tracking error{peak_text}", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
 
 
 def draw_error_dynamics_figure(run, exact, title: str) -> Figure:

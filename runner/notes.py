@@ -108,3 +108,34 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
         + " (give initial.q0, or an initial.seed nearer a good pose)"
     )
     return out, sentence
+
+
+def joint_limit_margins(plant, q: np.ndarray) -> tuple[dict, list[str]]:
+    """How close each joint came to its position limits over the log, and a sentence per
+    joint that left them (a continuous plant applies no limit force).
+
+    Returns ({"joint_limit_margin_rad": per joint (None where unlimited),
+    "min_joint_limit_margin_rad": the smallest, None without limits}, notes). A margin
+    is the smallest distance to the nearer limit; negative beyond it.
+    """
+    from freeswing.diagrams.models import position_names
+
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    names = position_names(plant)
+    margins, notes = [], []
+    for j, name in enumerate(names):
+        if not (np.isfinite(lower[j]) or np.isfinite(upper[j])) or len(q) == 0:
+            margins.append(None)
+            continue
+        margin = float(np.minimum(q[:, j] - lower[j], upper[j] - q[:, j]).min())
+        margins.append(margin)
+        if margin < 0.0:
+            notes.append(
+                f"{name} left its limits [{lower[j]:.4g}, {upper[j]:.4g}] by {-margin:.3g} rad "
+                "(or m)"
+            )
+    known = [m for m in margins if m is not None]
+    return {
+        "joint_limit_margin_rad": margins,
+        "min_joint_limit_margin_rad": min(known) if known else None,
+    }, notes

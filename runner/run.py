@@ -36,7 +36,12 @@ from freeswing.diagrams.models import (
 )
 from freeswing.diagrams.scenario import Scenario, check_scenario_argument
 from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
-from freeswing.runner.notes import judge_start, rating_notes, saturation_notes
+from freeswing.runner.notes import (
+    joint_limit_margins,
+    judge_start,
+    rating_notes,
+    saturation_notes,
+)
 from freeswing.runner.summary import (
     damped_samples,
     desired_parts,
@@ -231,6 +236,9 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     start, poor_start = judge_start(log.times, log.commanded, log.v, scenario.path.t_final)
     summary["start"] = start
     summary["notes"] += saturation_notes(summary) + rating_notes(summary)
+    margins, limit_notes = joint_limit_margins(plant, log.q)
+    summary.update(margins)
+    summary["notes"] += limit_notes
     if poor_start is not None:
         summary["notes"].append(poor_start)
     if certificate is not None:

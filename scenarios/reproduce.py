@@ -52,6 +52,7 @@ from freeswing.scenarios.files import (
     sweep_files,
 )
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
+from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -335,6 +336,7 @@ def figure_jobs():
         ("joint_paths", "the joint paths on the map", joint_paths_figure, ()),
         ("reach", "Theorem 1's reach", reach_figure, ()),
     ]
+    jobs += real_arm_jobs()  # the UR5 and the Panda (the robots extra)
     return jobs
 
 
@@ -403,6 +405,7 @@ def run_studies(args, folders, bar) -> list[dict]:
 
 def run(args) -> int:
     start = time.perf_counter()
+    check_robots()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
     # Every folder is checked before any work; the index is a folder of folders.

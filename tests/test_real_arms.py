@@ -249,3 +249,149 @@ def test_an_animation_that_cannot_show_the_arm_fails_in_one_sentence(tmp_path):
     # Without --animate the same scenario runs.
     plain = freeswing("run", scenario, "--out", tmp_path / "plain", "--quiet")
     assert plain.code == 0, plain.err
+
+
+# ------------------------------------------------------------------ the laws on the real arms
+
+
+@pytest.mark.parametrize("name", ["panda_pose", "ur5_pointing"])
+def test_the_real_arms_law_gives_the_commanded_task_acceleration(robots, name):
+    """At zero task error the law's torque, applied through Drake's forward dynamics, gives
+    the tool frame the desired angular and linear acceleration (pose), or the desired
+    angular acceleration across the tool axis (pointing): from Drake's spatial Jacobian
+    and bias acceleration, and M vdot + C v - g = B tau from CalcMassMatrix, CalcBiasTerm
+    and CalcGravityGeneralizedForces (and the joints' damping), at random states near the
+    shipped start."""
+    from pydrake.multibody.tree import JacobianWrtVariable
+
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.systems.controller import CartesianUnderactuatedController
+    from freeswing.systems.tasks import rotation_to_quaternion
+
+    scenario = shipped_scenario(name)
+    handles = make_model_plant(scenario.model)
+    plant, ee = handles.plant, handles.end_effector
+    controller = CartesianUnderactuatedController(plant, ee, scenario.controller)
+    context = controller.CreateDefaultContext()
+    plant_context = plant.CreateDefaultContext()
+    world, frame = plant.world_frame(), ee.frame
+    B = plant.MakeActuationMatrix()
+    seed = np.array(scenario.initial.seed)
+    damping = np.zeros(seed.size)
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        if joint.num_velocities() == 1:
+            damping[joint.velocity_start()] = joint.GetDamping(plant.CreateDefaultContext())
+    rng = np.random.default_rng(16)
+    for _ in range(3):
+        q, v = seed + rng.uniform(-0.1, 0.1, seed.size), rng.uniform(-0.5, 0.5, seed.size)
+        plant.SetPositionsAndVelocities(plant_context, np.concatenate([q, v]))
+        X = frame.CalcPoseInWorld(plant_context)
+        J = plant.CalcJacobianSpatialVelocity(
+            plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+        )
+        bias = plant.CalcBiasSpatialAcceleration(
+            plant_context, JacobianWrtVariable.kV, frame, np.zeros(3), world, world
+        ).get_coeffs()
+        w_and_v = J @ v  # [w; v] of the tool frame
+        alpha_d, a_d = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        desired = np.concatenate(
+            [
+                X.translation(),
+                rotation_to_quaternion(X.rotation().matrix()),
+                w_and_v[3:],
+                w_and_v[:3],
+            ]
+        )
+        controller.GetInputPort("estimated_state").FixValue(context, np.concatenate([q, v]))
+        controller.GetInputPort("desired_state").FixValue(context, desired)
+        controller.GetInputPort("desired_acceleration").FixValue(
+            context, np.concatenate([a_d, alpha_d])
+        )
+        tau = controller.GetOutputPort("actuation").Eval(context)
+        plant.get_actuation_input_port().FixValue(plant_context, tau)
+        vdot = plant.EvalTimeDerivatives(plant_context).CopyToVector()[seed.size :]
+        M = plant.CalcMassMatrix(plant_context)
+        dynamics = M @ vdot + plant.CalcBiasTerm(plant_context)
+        dynamics -= plant.CalcGravityGeneralizedForces(plant_context)
+        dynamics += damping * v  # the URDF's joint damping (the Panda's 0.003 N m s/rad)
+        np.testing.assert_allclose(dynamics, B @ tau, atol=1e-8 * max(1, np.abs(tau).max()))
+        achieved = J @ vdot + bias  # [alpha; a]
+        np.testing.assert_allclose(achieved[3:], a_d, atol=1e-7)
+        if ee.kind == "pose":
+            np.testing.assert_allclose(achieved[:3], alpha_d, atol=1e-7)
+        else:  # across the tool axis, in the frame: the spin about it is free
+            R = X.rotation().matrix()
+            t = np.asarray(ee.tool_axis) / np.linalg.norm(ee.tool_axis)
+            across = np.eye(3) - np.outer(t, t)
+            np.testing.assert_allclose(
+                across @ R.T @ achieved[:3], across @ R.T @ alpha_d, atol=1e-7
+            )
+
+
+# ------------------------------------------------------------------ the shipped real arms
+
+
+def urdf_limits(scenario) -> dict:
+    """joint -> (lower, upper, effort) read from the URDF's XML, in the test."""
+    import xml.etree.ElementTree as ElementTree
+
+    from freeswing.diagrams.models import _model_path
+
+    path, _ = _model_path(scenario.model)
+    out = {}
+    for joint in ElementTree.parse(path).getroot().iter("joint"):
+        limit = joint.find("limit")
+        if limit is not None and joint.get("type") in ("revolute", "continuous"):
+            out[joint.get("name")] = tuple(
+                float(limit.get(k, "nan")) for k in ("lower", "upper", "effort")
+            )
+    return out
+
+
+@pytest.mark.parametrize(
+    "name, passive, m", [("panda_pose", "panda_joint1", 6), ("ur5_pointing", "wrist_3_joint", 5)]
+)
+def test_the_shipped_real_arm_meets_its_task_within_its_ratings_and_limits(
+    robots, name, passive, m
+):
+    """The issue's bar: <= 1e-6 m, <= 1e-6 rad, every |tau| within the URDF's effort limit
+    (no sample saturated), every joint within the URDF's limits, completed."""
+    scenario = shipped_scenario(name)
+    assert scenario.model.passive_joints == [passive] and scenario.saturation == "ratings"
+    run = run_scenario(scenario)
+    s = run.summary
+    assert run.outcome == "completed", run.message
+    assert s["task"]["m"] == m and len(s["actuator_names"]) == m  # r = m
+    assert s["max_tracking_error_m"] <= 1e-6 and s["max_orientation_error_rad"] <= 1e-6
+    assert run.certificate is not None and "no singular configuration" in run.certificate.message
+    limits = urdf_limits(scenario)
+    names = s["joint_names"]
+    commanded = np.abs(run.log.commanded).max(axis=0)
+    for k, actuator in enumerate(s["actuator_names"]):
+        joint = next(j for j in names if actuator.startswith(j.removesuffix("_joint")))
+        assert commanded[k] < limits[joint][2]  # the law never asked for more
+        assert s["max_abs_torque_per_actuator_Nm"][k] < limits[joint][2]
+    assert s["saturated_log_samples_per_actuator"] == [0] * m
+    for j, joint in enumerate(names):
+        lower, upper, _ = limits[joint]
+        assert lower < run.log.q[:, j].min() and run.log.q[:, j].max() < upper, joint
+    assert s["min_joint_limit_margin_rad"] > 0
+    assert not s["start"]["poor"]
+
+
+def test_the_passive_joint_study_names_joint1_for_the_panda_pose(robots):
+    """Joint 1 completes; 7 (the last, whose body carries the whole task) and 2 fail at once
+    (run for a short part of the path, so the test stays short)."""
+    from freeswing.experiments.real_arms import passive_joint_study
+
+    scenario = shipped_scenario("panda_pose")
+    study = passive_joint_study(scenario, ["panda_joint1", "panda_joint2", "panda_joint7"])
+    rows = {row["passive_joint"]: row for row in study.rows}
+    assert rows["panda_joint1"]["outcome"] == "completed"
+    assert rows["panda_joint1"]["max_torque_to_rating"] < 0.5
+    assert rows["panda_joint1"]["min_measure_to_start"] > 0.1
+    assert rows["panda_joint7"]["outcome"] == "singularity"
+    assert rows["panda_joint7"]["reached_s"] == 0.0
+    assert rows["panda_joint2"]["outcome"] in ("limit", "singularity")
+    assert rows["panda_joint2"]["max_torque_to_rating"] > 10

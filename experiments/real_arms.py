@@ -1,0 +1,153 @@
+"""Real arms: which joint may fail (be passive) for a task, and why.
+
+Shin & Lee's conditions on a real arm: with one joint passive, the decoupling matrix
+D = J M^-1 B of the task must keep full rank along the path (det(D D^T) well above
+the threshold, and well above a small fraction of its start value), and the torques
+it asks for must be within the motors' ratings. ``passive_joint_study`` runs one task
+with each candidate joint passive in turn (the others motorized), the same start
+rule, path and controller, and reports per joint: the outcome, how far along the path
+it got, the smallest det(D D^T) and its ratio to the start, the largest |tau| /
+rating, the errors and the joint-limit margin. The study runs without saturation
+(``saturation: torque_limits``, none given), so the ratio shows what each choice asks
+of its motors, and without certification (the sampled kind takes seconds per path).
+
+The shipped scenarios are the answers: ``panda_pose`` (panda_joint1 passive, of the
+Panda's 7) and ``ur5_pointing`` (wrist_3_joint, of the UR5's 3 wrist joints).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from freeswing.diagrams.scenario import Scenario, shipped_scenario
+from freeswing.runner import Run, run
+from freeswing.systems.dynamics import FreeswingError
+
+# The candidates of each shipped real-arm task: the Panda's seven joints, the UR5's wrists.
+STUDIES = {
+    "panda_pose": [f"panda_joint{k}" for k in range(1, 8)],
+    "ur5_pointing": ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"],
+}
+# The columns of a study's table, in order.
+ROW_KEYS = (
+    "passive_joint",
+    "outcome",
+    "reached_s",
+    "min_singularity_measure",
+    "start_singularity_measure",
+    "min_measure_to_start",
+    "max_torque_to_rating",
+    "max_tracking_error_m",
+    "max_orientation_error_rad",
+    "passive_joint_max_travel_rad",
+    "min_joint_limit_margin_rad",
+    "message",
+)
+
+
+@dataclass(frozen=True)
+class PassiveJointStudy:
+    """One task with each candidate joint passive.
+
+    Attributes:
+        scenario: the task (its own passive joint is the chosen one).
+        rows: one dict per candidate (``ROW_KEYS``), in the candidates' order.
+        runs: passive joint -> Run (absent where the run could not start).
+        scenarios: passive joint -> the scenario run.
+    """
+
+    scenario: Scenario
+    rows: list
+    runs: dict
+    scenarios: dict
+
+    @property
+    def chosen(self) -> str:
+        return self.scenario.model.passive_joints[0]
+
+    def summary(self) -> dict:
+        return {
+            "scenario": self.scenario.name,
+            "chosen_passive_joint": self.chosen,
+            "t_final_s": self.scenario.path.t_final,
+            "rows": {row["passive_joint"]: row for row in self.rows},
+        }
+
+    def table(self) -> dict:
+        """The rows as columns (units in the names), for data.csv."""
+        return {key: [row[key] for row in self.rows] for key in ROW_KEYS if key != "message"}
+
+
+def _row(joint: str, result: Run | None, message: str) -> dict:
+    row = dict.fromkeys(ROW_KEYS)
+    row["passive_joint"], row["message"] = joint, message
+    if result is None:
+        row["outcome"] = "refused"
+        return row
+    s, measure = result.summary, result.log.measure
+    row["outcome"] = result.outcome
+    row["reached_s"] = float(result.log.times[-1])
+    row["min_singularity_measure"] = float(measure.min())
+    row["start_singularity_measure"] = float(measure[0])
+    row["min_measure_to_start"] = float(measure.min() / measure[0]) if measure[0] else None
+    for key in (
+        "max_torque_to_rating",
+        "max_tracking_error_m",
+        "max_orientation_error_rad",
+        "min_joint_limit_margin_rad",
+    ):
+        row[key] = s.get(key)
+    travel = s["passive_joint_max_travel_rad"]
+    row["passive_joint_max_travel_rad"] = travel[0] if travel else None
+    return row
+
+
+def passive_joint_study(
+    scenario: Scenario, joints, *, progress=None, cache=None
+) -> PassiveJointStudy:
+    """Runs ``scenario`` with each of ``joints`` as its one passive joint.
+
+    ``progress(joint)`` is called before each run. A start that cannot be found (the
+    inverse kinematics misses) is a row with the outcome ``refused`` and its sentence.
+    """
+    rows, runs, scenarios = [], {}, {}
+    for joint in joints:
+        if progress is not None:
+            progress(joint)
+        variant = dataclasses.replace(
+            scenario,
+            name=f"{scenario.name}_{joint}_passive",
+            model=dataclasses.replace(scenario.model, passive_joints=[joint]),
+            saturation="torque_limits",
+            certify="skip",
+        )
+        scenarios[joint] = variant
+        try:
+            result = run(variant, cache=cache)
+        except FreeswingError as error:
+            rows.append(_row(joint, None, str(error)))
+            continue
+        runs[joint] = result
+        rows.append(_row(joint, result, result.message))
+    return PassiveJointStudy(scenario, rows, runs, scenarios)
+
+
+def shipped_study(name: str, *, progress=None, cache=None) -> PassiveJointStudy:
+    """The study of a shipped real-arm scenario (``STUDIES``: panda_pose, ur5_pointing)."""
+    if name not in STUDIES:
+        raise FreeswingError(f"no passive-joint study of {name!r}; there are {', '.join(STUDIES)}")
+    return passive_joint_study(
+        shipped_scenario(name), STUDIES[name], progress=progress, cache=cache
+    )
+
+
+def summary_row(study: PassiveJointStudy, joint: str) -> dict:
+    """The row of ``joint``."""
+    for row in study.rows:
+        if row["passive_joint"] == joint:
+            return row
+    raise FreeswingError(f"{joint!r} is not a candidate of the study of {study.scenario.name}")
+
+
+__all__ = ["STUDIES", "PassiveJointStudy", "passive_joint_study", "shipped_study", "summary_row"]

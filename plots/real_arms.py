@@ -1,0 +1,99 @@
+"""The passive-joint studies of the real arms: which joint may be the passive one, and why."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+OUTCOME_COLOURS = {
+    "completed": "C2",
+    "tracking_lost": "C4",
+    "singularity": "C3",
+    "limit": "C1",
+    "stalled": "0.5",
+    "integrator_failure": "0.3",
+    "refused": "0.7",
+}
+# Where a bar of a quantity that was never measured (a refused start) sits on a log axis.
+TINY = 1e-30
+
+
+def _label(joint: str, chosen: bool) -> str:
+    name = joint.removeprefix("panda_").removesuffix("_joint")
+    return f"{name} (chosen)" if chosen else name
+
+
+def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
+    """One row per study (name -> ``PassiveJointStudy``), one bar per candidate joint:
+
+    (a) how far along the path the run got, coloured by its outcome; (b) the smallest
+    det(D D^T) over the run against the threshold eps, with its ratio to the start; (c)
+    the largest |tau| / rating (1: at the rating). The chosen joint is marked.
+    """
+    figure = Figure(figsize=(15, 2.2 + 0.55 * sum(len(s.rows) for s in studies.values())))
+    heights = [len(s.rows) + 1.5 for s in studies.values()]
+    grid = figure.add_gridspec(len(studies), 3, height_ratios=heights, hspace=0.55, wspace=0.12)
+    for row, (name, study) in enumerate(studies.items()):
+        rows = study.rows
+        y = np.arange(len(rows))[::-1]
+        labels = [_label(r["passive_joint"], r["passive_joint"] == study.chosen) for r in rows]
+        colours = [OUTCOME_COLOURS.get(r["outcome"], "k") for r in rows]
+        t_final = study.scenario.path.t_final
+
+        ax = figure.add_subplot(grid[row, 0])
+        reached = [(r["reached_s"] or 0.0) / t_final for r in rows]
+        ax.barh(y, reached, color=colours, height=0.6)
+        for k, r in enumerate(rows):
+            ax.text(min(reached[k], 1.0) + 0.02, y[k], r["outcome"], va="center", fontsize=8)
+        ax.set(xlim=(0, 1.55), xlabel=f"fraction of the path reached (of {t_final:g} s)")
+        ax.set_yticks(y, labels)
+        ax.set_title(f"{name}: (a) how far each run got, and how it ended", fontsize=10)
+
+        ax = figure.add_subplot(grid[row, 1])
+        smallest = [r["min_singularity_measure"] or TINY for r in rows]
+        ax.barh(y, smallest, color=colours, height=0.6, log=True)
+        eps = study.scenario.controller.singularity_threshold
+        ax.axvline(eps, color="r", ls="--", lw=1, label=rf"$\epsilon$ = {eps:g}")
+        ax.set_xlim(1e-32, 1e18)
+        ax.set_yticks(y, [""] * len(rows))
+        ax.set_xlabel(r"smallest $\det(DD^T)$ over the run")
+        for k, r in enumerate(rows):
+            if r["start_singularity_measure"] is not None and r["start_singularity_measure"] <= eps:
+                text = "singular at the start"
+            elif r["min_measure_to_start"] is not None:
+                text = f"{r['min_measure_to_start']:.2g} of its start"
+            else:
+                continue
+            if smallest[k] > 1e-12:  # a long bar: the text inside it
+                ax.text(2e-31, y[k], text, va="center", fontsize=8, color="w")
+            else:
+                ax.text(
+                    smallest[k] * 30,
+                    y[k],
+                    text,
+                    va="center",
+                    fontsize=8,
+                    bbox={"facecolor": "w", "edgecolor": "none", "pad": 1},
+                )
+        ax.set_title(r"(b) the smallest $\det(DD^T)$ (and relative to the start)", fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
+
+        ax = figure.add_subplot(grid[row, 2])
+        torque = [r["max_torque_to_rating"] or TINY for r in rows]
+        ax.barh(y, torque, color=colours, height=0.6, log=True)
+        ax.axvline(1.0, color="k", ls="--", lw=1, label="the rating")
+        ax.set_xlim(1e-2, 1e6)
+        ax.set_yticks(y, [""] * len(rows))
+        ax.set_xlabel(r"largest $|\tau|$ / rating")
+        for k, value in enumerate(torque):
+            if value > TINY:
+                ax.text(value * 1.3, y[k], f"{value:.2g}", va="center", fontsize=8)
+        ax.set_title(r"(c) the largest $|\tau|$ / rating over the run", fontsize=10)
+        ax.legend(fontsize=7, loc="lower right")
+        for a in figure.axes[-3:]:
+            a.grid(True, axis="x", alpha=0.3)
+            for tick in a.get_yticklabels():
+                if "(chosen)" in tick.get_text():
+                    tick.set_fontweight("bold")
+    figure.suptitle(title, fontsize=11)
+    return figure
