@@ -20,6 +20,8 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
+import numpy as np
+
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run, run
 from freeswing.systems.dynamics import FreeswingError
@@ -150,4 +152,77 @@ def summary_row(study: PassiveJointStudy, joint: str) -> dict:
     raise FreeswingError(f"{joint!r} is not a candidate of the study of {study.scenario.name}")
 
 
-__all__ = ["STUDIES", "PassiveJointStudy", "passive_joint_study", "shipped_study", "summary_row"]
+# The posture comparison: the shipped UR5 paths, wrist_1 free-swinging or all six motors
+# healthy, under the law the UR5 scenarios had (null-space damping 5 N m s/rad) and the
+# posture term they have now (5 rad/s, critically damped).
+POSTURE_CASES = {
+    "ur5_line, wrist_1 passive": ("ur5_line", None),
+    "ur5_circle, wrist_1 passive": ("ur5_circle", None),
+    "ur5_line, all six motors": ("ur5_line", []),
+    "ur5_circle, all six motors": ("ur5_circle", []),
+}
+POSTURE_LAWS = {
+    "null-space damping 5 N m s/rad (before)": [
+        ("controller.posture_frequency", 0.0),
+        ("controller.null_space_damping", 5.0),
+    ],
+    "posture term 5 rad/s (the default)": [],
+}
+
+
+@dataclass(frozen=True)
+class PostureComparison:
+    """The UR5's self-motion with and without the posture term.
+
+    Attributes:
+        runs: (case, law) -> Run, the keys of POSTURE_CASES and POSTURE_LAWS.
+        summary: per case and law: outcome, max error, each joint's largest travel
+            from the start, the largest |tau| / rating.
+    """
+
+    runs: dict
+    summary: dict
+
+
+def posture_comparison(*, progress=None, cache=None) -> PostureComparison:
+    """Runs POSTURE_CASES under each of POSTURE_LAWS."""
+    from freeswing.diagrams.scenario import with_values
+
+    runs, summary = {}, {}
+    for case, (name, passive) in POSTURE_CASES.items():
+        base = shipped_scenario(name)
+        if passive is not None:
+            base = with_values(base, [("model.passive_joints", passive)])
+        for law, settings in POSTURE_LAWS.items():
+            if progress is not None:
+                progress(case, law)
+            scenario = dataclasses.replace(
+                with_values(base, settings) if settings else base,
+                name=f"{name}_{'healthy' if passive == [] else 'wrist_1_passive'}_"
+                + ("posture" if not settings else "damping"),
+            )
+            result = run(scenario, cache=cache)
+            runs[case, law] = result
+            s = result.summary
+            summary.setdefault(case, {})[law] = {
+                "scenario": scenario.name,
+                "outcome": result.outcome,
+                "max_tracking_error_m": s["max_tracking_error_m"],
+                "joint_names": s["joint_names"],
+                "joint_max_travel_rad": s["joint_max_travel_rad"],
+                "largest_travel_rad": max(s["joint_max_travel_rad"]),
+                "largest_travel_joint": s["joint_names"][int(np.argmax(s["joint_max_travel_rad"]))],
+                "max_torque_to_rating": s["max_torque_to_rating"],
+            }
+    return PostureComparison(runs, summary)
+
+
+__all__ = [
+    "STUDIES",
+    "PassiveJointStudy",
+    "PostureComparison",
+    "passive_joint_study",
+    "posture_comparison",
+    "shipped_study",
+    "summary_row",
+]

@@ -97,3 +97,34 @@ def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
                     tick.set_fontweight("bold")
     figure.suptitle(title, fontsize=11)
     return figure
+
+
+def draw_posture_figure(comparison, title: str) -> Figure:
+    """Each joint's largest travel from the start, per case, under each law (grouped bars);
+    each panel's title gives both laws' outcome and largest tip error."""
+    cases = list(comparison.summary)
+    figure = Figure(figsize=(15, 8.5), layout="constrained")
+    axes = figure.subplots(2, 2, squeeze=False).flat
+    for ax, case in zip(axes, cases, strict=False):
+        laws = comparison.summary[case]
+        names = next(iter(laws.values()))["joint_names"]
+        x = np.arange(len(names))
+        width = 0.8 / len(laws)
+        lines = []
+        for k, (law, entry) in enumerate(laws.items()):
+            travel = entry["joint_max_travel_rad"]
+            bars = ax.bar(x + (k - (len(laws) - 1) / 2) * width, travel, width, label=law)
+            ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
+            ended = "" if entry["outcome"] == "completed" else f" [{entry['outcome']}]"
+            lines.append(f"{law.split(' (')[0]}: max error {entry['max_tracking_error_m']:.1e} m")
+            lines[-1] += ended
+        ax.axhline(1.0, color="k", ls=":", lw=1)
+        ax.set_xticks(x, [n.removesuffix("_joint") for n in names], fontsize=8)
+        ax.set_ylabel("largest travel from the start (rad)")
+        ax.set_title(f"{case}\n" + "; ".join(lines), fontsize=9)
+        top = max(max(e["joint_max_travel_rad"]) for e in laws.values())
+        ax.set_ylim(0, 1.2 * max(top, 1.2))
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.legend(fontsize=8, loc="upper left")
+    figure.suptitle(title, fontsize=11)
+    return figure

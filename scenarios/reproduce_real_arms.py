@@ -116,4 +116,27 @@ def real_arm_jobs():
         for folder, (name, _) in REAL_ARM_RUNS.items()
     ]
     jobs.append((STUDY_FOLDER, "which joint may be passive", passive_joint_figure, ()))
+    jobs.append((POSTURE_FOLDER, "the UR5's posture held", posture_figure, ()))
     return jobs
+
+
+POSTURE_FOLDER = "posture"
+
+
+def posture_figure(args, cache, shared) -> tuple[dict, dict]:
+    """The UR5's self-motion under the old null-space damping and the posture term."""
+    from freeswing.experiments.real_arms import posture_comparison
+    from freeswing.plots.real_arms import draw_posture_figure
+    from freeswing.runner import data_columns
+
+    comparison = posture_comparison(cache=cache)
+    figure = draw_posture_figure(
+        comparison,
+        "The UR5's self-motion (r > m = 3): each joint's largest travel from the start under "
+        "the null-space damping the scenarios had and the posture term they have now\n"
+        "(dotted: 1 rad; the tip's path needs at most the posture term's travel)",
+    )
+    tables = {run.scenario.name: data_columns(run) for run in comparison.runs.values()}
+    scenarios = {run.scenario.name: run.scenario for run in comparison.runs.values()}
+    row = {"figure": POSTURE_FOLDER, "scenario": "UR5 line, circle: damping against posture"}
+    return row, figure_files(figure, {"cases": comparison.summary}, tables, COMMAND, scenarios)

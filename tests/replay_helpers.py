@@ -221,6 +221,7 @@ def screenshot(
     budget_ms: int,
     netlog: Path | None = None,
     window=WINDOW,
+    timeout: float = BROWSER_TIMEOUT_SECONDS,
 ) -> subprocess.CompletedProcess:
     """Loads ``page`` in headless Chromium and saves a screenshot.
 
@@ -243,7 +244,7 @@ def screenshot(
         result = subprocess.run(
             command,
             capture_output=True,
-            timeout=BROWSER_TIMEOUT_SECONDS,
+            timeout=timeout,
             check=False,
             env={**os.environ, "HOME": profile},
         )

@@ -182,3 +182,79 @@ def test_the_network_check_sees_a_page_that_loads_from_outside(browser, tmp_path
         "https://images.example.com/arm.png",
         "http://api.example.com/data",
     ]
+
+
+# ------------------------------------------------------------------ the real arms' meshes
+
+# A 10 MB page (the Panda's meshes) takes SwiftShader a while on a loaded machine.
+REAL_ARM_TIMEOUT_S = 240.0
+
+
+def real_arm_pixels(rgb) -> dict:
+    """Pixels the background cannot have: the UR5's blue caps, the arms' near-black and
+    near-white parts (Meshcat's background and grid are greys between), below the
+    controls bar."""
+    import matplotlib.colors
+
+    body = rgb[30:]
+    hsv = matplotlib.colors.rgb_to_hsv(np.clip(body, 0, 1))
+    blue = (np.abs(hsv[..., 0] * 360 - 205) < 20) & (hsv[..., 1] > 0.35) & (hsv[..., 2] > 0.4)
+    return {
+        "blue": int(blue.sum()),
+        "dark": int((body.max(axis=2) < 0.2).sum()),
+        "white": int((body.min(axis=2) > 0.93).sum()),
+    }
+
+
+def empty_spatial_page(path, points):
+    """The replay page's scene without any arm: the path and the camera of a real arm's."""
+    from freeswing.diagrams.visualization import start_spatial_replay
+
+    class NoRecording:
+        def StartRecording(self):
+            pass
+
+    meshcat = make_recording_meshcat()
+    start_spatial_replay(meshcat, NoRecording(), points)
+    path.write_text(meshcat.StaticHtml())
+    del meshcat
+
+
+@pytest.mark.parametrize(
+    "name, colours",
+    [("ur5_line", {"blue": 300, "dark": 1000}), ("panda_pose", {"white": 3000, "dark": 100})],
+)
+def test_the_browser_shows_the_real_arms_meshes(browser, tmp_path, name, colours):
+    """`freeswing run NAME --animate`: the page draws the arm's converted meshes (their
+    colours, which the background has not), offline; the same scene without the arm has
+    none of them."""
+    import json
+
+    from cli_helpers import freeswing
+
+    from freeswing.diagrams.paths import make_source
+    from freeswing.diagrams.scenario import shipped_scenario
+
+    out = tmp_path / "run"
+    result = freeswing(
+        "run", name, "--animate", "--set", "path.t_final=0.5", "--set", "certify=skip",
+        "--out", out, "--quiet",
+    )  # fmt: skip
+    assert result.code == 0, result.err
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("shown as glTF (visual) and OBJ (collision)" in n for n in summary["notes"])
+    png, netlog = tmp_path / "arm.png", tmp_path / "netlog.json"
+    page = out / "animation.html"
+    screenshot(browser, page, png, budget_ms=3000, netlog=netlog, timeout=REAL_ARM_TIMEOUT_S)
+    found = real_arm_pixels(read_rgb(png))
+    assert page_requests(netlog) == []
+    assert external_resources(page.read_text()) == []
+    # The same camera and path without the arm (the world's axes are blue and dark too):
+    # the arm's colours are what the page adds to it.
+    source = make_source(shipped_scenario(name).path)
+    empty = tmp_path / "empty.html"
+    empty_spatial_page(empty, source.sample(np.linspace(0.0, source.t_final, 200))[0])
+    screenshot(browser, empty, tmp_path / "empty.png", budget_ms=3000)
+    nothing = real_arm_pixels(read_rgb(tmp_path / "empty.png"))
+    for colour, least in colours.items():
+        assert found[colour] - nothing[colour] >= least, (found, nothing)
