@@ -263,6 +263,99 @@ def study_claims():
     yield f"(min det(D D^T) {min(measure):.3f}-{max(measure):.3f})"
 
 
+def _short(joint: str) -> str:
+    return joint.removeprefix("panda_").removesuffix("_joint")
+
+
+def real_arm_claims():
+    p = summary("panda_pose")
+    yield (
+        f"position error {p['max_tracking_error_m']:.1e} m, orientation error "
+        f"{p['max_orientation_error_rad']:.1e} rad"
+    ).replace("e-0", "e-")
+    ratios = p["torque_to_rating_per_actuator"]
+    k = max(range(len(ratios)), key=lambda i: ratios[i])
+    yield (
+        f"largest |tau| / rating {p['max_torque_to_rating']:.3f} ({p['actuator_names'][k]}, "
+        f"{p['max_abs_torque_per_actuator_Nm'][k]:.1f} of {p['torque_ratings_Nm'][k]:g} N m)"
+    )
+    yield f"every joint at least {p['min_joint_limit_margin_rad']:.2f} rad inside its URDF limits"
+    study = summary("passive_joints")["studies"]
+    j1 = study["panda_pose"]["rows"]["panda_joint1"]
+    yield (
+        f"smallest det(D D^T) {j1['min_singularity_measure']:.2e} "
+        f"({j1['min_measure_to_start']:.2f} of its start)"
+    )
+    for name in ("panda_pose", "ur5_pointing"):
+        for joint, r in study[name]["rows"].items():
+            singular_start = r["start_singularity_measure"] <= 1e-7
+            rel = "singular at the start" if singular_start else f"{r['min_measure_to_start']:.2g}"
+            yield (
+                f"| {_short(joint)} | {r['outcome']} | {r['reached_s']:.2f} s | "
+                f"{r['min_singularity_measure']:.1e} | {rel} | {r['max_torque_to_rating']:.2g} |"
+            ).replace("e-0", "e-")
+    u = summary("ur5_pointing")
+    yield (
+        f"position error {u['max_tracking_error_m']:.1e} m (the start's inverse kinematics; it\n"
+        f"decays at once), pointing error {u['max_orientation_error_rad']:.1e} rad"
+    ).replace("e-0", "e-")
+    yield f"largest |tau| / rating {u['max_torque_to_rating']:.3f}"
+    cases = summary("posture")["cases"]
+    for case, laws in cases.items():
+        before, now = laws.values()
+        b_joint, n_joint = (
+            _short(before["largest_travel_joint"]),
+            _short(now["largest_travel_joint"]),
+        )
+        yield (
+            f"| {case} | {before['largest_travel_rad']:.2f} rad ({b_joint}), "
+            f"{before['max_tracking_error_m']:.1e} m, {before['max_torque_to_rating']:.2f} | "
+            f"{now['largest_travel_rad']:.2f} rad ({n_joint}), "
+            f"{now['max_tracking_error_m']:.1e} m, {now['max_torque_to_rating']:.2f} |"
+        ).replace("e-0", "e-")
+    healthy = cases["ur5_line, all six motors"]["null-space damping 5 N m s/rad (before)"]
+    yield f"turned its wrist_1 by {healthy['largest_travel_rad']:.1f} rad on the 15 cm line"
+
+    # The path each figure ran, from its committed scenario.
+    panda = summary("panda_pose")["path_parameters"]
+    length = math.dist(panda["start"], panda["end"])
+    turn = panda["orientation"]["end_rpy_deg"][2] - panda["orientation"]["start_rpy_deg"][2]
+    yield (
+        f"moves {length:.2f} m along a line in the x-z plane and the hand turns {turn:g} degrees\n"
+        f"about the vertical, in {panda['t_final']:g} s"
+    )
+    ur5 = summary("ur5_pointing")["path_parameters"]
+    yield f"keep tool0 on a {math.dist(ur5['start'], ur5['end']):.2f} m line"
+    yield f"(m = r = 5), in {ur5['t_final']:g} s"
+    line = summary("ur5_line")["path_parameters"]
+    yield f"on the {100 * math.dist(line['start'], line['end']):.0f} cm line"
+    # The start's inverse kinematics is the largest error: it is the first sample's.
+    for folder in ("panda_pose", "ur5_pointing"):
+        first = rows(folder)[0]
+        largest = summary(folder)["max_tracking_error_m"]
+        assert float(first["tracking_error_m"]) == pytest.approx(largest, rel=1e-9)
+    tail = [r for r in rows("panda_pose") if float(r["tracking_error_m"]) > 1e-12]
+    yield f"gone within {math.ceil(10 * float(tail[-1]['t_s'])) / 10:g} s"
+    from freeswing.diagrams.scenario import load_scenario
+
+    study_base = load_scenario(FIGURES / "passive_joints" / "scenario_panda_pose.yaml")
+    yield f"(the guard's bound, {study_base.guard.max_abs_torque_Nm:.0e} N m)".replace("e+0", "e")
+    before = load_scenario(FIGURES / "posture" / "scenario_ur5_line_healthy_damping.yaml")
+    yield f"the scenarios had ({before.controller.null_space_damping:g} N m s/rad)"
+    posture = summary("posture")["cases"]
+    healthy_now = [law for case, laws in posture.items() for name, law in laws.items()]
+    assert all(law["max_tracking_error_m"] < 1e-6 for law in healthy_now[1::2])
+    yield "every joint stays within 1 rad of its start"
+    yield "the healthy arm tracks to better than 1e-6 m"
+    assert all(law["max_torque_to_rating"] < 1 for law in healthy_now[1::2])
+    assert all(
+        law["largest_travel_rad"] < 1.0
+        for case in posture.values()
+        for name, law in case.items()
+        if "posture" in name
+    )
+
+
 CLAIMS = [
     *[("studies", c) for c in study_claims()],
     *[("tracking", c) for c in tracking_claims()],
@@ -270,6 +363,7 @@ CLAIMS = [
     *[("hold", c) for c in hold_claims()],
     *[("beyond", c) for c in beyond_claims()],
     *[("regions", c) for c in region_claims()],
+    *[("real_arms", c) for c in real_arm_claims()],
 ]
 
 
@@ -303,6 +397,7 @@ STRUCTURE = [
     r"1e-4 rad|1e-3 s|1e-5 m|1e-8\)|1e-3 rad/s|1e-8",
     r"t = 2 s|at 2 s|2 \+ 2 cos q3|sqrt\(2 \+ 2 cos q3\)|10 ms|0\.5 s|K = 0|r <= 0\.978",
     r"Property|RK4",
+    r"\bUR5('s)?\b|panda_joint\d|\(?wrist_\d('s)?|tool0|M\^-1|\bJoint \d\b",
 ]
 
 
@@ -319,6 +414,7 @@ def _unclaimed(text: str) -> list[str]:
     [
         "### Figures 7-10",
         "### Beyond the paper",
+        "### Real arms: the Panda and the UR5",
     ],
 )
 def test_no_number_in_the_figure_sections_is_left_unchecked(title):

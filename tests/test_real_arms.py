@@ -165,7 +165,7 @@ def test_a_poor_start_is_named_in_the_summary_and_on_stderr(tmp_path):
     # From the log anew: the largest |tau| in the first 5 % of the path against its median.
     largest = np.abs(run.log.commanded).max(axis=1)
     window = run.log.times <= START_WINDOW_FRACTION * scenario.path.t_final
-    assert largest[window].max() > 100 * np.median(largest)  # measured: 6,000 times
+    assert largest[window].max() > 1000 * np.median(largest)  # measured: 6,200 times
     assert s["start"]["poor"] and s["start"]["start_torque"] == pytest.approx(largest[window].max())
     (note,) = [n for n in s["notes"] if n.startswith("the start is poor for this path")]
     assert "initial.q0" in note
