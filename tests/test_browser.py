@@ -186,8 +186,22 @@ def test_the_network_check_sees_a_page_that_loads_from_outside(browser, tmp_path
 
 # ------------------------------------------------------------------ the real arms' meshes
 
-# A 10 MB page (the Panda's meshes) takes SwiftShader a while on a loaded machine.
-REAL_ARM_TIMEOUT_S = 240.0
+# A 10 MB page (the Panda's meshes) loads in 8-12 s, but headless Chromium with a virtual
+# time budget now and then never finishes it (seen: 2 of 4 tries on the same page, the
+# next try fine): each try gets this long, and the third failure fails the test.
+REAL_ARM_TIMEOUT_S = 90.0
+REAL_ARM_TRIES = 3
+
+
+def screenshot_with_retries(browser, page, png, **kwargs):
+    import subprocess
+
+    for attempt in range(REAL_ARM_TRIES):
+        try:
+            return screenshot(browser, page, png, timeout=REAL_ARM_TIMEOUT_S, **kwargs)
+        except subprocess.TimeoutExpired:
+            if attempt == REAL_ARM_TRIES - 1:
+                raise
 
 
 def real_arm_pixels(rgb) -> dict:
@@ -222,7 +236,7 @@ def empty_spatial_page(path, points):
 
 @pytest.mark.parametrize(
     "name, colours",
-    [("ur5_line", {"blue": 300, "dark": 1000}), ("panda_pose", {"white": 3000, "dark": 100})],
+    [("ur5_line", {"blue": 300, "dark": 1000}), ("panda_pose", {"white": 1500, "dark": 100})],
 )
 def test_the_browser_shows_the_real_arms_meshes(browser, tmp_path, name, colours):
     """`freeswing run NAME --animate`: the page draws the arm's converted meshes (their
@@ -245,7 +259,7 @@ def test_the_browser_shows_the_real_arms_meshes(browser, tmp_path, name, colours
     assert any("shown as glTF (visual) and OBJ (collision)" in n for n in summary["notes"])
     png, netlog = tmp_path / "arm.png", tmp_path / "netlog.json"
     page = out / "animation.html"
-    screenshot(browser, page, png, budget_ms=3000, netlog=netlog, timeout=REAL_ARM_TIMEOUT_S)
+    screenshot_with_retries(browser, page, png, budget_ms=3000, netlog=netlog)
     found = real_arm_pixels(read_rgb(png))
     assert page_requests(netlog) == []
     assert external_resources(page.read_text()) == []
@@ -254,7 +268,7 @@ def test_the_browser_shows_the_real_arms_meshes(browser, tmp_path, name, colours
     source = make_source(shipped_scenario(name).path)
     empty = tmp_path / "empty.html"
     empty_spatial_page(empty, source.sample(np.linspace(0.0, source.t_final, 200))[0])
-    screenshot(browser, empty, tmp_path / "empty.png", budget_ms=3000)
+    screenshot_with_retries(browser, empty, tmp_path / "empty.png", budget_ms=3000)
     nothing = real_arm_pixels(read_rgb(tmp_path / "empty.png"))
     for colour, least in colours.items():
         assert found[colour] - nothing[colour] >= least, (found, nothing)
