@@ -640,14 +640,14 @@ class Scenario:
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
+        _finite("hold_time", self.hold_time, nonnegative=True)
+        _one_of("certify", self.certify, CERTIFY_POLICIES)
         _one_of("saturation", self.saturation, SATURATION_SOURCES)
         if self.saturation == "ratings" and self.controller.torque_limits:
             raise FreeswingError(
                 "saturation: ratings saturates at the model's ratings; controller.torque_limits "
                 f"({self.controller.torque_limits!r}) must then be empty"
             )
-        _finite("hold_time", self.hold_time, nonnegative=True)
-        _one_of("certify", self.certify, CERTIFY_POLICIES)
         for key, kinds in (
             ("model", (PlanarArmModel, ModelFile)),
             ("path", (LinePath, CirclePath, WaypointsPath)),
