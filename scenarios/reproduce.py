@@ -1,7 +1,9 @@
 """Reproduce every figure of the paper: regions (Figures 2-6) and tracking (7-10).
 
 Then the figures beyond it (a joint failing mid-task, the hold after the path,
-Theorem 1 from an initial error, circles off the safe region) and a small grid
+Theorem 1 from an initial error, circles off the safe region), the real arms (the
+Panda's pose and the UR5's pointing with a free-swinging joint, the studies that chose
+those joints, the UR5's posture held: the robots extra) and a small grid
 of each of the three studies (README, "Sweeps": start pose, survival in the
 semi-singular region, model error), each a `freeswing sweep` folder, on a
 LocalCluster.
