@@ -339,7 +339,7 @@ def real_arm_claims():
     from freeswing.diagrams.scenario import load_scenario
 
     study_base = load_scenario(FIGURES / "passive_joints" / "scenario_panda_pose.yaml")
-    yield f"(the guard's bound, {study_base.guard.max_abs_torque_Nm:.0e} N m)".replace("e+0", "e")
+    yield f"to the guard's bound ({study_base.guard.max_abs_torque_Nm:.0e} N m)".replace("e+0", "e")
     before = load_scenario(FIGURES / "posture" / "scenario_ur5_line_healthy_damping.yaml")
     yield f"the scenarios had ({before.controller.null_space_damping:g} N m s/rad)"
     posture = summary("posture")["cases"]
