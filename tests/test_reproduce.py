@@ -21,6 +21,13 @@ FOLDERS = [f"figure{n}" for n in range(2, 11)] + [
     "study_start_pose",
     "study_survival",
     "study_model_error",
+    # The real arms (the robots extra).
+    "panda_pose",
+    "ur5_pointing",
+    "ur5_line",
+    "ur5_circle",
+    "passive_joints",
+    "posture",
 ]
 
 
