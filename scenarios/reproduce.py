@@ -1,7 +1,9 @@
 """Reproduce every figure of the paper: regions (Figures 2-6) and tracking (7-10).
 
 Then the figures beyond it (a joint failing mid-task, the hold after the path,
-Theorem 1 from an initial error, circles off the safe region) and a small grid
+Theorem 1 from an initial error, circles off the safe region), the real arms (the
+Panda's pose and the UR5's pointing with a free-swinging joint, the studies that chose
+those joints, the UR5's posture held: the robots extra) and a small grid
 of each of the three studies (README, "Sweeps": start pose, survival in the
 semi-singular region, model error), each a `freeswing sweep` folder, on a
 LocalCluster.
@@ -52,6 +54,7 @@ from freeswing.scenarios.files import (
     sweep_files,
 )
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
+from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -335,6 +338,7 @@ def figure_jobs():
         ("joint_paths", "the joint paths on the map", joint_paths_figure, ()),
         ("reach", "Theorem 1's reach", reach_figure, ()),
     ]
+    jobs += real_arm_jobs()  # the UR5 and the Panda (the robots extra)
     return jobs
 
 
@@ -403,6 +407,7 @@ def run_studies(args, folders, bar) -> list[dict]:
 
 def run(args) -> int:
     start = time.perf_counter()
+    check_robots()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
     # Every folder is checked before any work; the index is a folder of folders.

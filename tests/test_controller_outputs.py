@@ -28,6 +28,7 @@ from freeswing.diagrams.scenario import scenario_from_yaml, shipped_scenario, wi
 DATA = Path(__file__).parent / "data" / "controller_outputs.json"
 SAMPLES = 6
 RELATIVE = 1e-12
+NO_POSTURE = "controller: {posture_frequency: 0.0}\n"
 
 
 def _robots() -> bool:
@@ -65,19 +66,29 @@ def cases():
             0.15,
         ),
         "figure9_near_singular": (figure9, 0.15),
-        "planar4_null_space": (_planar("controller: {null_space_damping: 3.0}\n"), 0.3),
+        # A scenario's controller has the posture term on by default (since the data were
+        # written); the cases without it say so.
+        "planar4_null_space": (
+            _planar("controller: {null_space_damping: 3.0, posture_frequency: 0.0}\n"),
+            0.3,
+        ),
         "planar4_posture": (
             _planar("controller: {posture_frequency: 5.0, null_space_damping: 1.0}\n"),
             0.3,
         ),
-        "planar4_switch_laws": (_planar("failure: {actuator: motor2, time: 1.0}\n"), 0.3),
+        "planar4_switch_laws": (_planar(f"failure: {{actuator: motor2, time: 1.0}}\n{NO_POSTURE}"), 0.3),
         "planar4_brake_laws": (
-            _planar("failure: {actuator: motor2, time: 1.0, variant: brake}\n"),
+            _planar(f"failure: {{actuator: motor2, time: 1.0, variant: brake}}\n{NO_POSTURE}"),
             0.3,
         ),
     }
     if _robots():
-        out["ur5_line"] = (shipped_scenario("ur5_line"), 0.2)
+        # ur5_line as it was: null-space damping 5, no posture term.
+        old_line = with_values(
+            shipped_scenario("ur5_line"),
+            [("controller.null_space_damping", 5.0), ("controller.posture_frequency", 0.0)],
+        )
+        out["ur5_line"] = (old_line, 0.2)
         out["ur5_pointing"] = (_oriented("ur5_pointing"), 0.2)
         out["panda_pose"] = (_oriented("panda_pose"), 0.2)
     return out
