@@ -120,10 +120,12 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
     drake_log.addHandler(caught)
     drake_log.propagate = False
     try:
-        if "://" in model.file:
-            parser.AddModels(url=model.file)
-        elif not Path(model.file).is_file():
+        if "://" not in model.file and not Path(model.file).is_file():
             raise FreeswingError(f"model.file {model.file!r} is not a file")
+        if model.mass_scale:
+            parser.AddModelsFromString(_mass_scaled_urdf(model, parser.package_map()), "urdf")
+        elif "://" in model.file:
+            parser.AddModels(url=model.file)
         else:
             parser.AddModels(file_name=model.file)
         return parser.package_map()
@@ -148,6 +150,86 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None):
                     f"failed ({Path(where).name})"
                 ) from None
             drake_log.handle(record)
+
+
+def _mass_scaled_urdf(model: ModelFile, parser_map) -> str:
+    """The model file's URDF text with each link's mass and inertia scaled by
+    ``model.mass_scale`` (link name -> factor, "*" for the others); relative mesh file
+    names become file:// URLs, so the text parses from a string."""
+    import xml.etree.ElementTree as ElementTree
+
+    path = Path(parser_map.ResolveUrl(model.file) if "://" in model.file else model.file)
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError) as error:
+        raise FreeswingError(
+            f"model.mass_scale rewrites a URDF's <inertial>, but {model.file!r} is not "
+            f"readable URDF ({_first_line(error)})"
+        ) from None
+    if root.tag != "robot":
+        raise FreeswingError(
+            f"model.mass_scale rewrites a URDF's <inertial>; {model.file!r} is not a URDF "
+            f"(its root is <{root.tag}>)"
+        )
+    links = [link.get("name") for link in root.iter("link")]
+    unknown = [name for name in model.mass_scale if name != "*" and name not in links]
+    if unknown:
+        raise FreeswingError(
+            f"model.mass_scale names {unknown[0]!r}, which is not a link of the model; its "
+            f"links are {', '.join(links)}"
+        )
+    default = model.mass_scale.get("*", 1.0)
+    for link in root.iter("link"):
+        factor = model.mass_scale.get(link.get("name"), default)
+        inertial = link.find("inertial")
+        if inertial is None or factor == 1.0:
+            continue
+        mass = inertial.find("mass")
+        if mass is not None:
+            mass.set("value", repr(float(mass.get("value")) * factor))
+        inertia = inertial.find("inertia")
+        if inertia is not None:
+            for key, value in inertia.attrib.items():
+                inertia.set(key, repr(float(value) * factor))
+    for element in root.iter():
+        filename = element.get("filename")
+        if filename is not None and "://" not in filename:
+            element.set("filename", (path.parent / filename).resolve().as_uri())
+    return ElementTree.tostring(root, encoding="unicode")
+
+
+def _add_payload(plant: MultibodyPlant, model: ModelFile) -> None:
+    """Welds ``model.payload`` (a rigid body: a tool, a load) to its frame."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+
+    payload = model.payload
+    if not plant.HasFrameNamed(payload.frame):
+        frames = sorted({plant.get_frame(i).name() for i in _frame_indices(plant)})
+        raise FreeswingError(
+            f"model.payload.frame {payload.frame!r} is not a frame of the model; its frames "
+            f"are {', '.join(frames)}"
+        )
+    frame = plant.GetFrameByName(payload.frame)
+    moments = payload.inertia or [0.0, 0.0, 0.0]
+    inertia = SpatialInertia.MakeFromCentralInertia(
+        payload.mass,
+        np.asarray(payload.center_of_mass, dtype=float),
+        RotationalInertia(*moments),
+    )
+    body = plant.AddRigidBody("payload", frame.body().model_instance(), inertia)
+    plant.WeldFrames(frame, body.body_frame(), RigidTransform())
+    if plant.geometry_source_is_registered():
+        from pydrake.geometry import Sphere
+
+        radius = float(np.cbrt(payload.mass / 8000.0 * 3.0 / (4.0 * np.pi)))  # steel
+        plant.RegisterVisualGeometry(
+            body,
+            RigidTransform(np.asarray(payload.center_of_mass, dtype=float)),
+            Sphere(max(radius, 0.01)),
+            "payload_visual",
+            np.array([0.35, 0.35, 0.38, 1.0]),
+        )
 
 
 # The largest joint offset (m) a model may have: beyond it, positions overflow in the
@@ -287,6 +369,8 @@ def _finish_model_file(
     Returns the passive joints' names and the actuators' ratings.
     """
     _lock_joints(plant, model, notes)
+    if model.payload is not None:
+        _add_payload(plant, model)
     if model.base_frame:
         if not plant.HasFrameNamed(model.base_frame):
             raise FreeswingError(

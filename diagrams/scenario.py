@@ -148,6 +148,38 @@ class PlanarArmModel:
 
 
 @dataclass(frozen=True)
+class Payload:
+    """A rigid body welded to a frame of a model file: a tool, a gripper, a load.
+
+    Attributes:
+        frame: the frame it is welded to (e.g. a UR5's "tool0").
+        mass: kg, > 0.
+        center_of_mass: its centre of mass in that frame (m).
+        inertia: its principal moments of inertia about the centre of mass,
+            along the frame's axes (kg m^2): [Ixx, Iyy, Izz]; empty: a point mass.
+    """
+
+    frame: str = ""
+    mass: float = 1.0
+    center_of_mass: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    inertia: list[float] = field(default_factory=list)
+
+    def __post_init__(self):
+        if not isinstance(self.frame, str) or not self.frame:
+            raise FreeswingError("model.payload.frame must name a frame of the model")
+        _finite("model.payload.mass", self.mass, positive=True)
+        _finite_list("model.payload.center_of_mass", self.center_of_mass, size=3)
+        moments = _finite_list("model.payload.inertia", self.inertia, sizes=(0, 3))
+        if moments:
+            a, b, c = sorted(moments)
+            if a < 0.0 or a + b < c:
+                raise FreeswingError(
+                    "model.payload.inertia must be principal moments >= 0 that meet the "
+                    f"triangle inequality, got {self.inertia!r}"
+                )
+
+
+@dataclass(frozen=True)
 class ModelFile:
     """Any model Drake's Parser reads (URDF, SDFormat, MJCF).
 
@@ -177,6 +209,11 @@ class ModelFile:
             coordinates) or "pose" (those and the frame's whole orientation: 3
             more); the orientation comes from the path's ``orientation``.
         tool_axis: the tool's axis in the end-effector frame (pointing).
+        mass_scale: body name -> factor on that body's mass and inertia ("*":
+            every body not named), for a model believed wrong on purpose (a
+            ``controller_model`` with +5 % masses); a URDF only.
+        payload: a rigid body welded to one of the model's frames (a tool),
+            or None.
     """
 
     file: str = ""
@@ -191,8 +228,14 @@ class ModelFile:
     locked_joints: dict[str, float] = field(default_factory=dict)
     task: str = "position"
     tool_axis: list[float] = field(default_factory=lambda: [0.0, 0.0, 1.0])
+    mass_scale: dict[str, float] = field(default_factory=dict)
+    payload: Payload | None = None
 
     def __post_init__(self):
+        for name, factor in self.mass_scale.items():
+            _finite(f"model.mass_scale.{name}", factor, positive=True)
+        if self.payload is not None and not isinstance(self.payload, Payload):
+            raise FreeswingError(f"model.payload must be a Payload, got {self.payload!r}")
         _one_of("model.actuators", self.actuators, ACTUATOR_SOURCES)
         _one_of("model.task", self.task, TASK_KINDS)
         axis = _finite_list("model.tool_axis", self.tool_axis, size=3)
@@ -522,6 +565,14 @@ VARIANTS = ("no_failure", "no_switch", "brake", "switch")
 # threshold is seen once its command grows past it.
 DEFAULT_OBSERVER_GAIN = 200.0
 DEFAULT_RESIDUAL_THRESHOLD = 0.05
+# Real arms (actuators with ratings): the threshold of actuator k is
+# 0.1 % of its rating + 25 % of its filtered commanded torque + 6 sigma of the
+# residual's noise (FailureSpec). A model off by a few percent in its masses
+# leaves a residual of a few percent of each joint's load (measured: see the
+# README's failure section); a motor that fails leaves all of its torque.
+DEFAULT_THRESHOLD_RATING_FRACTION = 1e-3
+DEFAULT_THRESHOLD_LOAD_FRACTION = 0.25
+DEFAULT_THRESHOLD_NOISE_SIGMAS = 6.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -544,6 +595,17 @@ class FailureSpec:
         variant: how the controller responds (``VARIANTS``): "switch" (the
             paper's law takes over), "no_switch", "brake", or "no_failure"
             (the fault is not injected: the healthy reference).
+        threshold_rating_fraction: with a rating (``ModelHandles.ratings``),
+            an actuator's fixed part of the threshold is this fraction of it
+            (without one, ``threshold``), >= 0.
+        threshold_load_fraction: plus this fraction of the actuator's
+            commanded torque, filtered like the residual (model error makes a
+            residual in proportion to the load), >= 0.
+        threshold_noise_sigmas: plus this many standard deviations of the
+            residual's noise, K_O |M(q) sigma_v| from the scenario's sensing,
+            >= 0. Per actuator k, at each check:
+            threshold_k = fixed_k + load_fraction |tau_k| + sigmas * sigma_k
+            (``freeswing.systems.faults.ResidualThresholds``).
     """
 
     actuator: str = ""
@@ -557,8 +619,13 @@ class FailureSpec:
     brake_stiffness: float = DEFAULT_BRAKE_STIFFNESS
     brake_damping: float = DEFAULT_BRAKE_DAMPING
     variant: str = "switch"
+    threshold_rating_fraction: float = DEFAULT_THRESHOLD_RATING_FRACTION
+    threshold_load_fraction: float = DEFAULT_THRESHOLD_LOAD_FRACTION
+    threshold_noise_sigmas: float = DEFAULT_THRESHOLD_NOISE_SIGMAS
 
     def __post_init__(self):
+        for key in ("rating_fraction", "load_fraction", "noise_sigmas"):
+            _finite(f"failure.threshold_{key}", getattr(self, f"threshold_{key}"), nonnegative=True)
         if not isinstance(self.actuator, str):
             raise FreeswingError(f"failure.actuator must be a name, got {self.actuator!r}")
         _finite("failure.time", self.time, nonnegative=True)
@@ -571,6 +638,41 @@ class FailureSpec:
         _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
         _finite("failure.brake_damping", self.brake_damping, positive=True)
         _one_of("failure.variant", self.variant, VARIANTS)
+
+
+@dataclass(frozen=True)
+class SensingSettings:
+    """What a sampled controller measures (``controller.period`` > 0): the joint state
+    with seeded Gaussian noise, optionally one sample late (``JointStateSensor``).
+
+    Attributes:
+        position_std: standard deviation of the noise on q (rad or m): one
+            value for every joint, or one per position; empty: none.
+        velocity_std: of the noise on v (rad/s or m/s), likewise.
+        delay: True: the laws and the observer read the sample before the
+            latest (one period old).
+        seed: the noise generator's seed (an integer >= 0): a run is repeatable.
+    """
+
+    position_std: list[float] = field(default_factory=list)
+    velocity_std: list[float] = field(default_factory=list)
+    delay: bool = False
+    seed: int = 0
+
+    def __post_init__(self):
+        for key in ("position_std", "velocity_std"):
+            values = _finite_list(f"sensing.{key}", getattr(self, key))
+            if any(x < 0.0 for x in values):
+                raise FreeswingError(f"sensing.{key} must be >= 0, got {getattr(self, key)!r}")
+        if not isinstance(self.delay, bool):
+            raise FreeswingError(f"sensing.delay must be true or false, got {self.delay!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise FreeswingError(f"sensing.seed must be an integer >= 0, got {self.seed!r}")
+
+    @property
+    def active(self) -> bool:
+        """True when the sensor changes what the controller reads (noise or delay)."""
+        return self.delay or any(self.position_std) or any(self.velocity_std)
 
 
 @dataclass(frozen=True)
@@ -598,6 +700,8 @@ class Scenario:
         hold: what the arm does during ``hold_time`` (``HoldSettings``): the
             tip held (``hold``), or the passive link brought to rest first
             (``rest``; ``hold: rest`` in YAML).
+        sensing: the noise and delay of what a sampled controller measures
+            (``SensingSettings``; needs ``controller.period`` > 0).
     """
 
     name: str = "scenario"
@@ -612,6 +716,7 @@ class Scenario:
     failure: FailureSpec | None = None
     guard: GuardSettings = field(default_factory=GuardSettings)
     hold: HoldSettings = field(default_factory=HoldSettings)
+    sensing: SensingSettings = field(default_factory=SensingSettings)
 
     def __post_init__(self):
         if not isinstance(self.name, str) or not self.name:
@@ -628,6 +733,7 @@ class Scenario:
             ("guard", (GuardSettings,)),
             ("failure", (FailureSpec, type(None))),
             ("hold", (HoldSettings,)),
+            ("sensing", (SensingSettings,)),
         ):
             value = getattr(self, key)
             if not isinstance(value, kinds):
@@ -663,6 +769,12 @@ class Scenario:
             raise FreeswingError(
                 "controller_model must be the same kind of model as model "
                 f"({type(self.model).__name__})"
+            )
+
+        if self.sensing.active and self.controller.period == 0.0:
+            raise FreeswingError(
+                "sensing (noise or a delay) is what a sampled controller measures: set "
+                "controller.period (s), e.g. 0.001 for a 1 kHz loop"
             )
 
     @property
