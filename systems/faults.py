@@ -421,6 +421,79 @@ def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
     return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
 
 
+@dataclass(frozen=True)
+class ResidualThresholds:
+    """The threshold of a momentum residual, per actuator, as a rule.
+
+    For actuator k (driving coordinate c), at each instant:
+
+        threshold_c = fixed_k + load_fraction |tau_bar_k| + noise_sigmas sigma_c
+
+    - ``fixed``: a floor (N m) per actuator, e.g. a small fraction of each
+      actuator's rating (``FailureSpec.threshold_rating_fraction``).
+    - ``load_fraction``: tau_bar is the commanded torque through the same
+      first-order lag as the residual (bandwidth K_O). A model whose masses
+      are off by a fraction e leaves a residual of about e times each
+      joint's load, where a failed motor leaves all of it: the rule scales
+      with the arm, from a wrist of 1 N m to a shoulder of 100 N m.
+    - ``noise_sigmas``: sigma_c = K_O |(M(q) diag(velocity_std))_c| (2-norm of
+      the row), the standard deviation of the residual a sampled observer
+      reads from velocities with that noise (r = K_O (z - M v)); position
+      noise acts only through M(q) and F(q, v), far less.
+
+    Unactuated coordinates have an infinite threshold.
+
+    Attributes:
+        fixed: (nu,) N m, each > 0.
+        load_fraction: >= 0.
+        noise_sigmas: >= 0.
+        velocity_std: (nv,) rad/s (or m/s), >= 0; None: noise-free.
+    """
+
+    fixed: np.ndarray
+    load_fraction: float = 0.0
+    noise_sigmas: float = 0.0
+    velocity_std: np.ndarray | None = None
+
+    def __post_init__(self):
+        fixed = np.asarray(self.fixed, dtype=float).reshape(-1)
+        if fixed.size == 0 or not np.all(fixed > 0.0) or np.any(np.isnan(fixed)):
+            raise FreeswingError(
+                f"the residual thresholds' fixed parts must be > 0 N m, got {fixed.tolist()!r}"
+            )
+        object.__setattr__(self, "fixed", fixed)
+        for name in ("load_fraction", "noise_sigmas"):
+            value = float(getattr(self, name))
+            if not np.isfinite(value) or value < 0.0:
+                raise FreeswingError(f"the residual thresholds' {name} must be >= 0, got {value!r}")
+            object.__setattr__(self, name, value)
+        if self.velocity_std is not None:
+            std = np.asarray(self.velocity_std, dtype=float).reshape(-1)
+            if not np.all(np.isfinite(std)) or np.any(std < 0.0):
+                raise FreeswingError(f"velocity_std must be >= 0, got {std.tolist()!r}")
+            object.__setattr__(self, "velocity_std", std if np.any(std > 0.0) else None)
+
+    def noise_sigma(self, gain: float, M: np.ndarray) -> np.ndarray:
+        """sigma (nv): the residual's noise standard deviation at the mass matrix M."""
+        if self.velocity_std is None or self.noise_sigmas == 0.0:
+            return np.zeros(M.shape[0])
+        return gain * np.linalg.norm(M * self.velocity_std[None, :], axis=1)
+
+    def evaluate(self, coordinates, tau_bar, sigma, nv: int) -> np.ndarray:
+        """The thresholds (nv) from tau_bar (nu) and sigma (nv); inf off the actuators."""
+        out = np.full(nv, np.inf)
+        load = self.load_fraction * np.abs(tau_bar)
+        out[coordinates] = self.fixed + load + self.noise_sigmas * sigma[coordinates]
+        return out
+
+
+def threshold_floors(ratings, rating_fraction: float, absolute: float) -> np.ndarray:
+    """Per actuator: ``rating_fraction`` of its rating, or ``absolute`` (N m) without one."""
+    ratings = np.asarray(ratings, dtype=float)
+    rated = np.isfinite(ratings) & (ratings > 0.0) & (rating_fraction > 0.0)
+    return np.where(rated, rating_fraction * np.where(rated, ratings, 0.0), float(absolute))
+
+
 class _Scratch:
     """Per-Context scratch of the systems below: plant contexts and a result.
 
@@ -507,23 +580,32 @@ class MomentumObserver(LeafSystem):
             actuators (after any torque limit).
         residual: r (nv), N m for revolute joints.
 
-    Continuous state z (nv), set to M(q0) v0 by an initialization event.
+    Continuous state z (nv), set to M(q0) v0 by an initialization event;
+    with ``thresholds`` whose load fraction is > 0, also tau_bar (nu), the
+    commanded torque through the residual's lag: d tau_bar/dt = K_O (tau -
+    tau_bar), from 0.
 
     Args:
         plant: the finalized plant (float); its model is the observer's.
         gain: K_O (1/s), > 0.
+        thresholds: a ``ResidualThresholds`` rule: adds the output
+            ``threshold`` (nv) for a supervisor's ``threshold`` input. None:
+            no such output (the supervisor's fixed threshold).
     """
 
-    def __init__(self, plant: MultibodyPlant, gain: float):
+    def __init__(self, plant: MultibodyPlant, gain: float, thresholds=None):
         super().__init__()
         self._plant = plant
         self._gain = _check_positive("the observer gain", gain)
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
         nv = plant.num_velocities()
         nx = plant.num_positions() + nv
+        self._nv = nv
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
-        self.DeclareContinuousState(nv)
+        self._thresholds = thresholds
+        self._filtered = thresholds is not None and thresholds.load_fraction > 0.0
+        self.DeclareContinuousState(nv + (plant.num_actuators() if self._filtered else 0))
         self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclareVectorOutputPort(
@@ -532,6 +614,14 @@ class MomentumObserver(LeafSystem):
             self._calc_residual,
             prerequisites_of_calc={self.xc_ticket(), self._terms_cache.ticket()},
         )
+        if thresholds is not None:
+            self._coordinates = actuator_coordinates(plant)
+            self.DeclareVectorOutputPort(
+                "threshold",
+                nv,
+                self._calc_threshold,
+                prerequisites_of_calc={self.xc_ticket()},
+            )
 
     @property
     def gain(self) -> float:
@@ -551,20 +641,32 @@ class MomentumObserver(LeafSystem):
         return self._terms_cache.Eval(context).value[0]
 
     def _residual(self, context) -> np.ndarray:
-        z = context.get_continuous_state_vector().CopyToVector()
+        z = context.get_continuous_state_vector().CopyToVector()[: self._nv]
         return self._gain * (z - self._momentum(context))
 
     def _initialize(self, context, state):
-        state.get_mutable_continuous_state().SetFromVector(self._momentum(context))
+        x = np.zeros(state.get_continuous_state().size())
+        x[: self._nv] = self._momentum(context)
+        state.get_mutable_continuous_state().SetFromVector(x)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         _, F, Mdot_v = self._terms_cache.Eval(context).value
         tau_cmd = self._actuation_port.Eval(context)
         zdot = self._B @ tau_cmd - F + Mdot_v - self._residual(context)
+        if self._filtered:
+            tau_bar = context.get_continuous_state_vector().CopyToVector()[self._nv :]
+            zdot = np.concatenate([zdot, self._gain * (tau_cmd - tau_bar)])
         derivatives.get_mutable_vector().SetFromVector(zdot)
 
     def _calc_residual(self, context, output):
         output.SetFromVector(self._residual(context))
+
+    def _calc_threshold(self, context, output):
+        x = context.get_continuous_state_vector().CopyToVector()
+        tau_bar = x[self._nv :] if self._filtered else np.zeros(len(self._coordinates))
+        output.SetFromVector(
+            self._thresholds.evaluate(self._coordinates, tau_bar, np.zeros(self._nv), self._nv)
+        )
 
 
 class FailureSupervisor(LeafSystem):
@@ -606,8 +708,14 @@ class FailureSupervisor(LeafSystem):
         actuator: with ``told``, the failed actuator's name.
         time: with ``told``, when the supervisor learns of it (s, >= 0;
             inf: never, for a run without failure).
-        threshold: with ``observer``, the residual threshold (N m), > 0.
+        threshold: with ``observer``, the residual threshold (N m), > 0,
+            the same for every actuator; None with ``threshold_input``.
         check_period: with ``observer``, seconds between checks.
+        threshold_input: with ``observer``, declare an input ``threshold``
+            (nv, a threshold per coordinate, e.g. an observer's ``threshold``
+            output built from ``ResidualThresholds``) instead of the fixed
+            ``threshold``; the actuator declared failed is then the one whose
+            |r| is the largest multiple of its threshold.
     """
 
     def __init__(
@@ -619,6 +727,7 @@ class FailureSupervisor(LeafSystem):
         time: float | None = None,
         threshold: float | None = None,
         check_period: float = DEFAULT_CHECK_PERIOD,
+        threshold_input: bool = False,
     ):
         super().__init__()
         if detection not in DETECTION_METHODS:
@@ -638,9 +747,16 @@ class FailureSupervisor(LeafSystem):
                 self.DeclarePeriodicDiscreteUpdateEvent(_ONE_SHOT_PERIOD, told_time, self._told)
             self._threshold = None
         else:
-            if threshold is None:
+            self._threshold_port = None
+            if threshold_input:
+                self._threshold_port = self.DeclareVectorInputPort(
+                    "threshold", plant.num_velocities()
+                )
+                self._threshold = None
+            elif threshold is None:
                 raise FreeswingError("observer detection needs a residual threshold (N m)")
-            self._threshold = _check_positive("the residual threshold", threshold)
+            else:
+                self._threshold = _check_positive("the residual threshold", threshold)
             period = _check_positive("the check period", check_period)
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
         self.DeclareAbstractOutputPort(
@@ -689,7 +805,13 @@ class FailureSupervisor(LeafSystem):
         if self.mode(context) != 0:
             return EventStatus.DidNothing()
         levels = np.abs(self._residual_port.Eval(context)[self._coordinates])
-        if levels.size == 0 or levels.max() <= self._threshold:
+        if levels.size == 0:
+            return EventStatus.DidNothing()
+        if self._threshold_port is not None:
+            levels = levels / self._threshold_port.Eval(context)[self._coordinates]
+            if levels.max() <= 1.0:
+                return EventStatus.DidNothing()
+        elif levels.max() <= self._threshold:
             return EventStatus.DidNothing()
         self._declare(context, discrete_state, int(np.argmax(levels)))
         return EventStatus.Succeeded()

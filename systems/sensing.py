@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
@@ -45,11 +43,14 @@ class JointStateSensor(LeafSystem):
             (one sample old; at the first sample, that sample itself).
 
     Each sample draws n_q ~ N(0, position_std^2) and n_v ~ N(0,
-    velocity_std^2), independent per coordinate, from a numpy Generator
-    seeded with ``seed``. The generator is this system's abstract state,
-    so it lives in the Context: a run from a fresh context is repeatable,
-    and two contexts (or clones) draw independently of each other. The
-    samples are discrete state [latest (nx); previous (nx)].
+    velocity_std^2), independent per coordinate: sample k (0 at
+    initialization) from a counter-based numpy Generator (Philox with key
+    ``seed`` and counter k), so the noise is a function of the seed and the
+    sample's number, and the Context holds only numbers: a run from a fresh
+    context is repeatable, two contexts (or clones) draw independently of
+    each other, and nothing is copied per sample but a few floats (a
+    Generator held as abstract state was deep-copied on every update). The
+    samples are discrete state [latest (nx); previous (nx); k].
 
     Sampling is an unrestricted update at initialization and every
     ``period`` (offset 0). Drake applies unrestricted updates before
@@ -100,10 +101,8 @@ class JointStateSensor(LeafSystem):
             )
         )
         self._state_port = self.DeclareVectorInputPort("state", self._nx)
-        self._generator = self.DeclareAbstractState(
-            AbstractValue.Make(np.random.default_rng(int(seed)))
-        )
-        self._samples = self.DeclareDiscreteState(2 * self._nx)
+        self._seed = int(seed)
+        self._samples = self.DeclareDiscreteState(2 * self._nx + 1)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._first_sample)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._sample)
         self.DeclareVectorOutputPort(
@@ -121,26 +120,28 @@ class JointStateSensor(LeafSystem):
     def delay(self) -> bool:
         return self._delay
 
-    def _draw(self, context, state) -> np.ndarray:
-        # A copy: the context's generator is not changed in place, only the new state's.
-        generator = copy.deepcopy(context.get_abstract_state(self._generator).get_value())
-        noisy = self._state_port.Eval(context) + self._std * generator.standard_normal(self._nx)
-        state.get_mutable_abstract_state(self._generator).set_value(generator)
-        return noisy
+    def _draw(self, context, k: int) -> np.ndarray:
+        x = self._state_port.Eval(context)
+        if not self._std.any():
+            return np.array(x, dtype=float)
+        # The sample number in the counter's second word: samples 2^64 blocks apart never overlap.
+        generator = np.random.Generator(np.random.Philox(key=self._seed, counter=[0, k, 0, 0]))
+        return x + self._std * generator.standard_normal(self._nx)
 
     def _first_sample(self, context, state):
-        noisy = self._draw(context, state)
+        noisy = self._draw(context, 0)
         samples = state.get_mutable_discrete_state(self._samples)
-        samples.SetFromVector(np.concatenate((noisy, noisy)))
+        samples.SetFromVector(np.concatenate((noisy, noisy, [0.0])))
 
     def _sample(self, context, state):
-        latest = context.get_discrete_state(self._samples).get_value()[: self._nx]
-        noisy = self._draw(context, state)
+        samples = context.get_discrete_state(self._samples).get_value()
+        k = int(samples[-1]) + 1
+        noisy = self._draw(context, k)
         state.get_mutable_discrete_state(self._samples).SetFromVector(
-            np.concatenate((noisy, latest))
+            np.concatenate((noisy, samples[: self._nx], [float(k)]))
         )
 
     def _calc_measured_state(self, context, output):
         samples = context.get_discrete_state(self._samples).get_value()
         nx = self._nx
-        output.SetFromVector(samples[nx:] if self._delay else samples[:nx])
+        output.SetFromVector(samples[nx : 2 * nx] if self._delay else samples[:nx])
