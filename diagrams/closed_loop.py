@@ -50,11 +50,15 @@ from freeswing.systems.faults import (
     JointBrake,
     LockedJointController,
     MomentumObserver,
-    actuator_index,
+    ResidualThresholds,
     actuator_joint_name,
     actuator_names,
+    threshold_floors,
 )
+from freeswing.systems.observers import DiscreteMomentumObserver
 from freeswing.systems.rest import RestPathSource
+from freeswing.systems.sampling import SampleAndHold
+from freeswing.systems.sensing import JointStateSensor
 from freeswing.systems.trajectories import CartesianPathSource
 
 
@@ -69,6 +73,7 @@ def add_cartesian_controller(
     control_end_effector: EndEffector | None = None,
     passive_joints=None,
     name: str = "cartesian_controller",
+    state_port=None,
 ) -> CartesianUnderactuatedController:
     """Adds the paper's controller to ``builder`` and feeds it from a plant and a path.
 
@@ -82,7 +87,9 @@ def add_cartesian_controller(
     controller believes, when it differs from the simulated ``plant`` (same
     joints and actuators): Drake's control-plant pattern. ``passive_joints``
     are joints the controller treats as passive although they have actuators
-    (a failed motor).
+    (a failed motor). ``state_port`` is what the controller reads as
+    ``estimated_state`` (default: the plant's state; a sensor's
+    ``measured_state`` for a sampled, noisy loop).
     """
     config = ControllerConfig() if config is None else config
     if source.m != end_effector.position_size:
@@ -108,12 +115,13 @@ def add_cartesian_controller(
         if not source.get_name():
             source.set_name("desired_path")
         builder.AddSystem(source)
-    _connect_law(builder, controller, plant, source)
+    _connect_law(builder, controller, plant, source, state_port)
     return controller
 
 
-def _connect_law(builder, law, plant, source):
-    builder.Connect(plant.get_state_output_port(), law.GetInputPort("estimated_state"))
+def _connect_law(builder, law, plant, source, state_port=None):
+    state = plant.get_state_output_port() if state_port is None else state_port
+    builder.Connect(state, law.GetInputPort("estimated_state"))
     builder.Connect(source.GetOutputPort("desired_state"), law.GetInputPort("desired_state"))
     builder.Connect(
         source.GetOutputPort("desired_acceleration"), law.GetInputPort("desired_acceleration")
@@ -121,8 +129,30 @@ def _connect_law(builder, law, plant, source):
 
 
 def check_failure(failure: FailureSpec, plant: MultibodyPlant, end_effector: EndEffector):
-    """Raises FreeswingError (one sentence) unless ``failure`` can be run on ``plant``."""
-    actuator_index(plant, failure.actuator)
+    """Raises FreeswingError (one sentence) unless ``failure`` can be run on ``plant``.
+
+    An unknown actuator is named with the plant's actuators and the joints that
+    are already passive (they have none to fail).
+    """
+    names = actuator_names(plant)
+    if failure.actuator not in names:
+        actuated = {
+            plant.get_joint_actuator(i).joint().index() for i in plant.GetJointActuatorIndices()
+        }
+        passive = [
+            plant.get_joint(i).name()
+            for i in plant.GetJointIndices()
+            if plant.get_joint(i).num_velocities() > 0 and i not in actuated
+        ]
+        raise FreeswingError(
+            f"failure.actuator {failure.actuator!r} is not an actuator of the model; its "
+            f"actuators are {', '.join(names) or 'none'}, and "
+            + (
+                f"{', '.join(passive)} {'is' if len(passive) == 1 else 'are'} already passive"
+                if passive
+                else "no joint is passive yet"
+            )
+        )
     live = plant.num_actuators() - 1
     if live < end_effector.m:
         raise FreeswingError(
@@ -146,6 +176,8 @@ class Log:
         mode: (N,) the failure supervisor's mode (0 healthy, k + 1 actuator k
             out), None without a failure.
         residual: (N, nv) the momentum observer's residual, None without one.
+        threshold: (N, nv) its threshold per coordinate (inf off the
+            actuators), None without a threshold rule.
     """
 
     times: np.ndarray
@@ -157,6 +189,7 @@ class Log:
     commanded: np.ndarray
     mode: np.ndarray | None = None
     residual: np.ndarray | None = None
+    threshold: np.ndarray | None = None
 
     def __post_init__(self):
         # An error inside one logger's publish (a run stopped at its first sample)
@@ -191,6 +224,10 @@ class ClosedLoop:
             desired, measure, and with a failure mode and (observer) residual.
         measure_port: det(D D^T) of the law in use.
         applied_actuation_port: the torques the plant receives.
+        sensor: the JointStateSensor the laws read (None: they read the
+            plant's state).
+        hold: the SampleAndHold of a sampled controller (None: continuous).
+        thresholds: the observer's ResidualThresholds (None: a fixed one).
     """
 
     model: ModelHandles
@@ -207,6 +244,9 @@ class ClosedLoop:
     loggers: dict
     measure_port: object
     applied_actuation_port: object
+    sensor: object | None = None
+    hold: object | None = None
+    thresholds: object | None = None
 
     @property
     def plant(self) -> MultibodyPlant:
@@ -232,6 +272,7 @@ class ClosedLoop:
             commanded=data("commanded"),
             mode=None if mode is None else mode[:, 0],
             residual=data("residual"),
+            threshold=data("threshold"),
         )
 
 
@@ -259,13 +300,24 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         source = _rest_source(source, model, scenario)
     source.set_name("desired_path")
     builder.AddSystem(source)
-    if isinstance(source, RestPathSource):
-        builder.Connect(plant.get_state_output_port(), source.GetInputPort("estimated_state"))
-    config = dataclasses.replace(scenario.controller, stop_at_singularity=False)
+    # A sampled controller: the laws stay continuous (pure functions of their
+    # inputs) and one SampleAndHold after them evaluates the law in use once per period.
+    period = scenario.controller.period
+    config = dataclasses.replace(scenario.controller, stop_at_singularity=False, period=0.0)
     limits = config.torque_limit_vector(plant.num_actuators())
     state = plant.get_state_output_port()
+    sensor, measured = _add_sensor(builder, plant, scenario)
+    if isinstance(source, RestPathSource):
+        builder.Connect(measured, source.GetInputPort("estimated_state"))
 
-    stage = {"switch": None, "supervisor": None, "observer": None, "fault": None, "brake": None}
+    stage = {
+        "switch": None,
+        "supervisor": None,
+        "observer": None,
+        "fault": None,
+        "brake": None,
+        "thresholds": None,
+    }
     if scenario.failure is None:
         law = add_cartesian_controller(
             builder,
@@ -275,16 +327,25 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
             config=config,
             control_plant=control.plant,
             control_end_effector=control.end_effector,
+            state_port=measured,
         )
         laws = (law,)
         commanded = law.GetOutputPort("actuation")
         measure = law.GetOutputPort("singularity_measure")
     else:
-        if scenario.controller_model is not None:
-            raise FreeswingError("a scenario with a failure cannot also have a controller_model")
         laws, commanded, measure = _add_laws_and_supervisor(
-            builder, model, source, scenario.failure, config, stage
+            builder, model, control, source, scenario, config, stage, measured
         )
+    hold = None
+    if period > 0.0:
+        hold = builder.AddNamedSystem(
+            "sample_and_hold",
+            SampleAndHold(period, {"actuation": plant.num_actuators(), "singularity_measure": 1}),
+        )
+        builder.Connect(commanded, hold.GetInputPort("actuation"))
+        builder.Connect(measure, hold.GetInputPort("singularity_measure"))
+        commanded = hold.GetOutputPort("actuation")
+        measure = hold.GetOutputPort("singularity_measure")
     law_output = commanded
     saturation = None
     if limits is not None:
@@ -308,6 +369,8 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         ports["mode"] = stage["supervisor"].GetOutputPort("active_mode")
     if stage["observer"] is not None:
         ports["residual"] = stage["observer"].GetOutputPort("residual")
+        if stage["thresholds"] is not None:
+            ports["threshold"] = stage["observer"].GetOutputPort("threshold")
     loggers = {}
     for name, port in ports.items():
         loggers[name] = LogVectorOutput(port, builder, publish_period=period)
@@ -322,29 +385,108 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         loggers=loggers,
         measure_port=measure,
         applied_actuation_port=applied,
+        sensor=sensor,
+        hold=hold,
         **stage,
     )
 
 
-def _add_laws_and_supervisor(builder, model, source, failure, config, stage):
-    """The fault stage's laws, supervisor and observer; (laws, commanded, measure)."""
+def _add_sensor(builder, plant, scenario):
+    """The JointStateSensor of a sampled loop with noise or delay; (sensor, measured state)."""
+    sensing, period = scenario.sensing, scenario.controller.period
+    if not sensing.active:
+        return None, plant.get_state_output_port()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    sensor = builder.AddNamedSystem(
+        "joint_state_sensor",
+        JointStateSensor(
+            plant,
+            period,
+            position_std=_per_coordinate(sensing.position_std, nq, "sensing.position_std"),
+            velocity_std=_per_coordinate(sensing.velocity_std, nv, "sensing.velocity_std"),
+            delay=sensing.delay,
+            seed=sensing.seed,
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(), sensor.GetInputPort("state"))
+    return sensor, sensor.GetOutputPort("measured_state")
+
+
+def _per_coordinate(values, size: int, key: str) -> np.ndarray:
+    """A sensing list (empty, one value, or one per coordinate) as ``size`` values."""
+    if not values:
+        return np.zeros(size)
+    if len(values) not in (1, size):
+        raise FreeswingError(
+            f"{key} must hold 1 or {size} values (one per coordinate), got {values!r}"
+        )
+    return np.broadcast_to(np.asarray(values, dtype=float), (size,)).copy()
+
+
+def observer_thresholds(failure: FailureSpec, model: ModelHandles, scenario: Scenario):
+    """The observer's ResidualThresholds for ``failure``, or None where one fixed value (the
+    scalar ``failure.threshold``) is the whole rule: no rated actuator, no load or noise part."""
+    plant = model.plant
+    fixed = threshold_floors(model.ratings, failure.threshold_rating_fraction, failure.threshold)
+    noise = scenario.sensing.velocity_std and failure.threshold_noise_sigmas > 0.0
+    if np.all(fixed == failure.threshold) and failure.threshold_load_fraction == 0.0 and not noise:
+        return None
+    return ResidualThresholds(
+        fixed=fixed,
+        load_fraction=failure.threshold_load_fraction,
+        noise_sigmas=failure.threshold_noise_sigmas,
+        velocity_std=_per_coordinate(
+            scenario.sensing.velocity_std, plant.num_velocities(), "sensing.velocity_std"
+        ),
+    )
+
+
+def _add_laws_and_supervisor(builder, model, control, source, scenario, config, stage, measured):
+    """The fault stage's laws, supervisor and observer; (laws, commanded, measure).
+
+    The laws and the observer believe ``control`` (the scenario's
+    controller_model, else the simulated model) and read ``measured``.
+    """
+    failure = scenario.failure
     plant, end_effector = model.plant, model.end_effector
     check_failure(failure, plant, end_effector)
+    if control is not model:
+        check_failure(failure, control.plant, control.end_effector)
+    believed, believed_end_effector = control.plant, control.end_effector
     variant = failure.variant
     all_actuated = add_cartesian_controller(
-        builder, plant, end_effector, source, config=config, name="all_actuated_law"
+        builder,
+        plant,
+        end_effector,
+        source,
+        config=config,
+        control_plant=believed,
+        control_end_effector=believed_end_effector,
+        name="all_actuated_law",
+        state_port=measured,
     )
-    observer = None
+    observer = thresholds = None
+    period = scenario.controller.period
     if failure.detection == "observer":
-        observer = builder.AddNamedSystem(
-            "momentum_observer", MomentumObserver(plant, failure.observer_gain)
-        )
-        builder.Connect(plant.get_state_output_port(), observer.GetInputPort("estimated_state"))
+        thresholds = observer_thresholds(failure, model, scenario)
+        if period > 0.0:
+            system = DiscreteMomentumObserver(
+                believed,
+                failure.observer_gain,
+                period,
+                thresholds=thresholds,
+                delayed_state=scenario.sensing.delay,
+            )
+        else:
+            system = MomentumObserver(believed, failure.observer_gain, thresholds)
+        observer = builder.AddNamedSystem("momentum_observer", system)
+        builder.Connect(measured, observer.GetInputPort("estimated_state"))
         supervisor = FailureSupervisor(
             plant,
             detection="observer",
-            threshold=failure.threshold,
-            check_period=failure.check_period,
+            threshold=None if thresholds is not None else failure.threshold,
+            check_period=period if period > 0.0 else failure.check_period,
+            threshold_input=thresholds is not None,
         )
     else:
         told = failure.time + failure.told_delay if variant != "no_failure" else np.inf
@@ -354,7 +496,11 @@ def _add_laws_and_supervisor(builder, model, source, failure, config, stage):
     supervisor = builder.AddNamedSystem("failure_supervisor", supervisor)
     if observer is not None:
         builder.Connect(observer.GetOutputPort("residual"), supervisor.GetInputPort("residual"))
-    stage.update(supervisor=supervisor, observer=observer)
+        if thresholds is not None:
+            builder.Connect(
+                observer.GetOutputPort("threshold"), supervisor.GetInputPort("threshold")
+            )
+    stage.update(supervisor=supervisor, observer=observer, thresholds=thresholds)
     laws = [all_actuated]
     if variant == "no_switch":
         return (
@@ -375,9 +521,10 @@ def _add_laws_and_supervisor(builder, model, source, failure, config, stage):
         joint = actuator_joint_name(plant, name)
         if variant == "brake":
             law = builder.AddNamedSystem(
-                f"law_{name}_failed", LockedJointController(plant, end_effector, [joint], config)
+                f"law_{name}_failed",
+                LockedJointController(believed, believed_end_effector, [joint], config),
             )
-            _connect_law(builder, law, plant, source)
+            _connect_law(builder, law, plant, source, measured)
         else:
             law = add_cartesian_controller(
                 builder,
@@ -385,8 +532,11 @@ def _add_laws_and_supervisor(builder, model, source, failure, config, stage):
                 end_effector,
                 source,
                 config=config,
+                control_plant=believed,
+                control_end_effector=believed_end_effector,
                 passive_joints=[joint],
                 name=f"law_{name}_failed",
+                state_port=measured,
             )
         builder.Connect(law.GetOutputPort("actuation"), switch.DeclareInputPort(name))
         builder.Connect(

@@ -38,6 +38,10 @@ PLANAR_NULL_SPACE_DAMPING = 10.0
 PLAIN_VARIANT = "switch_plain"
 # Numbers of each variant copied into the comparison's summary.
 VARIANT_KEYS = ("max_tracking_error_m", "final_tracking_error_m", "max_abs_torque_Nm")
+# And, for pointing and pose tasks, their orientation errors.
+ORIENTATION_KEYS = ("max_orientation_error_rad", "final_orientation_error_rad")
+# Per variant, what the failure stage saw (from the run's summary["failure"]).
+DETECTION_KEYS = ("detection_time_s", "detected_actuator", "false_alarm", "switch_time_s")
 
 
 def planar_failure_scenario(
@@ -54,7 +58,11 @@ def planar_failure_scenario(
         model=PlanarArmModel(passive_joints=[], plane=plane),
         path=LinePath() if path == "line" else CirclePath(),
         controller=ControllerConfig(null_space_damping=null_space_damping),
-        failure=FailureSpec(actuator=f"motor{joint}", time=at, detection=detect),
+        # The paper's arm is modelled exactly: its one fixed threshold (0.05 N m) detects
+        # motor3's 0.15 N m within 2 ms; no rating or load part (the figures' numbers).
+        failure=FailureSpec(
+            actuator=f"motor{joint}", time=at, detection=detect, threshold_load_fraction=0.0
+        ),
         certify="skip",
     )
 
@@ -152,10 +160,27 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
         .get("residual_peak_before_failure_Nm"),
         "residual_threshold_Nm": failure.threshold,
         "null_space_damping_Nms_per_rad": scenario.controller.null_space_damping,
+        "detected_actuator": switch["detected_actuator"],
+        # Anything detected before the failure (or in the run without one).
+        "false_alarm": any(r.summary["failure"]["false_alarm"] for r in runs.values()),
+        "controller_period_s": scenario.controller.period,
         "variants": {},
     }
+    healthy = runs["no_failure"].summary["failure"]
+    for key in (
+        "residual_peak_fraction_of_threshold",
+        "residual_peak_per_actuator_Nm",
+        "threshold_min_per_actuator_Nm",
+    ):
+        if key in healthy:
+            summary[f"{key}_without_failure"] = healthy[key]
     for variant, result in runs.items():
-        entry = {key: result.summary[key] for key in VARIANT_KEYS}
+        s = result.summary
+        entry = {key: s[key] for key in VARIANT_KEYS}
+        entry.update({key: s[key] for key in ORIENTATION_KEYS if key in s})
+        entry.update({key: s["failure"][key] for key in DETECTION_KEYS})
+        entry["max_torque_to_rating"] = _torque_to_rating(s)
+        entry["saturated_log_samples"] = int(sum(s["saturated_log_samples_per_actuator"]))
         entry["outcome"], entry["message"] = result.outcome, result.message
         entry["q1_at_failure_rad"] = float(
             result.log.q[
@@ -170,6 +195,16 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
         summary["variants"][variant] = entry
     summary["outcome"] = runs["switch"].outcome  # the paper's law decides the comparison
     return summary
+
+
+def _torque_to_rating(summary: dict) -> float | None:
+    """The largest |tau| / rating over the actuators that have a rating (None: none has)."""
+    ratings = np.array([np.nan if r is None else r for r in summary["torque_ratings_Nm"]])
+    peaks = np.asarray(summary["max_abs_torque_per_actuator_Nm"], dtype=float)
+    rated = np.isfinite(ratings)
+    if not rated.any() or peaks.size != ratings.size:
+        return None
+    return float((peaks[rated] / ratings[rated]).max())
 
 
 def _arrays(runs: dict[str, Run]) -> dict:

@@ -112,6 +112,14 @@ def failure_summary(failure, loop, root_context, log: Log) -> dict:
     out["switch_time_s"] = (
         out["detection_time_s"] if failure.variant in ("switch", "brake") else None
     )
+    if loop.hold is not None and out["switch_time_s"] is not None:
+        # A sampled loop holds the old law's torque until its next tick.
+        period = loop.hold.period
+        out["switch_time_s"] = float(np.floor(out["switch_time_s"] / period + 1e-9) + 1) * period
+    # Anything detected with no failure, or before it, is a false alarm.
+    out["false_alarm"] = out["detection_time_s"] is not None and (
+        not injected or out["detection_time_s"] < failure.time
+    )
     if log.residual is not None:
         residual, times = np.abs(log.residual), log.times
         before = times < failure.time if injected else np.ones(len(times), dtype=bool)
@@ -119,6 +127,14 @@ def failure_summary(failure, loop, root_context, log: Log) -> dict:
             float(residual[before].max()) if before.any() else None
         )
         out["residual_threshold_Nm"] = failure.threshold
+        if log.threshold is not None and before.any():
+            coordinates = np.isfinite(log.threshold[0])
+            ratio = residual[before][:, coordinates] / log.threshold[before][:, coordinates]
+            out["residual_peak_fraction_of_threshold"] = float(ratio.max())
+            out["residual_peak_per_actuator_Nm"] = residual[before][:, coordinates].max(0).tolist()
+            out["threshold_min_per_actuator_Nm"] = (
+                log.threshold[before][:, coordinates].min(0).tolist()
+            )
     return out
 
 

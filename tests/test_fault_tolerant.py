@@ -140,7 +140,10 @@ def test_a_failure_spec_is_plain_yaml_and_bad_ones_fail_in_one_sentence(plant_an
     assert (loaded.actuator, loaded.time, loaded.mode) == ("motor2", 1.5, "free_swinging")
     check_failure(spec, plant, arm.end_effector)
     ee = arm.end_effector
-    names = "no actuator named 'motor7'; its actuators are: motor1, motor2, motor3"
+    names = (
+        "failure.actuator 'motor7' is not an actuator of the model; its actuators are "
+        "motor1, motor2, motor3, and no joint is passive yet"
+    )
     with pytest.raises(FreeswingError, match=names):
         check_failure(FailureSpec(actuator="motor7"), plant, ee)
     for bad in (-0.5, float("inf"), float("nan")):  # refused where the value enters
