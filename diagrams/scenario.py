@@ -566,13 +566,13 @@ VARIANTS = ("no_failure", "no_switch", "brake", "switch")
 DEFAULT_OBSERVER_GAIN = 200.0
 DEFAULT_RESIDUAL_THRESHOLD = 0.05
 # Real arms (actuators with ratings): the threshold of actuator k is
-# 0.1 % of its rating + 25 % of its filtered commanded torque + 6 sigma of the
+# 0.05 % of its rating + 25 % of its filtered commanded torque + 5 sigma of the
 # residual's noise (FailureSpec). A model off by a few percent in its masses
 # leaves a residual of a few percent of each joint's load (measured: see the
 # README's failure section); a motor that fails leaves all of its torque.
-DEFAULT_THRESHOLD_RATING_FRACTION = 1e-3
+DEFAULT_THRESHOLD_RATING_FRACTION = 5e-4
 DEFAULT_THRESHOLD_LOAD_FRACTION = 0.25
-DEFAULT_THRESHOLD_NOISE_SIGMAS = 6.0
+DEFAULT_THRESHOLD_NOISE_SIGMAS = 5.0
 
 
 @dataclass(frozen=True, kw_only=True)

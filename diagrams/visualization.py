@@ -338,3 +338,56 @@ def diagram_svg(
         )
         return None
     return result.stdout
+
+
+# The failed joint in a replay: a red sphere on it, shown from the failure on.
+FAILED_JOINT_PATH = "/freeswing/failed_joint"
+FAILED_JOINT_RGBA = (0.9, 0.05, 0.05, 0.85)
+
+
+def mark_failed_joint(meshcat, visualizer, plant, joint_name: str, times, q, t_fail: float):
+    """Marks the failed joint in a recorded replay: a red sphere on it from ``t_fail`` on.
+
+    Call after the simulation and before ``finish_replay``. The sphere is a
+    Meshcat object of its own (outside the visualizer's tree, so it works
+    for any model's geometry); its pose at each recorded frame is the
+    joint's origin in the world, computed from the plant's kinematics at the
+    logged configuration, and it is hidden before the failure (the
+    recording's keyframes: the page plays it offline).
+
+    Args:
+        meshcat: the Meshcat the visualizer records in.
+        visualizer: the MeshcatVisualizer (recording).
+        plant: the simulated MultibodyPlant.
+        joint_name: the failed actuator's joint.
+        times: (N,) logged times (s); q: (N, nq) logged positions.
+        t_fail: when the motor failed (s).
+    """
+    from pydrake.geometry import Sphere
+    from pydrake.math import RigidTransform
+
+    joint = plant.GetJointByName(joint_name)
+    times, q = np.asarray(times, dtype=float), np.asarray(q, dtype=float)
+    if len(times) < 2:
+        return
+    context = plant.CreateDefaultContext()
+    reach = []
+    for row in (q[0], q[-1]):
+        plant.SetPositions(context, row)
+        reach.append(np.abs(joint.frame_on_child().CalcPoseInWorld(context).translation()).max())
+    # About a tenth of the arm's scale: 8 cm on the paper's arm, 4 cm on a UR5.
+    meshcat.SetObject(
+        FAILED_JOINT_PATH,
+        Sphere(float(np.clip(0.06 * max(reach), 0.02, 0.1))),
+        Rgba(*FAILED_JOINT_RGBA),
+    )
+    animation = visualizer.get_mutable_recording()
+    frames_per_second = animation.frames_per_second()
+    start = animation.start_time()  # frame k shows the time start + k / frames_per_second
+    for frame in range(animation.frame(max(start, float(times[-1]))) + 1):
+        t = start + frame / frames_per_second
+        row = np.array([np.interp(t, times, q[:, j]) for j in range(q.shape[1])])
+        plant.SetPositions(context, row)
+        X_WJ = joint.frame_on_child().CalcPoseInWorld(context)
+        animation.SetTransform(frame, FAILED_JOINT_PATH, RigidTransform(X_WJ.translation()))
+        animation.SetProperty(frame, FAILED_JOINT_PATH, "visible", bool(t >= t_fail))

@@ -12,13 +12,16 @@ Shin & Lee taking over with the joint swinging freely.
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import (
+    DEFAULT_ACCURACY,
+    DEFAULT_INTEGRATOR,
+    DEFAULT_MAX_STEP_SIZE,
     VARIANTS,
     CirclePath,
     FailureSpec,
@@ -26,6 +29,7 @@ from freeswing.diagrams.scenario import (
     ModelFile,
     PlanarArmModel,
     Scenario,
+    SensingSettings,
 )
 from freeswing.runner import Run, run
 from freeswing.systems.controller import ControllerConfig
@@ -98,18 +102,72 @@ class FailureComparison:
             (VARIANT_KEYS), outcome and message; the comparison's ``outcome`` is
             that of the switch.
         arrays: per variant its log (t, q, actuation, tip, desired).
+        rates: label -> Run of the switch variant at each controller rate
+            (``at_rate``), empty unless asked for.
+        model_errors: label -> Run of the no_failure variant with the
+            controller's model off (``with_mass_error``), empty unless asked for.
     """
 
     scenario: Scenario
     runs: dict
     summary: dict
     arrays: dict
+    rates: dict = field(default_factory=dict)
+    model_errors: dict = field(default_factory=dict)
 
 
-def compare(scenario: Scenario, *, progress=None) -> FailureComparison:
+# The rates the switch is compared at (label -> controller.period, s): the continuous
+# law, and the digital loops of a Franka Panda (1 kHz) and a UR e-series arm (500 Hz).
+RATES = {"continuous": 0.0, "1 kHz": 0.001, "500 Hz": 0.002}
+# The healthy run with the controller and the observer believing every mass and inertia
+# off by these factors (the true arm unchanged).
+MASS_ERRORS = (0.95, 1.05)
+
+
+def at_rate(scenario: Scenario, period: float) -> Scenario:
+    """``scenario`` with its controller sampled every ``period`` s.
+
+    0 is the continuous law, which reads the exact state (no sensing) and is
+    integrated with the default integrator; a period keeps the scenario's
+    sensing (its noise and delay) and simulator.
+    """
+    controller = dataclasses.replace(scenario.controller, period=float(period))
+    if period > 0.0:
+        return dataclasses.replace(scenario, controller=controller)
+    simulator = dataclasses.replace(
+        scenario.simulator,
+        integration_scheme=DEFAULT_INTEGRATOR,
+        accuracy=DEFAULT_ACCURACY,
+        max_step_size=DEFAULT_MAX_STEP_SIZE,
+        use_error_control=True,
+    )
+    return dataclasses.replace(
+        scenario, controller=controller, sensing=SensingSettings(), simulator=simulator
+    )
+
+
+def with_mass_error(scenario: Scenario, factor: float) -> Scenario:
+    """``scenario`` whose controller (and observer) believes every mass and inertia
+    ``factor`` times the true one: its ``controller_model`` is the model so scaled."""
+    model = scenario.model
+    if isinstance(model, PlanarArmModel):
+        believed = dataclasses.replace(model, masses=[m * factor for m in model.masses])
+    else:
+        believed = dataclasses.replace(model, mass_scale={"*": float(factor)})
+    return dataclasses.replace(scenario, controller_model=believed)
+
+
+def compare(
+    scenario: Scenario, *, progress=None, rates=None, mass_errors=(), meshcat=None
+) -> FailureComparison:
     """Runs the four variants of ``scenario`` (which must have a ``failure``).
 
-    ``progress(variant)`` is called before each run.
+    ``progress(variant)`` is called before each run. ``rates`` (label ->
+    controller period, e.g. ``RATES``) adds the switch variant at each rate
+    (``at_rate``); ``mass_errors`` (factors, e.g. ``MASS_ERRORS``) adds the
+    no_failure variant with the controller's model so far off
+    (``with_mass_error``): does the observer stay quiet? ``meshcat`` records
+    the switch variant's replay (its ``pictures``), the failed joint marked.
     """
     failure = scenario.failure
     if failure is None:
@@ -127,7 +185,8 @@ def compare(scenario: Scenario, *, progress=None) -> FailureComparison:
                 scenario,
                 name=f"{scenario.name}_{variant}",
                 failure=dataclasses.replace(failure, variant=variant),
-            )
+            ),
+            meshcat=meshcat if variant == "switch" else None,
         )
     if scenario.controller.null_space_damping > 0.0:
         # The fifth run: the switch with the paper's plain minimum-norm law in the healthy,
@@ -142,7 +201,68 @@ def compare(scenario: Scenario, *, progress=None) -> FailureComparison:
                 failure=dataclasses.replace(failure, variant="switch"),
             )
         )
-    return FailureComparison(scenario, runs, _summary(scenario, runs), _arrays(runs))
+    rate_runs, error_runs = {}, {}
+    switch = dataclasses.replace(failure, variant="switch")
+    for label, period in (rates or {}).items():
+        candidate = dataclasses.replace(
+            at_rate(scenario, period),
+            name=f"{scenario.name}_switch_{label.replace(' ', '_')}",
+            failure=switch,
+        )
+        if dataclasses.replace(candidate, name="rate") == dataclasses.replace(
+            runs["switch"].scenario, name="rate"
+        ):
+            rate_runs[label] = runs["switch"]  # the scenario's own rate: that run
+            continue
+        if progress is not None:
+            progress(f"switch at {label}")
+        rate_runs[label] = run(candidate)
+    for factor in mass_errors:
+        label = f"masses x {factor:g}"
+        if progress is not None:
+            progress(f"no_failure, {label}")
+        error_runs[label] = run(
+            dataclasses.replace(
+                with_mass_error(scenario, factor),
+                name=f"{scenario.name}_no_failure_masses_{factor:g}",
+                failure=dataclasses.replace(failure, variant="no_failure"),
+            )
+        )
+    summary = _summary(scenario, runs)
+    if rate_runs:
+        summary["rates"] = {
+            label: {
+                "controller_period_s": result.scenario.controller.period,
+                "sensing": dataclasses.asdict(result.scenario.sensing),
+                **_variant_entry(result, failure),
+            }
+            for label, result in rate_runs.items()
+        }
+    if error_runs:
+        summary["model_errors"] = {
+            label: {
+                "mass_scale": float(label.split(" x ")[1]),
+                "outcome": result.outcome,
+                **{
+                    key: result.summary["failure"].get(key)
+                    for key in (
+                        "false_alarm",
+                        "detection_time_s",
+                        "detected_actuator",
+                        "residual_peak_fraction_of_threshold",
+                        "residual_peak_per_actuator_Nm",
+                        "threshold_min_per_actuator_Nm",
+                    )
+                },
+            }
+            for label, result in error_runs.items()
+        }
+        summary["false_alarm_with_model_error"] = any(
+            result.summary["failure"]["false_alarm"] for result in error_runs.values()
+        )
+    return FailureComparison(
+        scenario, runs, summary, _arrays(runs), rates=rate_runs, model_errors=error_runs
+    )
 
 
 def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
@@ -175,13 +295,7 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
         if key in healthy:
             summary[f"{key}_without_failure"] = healthy[key]
     for variant, result in runs.items():
-        s = result.summary
-        entry = {key: s[key] for key in VARIANT_KEYS}
-        entry.update({key: s[key] for key in ORIENTATION_KEYS if key in s})
-        entry.update({key: s["failure"][key] for key in DETECTION_KEYS})
-        entry["max_torque_to_rating"] = _torque_to_rating(s)
-        entry["saturated_log_samples"] = int(sum(s["saturated_log_samples_per_actuator"]))
-        entry["outcome"], entry["message"] = result.outcome, result.message
+        entry = _variant_entry(result, failure)
         entry["q1_at_failure_rad"] = float(
             result.log.q[
                 min(np.searchsorted(result.log.times, failure.time), len(result.log.q) - 1), 0
@@ -195,6 +309,24 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
         summary["variants"][variant] = entry
     summary["outcome"] = runs["switch"].outcome  # the paper's law decides the comparison
     return summary
+
+
+def _variant_entry(result: Run, failure: FailureSpec) -> dict:
+    """One run's numbers in the comparison's summary."""
+    s = result.summary
+    entry = {key: s[key] for key in VARIANT_KEYS}
+    entry.update({key: s[key] for key in ORIENTATION_KEYS if key in s})
+    entry.update({key: s["failure"][key] for key in DETECTION_KEYS})
+    detected = s["failure"]["detection_time_s"]
+    entry["detection_delay_s"] = (
+        detected - failure.time
+        if detected is not None and s["failure"]["failure_time_s"] is not None
+        else None
+    )
+    entry["max_torque_to_rating"] = _torque_to_rating(s)
+    entry["saturated_log_samples"] = int(sum(s["saturated_log_samples_per_actuator"]))
+    entry["outcome"], entry["message"] = result.outcome, result.message
+    return entry
 
 
 def _torque_to_rating(summary: dict) -> float | None:
@@ -219,9 +351,13 @@ def _arrays(runs: dict[str, Run]) -> dict:
 
 
 __all__ = [
+    "MASS_ERRORS",
+    "RATES",
     "FailureComparison",
+    "at_rate",
     "check_failed_arm",
     "compare",
     "failed_arm",
     "planar_failure_scenario",
+    "with_mass_error",
 ]

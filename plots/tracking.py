@@ -213,10 +213,39 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     for a in figure.axes:
         if a.get_label() != "<colorbar>" and not hasattr(a, "zaxis"):
             a.grid(True, alpha=0.3)
+    if summary.get("failure"):
+        _mark_failure(figure, summary["failure"])
     if run.outcome != "completed":
         title = f"{title}\n[{run.outcome}] {run.message}"
     figure.suptitle(title)
     return figure
+
+
+# The marks of a run's failure events: key -> (legend label, colour, line style).
+FAILURE_MARKS = {
+    "failure_time_s": ("the motor fails", "0.2", ":"),
+    "detection_time_s": ("detected", "m", "--"),
+    "switch_time_s": ("the law switches", "C0", "-."),
+}
+
+
+def mark_failure_events(ax, failure: dict, *, labels: bool = False) -> None:
+    """Vertical lines at a run's failure, detection and switch (those that happened;
+    ``failure`` is its summary's ``failure`` section)."""
+    for key, (label, color, style) in FAILURE_MARKS.items():
+        t = failure.get(key)
+        if t is not None:
+            ax.axvline(t, color=color, ls=style, lw=1.0, label=label if labels else None)
+
+
+def _mark_failure(figure, failure: dict) -> None:
+    """The failure events on every time panel of a tracking figure, named on one of them."""
+    timed = [a for a in figure.axes if a.get_xlabel() == "t (s)" and not hasattr(a, "zaxis")]
+    for a in timed:
+        mark_failure_events(a, failure)
+    if timed:
+        mark_failure_events(timed[-1], failure, labels=True)
+        timed[-1].legend(fontsize=7, loc="center right", framealpha=0.9)
 
 
 def draw_error_dynamics_figure(run, exact, title: str) -> Figure:

@@ -46,6 +46,7 @@ from freeswing.runner.summary import (
     run_summary,
 )
 from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.faults import actuator_joint_name
 
 # Log samples the arm's snapshots are drawn at.
 SNAPSHOTS = 11
@@ -171,11 +172,22 @@ def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
     if outcome == "completed":
         message = f"simulated {scenario.duration:g} s"
     pictures = {}
+    log = loop.read_log(context)
     if loop.visualizer is not None:
+        failure = scenario.failure
+        if failure is not None and failure.variant != "no_failure" and len(log.times):
+            visualization.mark_failed_joint(
+                meshcat,
+                loop.visualizer,
+                plant,
+                actuator_joint_name(plant, failure.actuator),
+                log.times,
+                log.q,
+                failure.time,
+            )
         html = visualization.finish_replay(meshcat, loop.visualizer)
         pictures["animation.html"] = html.encode("utf-8")
 
-    log = loop.read_log(context)
     if len(log.times) == 0:  # the first sample itself failed: nothing was simulated
         raise FreeswingError(f"the run cannot start: {message}")
     tip = task_positions(plant, model.end_effector, log.q)
@@ -299,4 +311,11 @@ def data_columns(run: Run) -> dict[str, np.ndarray]:
         columns["orientation_error_rad"] = run.orientation_error
     columns["det_DDt"] = log.measure
     columns["tracking_error_m"] = run.tracking_error
+    if log.mode is not None:  # a failure: the supervisor's mode, the observer's residual
+        columns["supervisor_mode"] = log.mode
+    for j, name in enumerate(summary["joint_names"]):
+        if log.residual is not None:
+            columns[f"residual_{name}_Nm"] = log.residual[:, j]
+        if log.threshold is not None and np.isfinite(log.threshold[0, j]):
+            columns[f"threshold_{name}_Nm"] = log.threshold[:, j]
     return columns

@@ -97,6 +97,7 @@ def failure_summary(failure, loop, root_context, log: Log) -> dict:
     injected = failure.variant != "no_failure"
     out = {
         "actuator": failure.actuator,
+        "joint": loop.plant.GetJointActuatorByName(failure.actuator).joint().name(),
         "mode": failure.mode,
         "detection": failure.detection,
         "variant": failure.variant,

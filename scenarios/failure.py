@@ -9,12 +9,23 @@ motor; (iii) the failure, then the joint is braked and the rest of the arm
 controlled (earlier work's approach); (iv) the failure, detected (told, or by a
 generalized-momentum observer), and the underactuated law of Shin & Lee takes
 over with the joint swinging freely. SCENARIO is a file or a shipped scenario's
-name; without one, the flags build the paper's arm (Table I, fully actuated),
-whose motor of joint --joint fails at --at seconds on the paper's line or
-circle. Writes figure.png and figure.svg, data.npz, summary.json
-(failure_time_s, detection_delay_s, switch_time_s and per variant
-max_tracking_error_m, final_tracking_error_m, max_abs_torque_Nm and outcome)
-and scenario.yaml (the switch variant; `freeswing run` reruns it).
+name (panda_failure, ur5_failure: real arms); without one, the flags build the
+paper's arm (Table I, fully actuated), whose motor of joint --joint fails at
+--at seconds on the paper's line or circle. Any model works: the actuator is
+one of the model's (an unknown one is refused, listing them).
+
+A sampled scenario (controller.period > 0, a robot's real loop) also runs the
+switch at the continuous law, 1 kHz and 500 Hz, and the run without failure
+with the controller's masses off by -5 % and +5 % (does the observer stay
+quiet?); --quick leaves those out.
+
+Writes figure.png and figure.svg, data.npz, data.csv, summary.json
+(failure_time_s, detection_delay_s, switch_time_s, detected_actuator,
+false_alarm, and per variant max_tracking_error_m, final_tracking_error_m,
+max_abs_torque_Nm, the orientation errors of a pointing or pose task and the
+outcome; rates and model_errors when run) and scenario.yaml (the switch
+variant; `freeswing run` reruns it); with --animate, animation.html, the
+switch variant's replay with the failed joint marked from the failure on.
 
 Exit codes: 0 when the switched law completes; 2 bad input; 3 when it does not.
 """
@@ -26,7 +37,9 @@ from freeswing.diagrams.closed_loop import check_failure
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import read_scenario
 from freeswing.experiments.failure import (
+    MASS_ERRORS,
     PLANAR_NULL_SPACE_DAMPING,
+    RATES,
     check_failed_arm,
     compare,
     planar_failure_scenario,
@@ -89,6 +102,16 @@ def add_arguments(parser):
         metavar="DIR",
         help="folder the comparison is written to. Default: out/failure",
     )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="only the four variants (a sampled scenario also compares rates and model error)",
+    )
+    parser.add_argument(
+        "--animate",
+        action="store_true",
+        help="also write animation.html: the switch variant's Meshcat replay, offline",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
@@ -118,28 +141,68 @@ def run(args) -> int:
     scenario, title = _scenario(args)
     handles = make_model_plant(scenario.model)
     check_failure(scenario.failure, handles.plant, handles.end_effector)
-    progress(args, f"{COMMAND}: the failed arm's path: {check_failed_arm(scenario)}")
-    with progress_bar(4, COMMAND, quiet=args.quiet) as bar:
+    if scenario.certify != "skip":
+        progress(args, f"{COMMAND}: the failed arm's path: {check_failed_arm(scenario)}")
+    sampled = scenario.controller.period > 0.0 and not args.quick
+    rates = RATES if sampled else None
+    mass_errors = MASS_ERRORS if sampled else ()
+    total = 4 + (len(rates) + len(mass_errors) if sampled else 0)
+    meshcat = None
+    if args.animate:
+        from freeswing.diagrams.visualization import make_recording_meshcat
+
+        meshcat = make_recording_meshcat()
+    with progress_bar(total, COMMAND, quiet=args.quiet) as bar:
 
         def advance(variant):
             bar.set_postfix_str(variant)
             if variant != "no_failure":
                 bar.update()
 
-        comparison = compare(scenario, progress=advance)
-        bar.update()
+        comparison = compare(
+            scenario, progress=advance, rates=rates, mass_errors=mass_errors, meshcat=meshcat
+        )
+        bar.update(total - bar.n)
     written = out.write(comparison_files(comparison, title, COMMAND))
     summary = comparison.summary
     for variant, entry in summary["variants"].items():
+        print(f"{variant:>10}: {_line(entry)}")
+    for label, entry in summary.get("rates", {}).items():
+        print(f"{'switch':>10} at {label}: {_line(entry)}")
+    for label, entry in summary.get("model_errors", {}).items():
         print(
-            f"{variant:>10}: {entry['outcome']:<18} max error "
-            f"{entry['max_tracking_error_m']:.2e} m, final {entry['final_tracking_error_m']:.2e} m,"
-            f" max |tau| {entry['max_abs_torque_Nm']:.3g} N m"
+            f"{'healthy':>10}, {label}: residual peak "
+            f"{entry['residual_peak_fraction_of_threshold']:.2f} of its threshold, "
+            f"{'a false alarm' if entry['false_alarm'] else 'no false alarm'}"
         )
     delay = summary["detection_delay_s"]
     delay_text = "none" if delay is None else f"{delay * 1e3:.1f} ms"
-    print(f"failure: detection delay {delay_text} -> {written}")
+    print(
+        f"failure: {scenario.failure.actuator} at {scenario.failure.time:g} s; detected "
+        f"{summary['detected_actuator'] or 'nothing'} after {delay_text}"
+        f"{', after a false alarm' if summary['false_alarm'] else ''} -> {written}"
+    )
     return 0 if summary["outcome"] == "completed" else 3
+
+
+def _line(entry: dict) -> str:
+    """One variant's outcome and errors on one line."""
+    text = (
+        f"{entry['outcome']:<14} error max {entry['max_tracking_error_m']:.2e} m, final "
+        f"{entry['final_tracking_error_m']:.2e} m"
+    )
+    if "final_orientation_error_rad" in entry:
+        text += (
+            f"; orientation max {entry['max_orientation_error_rad']:.2e} rad, final "
+            f"{entry['final_orientation_error_rad']:.2e} rad"
+        )
+    ratio = entry.get("max_torque_to_rating")
+    torque = (
+        f"{ratio:.2f} of its rating"
+        if ratio is not None
+        else f"{entry['max_abs_torque_Nm']:.3g} N m"
+    )
+    return f"{text}; max |tau| {torque}"
 
 
 if __name__ == "__main__":

@@ -10,9 +10,10 @@ from __future__ import annotations
 import time
 
 from freeswing.diagrams import visualization
-from freeswing.diagrams.scenario import dump_scenario
+from freeswing.diagrams.scenario import ModelFile, dump_scenario
 from freeswing.experiments.failure import FailureComparison
 from freeswing.experiments.regions import RegionStudy
+from freeswing.plots.failure import draw_real_failure_figure
 from freeswing.plots.regions import draw_regions_figure
 from freeswing.plots.sweeps import draw_sweep_figure
 from freeswing.plots.tracking import draw_failure_figure, draw_tracking_figure
@@ -80,18 +81,26 @@ def run_files(run: Run, title: str, command: str, torque_range=None) -> dict:
 
 
 def comparison_files(comparison: FailureComparison, title: str, command: str) -> dict:
-    """The failure comparison's folder: figure, data, summary, and the scenario compared."""
-    figure = draw_failure_figure(comparison.runs, title)
-    return {
+    """The failure comparison's folder: figure, data, summary, and the scenario compared
+    (and the switch variant's replay, when it was recorded). A model file's comparison
+    (a real arm) gets the figure with torque/rating, orientation, residual and rates."""
+    if isinstance(comparison.scenario.model, ModelFile) or comparison.rates:
+        figure = draw_real_failure_figure(comparison, title)
+    else:
+        figure = draw_failure_figure(comparison.runs, title)
+    runs = {**comparison.runs}
+    runs.update({f"switch_{label}": run for label, run in comparison.rates.items()})
+    runs.update({f"no_failure_{label}": run for label, run in comparison.model_errors.items()})
+    files = {
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
         "data.npz": npz_writer(comparison.arrays),
-        "data.csv": runs_csv_bytes(
-            {variant: data_columns(run) for variant, run in comparison.runs.items()}
-        ),
+        "data.csv": runs_csv_bytes({name: data_columns(run) for name, run in runs.items()}),
         "summary.json": json_bytes({MARKER_KEY: command, **comparison.summary}),
         "scenario.yaml": dump_scenario(comparison.scenario).encode(),
     }
+    files.update(comparison.runs["switch"].pictures)
+    return files
 
 
 def region_files(study: RegionStudy, command: str, scenario=None) -> dict:

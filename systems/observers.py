@@ -66,10 +66,15 @@ class DiscreteMomentumObserver(LeafSystem):
             coordinate at the last tick (``ResidualThresholds``).
 
     Discrete state: [z; r; beta; threshold (nv each); tau_bar; tau_previous
-    (nu each); ticks], set at initialization (z_0 = p_0, r = 0) and updated
-    every ``period`` from t = period on. With a delay the first tick reads
-    the initial state again (a delayed sensor's first two samples are the
-    same), so it only keeps the torque.
+    (nu each); ticks; time of the last tick], set at initialization (z_0 =
+    p_0, r = 0) and updated every ``period`` (offset 0, so its ticks are
+    the very instants of a sensor's and a ``SampleAndHold``'s of the same
+    period: an offset of one period computes the same times a rounding
+    apart, and the observer then reads a sample one tick old at some ticks,
+    0.4 N m of residual on a Panda); the tick at the initial time itself is
+    skipped. With a delay the first tick reads the initial state again (a
+    delayed sensor's first two samples are the same), so it only keeps the
+    torque.
 
     Args:
         plant: the finalized plant whose model the observer believes.
@@ -115,9 +120,9 @@ class DiscreteMomentumObserver(LeafSystem):
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._actuation_port = self.DeclareVectorInputPort("actuation", nu)
         self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
-        self._state = self.DeclareDiscreteState(4 * nv + 2 * nu + 1)
+        self._state = self.DeclareDiscreteState(4 * nv + 2 * nu + 2)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self._period, self._period, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         ticket = {self.discrete_state_ticket(self._state)}
         self.DeclareVectorOutputPort(
             "residual", nv, self._calc_residual, prerequisites_of_calc=ticket
@@ -154,7 +159,7 @@ class DiscreteMomentumObserver(LeafSystem):
             vector[3 * nv : 4 * nv],
             vector[4 * nv : 4 * nv + nu],
             vector[4 * nv + nu : 4 * nv + 2 * nu],
-            vector[-1],
+            vector[-2],
         )
 
     def _threshold_now(self, M, tau_bar) -> np.ndarray:
@@ -167,16 +172,21 @@ class DiscreteMomentumObserver(LeafSystem):
         M, p, beta = self._terms_cache.Eval(context).value
         zeros_u, threshold = np.zeros(self._nu), self._threshold_now(M, np.zeros(self._nu))
         discrete_state.get_mutable_vector(self._state).SetFromVector(
-            np.concatenate([p, np.zeros(self._nv), beta, threshold, zeros_u, zeros_u, [0]])
+            np.concatenate(
+                [p, np.zeros(self._nv), beta, threshold, zeros_u, zeros_u, [0, context.get_time()]]
+            )
         )
 
     def _update(self, context, discrete_state):
         state = context.get_discrete_state(self._state).get_value()
+        now = context.get_time()
+        if now <= state[-1]:  # the initial instant: initialized there already
+            return EventStatus.DidNothing()
         z, r, beta_previous, threshold, tau_bar, tau_previous, ticks = self._parts(state)
         tau_held = np.array(self._actuation_port.Eval(context), dtype=float)
         if self._delayed and ticks == 0:  # the delayed sensor still shows the initial state
             discrete_state.get_mutable_vector(self._state).SetFromVector(
-                np.concatenate([z, r, beta_previous, threshold, tau_bar, tau_held, [1]])
+                np.concatenate([z, r, beta_previous, threshold, tau_bar, tau_held, [1, now]])
             )
             return EventStatus.Succeeded()
         M, p, beta = self._terms_cache.Eval(context).value
@@ -188,7 +198,7 @@ class DiscreteMomentumObserver(LeafSystem):
         tau_bar = tau_bar + K * h * (tau - tau_bar)
         discrete_state.get_mutable_vector(self._state).SetFromVector(
             np.concatenate(
-                [z, r, beta, self._threshold_now(M, tau_bar), tau_bar, tau_held, [ticks + 1]]
+                [z, r, beta, self._threshold_now(M, tau_bar), tau_bar, tau_held, [ticks + 1, now]]
             )
         )
         return EventStatus.Succeeded()

@@ -10,6 +10,9 @@ from pydrake.systems.framework import LeafSystem
 
 from freeswing.systems.dynamics import FreeswingError
 
+# Samples drawn at once (a memo of the noise of 1,024 samples, about 0.1 MB for 14 states).
+_NOISE_BLOCK = 1024
+
 
 def _standard_deviations(name: str, value, size: int) -> np.ndarray:
     try:
@@ -43,14 +46,15 @@ class JointStateSensor(LeafSystem):
             (one sample old; at the first sample, that sample itself).
 
     Each sample draws n_q ~ N(0, position_std^2) and n_v ~ N(0,
-    velocity_std^2), independent per coordinate: sample k (0 at
-    initialization) from a counter-based numpy Generator (Philox with key
-    ``seed`` and counter k), so the noise is a function of the seed and the
-    sample's number, and the Context holds only numbers: a run from a fresh
-    context is repeatable, two contexts (or clones) draw independently of
-    each other, and nothing is copied per sample but a few floats (a
-    Generator held as abstract state was deep-copied on every update). The
-    samples are discrete state [latest (nx); previous (nx); k].
+    velocity_std^2), independent per coordinate and per sample: sample k (0
+    at initialization) from counter-based numpy Generators (Philox with key
+    ``seed``, one per block of 1,024 samples), so the noise is a function of
+    the seed and the sample's number and the Context holds only numbers. A
+    run from a fresh context is repeatable, what one context draws never
+    changes another's (a clone goes on from its own sample number), and
+    nothing is copied per sample but a few floats (a Generator held as
+    abstract state was deep-copied on every update). The samples are
+    discrete state [latest (nx); previous (nx); k].
 
     Sampling is an unrestricted update at initialization and every
     ``period`` (offset 0). Drake applies unrestricted updates before
@@ -102,6 +106,7 @@ class JointStateSensor(LeafSystem):
         )
         self._state_port = self.DeclareVectorInputPort("state", self._nx)
         self._seed = int(seed)
+        self._block = None  # (block number, its draws): a memo, see _noise
         self._samples = self.DeclareDiscreteState(2 * self._nx + 1)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._first_sample)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._sample)
@@ -120,13 +125,27 @@ class JointStateSensor(LeafSystem):
     def delay(self) -> bool:
         return self._delay
 
+    def _noise(self, k: int) -> np.ndarray:
+        """The standard normal draws of sample k (nx): row k % BLOCK of block k // BLOCK.
+
+        A block's draws are a pure function of (seed, block), made at once (one
+        Generator per block, not per sample) and kept while the samples are in it:
+        a memo of that function, the same for every Context.
+        """
+        block, row = divmod(k, _NOISE_BLOCK)
+        if self._block is None or self._block[0] != block:
+            # The block number in the counter's second word: blocks 2^64 apart never overlap.
+            generator = np.random.Generator(
+                np.random.Philox(key=self._seed, counter=[0, block, 0, 0])
+            )
+            self._block = (block, generator.standard_normal((_NOISE_BLOCK, self._nx)))
+        return self._block[1][row]
+
     def _draw(self, context, k: int) -> np.ndarray:
         x = self._state_port.Eval(context)
         if not self._std.any():
             return np.array(x, dtype=float)
-        # The sample number in the counter's second word: samples 2^64 blocks apart never overlap.
-        generator = np.random.Generator(np.random.Philox(key=self._seed, counter=[0, k, 0, 0]))
-        return x + self._std * generator.standard_normal(self._nx)
+        return x + self._std * self._noise(k)
 
     def _first_sample(self, context, state):
         noisy = self._draw(context, 0)
