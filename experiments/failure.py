@@ -311,6 +311,66 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
     return summary
 
 
+def motor_choice(scenario: Scenario, *, progress=None) -> dict:
+    """Which motor may fail: each actuator's failure, at the scenario's time, on its task.
+
+    For each actuator k: the torque it carries at the failure time in the healthy
+    run (what an observer can see go), and the switch variant with the failure
+    told at once, on the continuous law (what is left for the paper's law when k is
+    lost): its outcome, the smallest det(D D^T) after the failure (of the law with k
+    passive; at a stop, the stop's), the largest |tau| / rating after the failure
+    (logged) and the final errors. Returns actuator -> numbers.
+    """
+    failure = scenario.failure
+    base = at_rate(scenario, 0.0)
+    healthy = run(
+        dataclasses.replace(
+            base,
+            name=f"{scenario.name}_healthy",
+            failure=dataclasses.replace(failure, variant="no_failure", detection="told"),
+        )
+    )
+    at_failure = min(np.searchsorted(healthy.log.times, failure.time), len(healthy.log.times) - 1)
+    ratings = np.array(
+        [np.inf if r is None else r for r in healthy.summary["torque_ratings_Nm"]], dtype=float
+    )
+    out = {}
+    for k, actuator in enumerate(healthy.summary["actuator_names"]):
+        if progress is not None:
+            progress(actuator)
+        result = run(
+            dataclasses.replace(
+                base,
+                name=f"{scenario.name}_{actuator}_fails",
+                failure=dataclasses.replace(
+                    failure, actuator=actuator, detection="told", told_delay=0.0, variant="switch"
+                ),
+            )
+        )
+        after = result.log.times > failure.time  # the law with k passive
+        measure = result.log.measure[after]
+        torque = np.abs(result.log.actuation[after]) / ratings[None, :]
+        tau_k = float(healthy.log.commanded[at_failure, k])
+        s = result.summary
+        out[actuator] = {
+            "torque_at_failure_Nm": tau_k,
+            "torque_at_failure_to_rating": float(abs(tau_k) / ratings[k]),
+            "outcome": result.outcome,
+            "stop_time_s": (result.stop or {}).get("time_s"),
+            "min_measure_after_failure": _finite_or_none(
+                min([*measure, (result.stop or {}).get("singularity_measure", np.inf)])
+            ),
+            "max_torque_to_rating_after_failure": float(torque.max()) if torque.size else None,
+            **{key: s[key] for key in VARIANT_KEYS + ORIENTATION_KEYS if key in s},
+        }
+    return out
+
+
+def _finite_or_none(x) -> float | None:
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
 def _variant_entry(result: Run, failure: FailureSpec) -> dict:
     """One run's numbers in the comparison's summary."""
     s = result.summary
@@ -358,6 +418,7 @@ __all__ = [
     "check_failed_arm",
     "compare",
     "failed_arm",
+    "motor_choice",
     "planar_failure_scenario",
     "with_mass_error",
 ]

@@ -28,7 +28,13 @@ from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.arm import TABLES
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario, shipped_scenario
 from freeswing.experiments.error_dynamics import INITIAL_OFFSET_M, error_dynamics
-from freeswing.experiments.failure import compare, planar_failure_scenario
+from freeswing.experiments.failure import (
+    MASS_ERRORS,
+    RATES,
+    compare,
+    motor_choice,
+    planar_failure_scenario,
+)
 from freeswing.experiments.hold import HOLD_SECONDS, hold_after_paths
 from freeswing.experiments.off_region import DAMPING, TORQUE_LIMIT_NM, off_region
 from freeswing.experiments.paper import REGION_FIGURES, TRACKING_FIGURES
@@ -308,6 +314,41 @@ def failure_figure(args, path: str, cache, shared) -> tuple[dict, dict]:
     return row, comparison_files(comparison, title, COMMAND)
 
 
+# The failure on a real arm (README, "A motor fails on a real arm"): shipped scenario ->
+# the figure's title.
+REAL_ARM_FAILURES = {
+    "panda_failure": "A Franka Panda's base motor fails at the end of a fast turn (6-D pose)",
+    "ur5_failure": "A UR5's last wrist motor fails under a 2 kg tool (pointing)",
+}
+
+
+def real_failure_figure(args, name: str, cache, shared) -> tuple[dict, dict]:
+    """A motor fails on a real arm: the four variants, the rates, the model error and
+    which motor may fail (``experiments.failure.motor_choice``)."""
+    import importlib.metadata
+
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise FreeswingError(
+            f"the {name} figure needs the robots extra (pip install -e '.[robots]')"
+        ) from None
+    scenario = shipped_scenario(name)
+    comparison = compare(scenario, rates=RATES, mass_errors=MASS_ERRORS)
+    comparison.summary["motor_choice"] = motor_choice(scenario)
+    s = comparison.summary
+    row = {
+        "figure": name,
+        "scenario": f"{scenario.failure.actuator} fails at {scenario.failure.time:g} s",
+        "detection_delay_s": s["detection_delay_s"],
+        "detected_actuator": s["detected_actuator"],
+        "false_alarm": s["false_alarm"],
+        "no_switch_outcome": s["variants"]["no_switch"]["outcome"],
+        "switch_final_error_continuous_m": s["rates"]["continuous"]["final_tracking_error_m"],
+    }
+    return row, comparison_files(comparison, f"{REAL_ARM_FAILURES[name]}: {name}", COMMAND)
+
+
 def figure_jobs():
     """(folder, description, job, arguments), in the paper's order, then the new ones."""
     jobs = [
@@ -334,6 +375,10 @@ def figure_jobs():
         ("arm", "the arm (the paper's Fig. 1)", arm_figure, ()),
         ("joint_paths", "the joint paths on the map", joint_paths_figure, ()),
         ("reach", "Theorem 1's reach", reach_figure, ()),
+    ]
+    jobs += [
+        (name, f"{name}: a motor fails on a real arm", real_failure_figure, (name,))
+        for name in REAL_ARM_FAILURES
     ]
     return jobs
 
