@@ -178,10 +178,30 @@ def draw_real_failure_figure(comparison, title: str) -> Figure:
     return figure
 
 
+def failure_columns(run) -> dict[str, np.ndarray]:
+    """What the figure draws of one run, as named columns with their units."""
+    log, s = run.log, run.summary
+    joint = s["failure"]["joint"]
+    columns = {
+        "t_s": log.times,
+        "tracking_error_m": run.tracking_error,
+        "max_torque_to_rating": _torque_ratio(run),
+        f"q_{joint}_rad": log.q[:, s["joint_names"].index(joint)],
+        "det_DDt": log.measure,
+        "supervisor_mode": log.mode,
+    }
+    if run.orientation_error is not None:
+        columns["orientation_error_rad"] = run.orientation_error
+    ratio = _residual_ratio(run)
+    if ratio is not None:
+        columns["max_residual_to_threshold"] = ratio
+    return columns
+
+
 def _rate_label(period: float) -> str:
     """ "1 kHz" for 0.001 s, "500 Hz" for 0.002 s."""
     rate = 1.0 / period
     return f"{rate / 1000:g} kHz" if rate >= 1000 else f"{rate:g} Hz"
 
 
-__all__ = ["draw_real_failure_figure"]
+__all__ = ["draw_real_failure_figure", "failure_columns"]

@@ -163,7 +163,11 @@ def run(args) -> int:
             scenario, progress=advance, rates=rates, mass_errors=mass_errors, meshcat=meshcat
         )
         bar.update(total - bar.n)
-    written = out.write(comparison_files(comparison, title, COMMAND))
+    files = comparison_files(comparison, title, COMMAND)
+    if args.animate and "animation.html" not in files:
+        notes = comparison.runs["switch"].summary.get("notes") or ["no SceneGraph"]
+        progress(args, f"{COMMAND}: no animation.html: {notes[-1]}")
+    written = out.write(files)
     summary = comparison.summary
     for variant, entry in summary["variants"].items():
         print(f"{variant:>10}: {_line(entry)}")

@@ -13,7 +13,7 @@ from freeswing.diagrams import visualization
 from freeswing.diagrams.scenario import ModelFile, dump_scenario
 from freeswing.experiments.failure import FailureComparison
 from freeswing.experiments.regions import RegionStudy
-from freeswing.plots.failure import draw_real_failure_figure
+from freeswing.plots.failure import draw_real_failure_figure, failure_columns
 from freeswing.plots.regions import draw_regions_figure
 from freeswing.plots.sweeps import draw_sweep_figure
 from freeswing.plots.tracking import draw_failure_figure, draw_tracking_figure
@@ -84,18 +84,23 @@ def comparison_files(comparison: FailureComparison, title: str, command: str) ->
     """The failure comparison's folder: figure, data, summary, and the scenario compared
     (and the switch variant's replay, when it was recorded). A model file's comparison
     (a real arm) gets the figure with torque/rating, orientation, residual and rates."""
-    if isinstance(comparison.scenario.model, ModelFile) or comparison.rates:
+    real = isinstance(comparison.scenario.model, ModelFile) or comparison.rates
+    if real:
         figure = draw_real_failure_figure(comparison, title)
     else:
         figure = draw_failure_figure(comparison.runs, title)
     runs = {**comparison.runs}
     runs.update({f"switch_{label}": run for label, run in comparison.rates.items()})
     runs.update({f"no_failure_{label}": run for label, run in comparison.model_errors.items()})
+    # A real arm's runs are many and wide: their CSV holds what the figure draws (the
+    # full logs are in data.npz).
+    columns = failure_columns if real else data_columns
     files = {
-        "figure.png": figure_writer(figure, "png"),
+        # The real arm's figure is tall (8 panels): 110 dpi keeps it readable and small.
+        "figure.png": figure_writer(figure, "png", dpi=110 if real else 150),
         "figure.svg": figure_writer(figure, "svg"),
         "data.npz": npz_writer(comparison.arrays),
-        "data.csv": runs_csv_bytes({name: data_columns(run) for name, run in runs.items()}),
+        "data.csv": runs_csv_bytes({name: columns(run) for name, run in runs.items()}),
         "summary.json": json_bytes({MARKER_KEY: command, **comparison.summary}),
         "scenario.yaml": dump_scenario(comparison.scenario).encode(),
     }

@@ -263,6 +263,121 @@ def study_claims():
     yield f"(min det(D D^T) {min(measure):.3f}-{max(measure):.3f})"
 
 
+REAL_ARMS = {"panda_failure": ("Panda", "1 kHz"), "ur5_failure": ("UR5", "500 Hz")}
+VARIANT_LABELS = {
+    "no_failure": "(i) no failure",
+    "no_switch": "(ii) no switch",
+    "brake": "(iii) brake",
+    "switch": "(iv) detect, switch",
+}
+
+
+def _e(x: float) -> str:
+    """1.4e-03 -> 1.4e-3: the README's short scientific form."""
+    return f"{x:.1e}".replace("e-0", "e-").replace("e+0", "e+")
+
+
+def _stop_text(entry) -> str:
+    """A motor_choice entry's outcome: completed (with its torque/rating) or where it stopped."""
+    if entry["outcome"] == "completed":
+        return f"completed, max tau/rating {entry['max_torque_to_rating_after_failure']:.2f}"
+    return f"{entry['outcome']} at {entry['stop_time_s']:.3f} s"
+
+
+def scenario_file(folder: str) -> dict:
+    """A figure's committed scenario.yaml, as plain data."""
+    from freeswing.diagrams.scenario import parse_yaml
+
+    return parse_yaml((FIGURES / folder / "scenario.yaml").read_text())
+
+
+def _short(x: float) -> str:
+    """5e-4 and 1e-5 as the README writes them; 0.25 as it is."""
+    return f"{x:.0e}".replace("e-0", "e-") if 0 < abs(x) < 0.01 else f"{x:g}"
+
+
+def _rate(period: float) -> str:
+    """0.001 -> "1 kHz", 0.002 -> "500 Hz"."""
+    rate = 1.0 / period
+    return f"{rate / 1000:g} kHz" if rate >= 1000 else f"{rate:g} Hz"
+
+
+def real_failure_claims():
+    """The failure on a real arm: README, "A motor fails on a real arm"."""
+    for folder, (robot, rate) in REAL_ARMS.items():
+        s = summary(folder)
+        for actuator, entry in s["motor_choice"].items():
+            yield (
+                f"| {robot} | `{actuator}` | {abs(entry['torque_at_failure_Nm']):.2f} N m | "
+                f"{_stop_text(entry)} |"
+            )
+        for variant, label in VARIANT_LABELS.items():
+            v = s["variants"][variant]
+            yield (
+                f"| {robot}, {rate} | {label} | {v['outcome']} | "
+                f"{_e(v['max_tracking_error_m'])} / {_e(v['final_tracking_error_m'])} m | "
+                f"{_e(v['max_orientation_error_rad'])} / "
+                f"{_e(v['final_orientation_error_rad'])} rad | {v['max_torque_to_rating']:.2f} |"
+            )
+        healthy = s["residual_peak_fraction_of_threshold_without_failure"]
+        errors = [e["residual_peak_fraction_of_threshold"] for e in s["model_errors"].values()]
+        assert list(s["model_errors"]) == ["masses x 0.95", "masses x 1.05"]
+        yield f"| {robot} | {healthy:.2f} | {errors[0]:.2f} | {errors[1]:.2f} | no |"
+        assert s["false_alarm"] is False and s["false_alarm_with_model_error"] is False
+        assert not any(e["false_alarm"] for e in s["model_errors"].values())
+        cells = []
+        for label in ("continuous", "1 kHz", "500 Hz"):
+            r = s["rates"][label]
+            cells.append(
+                f"{_e(r['max_tracking_error_m'])} / {_e(r['final_tracking_error_m'])} m, "
+                f"{_e(r['final_orientation_error_rad'])} rad, {1e3 * r['detection_delay_s']:.1f} ms"
+            )
+            assert r["detected_actuator"] == s["failed_actuator"] and r["false_alarm"] is False
+        yield f"| {robot} | " + " | ".join(cells) + " |"
+    panda, ur5 = summary("panda_failure"), summary("ur5_failure")
+    yield (
+        f"a Franka Panda's {_rate(panda['controller_period_s'])}, a UR e-series arm's "
+        f"{_rate(ur5['controller_period_s'])})"
+    )
+    panda_yaml, ur5_yaml = scenario_file("panda_failure"), scenario_file("ur5_failure")
+    sensing = panda_yaml["sensing"]
+    assert sensing["position_std"] == ur5_yaml["sensing"]["position_std"]
+    assert sensing["velocity_std"] == ur5_yaml["sensing"]["velocity_std"]
+    yield (
+        f"(`sensing`: {_short(sensing['position_std'][0])} rad and "
+        f"{_short(sensing['velocity_std'][0])} rad/s"
+    )
+    turn = panda_yaml["path"]["orientation"]
+    yield f"turns {turn['end_rpy_deg'][2] - turn['start_rpy_deg'][2]:g} degrees about the vertical"
+    tool = ur5_yaml["model"]["payload"]
+    offset = math.hypot(*tool["center_of_mass"][:2])  # from the wrist_3 (tool0 z) axis
+    yield (
+        f"carries a {tool['mass']:g} kg tool whose\n  centre of mass sits {100 * offset:g} cm "
+        "off the wrist_3 axis"
+    )
+    f = panda_yaml["failure"]
+    assert all(ur5_yaml["failure"][k] == v for k, v in f.items() if k.startswith("threshold_"))
+    yield (
+        f"{_short(f['threshold_rating_fraction'])} x its rating + "
+        f"{_short(f['threshold_load_fraction'])} x "
+        f"|its commanded torque| (through the residual's lag) + {f['threshold_noise_sigmas']:g} "
+        "x the"
+    )
+    scales = [e["mass_scale"] for e in panda["model_errors"].values()]
+    assert scales == [1 - (scales[1] - 1), scales[1]]
+    yield f"or every mass and inertia {100 * (scales[1] - 1):g} % off"
+    yield (f"| arm | exact model | masses x {scales[0]:g} | masses x {scales[1]:g} | false alarm |")
+    yield (
+        f"names `{panda['detected_actuator']}` {1e3 * panda['detection_delay_s']:.1f} ms after "
+        f"the failure and `{ur5['detected_actuator']}` {1e3 * ur5['detection_delay_s']:.1f} ms "
+        "after it"
+    )
+    torque = panda["motor_choice"][panda["failed_actuator"]]["torque_at_failure_Nm"]
+    yield f"brakes that turn with {abs(torque):.2f} N m"
+    tool = ur5["motor_choice"][ur5["failed_actuator"]]["torque_at_failure_Nm"]
+    yield f"its weight, {tool:.2f} N m, until"
+
+
 CLAIMS = [
     *[("studies", c) for c in study_claims()],
     *[("tracking", c) for c in tracking_claims()],
@@ -270,6 +385,7 @@ CLAIMS = [
     *[("hold", c) for c in hold_claims()],
     *[("beyond", c) for c in beyond_claims()],
     *[("regions", c) for c in region_claims()],
+    *[("real_arms", c) for c in real_failure_claims()],
 ]
 
 
@@ -303,6 +419,10 @@ STRUCTURE = [
     r"1e-4 rad|1e-3 s|1e-5 m|1e-8\)|1e-3 rad/s|1e-8",
     r"t = 2 s|at 2 s|2 \+ 2 cos q3|sqrt\(2 \+ 2 cos q3\)|10 ms|0\.5 s|K = 0|r <= 0\.978",
     r"Property|RK4",
+    # The failure on a real arm: names with digits, the rates' names, parameters of a sentence.
+    r"more than 20 times the trapezoid's at 500 Hz",
+    r"\bUR5('s)?\b|tool0|wrist_\d|6-D|6-joint|panda_joint\d",
+    r"\b1 kHz\b|\b500 Hz\b|from 2 s on|away from 0|issue 17",
 ]
 
 
@@ -319,6 +439,7 @@ def _unclaimed(text: str) -> list[str]:
     [
         "### Figures 7-10",
         "### Beyond the paper",
+        "### A motor fails on a real arm",
     ],
 )
 def test_no_number_in_the_figure_sections_is_left_unchecked(title):

@@ -25,6 +25,10 @@ controller:
   torque_limits: []
   null_space_damping: 10.0
   stop_at_singularity: true
+  posture_frequency: 0.0
+  posture_damping_ratio: 1.0
+  posture: []
+  period: 0.0
 controller_model: null
 simulator:
   integration_scheme: runge_kutta5
@@ -47,6 +51,9 @@ failure:
   brake_stiffness: 10000.0
   brake_damping: 100.0
   variant: switch
+  threshold_rating_fraction: 0.0005
+  threshold_load_fraction: 0.0
+  threshold_noise_sigmas: 5.0
 guard:
   relative_measure: 1.0e-07
   max_abs_torque_Nm: 1000000.0
@@ -57,3 +64,8 @@ hold:
   rest_tolerance_rad_per_s: 0.001
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0
