@@ -76,7 +76,10 @@ def cases():
             _planar("controller: {posture_frequency: 5.0, null_space_damping: 1.0}\n"),
             0.3,
         ),
-        "planar4_switch_laws": (_planar(f"failure: {{actuator: motor2, time: 1.0}}\n{NO_POSTURE}"), 0.3),
+        "planar4_switch_laws": (
+            _planar(f"failure: {{actuator: motor2, time: 1.0}}\n{NO_POSTURE}"),
+            0.3,
+        ),
         "planar4_brake_laws": (
             _planar(f"failure: {{actuator: motor2, time: 1.0, variant: brake}}\n{NO_POSTURE}"),
             0.3,
