@@ -116,7 +116,7 @@ class StepMonitor:
         self._duration = duration
         self._progress = progress
         self._start = time.perf_counter()
-        self._last_report = self._start
+        self._last_report = self._start - 1.0  # the first check reports (the start)
         self._measure_0 = None
         self._root = None  # the root context the subcontexts below belong to
         self._contexts = None  # (measure's, actuation's, plant's) subcontexts of it

@@ -102,14 +102,29 @@ def execute(args, scenario, *, command: str, title: str | None = None) -> int:
         return 0
     out = OutputFolder(args.out, command)
     meshcat = visualization.make_recording_meshcat() if args.animate else None
-    with progress_bar(
-        round(scenario.duration, 6), f"{command}: {scenario.name}", quiet=args.quiet, unit="s"
-    ) as bar:
+    # The bar appears with the simulation's first progress call, after the diagram is
+    # built: a scenario refused while building is its one sentence, nothing before it.
+    bars = []
 
-        def advance(t, duration):
-            bar.update(round(t - bar.n, 6))
+    def advance(t, duration):
+        if not bars:
+            bars.append(
+                progress_bar(
+                    round(scenario.duration, 6),
+                    f"{command}: {scenario.name}",
+                    quiet=args.quiet,
+                    unit="s",
+                )
+            )
+        bars[0].update(round(t - bars[0].n, 6))
 
+    try:
         run = run_scenario(scenario, meshcat=meshcat, progress=advance)
+        if bars:  # where the run ended
+            advance(float(run.log.times[-1]), scenario.duration)
+    finally:
+        for bar in bars:
+            bar.close()
     if run.certificate is not None and not run.certificate.certified:
         progress(args, f"{command}: warning: {run.certificate.message}")
     if args.animate and "animation.html" not in run.pictures:

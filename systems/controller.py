@@ -401,6 +401,11 @@ class CartesianUnderactuatedController(LeafSystem):
                 )
             config, point, axes = None, config, point if point is not None else axes
         end_effector = _make_end_effector(end_effector, point, axes)
+        if end_effector.frame.GetParentPlant() is not plant:
+            raise FreeswingError(
+                f"the end effector's frame {end_effector.frame.name()!r} belongs to another "
+                "plant than the controller's"
+            )
         overrides = {
             name: value
             for name, value in (

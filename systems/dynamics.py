@@ -190,6 +190,20 @@ TASK_KINDS = ("position", "pointing", "pose")
 _ORIENTATION_ROWS = {"position": 0, "pointing": 2, "pose": 3}
 
 
+def _axis_indices(axes) -> tuple[int, ...] | None:
+    """``axes`` as world coordinate indices: integers 0-2 (not bools, not floats) or the
+    letters of "xyz" ("xy"); None when they are neither."""
+    if isinstance(axes, str):
+        return tuple("xyz".index(c) for c in axes) if set(axes) <= set("xyz") else None
+    try:
+        items = tuple(axes)
+    except TypeError:
+        return None
+    if not all(isinstance(a, int | np.integer) and not isinstance(a, bool) for a in items):
+        return None
+    return tuple(int(a) for a in items)
+
+
 @dataclass(frozen=True)
 class EndEffector:
     """The controlled point, which of its world coordinates are controlled, and the task kind.
@@ -209,8 +223,8 @@ class EndEffector:
         frame: the frame F the point is fixed in.
         p_FE: position of the end-effector point E in F (3-vector).
         axes: indices (0 = x, 1 = y, 2 = z) of the world coordinates of E
-            that are controlled; at least one for ``position``, possibly none
-            for the orientation kinds.
+            that are controlled (or their letters, "xy"); at least one for
+            ``position``, possibly none for the orientation kinds.
         kind: one of ``TASK_KINDS``; "position" by default.
         tool_axis: the tool's axis in F (3-vector, normalized here) that a
             ``pointing`` task points; (0, 0, 1) by default.
@@ -223,7 +237,15 @@ class EndEffector:
     tool_axis: np.ndarray = (0.0, 0.0, 1.0)
 
     def __post_init__(self):
-        p = np.asarray(self.p_FE, dtype=float).reshape(-1)
+        if not isinstance(self.frame, Frame):
+            raise FreeswingError(
+                f"the end effector's frame must be a pydrake Frame of the plant, got "
+                f"{type(self.frame).__name__} {self.frame!r}"
+            )
+        try:
+            p = np.asarray(self.p_FE, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            p = np.full(1, np.nan)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise FreeswingError(
                 f"the end-effector point must be 3 finite numbers, got {self.p_FE!r}"
@@ -232,14 +254,15 @@ class EndEffector:
             raise FreeswingError(
                 f"unknown task kind {self.kind!r}: use one of {', '.join(TASK_KINDS)}"
             )
-        axes = tuple(int(a) for a in self.axes)
+        axes = _axis_indices(self.axes)
         if (
-            (not axes and self.kind == "position")
+            axes is None
+            or (not axes and self.kind == "position")
             or len(set(axes)) != len(axes)
             or any(a not in (0, 1, 2) for a in axes)
         ):
             raise FreeswingError(
-                "axes must be distinct world coordinates among 0 (x), 1 (y), 2 (z), "
+                "axes must be distinct world coordinates, 0 (x), 1 (y), 2 (z) or their letters, "
                 f"got {self.axes!r}"
             )
         try:

@@ -206,6 +206,8 @@ class ActuatorFault(LeafSystem):
         self._index = actuator_index(plant, actuator)
         self._t_fail = check_failure_time(t_fail)
         self._mode = check_fault_mode(mode)
+        if brake is not None and not isinstance(brake, BrakeGains):
+            raise FreeswingError(f"brake must be a BrakeGains or None, got {brake!r}")
         self._brake = BrakeGains() if brake is None else brake
         self._actuator = actuator
         self._nq = plant.num_positions()

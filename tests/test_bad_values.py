@@ -224,6 +224,62 @@ CASES = {
 }
 
 
+def _figure9_frames():
+    """The end-effector frames of two separately built figure9 loops (two plants)."""
+    from freeswing.diagrams.scenario import shipped_scenario
+
+    frames = []
+    for _ in range(2):
+        loop = add_closed_loop(DiagramBuilder(), shipped_scenario("figure9"))
+        frames.append((loop.plant, loop.model.end_effector.frame))
+    return frames
+
+
+def _fault(brake):
+    from freeswing.systems.faults import ActuatorFault
+
+    (plant, _), _ = _figure9_frames()
+    return ActuatorFault(plant, "motor1", 1.0, brake=brake)
+
+
+def _end_effector(**kwargs):
+    from freeswing.systems.controller import EndEffector
+
+    (_, frame), _ = _figure9_frames()
+    return EndEffector(**{"frame": frame, "p_FE": [0, 0, 0], **kwargs})
+
+
+def _controller_of_another_plant():
+    from freeswing.systems.controller import EndEffector
+
+    (plant, _), (_, other_frame) = _figure9_frames()
+    return CartesianUnderactuatedController(plant, EndEffector(other_frame, [0, 0, 0]))
+
+
+# The systems' constructors: a type or a range is refused before Drake sees it.
+CASES |= {
+    "EndEffector frame None": (
+        lambda: _end_effector(frame=None),
+        "the end effector's frame must be a pydrake Frame of the plant, got NoneType",
+    ),
+    "EndEffector axes floats": (lambda: _end_effector(axes=(0.7, 1.2)), "got \\(0.7, 1.2\\)"),
+    "EndEffector axes int-valued floats": (lambda: _end_effector(axes=(0.0, 1.0)), "axes must"),
+    "EndEffector axes bool": (lambda: _end_effector(axes=(True,)), "got \\(True,\\)"),
+    "EndEffector axes letters": (lambda: _end_effector(axes="xw"), "got 'xw'"),
+    "EndEffector point None": (lambda: _end_effector(p_FE=None), "3 finite numbers, got None"),
+    "ActuatorFault brake text": (lambda: _fault("x"), "brake must be a BrakeGains or None"),
+    "controller, frame of another plant": (
+        _controller_of_another_plant,
+        "the end effector's frame 'link3' belongs to another plant",
+    ),
+}
+
+
+def test_axes_may_be_letters_or_integers():
+    assert _end_effector(axes="xz").axes == (0, 2)
+    assert _end_effector(axes=np.array([1, 2])).axes == (1, 2)
+
+
 @pytest.mark.parametrize("name", list(CASES))
 def test_a_bad_value_is_one_freeswing_error_naming_it(name):
     make, sentence = CASES[name]
