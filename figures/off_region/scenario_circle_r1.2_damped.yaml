@@ -28,11 +28,15 @@ controller:
   torque_limits: [50.0]
   null_space_damping: 0.0
   stop_at_singularity: true
+  posture_frequency: 0.0
+  posture_damping_ratio: 1.0
+  posture: []
+  period: 0.0
 controller_model: null
 simulator:
   integration_scheme: runge_kutta5
   accuracy: 1.0e-05
-  max_step_size: 0.0025
+  max_step_size: 0.0026
   use_error_control: true
   log_period: 0.01
   max_wall_seconds: 600.0
@@ -48,3 +52,9 @@ hold:
   rest_tolerance_rad_per_s: 0.001
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
+saturation: torque_limits
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0

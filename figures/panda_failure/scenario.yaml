@@ -50,7 +50,7 @@ controller_model: null
 simulator:
   integration_scheme: runge_kutta3
   accuracy: 1.0e-05
-  max_step_size: 0.0025
+  max_step_size: 0.0026
   use_error_control: true
   log_period: 0.01
   max_wall_seconds: 600.0
@@ -81,6 +81,7 @@ hold:
   rest_tolerance_rad_per_s: 0.001
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
+saturation: torque_limits
 sensing:
   position_std: [1.0e-05]
   velocity_std: [0.0001]

@@ -15,6 +15,7 @@ model: !ModelFile
     panda_finger_joint2: 0.02
   task: pose
   tool_axis: [0.0, 0.0, 1.0]
+  mass_scale: {}
 path:
   start: [0.3, 0.0, 0.55]
   end: [0.5, 0.0, 0.4]
@@ -63,3 +64,8 @@ hold:
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
 saturation: ratings
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0

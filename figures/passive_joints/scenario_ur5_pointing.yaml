@@ -13,6 +13,7 @@ model: !ModelFile
   locked_joints: {}
   task: pointing
   tool_axis: [0.0, 0.0, 1.0]
+  mass_scale: {}
 path:
   start: [0.45, -0.15, 0.35]
   end: [0.45, 0.15, 0.55]
@@ -61,3 +62,8 @@ hold:
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
 saturation: ratings
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0

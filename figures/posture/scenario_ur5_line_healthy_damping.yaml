@@ -13,6 +13,7 @@ model: !ModelFile
   locked_joints: {}
   task: position
   tool_axis: [0.0, 0.0, 1.0]
+  mass_scale: {}
 path:
   start: [0.487, 0.109, 0.432]
   end: [0.387, 0.209, 0.482]
@@ -41,7 +42,7 @@ controller_model: null
 simulator:
   integration_scheme: runge_kutta5
   accuracy: 1.0e-05
-  max_step_size: 0.0025
+  max_step_size: 0.0026
   use_error_control: true
   log_period: 0.01
   max_wall_seconds: 600.0
@@ -58,3 +59,8 @@ hold:
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
 saturation: torque_limits
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0

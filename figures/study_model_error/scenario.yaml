@@ -25,6 +25,10 @@ controller:
   torque_limits: [1000.0]
   null_space_damping: 0.0
   stop_at_singularity: true
+  posture_frequency: 5.0
+  posture_damping_ratio: 1.0
+  posture: []
+  period: 0.0
 controller_model:
   lengths: [1.0, 1.0, 1.0]
   masses: [1.0, 1.0, 1.0]
@@ -50,3 +54,9 @@ hold:
   rest_tolerance_rad_per_s: 0.001
   damping_ratio: 0.7
   shake_frequency_hz: 3.0
+saturation: torque_limits
+sensing:
+  position_std: []
+  velocity_std: []
+  delay: false
+  seed: 0
