@@ -204,6 +204,23 @@ def skip_unless(found, reason: str) -> None:
     pytest.skip(reason)
 
 
+def installed(distribution: str) -> bool:
+    """Whether a Python distribution (a PyPI package) is installed."""
+    import importlib.metadata
+
+    try:
+        importlib.metadata.distribution(distribution)
+    except importlib.metadata.PackageNotFoundError:
+        return False
+    return True
+
+
+def skip_unless_robots(names=("example-robot-data",)) -> None:
+    """Skips (or, in CI, fails) a test that needs the ``robots`` extra's ``names``."""
+    for name in names:
+        skip_unless(installed(name), f"{name} is not installed (pip install 'freeswing[robots]')")
+
+
 def find_browser() -> str | None:
     """The path of a Chromium-family browser, or None."""
     for name in BROWSER_NAMES:

@@ -13,7 +13,6 @@ one (``stop_at_singularity`` off), failed actuators (the switch's laws) and the
 locked-joint law of the brake variant.
 """
 
-import importlib.metadata
 import json
 import sys
 from pathlib import Path
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydrake.systems.framework import DiagramBuilder
+from replay_helpers import installed
 
 from freeswing.diagrams.closed_loop import add_closed_loop
 from freeswing.diagrams.scenario import scenario_from_yaml, shipped_scenario, with_values
@@ -29,14 +29,6 @@ DATA = Path(__file__).parent / "data" / "controller_outputs.json"
 SAMPLES = 6
 RELATIVE = 1e-12
 NO_POSTURE = "controller: {posture_frequency: 0.0}\n"
-
-
-def _robots() -> bool:
-    try:
-        importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return False
-    return True
 
 
 def _oriented(name):
@@ -85,7 +77,7 @@ def cases():
             0.3,
         ),
     }
-    if _robots():
+    if installed("example-robot-data"):
         # ur5_line as it was: null-space damping 5, no posture term.
         old_line = with_values(
             shipped_scenario("ur5_line"),

@@ -5,13 +5,12 @@ with the reason, and fail when FREESWING_REQUIRE_TOOLS=1 (CI).
 """
 
 import dataclasses
-import importlib.metadata
 import json
 
 import numpy as np
 import pytest
 from cli_helpers import freeswing
-from replay_helpers import skip_unless
+from replay_helpers import skip_unless_robots
 
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import Payload, shipped_scenario, with_values
@@ -20,19 +19,9 @@ from freeswing.runner import run
 from freeswing.systems.dynamics import FreeswingError
 
 
-def _installed() -> bool:
-    try:
-        importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return False
-    return True
-
-
 @pytest.fixture(scope="module", autouse=True)
 def robots():
-    skip_unless(
-        _installed(), "example-robot-data is not installed (pip install 'freeswing[robots]')"
-    )
+    skip_unless_robots()
 
 
 Q_UR5 = np.array([-0.5, -1.4, 1.7, -1.9, -1.5, 0.4])

@@ -4,13 +4,12 @@ The UR5 and Panda cases need the `robots` extra (example-robot-data, trimesh,
 pycollada); without it they skip with the reason (fail with FREESWING_REQUIRE_TOOLS=1).
 """
 
-import importlib.metadata
 import json
 
 import numpy as np
 import pytest
 from cli_helpers import freeswing
-from replay_helpers import skip_unless
+from replay_helpers import skip_unless_robots
 
 from freeswing.diagrams.scenario import (
     InitialState,
@@ -26,18 +25,9 @@ from freeswing.runner.notes import START_FACTOR, START_WINDOW_FRACTION, judge_st
 from freeswing.systems.dynamics import FreeswingError
 
 
-def _installed(name: str) -> bool:
-    try:
-        importlib.metadata.distribution(name)
-    except importlib.metadata.PackageNotFoundError:
-        return False
-    return True
-
-
 @pytest.fixture
 def robots():
-    for name in ("example-robot-data", "trimesh", "pycollada"):
-        skip_unless(_installed(name), f"{name} is not installed (pip install 'freeswing[robots]')")
+    skip_unless_robots(("example-robot-data", "trimesh", "pycollada"))
 
 
 # ------------------------------------------------------------------ posture default

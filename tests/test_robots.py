@@ -4,11 +4,9 @@ Needs the `robots` extra (pip install "freeswing[robots]"); without it the tests
 skip with the reason, and fail when FREESWING_REQUIRE_TOOLS=1 (CI).
 """
 
-import importlib.metadata
-
 import numpy as np
 import pytest
-from replay_helpers import skip_unless
+from replay_helpers import skip_unless_robots
 
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.paths import make_source
@@ -16,19 +14,9 @@ from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.runner import run as run_scenario
 
 
-def _installed() -> bool:
-    try:
-        importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        return False
-    return True
-
-
 @pytest.fixture(scope="module", autouse=True)
 def robots():
-    skip_unless(
-        _installed(), "example-robot-data is not installed (pip install 'freeswing[robots]')"
-    )
+    skip_unless_robots()
 
 
 def test_the_ur5_loads_with_its_wrist_made_passive_and_its_ratings():
