@@ -180,6 +180,9 @@ CHROMIUM_FLAGS = (
     "--disable-dev-shm-usage",
     "--hide-scrollbars",
     "--mute-audio",
+    # Without it a large page (a real arm's 5-10 MB of meshes) under --virtual-time-budget
+    # now and then never finishes (about 1 load in 3 here; 0 in 20 with it).
+    "--run-all-compositor-stages-before-draw",
     # Nothing resolves but localhost: a request that escapes fails fast.
     "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost",
 )

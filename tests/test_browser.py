@@ -186,10 +186,11 @@ def test_the_network_check_sees_a_page_that_loads_from_outside(browser, tmp_path
 
 # ------------------------------------------------------------------ the real arms' meshes
 
-# A 10 MB page (the Panda's meshes) loads in 8-12 s, but headless Chromium with a virtual
-# time budget now and then never finishes it (seen: 2 of 4 tries on the same page, the
-# next try fine): each try gets this long, and the third failure fails the test.
-REAL_ARM_TIMEOUT_S = 90.0
+# A 10 MB page (the Panda's meshes) loads in 8-12 s. Headless Chromium with a virtual
+# time budget used to hang now and then on such a page (1 try in 3 on the UR5's), which
+# --run-all-compositor-stages-before-draw ended (20 of 20); should it hang again, each
+# try gets this long, and the third failure fails the test.
+REAL_ARM_TIMEOUT_S = 45.0
 REAL_ARM_TRIES = 3
 
 

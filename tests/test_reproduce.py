@@ -28,6 +28,8 @@ FOLDERS = [f"figure{n}" for n in range(2, 11)] + [
     "ur5_circle",
     "passive_joints",
     "posture",
+    "panda_failure",
+    "ur5_failure",
 ]
 
 
