@@ -70,9 +70,9 @@ class Counters:
         original_simulator = run_module.new_simulator
         counters = self
 
-        def counted(controller, context, value):
+        def counted(controller, context, *args):
             counters.law += 1
-            return original_terms(controller, context, value)
+            return original_terms(controller, context, *args)
 
         def keep(*args, **kwargs):
             counters.simulator = original_simulator(*args, **kwargs)
