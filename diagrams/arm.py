@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from freeswing.systems.dynamics import EndEffector, FreeswingError
+from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
 
 GRAVITY = 9.81
 PLANES = ("horizontal", "vertical")
@@ -79,10 +79,13 @@ MAX_LINKS = 100
 
 def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
     """Link values (``name`` is singular: "length", "mass"), each in LINK_RANGES."""
-    try:
-        out = tuple(float(x) for x in values)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"{name}s must be numbers in {unit}, got {values!r}") from None
+    items = values.tolist() if isinstance(values, np.ndarray) else values
+    if not isinstance(items, list | tuple):
+        raise FreeswingError(f"{name}s must be a list of numbers in {unit}, got {values!r}")
+    numbers = (int, float, np.number)
+    if not all(isinstance(x, numbers) and not isinstance(x, bool | np.bool_) for x in items):
+        raise FreeswingError(f"{name}s must be numbers in {unit}, got {values!r}")
+    out = tuple(float(x) for x in items)
     if not out:
         raise FreeswingError(f"the arm needs at least one link {name}")
     if len(out) > MAX_LINKS:
@@ -129,6 +132,9 @@ class ArmParameters:
             raise FreeswingError(f"got {len(lengths)} link lengths but {len(masses)} masses")
         if self.plane not in PLANES:
             raise FreeswingError(f"unknown plane {self.plane!r}: use 'horizontal' or 'vertical'")
+        per_joint = isinstance(self.damping, list | tuple | np.ndarray)
+        for d in np.ravel(self.damping).tolist() if per_joint else [self.damping]:
+            check_number("joint damping", d, nonnegative=True)
         try:
             damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
         except (TypeError, ValueError):

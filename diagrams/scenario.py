@@ -88,6 +88,48 @@ def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = Fals
     return x
 
 
+def _conforms(value, hint) -> bool:
+    """Whether ``value`` has the type a scenario field's annotation ``hint`` names: a
+    bool is not a number, a float is not an int, text is neither; a list field takes a
+    list, a tuple or a 1-D numpy array."""
+    import numpy as np
+
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        return any(_conforms(value, a) for a in args)
+    if hint is type(None):
+        return value is None
+    if hint is float:
+        return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
+    if hint is int:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if hint is bool:
+        return isinstance(value, bool | np.bool_)
+    if hint is str:
+        return isinstance(value, str)
+    if origin is list:
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        return isinstance(value, list | tuple) and all(_conforms(v, args[0]) for v in value)
+    if origin is dict:
+        return isinstance(value, dict) and all(
+            _conforms(k, args[0]) and _conforms(v, args[1]) for k, v in value.items()
+        )
+    return True  # a scenario type (a model, a path, ...): its field's own check names it
+
+
+def _check_types(obj, prefix: str, *, skip=()) -> None:
+    """Each field of the scenario dataclass ``obj`` against its annotation, first of
+    its checks: one sentence naming the field (``prefix.field``) and the value, in the
+    words of the YAML walk (``_type_name``)."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.name not in skip and not _conforms(value, hints[f.name]):
+            key = f"{prefix}.{f.name}" if prefix else f.name
+            raise FreeswingError(f"{key} must be {_type_name(hints[f.name])}, got {value!r}")
+
+
 def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> list[float]:
     if isinstance(values, str | bytes) or not hasattr(values, "__len__"):
         raise FreeswingError(f"{key} must be a list of numbers, got {values!r}")
@@ -130,6 +172,7 @@ class PlanarArmModel:
     damping: float = 0.0
 
     def __post_init__(self):
+        _check_types(self, "model", skip=("damping",))  # one number or one per joint
         for key in ("lengths", "masses", "passive_joints"):
             value = getattr(self, key)
             if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
@@ -173,6 +216,7 @@ class Payload:
     inertia: list[float] = field(default_factory=list)
 
     def __post_init__(self):
+        _check_types(self, "model.payload")
         if not isinstance(self.frame, str) or not self.frame:
             raise FreeswingError("model.payload.frame must name a frame of the model")
         _finite("model.payload.mass", self.mass, positive=True)
@@ -240,6 +284,7 @@ class ModelFile:
     payload: Payload | None = None
 
     def __post_init__(self):
+        _check_types(self, "model")
         for name, factor in self.mass_scale.items():
             _finite(f"model.mass_scale.{name}", factor, positive=True)
         if self.payload is not None and not isinstance(self.payload, Payload):
@@ -318,6 +363,7 @@ class Orientation:
     end_rpy_deg: list[float] = field(default_factory=list)
 
     def __post_init__(self):
+        _check_types(self, "path.orientation")
         _finite_list("path.orientation.start_rpy_deg", self.start_rpy_deg, size=3)
         _finite_list("path.orientation.end_rpy_deg", self.end_rpy_deg, sizes=(0, 3))
 
@@ -350,6 +396,7 @@ class LinePath:
     orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_types(self, "path")
         _check_orientation(self.orientation)
         start = _finite_list("path.start", self.start, sizes=(1, 2, 3))
         end = _finite_list("path.end", self.end, sizes=(1, 2, 3))
@@ -382,6 +429,7 @@ class CirclePath:
     orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_types(self, "path")
         _check_orientation(self.orientation)
         _finite_list("path.center", self.center, sizes=(2, 3))
         _finite("path.radius", self.radius, positive=True)
@@ -412,6 +460,7 @@ class WaypointsPath:
     orientation: Orientation | None = None
 
     def __post_init__(self):
+        _check_types(self, "path")
         _check_orientation(self.orientation)
         if isinstance(self.points, str | bytes) or not hasattr(self.points, "__len__"):
             raise FreeswingError(f"path.points must be a list of waypoints, got {self.points!r}")
@@ -480,6 +529,7 @@ class InitialState:
     tip_offset: list[float] = field(default_factory=list)
 
     def __post_init__(self):
+        _check_types(self, "initial")
         for i, x in enumerate(_finite_list("initial.q0", self.q0)):
             if abs(x) > MAX_ABS_POSITION:
                 raise FreeswingError(
@@ -525,6 +575,7 @@ class SimulatorSettings:
     stall_seconds: float = 60.0
 
     def __post_init__(self):
+        _check_types(self, "simulator")
         from pydrake.systems.analysis import GetIntegrationSchemes
 
         _one_of("simulator.integration_scheme", self.integration_scheme, GetIntegrationSchemes())
@@ -584,6 +635,7 @@ class GuardSettings:
     max_abs_joint_rate_rad_per_s: float = 1e3
 
     def __post_init__(self):
+        _check_types(self, "guard")
         _finite("guard.relative_measure", self.relative_measure, nonnegative=True)
         if self.relative_measure >= 1.0:
             raise FreeswingError(
@@ -669,6 +721,7 @@ class FailureSpec:
     threshold_noise_sigmas: float = DEFAULT_THRESHOLD_NOISE_SIGMAS
 
     def __post_init__(self):
+        _check_types(self, "failure")
         for key in ("rating_fraction", "load_fraction", "noise_sigmas"):
             _finite(f"failure.threshold_{key}", getattr(self, f"threshold_{key}"), nonnegative=True)
         if not isinstance(self.actuator, str):
@@ -705,6 +758,7 @@ class SensingSettings:
     seed: int = 0
 
     def __post_init__(self):
+        _check_types(self, "sensing")
         for key in ("position_std", "velocity_std"):
             values = _finite_list(f"sensing.{key}", getattr(self, key))
             if any(x < 0.0 for x in values):
@@ -771,6 +825,7 @@ class Scenario:
     sensing: SensingSettings = field(default_factory=SensingSettings)
 
     def __post_init__(self):
+        _check_types(self, "")
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
         if _finite("hold_time", self.hold_time, nonnegative=True) > MAX_DURATION_S:

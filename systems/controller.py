@@ -21,6 +21,7 @@ from freeswing.systems.dynamics import (
     FreeswingError,
     actuation_partition,
     check_assumption_1,
+    check_number,
     damping_schedule,
     inverse,
     pseudoinverse,
@@ -33,22 +34,24 @@ DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
 def _number_list(name: str, value) -> list[float]:
-    """``value`` (a number or a sequence of numbers) as a list of Python floats."""
-    try:
-        values = np.asarray(value, dtype=float).reshape(-1).tolist()
-    except (TypeError, ValueError):
-        raise FreeswingError(f"{name} must be numbers, got {value!r}") from None
-    return values
+    """``value`` (a number or a flat sequence of numbers) as a list of Python floats;
+    bools and text are not numbers (their range is checked by the caller)."""
+    items = value.tolist() if isinstance(value, np.ndarray) and value.ndim <= 1 else value
+    if not isinstance(items, list | tuple):
+        items = [items]
+    out = []
+    for item in items:
+        if isinstance(item, bool | np.bool_) or not isinstance(item, int | float | np.number):
+            raise FreeswingError(f"{name} must be numbers, got {value!r}")
+        try:
+            out.append(float(item))
+        except OverflowError:  # an int past the float range
+            out.append(math.inf)
+    return out
 
 
 def _finite_number(name: str, value) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(number) or number < 0.0:
-        raise FreeswingError(f"{name} must be a finite number >= 0, got {value!r}")
-    return number
+    return check_number(name, value, nonnegative=True)
 
 
 @dataclasses.dataclass(frozen=True)

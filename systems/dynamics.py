@@ -34,6 +34,7 @@ evaluate many configurations with the same code the controller runs.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
@@ -51,6 +52,44 @@ _AXIS_NAMES = "xyz"
 
 class FreeswingError(ValueError):
     """Bad input or an impossible request, stated in one sentence."""
+
+
+def check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """``value`` as a finite float, or one FreeswingError sentence naming ``name``.
+
+    A number is an int, a float or a numpy scalar: not a bool (True is not 1 s),
+    not text ("1e-3" is refused: a YAML file's numbers are converted where they
+    are read). ``positive``: > 0; ``nonnegative``: >= 0.
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+        raise FreeswingError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:  # an int past the float range
+        x = math.inf
+    if not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0):
+        bound = " > 0" if positive else " >= 0" if nonnegative else ""
+        raise FreeswingError(f"{name} must be a finite number{bound}, got {value!r}")
+    return x
+
+
+def check_period(value, name: str = "period") -> float:
+    """A sampling period in seconds: a finite number > 0."""
+    try:
+        return check_number(name, value, positive=True)
+    except FreeswingError:
+        raise FreeswingError(
+            f"{name} must be a positive number of seconds, got {value!r}"
+        ) from None
+
+
+def check_count(name: str, value, *, minimum: int = 0) -> int:
+    """``value`` as an int >= ``minimum`` (an int, not a bool or a float)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise FreeswingError(f"{name} must be a whole number, got {value!r}")
+    if value < minimum:
+        raise FreeswingError(f"{name} must be at least {minimum}, got {value!r}")
+    return int(value)
 
 
 class DynamicSingularityError(RuntimeError):

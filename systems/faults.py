@@ -47,6 +47,7 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     calc_nonactuation_forces,
     check_assumption_1,
+    check_number,
     damping_schedule,
     decoupling_matrix_and_drift,
     pseudoinverse_solve,
@@ -111,14 +112,11 @@ def actuator_coordinates(plant: MultibodyPlant) -> np.ndarray:
 def check_failure_time(t_fail) -> float:
     """Returns ``t_fail`` as a float; FreeswingError unless it is finite and >= 0."""
     try:
-        value = float(t_fail)
-    except (TypeError, ValueError):
-        value = float("nan")
-    if not np.isfinite(value) or value < 0.0:
+        return check_number("the failure time", t_fail, nonnegative=True)
+    except FreeswingError:
         raise FreeswingError(
             f"the failure time must be a finite number of seconds >= 0, got {t_fail!r}"
-        )
-    return value
+        ) from None
 
 
 def check_fault_mode(mode: str) -> str:
@@ -128,10 +126,10 @@ def check_fault_mode(mode: str) -> str:
 
 
 def _check_positive(name: str, value) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise FreeswingError(f"{name} must be positive and finite, got {value!r}")
-    return value
+    try:
+        return check_number(name, value, positive=True)
+    except FreeswingError:
+        raise FreeswingError(f"{name} must be positive and finite, got {value!r}") from None
 
 
 @dataclass(frozen=True)

@@ -58,7 +58,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
 
-from freeswing.systems.dynamics import EndEffector, FreeswingError
+from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
 from freeswing.systems.trajectories import CartesianPathSource
 
 HOLD_MODES = ("hold", "rest")
@@ -80,16 +80,7 @@ SHAKE_DECAY_PER_RADIAN = 0.12
 
 
 def _number(key: str, value, *, positive=False, nonnegative=False) -> float:
-    if isinstance(value, str | bool | bytes):
-        raise FreeswingError(f"{key} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"{key} must be a number, got {value!r}") from None
-    if not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0):
-        bound = "positive" if positive else ">= 0" if nonnegative else "finite"
-        raise FreeswingError(f"{key} must be a finite number {bound}, got {value!r}")
-    return x
+    return check_number(key, value, positive=positive, nonnegative=nonnegative)
 
 
 @dataclasses.dataclass(frozen=True)

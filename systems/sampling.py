@@ -15,12 +15,10 @@ and it holds several named signals sampled at the same instant.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.dynamics import FreeswingError, check_count, check_period
 
 
 class SampleAndHold(LeafSystem):
@@ -46,14 +44,15 @@ class SampleAndHold(LeafSystem):
 
     def __init__(self, period: float, sizes: dict[str, int]):
         super().__init__()
-        try:
-            period = float(period)
-        except (TypeError, ValueError):
-            raise FreeswingError(f"period must be a number of seconds, got {period!r}") from None
-        if not (math.isfinite(period) and period > 0.0):
-            raise FreeswingError(f"period must be a positive number of seconds, got {period!r}")
-        if not sizes:
-            raise FreeswingError("a SampleAndHold needs at least one signal")
+        period = check_period(period)
+        if not isinstance(sizes, dict) or not sizes:
+            raise FreeswingError(
+                f"a SampleAndHold needs a dict of signal name -> size, at least one, got {sizes!r}"
+            )
+        for name, size in sizes.items():
+            if not isinstance(name, str) or not name:
+                raise FreeswingError(f"a SampleAndHold's signal names are text, got {name!r}")
+            check_count(f"the size of signal {name!r}", size, minimum=1)
         self._period = period
         self._inputs, self._slices = {}, {}
         start = 0

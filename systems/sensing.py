@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.dynamics import FreeswingError, check_period
 
 # Samples drawn at once (a memo of the noise of 1,024 samples, about 0.1 MB for 14 states).
 _NOISE_BLOCK = 1024
@@ -84,12 +82,7 @@ class JointStateSensor(LeafSystem):
         seed: int = 0,
     ):
         super().__init__()
-        try:
-            period = float(period)
-        except (TypeError, ValueError):
-            raise FreeswingError(f"period must be a number of seconds, got {period!r}") from None
-        if not (math.isfinite(period) and period > 0.0):
-            raise FreeswingError(f"period must be a positive number of seconds, got {period!r}")
+        period = check_period(period)
         if not isinstance(delay, bool):
             raise FreeswingError(f"delay must be true or false, got {delay!r}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:

@@ -171,9 +171,12 @@ CASES = {
     "run None": (lambda: run(None), "run needs a Scenario, got NoneType"),
     "passive 2.7": (
         lambda: PlanarArmModel(passive_joints=[2.7]),
-        "unknown passive joint 2.7: this arm has joints 1..3",
+        r"model.passive_joints must be a list of whole numbers, got \[2.7\]",
     ),
-    "passive True": (lambda: PlanarArmModel(passive_joints=[True]), "unknown passive joint True"),
+    "passive True": (
+        lambda: PlanarArmModel(passive_joints=[True]),
+        r"model.passive_joints must be a list of whole numbers, got \[True\]",
+    ),
     "damping two of three": (
         lambda: PlanarArmModel(damping=[0.1, 0.2]),
         r"joint damping must be one number or 3 \(one per joint\), got \[0.1, 0.2\]",
@@ -184,7 +187,7 @@ CASES = {
     ),
     "model file 5": (
         lambda: ModelFile(file=5, end_effector_frame="tip"),
-        "model.file must name a model file",
+        "model.file must be a string, got 5",
     ),
     "waypoints None": (lambda: WaypointsPath(points=None), "path.points must be a list"),
     "line start text": (
@@ -273,6 +276,134 @@ CASES |= {
         "the end effector's frame 'link3' belongs to another plant",
     ),
 }
+
+
+# Every scenario type's fields against their annotations: a bool is not a number, text is
+# not a number, a float is not a joint number, a list is not a mapping.
+_FILE = {"file": "arm.urdf", "end_effector_frame": "tip"}
+CASES |= {
+    "lengths a dict": (
+        lambda: PlanarArmModel(lengths={1: 1, 2: 1, 3: 1}),
+        "model.lengths must be a list of numbers, got \\{1: 1",
+    ),
+    "lengths a set": (lambda: PlanarArmModel(lengths={1.0, 2.0}), "model.lengths must be a list"),
+    "lengths bools": (lambda: PlanarArmModel(lengths=[True] * 3), "model.lengths must be a list"),
+    "passive joint text": (
+        lambda: PlanarArmModel(passive_joints=["3"]),
+        "model.passive_joints must be a list of whole numbers",
+    ),
+    "damping True": (lambda: PlanarArmModel(damping=True), "joint damping must be a number"),
+    "damping text": (lambda: PlanarArmModel(damping="0.1"), "joint damping must be a number"),
+    "frame a number": (
+        lambda: ModelFile(file="arm.urdf", end_effector_frame=5),
+        "model.end_effector_frame must be a string, got 5",
+    ),
+    "base frame a number": (
+        lambda: ModelFile(**_FILE, base_frame=5),
+        "model.base_frame must be a string",
+    ),
+    "axes a list": (lambda: ModelFile(**_FILE, axes=["x", "y"]), "model.axes must be a string"),
+    "mass_scale a list": (lambda: ModelFile(**_FILE, mass_scale=[2]), "model.mass_scale must be"),
+    "locked_joints a list": (
+        lambda: ModelFile(**_FILE, locked_joints=[("a", 1)]),
+        "model.locked_joints must be",
+    ),
+    "package_map text": (lambda: ModelFile(**_FILE, package_map="drake"), "model.package_map"),
+    "package_map a number": (
+        lambda: ModelFile(**_FILE, package_map={"p": 5}),
+        "model.package_map must be",
+    ),
+    "passive joints a name": (
+        lambda: ModelFile(**_FILE, passive_joints="shoulder"),
+        "model.passive_joints must be a list of strings, got 'shoulder'",
+    ),
+    "passive joints numbers": (
+        lambda: ModelFile(**_FILE, passive_joints=[1, 2]),
+        "model.passive_joints must be a list of strings",
+    ),
+    "kp True": (lambda: ControllerConfig(kp=True), "kp must be numbers, got True"),
+    "kp text number": (lambda: ControllerConfig(kp="1000"), "kp must be numbers, got '1000'"),
+    "kp a matrix": (lambda: ControllerConfig(kp=[[1, 2], [3, 4]]), "kp must be numbers"),
+    "period True": (lambda: ControllerConfig(period=True), "period must be a number, got True"),
+    "period text": (lambda: ControllerConfig(period="0.001"), "period must be a number"),
+    "damping (controller) True": (
+        lambda: ControllerConfig(damping=True),
+        "damping must be a number, got True",
+    ),
+    "posture bools": (
+        lambda: ControllerConfig(posture=[True, False, True]),
+        "posture must be numbers",
+    ),
+    "hold_time True": (lambda: Scenario(hold_time=True), "hold_time must be a number, got True"),
+    "seed a float": (
+        lambda: dataclasses.replace(Scenario().sensing, seed=1.5),
+        "sensing.seed must be a whole number, got 1.5",
+    ),
+}
+
+
+def _systems_cases():
+    from freeswing.systems.faults import ActuatorFault, BrakeGains, MomentumObserver
+    from freeswing.systems.sampling import SampleAndHold
+    from freeswing.systems.sensing import JointStateSensor
+
+    (plant, _), _ = _figure9_frames()
+    return {
+        "failure time True": (
+            lambda: ActuatorFault(plant, "motor1", True),
+            "the failure time must be a finite number of seconds >= 0, got True",
+        ),
+        "failure time text": (
+            lambda: ActuatorFault(plant, "motor1", "1.0"),
+            "the failure time must be a finite number of seconds >= 0, got '1.0'",
+        ),
+        "brake stiffness text": (
+            lambda: BrakeGains(stiffness="1e4"),
+            "the brake stiffness must be positive and finite, got '1e4'",
+        ),
+        "observer gain True": (
+            lambda: MomentumObserver(plant, True),
+            "the observer gain must be positive and finite, got True",
+        ),
+        "hold period True": (
+            lambda: SampleAndHold(True, {"a": 1}),
+            "period must be a positive number of seconds, got True",
+        ),
+        "hold size 0": (lambda: SampleAndHold(1e-3, {"a": 0}), "must be at least 1, got 0"),
+        "hold size -1": (lambda: SampleAndHold(1e-3, {"a": -1}), "must be at least 1, got -1"),
+        "hold size 2.7": (lambda: SampleAndHold(1e-3, {"a": 2.7}), "must be a whole number"),
+        "hold size True": (lambda: SampleAndHold(1e-3, {"a": True}), "must be a whole number"),
+        "hold name 5": (lambda: SampleAndHold(1e-3, {5: 3}), "signal names are text, got 5"),
+        "hold sizes text": (lambda: SampleAndHold(1e-3, "ab"), "needs a dict of signal name"),
+        "sensor period True": (
+            lambda: JointStateSensor(plant, True),
+            "period must be a positive number of seconds, got True",
+        ),
+    }
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        "failure time True",
+        "failure time text",
+        "brake stiffness text",
+        "observer gain True",
+        "hold period True",
+        "hold size 0",
+        "hold size -1",
+        "hold size 2.7",
+        "hold size True",
+        "hold name 5",
+        "hold sizes text",
+        "sensor period True",
+    ],
+)
+def test_a_system_refuses_a_bad_argument_in_one_sentence(name):
+    make, sentence = _systems_cases()[name]
+    with pytest.raises(FreeswingError, match=sentence) as caught:
+        make()
+    assert "\n" not in str(caught.value)
 
 
 def test_axes_may_be_letters_or_integers():
