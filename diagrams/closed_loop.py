@@ -34,6 +34,7 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
@@ -60,6 +61,13 @@ from freeswing.systems.rest import RestPathSource
 from freeswing.systems.sampling import SampleAndHold
 from freeswing.systems.sensing import JointStateSensor
 from freeswing.systems.trajectories import CartesianPathSource
+
+
+def _check_builder(builder, who: str) -> None:
+    if not isinstance(builder, DiagramBuilder):
+        raise FreeswingError(f"{who} needs a pydrake DiagramBuilder, got {builder!r}")
+    if builder.already_built():
+        raise FreeswingError(f"{who}: the DiagramBuilder was built already; use a new one")
 
 
 def add_cartesian_controller(
@@ -91,6 +99,13 @@ def add_cartesian_controller(
     ``estimated_state`` (default: the plant's state; a sensor's
     ``measured_state`` for a sampled, noisy loop).
     """
+    _check_builder(builder, "add_cartesian_controller")
+    if not isinstance(source, CartesianPathSource):
+        raise FreeswingError(
+            f"source must be a path source (a CartesianPathSource), got {source!r}"
+        )
+    if not isinstance(name, str) or not name:
+        raise FreeswingError(f"name must be a system name (text), got {name!r}")
     config = ControllerConfig() if config is None else config
     if source.m != end_effector.position_size:
         raise FreeswingError(
@@ -294,7 +309,10 @@ def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None
         FreeswingError: a value the scenario holds cannot be built (an unknown
             frame, an actuator, a limit count), in one sentence.
     """
+    _check_builder(builder, "add_closed_loop")
     check_scenario_argument(scenario, "add_closed_loop")
+    if meshcat is not None and not isinstance(meshcat, Meshcat):
+        raise FreeswingError(f"meshcat must be a pydrake Meshcat or None, got {meshcat!r}")
     model = add_model(builder, scenario.model, scene_graph=meshcat is not None)
     control = control_model(scenario, model)
     plant = model.plant

@@ -161,7 +161,10 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
                     f"the model file {model.file!r} is not physical: Drake's check {check!r} "
                     f"failed ({Path(where).name})"
                 ) from None
-            if parsed:  # a file that does not parse is its one sentence, nothing before it
+            if parsed and notes is not None:  # said with the run's notes, after it: a
+                # model refused later (a free body) is its one sentence, nothing before it
+                notes.append(f"Drake: {record.getMessage().split(': warning: ')[-1]}")
+            elif parsed:
                 drake_log.handle(record)
 
 
@@ -565,8 +568,33 @@ def _fill(plant, graph, model, notes, text=None) -> ModelHandles:
     notes = list(notes)
     parser_map = _parse(plant, model, notes, text)
     passive, ratings = _finish_model_file(plant, model, parser_map, notes)
+    if plant.num_constraints():
+        _check_couplings(model, parser_map, text)
     end_effector = _model_file_end_effector(plant, model)
     return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes), ratings)
+
+
+def _check_couplings(model: ModelFile, parser_map, text) -> None:
+    """Refuses a URDF <mimic> joint whose pair is not locked: a continuous plant cannot
+    simulate the coupler constraint (the run would end in integrator_failure)."""
+    import xml.etree.ElementTree as ElementTree
+
+    path = parser_map.ResolveUrl(model.file) if "://" in model.file else model.file
+    try:
+        root = ElementTree.fromstring(text) if text else ElementTree.parse(path).getroot()
+    except (OSError, ElementTree.ParseError):
+        return  # not a URDF (an SDFormat coupler): Drake's own checks apply
+    for joint in root.iter("joint"):
+        mimic = joint.find("mimic")
+        if mimic is None:
+            continue
+        pair = (joint.get("name"), mimic.get("joint"))
+        if not all(name in model.locked_joints for name in pair):
+            raise FreeswingError(
+                f"the model file {model.file!r} couples joint {pair[0]!r} to {pair[1]!r} "
+                "(<mimic>), which a continuous plant cannot simulate; lock both "
+                "(model.locked_joints) or remove the coupling"
+            )
 
 
 def actuator_effort_limits(plant: MultibodyPlant) -> np.ndarray:

@@ -828,6 +828,11 @@ class Scenario:
         _check_types(self, "")
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
+        if len(self.name) > MAX_NAME_CHARACTERS:
+            raise FreeswingError(
+                f"name must be at most {MAX_NAME_CHARACTERS} characters (it titles the "
+                f"figures), got {len(self.name):,}: {self.name[:40]!r}..."
+            )
         if _finite("hold_time", self.hold_time, nonnegative=True) > MAX_DURATION_S:
             raise FreeswingError(
                 f"hold_time must lie within 0..{MAX_DURATION_S:g} s, got {self.hold_time!r}"
@@ -903,6 +908,9 @@ class Scenario:
 # YAML: one parse by libyaml, one typed walk through the constructors.
 # ---------------------------------------------------------------------------
 
+# A scenario's name titles its figures and its progress line.
+MAX_NAME_CHARACTERS = 200
+
 # A scenario file is a few kB; reading more is a mistake (or /dev/zero).
 MAX_SCENARIO_BYTES = 10_000_000
 # The most values (scalars, lists and mappings, aliases counted each time they are
@@ -913,6 +921,16 @@ MAX_LIST_ITEMS = 1_000
 
 _BASE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _BOOL_TAG = "tag:yaml.org,2002:bool"
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+# YAML 1.2's numbers, not 1.1's: no sexagesimal 1:30 (90), no octal 010, no 1_000. An
+# integer of more than 18 digits stays text, which a number field reads as a float (a
+# 5,000-digit integer is past Python's int-from-text limit; 1e35 is the same number).
+_INT = re.compile(r"^[-+]?(?:0|[1-9][0-9]{0,17})$")
+_FLOAT = re.compile(
+    r"^[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+)$"
+    r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
+)
 
 
 class _Loader(_BASE_LOADER):
@@ -920,11 +938,15 @@ class _Loader(_BASE_LOADER):
 
     Only true and false are booleans (YAML 1.2), as pydrake reads them: a
     ``yes``, ``no``, ``on`` or ``off`` stays text, which a true/false field
-    refuses.
+    refuses. Numbers are YAML 1.2's too (``_INT``, ``_FLOAT``).
     """
 
     yaml_implicit_resolvers = {
-        first: [(tag, regexp) for tag, regexp in resolvers if tag != _BOOL_TAG]
+        first: [
+            (tag, regexp)
+            for tag, regexp in resolvers
+            if tag not in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG)
+        ]
         for first, resolvers in _BASE_LOADER.yaml_implicit_resolvers.items()
     }
 
@@ -932,6 +954,21 @@ class _Loader(_BASE_LOADER):
 _Loader.add_implicit_resolver(
     _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
 )
+_Loader.add_implicit_resolver(_INT_TAG, _INT, list("-+0123456789"))
+_Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT, list("-+0123456789."))
+
+
+def _bool(loader, node):
+    """A boolean is true or false (YAML 1.2), even tagged: ``!!bool yes`` is refused."""
+    text = loader.construct_scalar(node)
+    if text not in ("true", "True", "TRUE", "false", "False", "FALSE"):
+        raise FreeswingError(
+            f"{text!r} (line {node.start_mark.line + 1}) is not a boolean: use true or false"
+        )
+    return text.lower() == "true"
+
+
+_Loader.add_constructor(_BOOL_TAG, _bool)
 
 
 def _tagged(loader, suffix, node):
@@ -968,6 +1005,11 @@ def _check_nodes(root) -> None:
                 name = str(name_node.value)
                 child_key = f"{key}.{name}" if key else name
                 line = name_node.start_mark.line + 1
+                if name == "_tag":  # the parsed form of a tag, never a key of a file
+                    raise FreeswingError(
+                        f"{child_key} (line {line}) is not a field; a kind is given by its tag, "
+                        "as in path: !CirclePath {radius: 0.5}"
+                    )
                 if name in lines:
                     raise FreeswingError(
                         f"{child_key} is given twice (lines {lines[name]} and {line})"
@@ -1073,6 +1115,12 @@ def _build(value, schema, key: str, default=None):
             return schema.from_text(value)
         if not isinstance(value, dict):
             raise FreeswingError(f"{key or 'the scenario'} must be {_type_name(schema)}")
+        tag = value.get("_tag")
+        if tag is not None and tag.lstrip("!") != schema.__name__:
+            raise FreeswingError(
+                f"{key or 'the scenario'} has the tag {tag}; it is a {schema.__name__} "
+                f"(!{schema.__name__}, or no tag)"
+            )
         hints = typing.get_type_hints(schema)
         fields = {}
         for name, child in value.items():
@@ -1128,6 +1176,11 @@ def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
     """
     if not isinstance(text, str):
         raise FreeswingError(f"scenario_from_yaml needs YAML text, got {type(text).__name__}")
+    if parse_yaml(text) is None:
+        raise FreeswingError(
+            "the scenario is empty; give its fields (path:, model:, ...), or run a shipped "
+            "scenario by its name"
+        )
     scenario = load_typed(Scenario, text)
     if base_dir is not None:
         scenario = _resolve_model_files(scenario, Path(base_dir))

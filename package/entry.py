@@ -6,6 +6,11 @@ from freeswing import signals
 def main(argv=None) -> int:
     """``freeswing COMMAND ...``: Ctrl-C and SIGTERM are clean from the first instruction."""
     signals.while_loading()
+    import os
+
+    # The command draws only into files: Agg, whatever MPLBACKEND says (a name matplotlib
+    # does not know would end the run in its traceback).
+    os.environ["MPLBACKEND"] = "Agg"
     from freeswing.scenarios.cli import main as command_line
 
     signals.while_running()

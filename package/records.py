@@ -80,6 +80,9 @@ def figure_writer(figure, fmt: str = "png", dpi: int = 150):
             # A crowded figure (a region map with nothing under its threshold) keeps the
             # layout it had; that is not worth a warning on the command's stderr.
             warnings.filterwarnings("ignore", "constrained_layout not applied", UserWarning)
+            # A scenario's name in a title may hold characters the font lacks (an emoji):
+            # drawn as a box, which the figure shows; no warning per glyph.
+            warnings.filterwarnings("ignore", "Glyph .* missing from", UserWarning)
             figure.savefig(stream, format=fmt, dpi=dpi, metadata=metadata)
 
     return write

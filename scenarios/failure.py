@@ -117,12 +117,16 @@ def add_arguments(parser):
 
 def _scenario(args):
     if args.scenario is not None:
-        scenario = apply_overrides(read_scenario(args.scenario), args.set)
-        if scenario.failure is None:
-            raise FreeswingError(
-                f"the scenario {scenario.name!r} has no failure: section to compare"
-            )
-        return scenario, f"{scenario.failure.actuator} fails mid-task: {scenario.name}"
+        scenario, title = apply_overrides(read_scenario(args.scenario), args.set), None
+    else:
+        scenario, title = _planar_scenario(args)
+    if scenario.failure is None:  # a file without one, or --set failure=null
+        raise FreeswingError(f"the scenario {scenario.name!r} has no failure: section to compare")
+    return scenario, title or f"{scenario.failure.actuator} fails mid-task: {scenario.name}"
+
+
+def _planar_scenario(args):
+    """The paper's arm from the planar flags (--path --plane --joint --at), overridden."""
     if not math.isfinite(args.null_space_damping) or args.null_space_damping < 0:
         raise FreeswingError(
             f"--null-space-damping must be finite and >= 0, got {args.null_space_damping!r}"

@@ -18,6 +18,7 @@ import ctypes.util
 import io
 import json
 import os
+import re
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -31,6 +32,17 @@ MARKER_KEY = "freeswing_command"
 MAX_NAME_BYTES = 200
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` exists (this one included)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
 
 
 def _renameat2():
@@ -111,12 +123,30 @@ class OutputFolder:
         parent = self.path.parent
         if not parent.is_dir():
             return []
-        prefix = f".{self.path.name}."
-        return [p for p in parent.iterdir() if p.name.startswith(prefix) and p.is_dir()]
+        # Only the names this class makes (.NAME.<pid>.<mkdtemp's>.new, .NAME.<pid>.old), of
+        # a process that is gone (a run writing beside this one keeps its own), and an old
+        # set only if it is a freeswing run: a user's own .NAME.keep stays.
+        ours = re.compile(rf"\.{re.escape(self.path.name)}\.([0-9]+)\.(?:[a-z0-9_]+\.new|old)")
+        found = []
+        for p in parent.iterdir():
+            match = ours.fullmatch(p.name)
+            if not (match and p.is_dir()) or _alive(int(match.group(1))):
+                continue
+            if p.name.endswith(".new") or self._is_freeswing_run(p) or not any(p.iterdir()):
+                found.append(p)
+        return found
 
     def _check(self):
         out = self.path
         text = str(out)
+        here = Path.cwd().resolve()
+        if out.resolve() == here or out.resolve() in here.parents:
+            # The folder is replaced whole by a rename, which the folder a process runs in
+            # (or one above it) cannot take.
+            raise FreeswingError(
+                f"--out {text!r} is the folder this command runs in (or holds it); name a "
+                "folder inside it, e.g. --out ./run"
+            )
         for parent in [out, *out.parents]:
             if parent.exists():
                 if not parent.is_dir():
@@ -186,7 +216,9 @@ class OutputFolder:
         """Writes ``files`` (name -> bytes or writer) as the folder's whole content."""
         out = self.path
         out.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".new", dir=out.parent))
+        staging = Path(
+            tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".new", dir=out.parent)
+        )
         try:
             umask = os.umask(0)
             os.umask(umask)

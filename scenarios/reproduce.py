@@ -61,6 +61,7 @@ from freeswing.scenarios.files import (
 )
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
+from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -461,17 +462,21 @@ def run(args) -> int:
     folders.update({name: OutputFolder(out / name, COMMAND) for name, *_ in STUDIES})
     cache, shared = RegionCache(), {}
     rows = []
-    with progress_bar(len(jobs) + len(STUDIES), "reproduce", quiet=args.quiet) as bar:
-        for name, description, job, job_args in jobs:
-            bar.set_postfix_str(f"{name} ({description})")
-            row, files = job(args, *job_args, cache, shared)
-            if args.update_figures:
-                files = _without_timings(files)
-                row = {k: v for k, v in row.items() if k not in TIMING_KEYS}
-            folders[name].write(files)
-            rows.append(row)
-            bar.update()
-        study_rows = run_studies(args, folders, bar)
+    began = time.time()
+    try:
+        with progress_bar(len(jobs) + len(STUDIES), "reproduce", quiet=args.quiet) as bar:
+            for name, description, job, job_args in jobs:
+                bar.set_postfix_str(f"{name} ({description})")
+                row, files = job(args, *job_args, cache, shared)
+                if args.update_figures:
+                    files = _without_timings(files)
+                    row = {k: v for k, v in row.items() if k not in TIMING_KEYS}
+                folders[name].write(files)
+                rows.append(row)
+                bar.update()
+            study_rows = run_studies(args, folders, bar)
+    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM: say what is there
+        return _interrupted(interrupt, out, folders, began)
     wall = time.perf_counter() - start
     summary = {MARKER_KEY: COMMAND, "outcome": "completed", "figures": rows, "studies": study_rows}
     if not args.update_figures:
@@ -481,6 +486,28 @@ def run(args) -> int:
     print(format_studies(study_rows))
     print(f"reproduce: {len(rows)} figures and {len(study_rows)} studies in {wall:.1f} s -> {out}")
     return 0
+
+
+def _interrupted(interrupt, out: Path, folders, began: float) -> int:
+    """The one line of an interrupted reproduce: the figure folders it finished (each
+    whole), or that it wrote nothing; its exit code."""
+    import sys
+
+    terminated = isinstance(interrupt, Terminated)
+    written = [
+        name
+        for name in folders
+        if (out / name / "summary.json").is_file()
+        and (out / name / "summary.json").stat().st_mtime >= began
+    ]
+    what = (
+        f"the {len(written)} folders it finished are in {out}, each whole "
+        f"({', '.join(written)}); the index summary.json is not written"
+        if written
+        else "nothing was written"
+    )
+    print(f"freeswing: {'terminated' if terminated else 'interrupted'}; {what}", file=sys.stderr)
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

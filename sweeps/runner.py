@@ -24,7 +24,7 @@ from freeswing.diagrams.scenario import check_scenario_argument
 from freeswing.signals import Terminated
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
-from freeswing.sweeps.variations import Task, Variation, expand
+from freeswing.sweeps.variations import Task, Variation, check_variations, expand
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
@@ -241,6 +241,10 @@ def _postfix(result: SweepResult) -> str:
     return ", ".join(f"{k}={n}" for k, n in result.counts().items() if n)
 
 
+# The most LocalCluster worker processes: 4 per core.
+MAX_WORKERS = 4 * (os.cpu_count() or 1)
+
+
 def run_sweep(
     base,
     variations,
@@ -279,15 +283,7 @@ def run_sweep(
         SweepInterrupted: Ctrl-C; its ``result`` holds the finished rows.
     """
     check_scenario_argument(base, "run_sweep")
-    if isinstance(variations, str | bytes) or not hasattr(variations, "__iter__"):
-        raise FreeswingError(
-            f"run_sweep needs a list of variations (parse_vary), got {variations!r}"
-        )
-    variations = list(variations)
-    if not all(isinstance(v, Variation) for v in variations):
-        raise FreeswingError(
-            f'run_sweep needs Variation objects (parse_vary("key=values")), got {variations!r}'
-        )
+    variations = check_variations(variations, "run_sweep")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
         raise FreeswingError(f"workers must be a whole number, got {workers!r}")
     if on_row is not None and not callable(on_row):
@@ -298,7 +294,31 @@ def run_sweep(
         raise FreeswingError("--workers is for the LocalCluster; a running cluster has its own")
     if workers is not None and workers < 0:
         raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
-    tasks = expand(base, variations, zip=zip) if tasks is None else list(tasks)
+    if workers is not None and workers > MAX_WORKERS:
+        raise FreeswingError(
+            f"--workers {workers} is more processes than this machine runs well "
+            f"({MAX_WORKERS} at most: 4 per core)"
+        )
+    if not isinstance(zip, bool):
+        raise FreeswingError(f"zip must be true or false, got {zip!r}")
+    if not isinstance(progress, bool):
+        raise FreeswingError(f"progress must be true or false, got {progress!r}")
+    if client is not None and not hasattr(client, "submit"):
+        raise FreeswingError(
+            f"client must be a dask.distributed Client (or give scheduler=), got {client!r}"
+        )
+    if isinstance(done, str | bytes) or not hasattr(done, "__iter__"):
+        raise FreeswingError(f"done must be a list of rows (mappings), got {done!r}")
+    done = list(done)
+    if not all(isinstance(row, dict) for row in done):
+        raise FreeswingError("done must be a list of rows (mappings, as results.json holds)")
+    if tasks is not None:
+        if isinstance(tasks, str | bytes) or not hasattr(tasks, "__iter__"):
+            raise FreeswingError(f"tasks must be a list of Tasks (expand), got {tasks!r}")
+        tasks = list(tasks)
+        if not all(isinstance(t, Task) for t in tasks):
+            raise FreeswingError("tasks must be a list of Tasks (expand(base, variations))")
+    tasks = expand(base, variations, zip=zip) if tasks is None else tasks
     result = SweepResult(variations=variations, tasks=tasks)
     by_key = {t.key: t for t in tasks}
     for row in done:

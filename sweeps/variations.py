@@ -33,9 +33,15 @@ import re
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.yaml import yaml_load_data
 
-from freeswing.diagrams.scenario import Scenario, dump_scenario, parse_key, with_value
+from freeswing.diagrams.scenario import (
+    Scenario,
+    check_scenario_argument,
+    dump_scenario,
+    parse_key,
+    parse_yaml,
+    with_value,
+)
 from freeswing.sweeps.tasks import yaml_key
 from freeswing.systems.dynamics import FreeswingError
 
@@ -117,7 +123,10 @@ def _round(x: float) -> float:
 
 
 def _number(text: str):
-    return int(text) if _WHOLE.match(text) else float(text)
+    # A whole number of more than 18 digits is the float it stands for (Python will not
+    # read an int of 5,000 digits from text; 1e35 and 10**35 are one value to a field).
+    digits = len(text.lstrip("+-"))
+    return int(text) if _WHOLE.match(text) and digits <= 18 else float(text)
 
 
 # The most tasks one sweep expands (each task's scenario is built and hashed first:
@@ -126,7 +135,7 @@ MAX_TASKS = 100_000
 
 
 def _range(key: str, item: str, parts: list[str]) -> list:
-    where = f"--vary {key}={item}"
+    where = f"--vary {key}={item if len(item) <= 60 else item[:60] + '...'}"
     if len(parts) != 3:
         raise FreeswingError(
             f"{where}: a range is a:b:n (n evenly spaced values from a to b, both included)"
@@ -135,6 +144,11 @@ def _range(key: str, item: str, parts: list[str]) -> list:
     if not _WHOLE.match(n_text):
         raise FreeswingError(
             f"{where}: the count n of a range a:b:n must be a whole number, got {n_text!r}"
+        )
+    if len(n_text.lstrip("+-")) > 18:  # past MAX_TASKS by far (and past int's text limit)
+        raise FreeswingError(
+            f"{where}: {n_text[:20]}... values are more than a sweep runs "
+            f"({MAX_TASKS:,} tasks at most)"
         )
     a, b, n = float(a_text), float(b_text), int(n_text)
     if not (math.isfinite(a) and math.isfinite(b)):
@@ -159,11 +173,11 @@ def _range(key: str, item: str, parts: list[str]) -> list:
 def _yaml_value(key: str, item: str):
     if _NUMBER.match(item):
         return _number(item)
+    # The scenario's own YAML: true and false only, a key given twice refused.
     try:
-        return yaml_load_data(f"value: {item}")["value"]
-    except Exception as error:
-        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
-        raise FreeswingError(f"--vary {key}: the value {item!r} is not YAML: {first}") from None
+        return parse_yaml(f"value: {item}")["value"]
+    except FreeswingError as error:
+        raise FreeswingError(f"--vary {key}: the value {item!r}: {error}") from None
 
 
 def _label(value, item: str) -> str:
@@ -257,6 +271,18 @@ def combinations(variations, *, zip: bool = False) -> list[tuple]:
     return list(itertools.product(*columns))
 
 
+def check_variations(variations, who: str) -> list:
+    """``variations`` as a list of Variation objects, or one FreeswingError sentence."""
+    if isinstance(variations, str | bytes) or not hasattr(variations, "__iter__"):
+        raise FreeswingError(f"{who} needs a list of variations (parse_vary), got {variations!r}")
+    variations = list(variations)
+    if not all(isinstance(v, Variation) for v in variations):
+        raise FreeswingError(
+            f'{who} needs Variation objects (parse_vary("key=values")), got {variations!r}'
+        )
+    return variations
+
+
 def expand(base: Scenario, variations, *, zip: bool = False) -> list[Task]:
     """The tasks of a sweep: ``base`` with each combination of values set.
 
@@ -264,7 +290,10 @@ def expand(base: Scenario, variations, *, zip: bool = False) -> list[Task]:
     the scenario does not have (the message lists the valid keys) or a value
     a field refuses is one FreeswingError naming it.
     """
-    variations = list(variations)
+    check_scenario_argument(base, "expand")
+    variations = check_variations(variations, "expand")
+    if not isinstance(zip, bool):
+        raise FreeswingError(f"zip must be true or false, got {zip!r}")
     tasks, seen = [], {}
     for index, values in enumerate(combinations(variations, zip=zip)):
         scenario = base
@@ -289,7 +318,8 @@ def describe(base: Scenario, variations, *, zip: bool = False) -> dict:
 
     Two sweeps with the same description and base scenario have the same tasks.
     """
-    variations = list(variations)
+    check_scenario_argument(base, "describe")
+    variations = check_variations(variations, "describe")
     return {
         "base_scenario": base.name,
         "mode": "zip" if zip else "product",

@@ -456,15 +456,20 @@ class ResidualThresholds:
     velocity_std: np.ndarray | None = None
 
     def __post_init__(self):
-        fixed = np.asarray(self.fixed, dtype=float).reshape(-1)
+        try:
+            fixed = np.asarray(self.fixed, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise FreeswingError(
+                f"the residual thresholds' fixed parts must be numbers (N m), got {self.fixed!r}"
+            ) from None
         if fixed.size == 0 or not np.all(fixed > 0.0) or np.any(np.isnan(fixed)):
             raise FreeswingError(
                 f"the residual thresholds' fixed parts must be > 0 N m, got {fixed.tolist()!r}"
             )
         object.__setattr__(self, "fixed", fixed)
         for name in ("load_fraction", "noise_sigmas"):
-            value = float(getattr(self, name))
-            if not np.isfinite(value) or value < 0.0:
+            value = check_number(f"the residual thresholds' {name}", getattr(self, name))
+            if value < 0.0:
                 raise FreeswingError(f"the residual thresholds' {name} must be >= 0, got {value!r}")
             object.__setattr__(self, name, value)
         if self.velocity_std is not None:
@@ -485,6 +490,13 @@ class ResidualThresholds:
         load = self.load_fraction * np.abs(tau_bar)
         out[coordinates] = self.fixed + load + self.noise_sigmas * sigma[coordinates]
         return out
+
+
+def check_thresholds(thresholds):
+    """``thresholds`` if it is a ResidualThresholds or None; else one sentence."""
+    if thresholds is not None and not isinstance(thresholds, ResidualThresholds):
+        raise FreeswingError(f"thresholds must be a ResidualThresholds or None, got {thresholds!r}")
+    return thresholds
 
 
 def threshold_floors(ratings, rating_fraction: float, absolute: float) -> np.ndarray:
@@ -603,7 +615,7 @@ class MomentumObserver(LeafSystem):
         self._nv = nv
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
-        self._thresholds = thresholds
+        self._thresholds = check_thresholds(thresholds)
         self._filtered = thresholds is not None and thresholds.load_fraction > 0.0
         self.DeclareContinuousState(nv + (plant.num_actuators() if self._filtered else 0))
         self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)
@@ -748,6 +760,10 @@ class FailureSupervisor(LeafSystem):
             self._threshold = None
         else:
             self._threshold_port = None
+            if not isinstance(threshold_input, bool):
+                raise FreeswingError(
+                    f"threshold_input must be true or false, got {threshold_input!r}"
+                )
             if threshold_input:
                 self._threshold_port = self.DeclareVectorInputPort(
                     "threshold", plant.num_velocities()

@@ -36,6 +36,7 @@ from freeswing.systems.faults import (
     _declare_terms_cache,
     actuator_coordinates,
     calc_mass_matrix_rate_times_v,
+    check_thresholds,
 )
 
 QUADRATURES = ("trapezoid", "euler")
@@ -110,8 +111,10 @@ class DiscreteMomentumObserver(LeafSystem):
             )
         self._plant = plant
         self._trapezoid = quadrature == "trapezoid"
-        self._delayed = bool(delayed_state)
-        self._thresholds = thresholds
+        if not isinstance(delayed_state, bool):
+            raise FreeswingError(f"delayed_state must be true or false, got {delayed_state!r}")
+        self._delayed = delayed_state
+        self._thresholds = check_thresholds(thresholds)
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
         self._coordinates = actuator_coordinates(plant)
         nv, nu = plant.num_velocities(), plant.num_actuators()

@@ -516,3 +516,32 @@ def test_an_out_name_too_long_is_bad_input(tmp_path):
     result = freeswing("run", "figure7", "--out", tmp_path / ("x" * 250), "--quiet")
     assert_one_sentence(result, "--out's folder name is 250 bytes long, more than 200")
     assert list(tmp_path.iterdir()) == []
+
+
+MIMIC_URDF = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"/>
+  <link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/><mimic joint="j1" multiplier="1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_mimic_joint_is_refused_unless_its_pair_is_locked(tmp_path):
+    """A <mimic> coupling ends a continuous run in integrator_failure: refused up front."""
+    (tmp_path / "arm.urdf").write_text(MIMIC_URDF)
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: l2, actuators: from_limits}\n"
+        "path: {start: [1.5, 0.5], end: [1.2, 0.8], t_final: 1.0}\ncertify: skip\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "out", "--quiet")
+    assert_one_sentence(result, "couples joint 'j2' to 'j1' (<mimic>)")
+    assert not (tmp_path / "out").exists()

@@ -64,3 +64,32 @@ def test_a_killed_run_leaves_the_old_complete_set_or_the_new_one(tmp_path):
     assert freeswing("track", "--set", "path.t_final=1", "--out", out, "--quiet").code == 0
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
     assert not [p for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_a_users_folders_beside_the_output_are_left_alone(tmp_path):
+    """Only the hidden siblings a run makes (.NAME.<pid>.<random>.new, .NAME.<pid>.old holding
+    a run), of a process that has ended, are cleared or restored; a user's .NAME.keep or
+    .NAME.old, and a live run's staging folder, stay as they were."""
+    out = tmp_path / "run"
+    keep, old = tmp_path / ".run.keep", tmp_path / ".run.old"
+    for folder in (keep, old):
+        folder.mkdir()
+        (folder / "notes.txt").write_text("mine")
+    stale = tmp_path / f".run.{_gone_pid()}.abc123.new"  # a killed run's staging folder
+    live = tmp_path / f".run.{os.getpid()}.def456.new"  # a run writing beside this one
+    live.mkdir()
+    stale.mkdir()
+    result = freeswing("run", "figure7", "--set", "path.t_final=0.2", "--out", out, "--quiet")
+    assert result.code == 0, result.err
+    assert (keep / "notes.txt").read_text() == "mine"
+    assert (old / "notes.txt").read_text() == "mine"
+    assert not stale.exists()
+    assert live.is_dir()
+    assert coherent_run(out) == "line"
+
+
+def _gone_pid() -> int:
+    """The pid of a process that has ended."""
+    child = subprocess.Popen(["true"])
+    child.wait()
+    return child.pid
