@@ -1138,6 +1138,9 @@ def _build(value, schema, key: str, default=None):
             fields = {**inherited, **fields}
         return schema(**fields)
     if origin is list:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        if number and typing.get_args(schema)[0] is float:
+            value = [value]  # kp: 1e4, one value for a list of numbers (as --set takes it)
         if not isinstance(value, list):
             raise FreeswingError(f"{key} must be {_type_name(schema)}, got {value!r}")
         if len(value) > MAX_LIST_ITEMS:

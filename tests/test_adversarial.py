@@ -1,0 +1,192 @@
+"""Inputs of the adversarial pass of issue 20 (written without the tests; the ones that
+were not clean), each now refused in one sentence or run as it should.
+
+CLI cases: exit 2, one line on stderr, no traceback, no folder. API cases: one
+FreeswingError sentence.
+"""
+
+import os
+import subprocess
+
+import pytest
+from cli_helpers import FREESWING, assert_one_sentence, freeswing
+
+from freeswing.diagrams.scenario import parse_yaml, scenario_from_yaml, shipped_scenario
+from freeswing.systems.dynamics import FreeswingError
+
+BIG = "9" * 5000  # past Python's 4,300-digit limit for an int read from text
+
+CLI = {
+    "sexagesimal t_final": (["--set", "path.t_final=1:30"], "path.t_final must be a number"),
+    "a 5,000-digit t_final": (["--set", f"path.t_final={BIG}"], "path.t_final must be a finite"),
+    "a 400-digit q0": (
+        ["--set", f"initial.q0=[0, 0, 1{'0' * 400}]"],
+        "initial.q0[2] must be a finite number",
+    ),
+    "no failure to compare": (None, "has no failure: section to compare"),
+    "too many workers": (
+        ["sweep", "--vary", "path.t_final=1,2", "--workers", "10000"],
+        "more processes than this machine runs well",
+    ),
+    "a boolean word in --vary": (
+        ["sweep", "--vary", "simulator.use_error_control=no,yes", "--workers", "0"],
+        "simulator.use_error_control must be true or false, got 'no'",
+    ),
+    "a key twice in a --vary value": (
+        ["sweep", "--vary", "path=!CirclePath {radius: 0.5, radius: 0.6}", "--workers", "0"],
+        "value.radius is given twice",
+    ),
+    "a 5,000-digit range count": (
+        ["sweep", "--vary", f"path.t_final=1:2:{BIG}", "--workers", "0"],
+        "values are more than a sweep runs",
+    ),
+    "a 201-character name": (["--set", "name=" + "n" * 201], "name must be at most 200"),
+}
+
+
+@pytest.mark.parametrize("case", list(CLI))
+def test_a_bad_command_line_is_one_sentence_and_no_folder(tmp_path, case):
+    extra, needle = CLI[case]
+    out = tmp_path / "out"
+    if extra is None:
+        args = ["failure", "--quick", "--set", "failure=null"]
+    elif extra[0] == "sweep":
+        args = ["sweep", "figure7", *extra[1:]]
+    else:
+        args = ["run", "figure7", "--set", "path.t_final=1", *extra]
+    result = freeswing(*args, "--out", out, "--quiet")
+    assert_one_sentence(result, needle)
+    assert not out.exists()
+
+
+def test_out_dot_is_refused_before_any_work(tmp_path):
+    result = freeswing("run", "figure7", "--out", ".", "--quiet", cwd=tmp_path)
+    assert_one_sentence(result, "is the folder this command runs in")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_command_ignores_an_unknown_matplotlib_backend(tmp_path):
+    done = subprocess.run(
+        [FREESWING, "run", "figure7", "--set", "path.t_final=0.2", "--out", tmp_path / "o"],
+        capture_output=True, text=True, timeout=300,
+        env={**os.environ, "MPLBACKEND": "nonsense"},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert (tmp_path / "o" / "figure.png").is_file()
+
+
+YAML = {
+    "a literal _tag key": ('_tag: "!Nonsense"\npath: {t_final: 1.0}\n', "_tag \\(line 1\\)"),
+    "a wrong tag": ("controller: !FailureSpec {}\n", "controller has the tag !FailureSpec"),
+    "!!bool yes": ("simulator: {use_error_control: !!bool yes}\n", "'yes' \\(line 1\\)"),
+    "only a comment": ("# nothing\n", "the scenario is empty"),
+    "only ---": ("---\n", "the scenario is empty"),
+    "null": ("null\n", "the scenario is empty"),
+}
+
+
+@pytest.mark.parametrize("case", list(YAML))
+def test_a_bad_scenario_text_is_one_sentence(case):
+    text, sentence = YAML[case]
+    with pytest.raises(FreeswingError, match=sentence):
+        scenario_from_yaml(text)
+
+
+def test_yaml_numbers_are_yaml_1_2s():
+    data = parse_yaml("a: [1:30, 010, 1e5, 1.5, -2, .5, 1_000, 0x10]")["a"]
+    assert data == ["1:30", "010", 1e5, 1.5, -2, 0.5, "1_000", "0x10"]
+    # One number for a list of numbers, in a file as in --set controller.kp=1e4.
+    assert scenario_from_yaml("controller: {kp: 1e4}\n").controller.kp == [1e4]
+
+
+def _api_cases():
+    from pydrake.systems.framework import DiagramBuilder
+
+    from freeswing.diagrams.closed_loop import add_cartesian_controller, add_closed_loop
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.sweeps import parse_vary, run_sweep
+    from freeswing.sweeps.variations import describe, expand
+    from freeswing.systems.faults import FailureSupervisor, MomentumObserver, ResidualThresholds
+    from freeswing.systems.observers import DiscreteMomentumObserver
+
+    base = shipped_scenario("figure7")
+    vary = [parse_vary("path.t_final=1,2")]
+    handles = make_model_plant(base.model)
+    plant, ee = handles.plant, handles.end_effector
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    built = DiagramBuilder()
+    built.AddSystem(ConstantVectorSource([0.0]))
+    built.Build()
+    return {
+        "expand text": (lambda: expand(base, "path.t_final=1,2"), "expand needs a list"),
+        "describe text": (lambda: describe(base, "x"), "describe needs a list"),
+        "run_sweep done 5": (lambda: run_sweep(base, vary, workers=0, done=5), "done must be"),
+        "run_sweep done [5]": (
+            lambda: run_sweep(base, vary, workers=0, done=[5]),
+            "done must be a list of rows",
+        ),
+        "run_sweep tasks 5": (lambda: run_sweep(base, vary, workers=0, tasks=5), "tasks must"),
+        "run_sweep zip 1": (lambda: run_sweep(base, vary, workers=0, zip=1), "zip must be"),
+        "run_sweep client text": (
+            lambda: run_sweep(base, vary, client="tcp://127.0.0.1:1"),
+            "client must be a dask.distributed Client",
+        ),
+        "add_closed_loop None": (
+            lambda: add_closed_loop(None, base),
+            "add_closed_loop needs a pydrake DiagramBuilder, got None",
+        ),
+        "add_closed_loop built": (lambda: add_closed_loop(built, base), "was built already"),
+        "add_closed_loop meshcat 5": (
+            lambda: add_closed_loop(DiagramBuilder(), base, meshcat=5),
+            "meshcat must be a pydrake Meshcat or None, got 5",
+        ),
+        "controller source None": (
+            lambda: add_cartesian_controller(DiagramBuilder(), plant, ee, None),
+            "source must be a path source",
+        ),
+        "observer thresholds text": (
+            lambda: MomentumObserver(plant, 200.0, thresholds="x"),
+            "thresholds must be a ResidualThresholds or None, got 'x'",
+        ),
+        "discrete observer delayed 'yes'": (
+            lambda: DiscreteMomentumObserver(plant, 200.0, 0.001, delayed_state="yes"),
+            "delayed_state must be true or false, got 'yes'",
+        ),
+        "thresholds fixed text": (
+            lambda: ResidualThresholds(fixed="abc"),
+            "fixed parts must be numbers",
+        ),
+        "supervisor threshold_input 'no'": (
+            lambda: FailureSupervisor(plant, detection="observer", threshold_input="no"),
+            "threshold_input must be true or false, got 'no'",
+        ),
+    }
+
+
+API = [
+    "expand text",
+    "describe text",
+    "run_sweep done 5",
+    "run_sweep done [5]",
+    "run_sweep tasks 5",
+    "run_sweep zip 1",
+    "run_sweep client text",
+    "add_closed_loop None",
+    "add_closed_loop built",
+    "add_closed_loop meshcat 5",
+    "controller source None",
+    "observer thresholds text",
+    "discrete observer delayed 'yes'",
+    "thresholds fixed text",
+    "supervisor threshold_input 'no'",
+]
+
+
+@pytest.mark.parametrize("case", API)
+def test_a_bad_argument_to_the_api_is_one_sentence(case):
+    make, sentence = _api_cases()[case]
+    with pytest.raises(FreeswingError, match=sentence) as caught:
+        make()
+    assert "\n" not in str(caught.value)
