@@ -168,11 +168,10 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
                 drake_log.handle(record)
 
 
-def _mass_scaled_urdf(model: ModelFile, parser_map, text: str | None = None) -> str:
-    """The model file's URDF text with each link's mass and inertia scaled by
-    ``model.mass_scale`` (link name -> factor, "*" for the others); relative mesh file
-    names become file:// URLs, so the text parses from a string. ``text``: the URDF's
-    text to scale instead of its file's (its meshes already made readable)."""
+def _urdf_root(model: ModelFile, parser_map, why: str, text: str | None = None):
+    """(the <robot> element, the file's path) of the model's URDF, parsed from ``text``
+    when given (its meshes made readable) else from its file; one sentence saying that
+    ``why`` needs a URDF when it is not one."""
     import xml.etree.ElementTree as ElementTree
 
     path = Path(parser_map.ResolveUrl(model.file) if "://" in model.file else model.file)
@@ -180,14 +179,23 @@ def _mass_scaled_urdf(model: ModelFile, parser_map, text: str | None = None) -> 
         root = ElementTree.fromstring(text) if text else ElementTree.parse(path).getroot()
     except (OSError, ElementTree.ParseError) as error:
         raise FreeswingError(
-            f"model.mass_scale rewrites a URDF's <inertial>, but {model.file!r} is not "
-            f"readable URDF ({_first_line(error)})"
+            f"{why}, but {model.file!r} is not readable URDF ({_first_line(error)})"
         ) from None
     if root.tag != "robot":
-        raise FreeswingError(
-            f"model.mass_scale rewrites a URDF's <inertial>; {model.file!r} is not a URDF "
-            f"(its root is <{root.tag}>)"
-        )
+        raise FreeswingError(f"{why}; {model.file!r} is not a URDF (its root is <{root.tag}>)")
+    return root, path
+
+
+def _mass_scaled_urdf(model: ModelFile, parser_map, text: str | None = None) -> str:
+    """The model file's URDF text with each link's mass and inertia scaled by
+    ``model.mass_scale`` (link name -> factor, "*" for the others); relative mesh file
+    names become file:// URLs, so the text parses from a string. ``text``: the URDF's
+    text to scale instead of its file's (its meshes already made readable)."""
+    import xml.etree.ElementTree as ElementTree
+
+    root, path = _urdf_root(
+        model, parser_map, "model.mass_scale rewrites a URDF's <inertial>", text
+    )
     links = [link.get("name") for link in root.iter("link")]
     unknown = [name for name in model.mass_scale if name != "*" and name not in links]
     if unknown:
@@ -286,21 +294,9 @@ def _single_dof_joints(plant: MultibodyPlant):
 def _urdf_effort_limits(model: ModelFile, parser_map) -> dict[str, float]:
     """joint name -> the <limit effort> of a URDF model file (Drake keeps it only for
     joints with a <transmission>)."""
-    import xml.etree.ElementTree as ElementTree
-
-    path = parser_map.ResolveUrl(model.file) if "://" in model.file else model.file
-    try:
-        root = ElementTree.parse(path).getroot()
-    except (OSError, ElementTree.ParseError) as error:
-        raise FreeswingError(
-            f"model.actuators from_limits reads the URDF's effort limits, but {model.file!r} "
-            f"is not readable URDF ({_first_line(error)})"
-        ) from None
-    if root.tag != "robot":
-        raise FreeswingError(
-            f"model.actuators from_limits reads a URDF's <limit effort>; {model.file!r} is "
-            f"not a URDF (its root is <{root.tag}>)"
-        )
+    root, _ = _urdf_root(
+        model, parser_map, "model.actuators from_limits reads a URDF's <limit effort>"
+    )
     limits = {}
     for joint in root.iter("joint"):
         limit = joint.find("limit")
@@ -577,12 +573,9 @@ def _fill(plant, graph, model, notes, text=None) -> ModelHandles:
 def _check_couplings(model: ModelFile, parser_map, text) -> None:
     """Refuses a URDF <mimic> joint whose pair is not locked: a continuous plant cannot
     simulate the coupler constraint (the run would end in integrator_failure)."""
-    import xml.etree.ElementTree as ElementTree
-
-    path = parser_map.ResolveUrl(model.file) if "://" in model.file else model.file
     try:
-        root = ElementTree.fromstring(text) if text else ElementTree.parse(path).getroot()
-    except (OSError, ElementTree.ParseError):
+        root, _ = _urdf_root(model, parser_map, "", text)
+    except FreeswingError:
         return  # not a URDF (an SDFormat coupler): Drake's own checks apply
     for joint in root.iter("joint"):
         mimic = joint.find("mimic")
