@@ -127,7 +127,8 @@ def _check_types(obj, prefix: str, *, skip=()) -> None:
         value = getattr(obj, f.name)
         if f.name not in skip and not _conforms(value, hints[f.name]):
             key = f"{prefix}.{f.name}" if prefix else f.name
-            raise FreeswingError(f"{key} must be {_type_name(hints[f.name])}, got {value!r}")
+            shown = " ".join(repr(value).split())  # one line, a numpy array's too
+            raise FreeswingError(f"{key} must be {_type_name(hints[f.name])}, got {shown}")
 
 
 def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> list[float]:
@@ -1186,6 +1187,8 @@ def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
         )
     scenario = load_typed(Scenario, text)
     if base_dir is not None:
+        if not isinstance(base_dir, str | Path):
+            raise FreeswingError(f"base_dir must be a folder's path, got {base_dir!r}")
         scenario = _resolve_model_files(scenario, Path(base_dir))
     return scenario
 
@@ -1341,11 +1344,16 @@ def with_values(scenario: Scenario, items) -> Scenario:
         parts = parse_key(key)
         if isinstance(value, str):
             try:
-                value = parse_yaml(f"value: {value}")["value"]
+                parsed = parse_yaml(f"value: {value}")
             except FreeswingError as error:
                 raise FreeswingError(
                     f"the value of {key} is not YAML: {str(error).split(': ', 1)[-1]}"
                 ) from None
+            if list(parsed) != ["value"]:  # "1\nname: x": a second key is not a value
+                raise FreeswingError(f"the value of {key} must be one YAML value, got {value!r}")
+            value = parsed["value"]
+        elif isinstance(value, int) and not isinstance(value, bool) and abs(value) > 2**1023:
+            value = math.inf if value > 0 else -math.inf  # 10**400: past every float
         node = parent = data
         for part in parts:
             parent, node = node, _child(node, part, key, scenario)

@@ -88,6 +88,17 @@ def failed_arm(scenario: Scenario) -> Scenario:
     return dataclasses.replace(scenario, model=model, failure=None, certify="record")
 
 
+def check_comparable(scenario: Scenario) -> None:
+    """Refuses a scenario ``compare`` cannot run: no failure, or one outside the run."""
+    failure = scenario.failure
+    if failure is None:
+        raise FreeswingError("the failure comparison needs a scenario with a failure: section")
+    if not 0.0 <= failure.time < scenario.duration:
+        raise FreeswingError(
+            f"the failure time {failure.time:g} s is outside the run (0..{scenario.duration:g} s)"
+        )
+
+
 def check_failed_arm(scenario: Scenario) -> str:
     """The failed arm's certificate of the path (one sentence); refused when unreachable."""
     return check_scenario(failed_arm(scenario)).message
@@ -172,13 +183,8 @@ def compare(
     (``with_mass_error``): does the observer stay quiet? ``meshcat`` records
     the switch variant's replay (its ``pictures``), the failed joint marked.
     """
+    check_comparable(scenario)
     failure = scenario.failure
-    if failure is None:
-        raise FreeswingError("the failure comparison needs a scenario with a failure: section")
-    if not 0.0 <= failure.time < scenario.duration:
-        raise FreeswingError(
-            f"the failure time {failure.time:g} s is outside the run (0..{scenario.duration:g} s)"
-        )
     runs = {}
     for variant in VARIANTS:
         if progress is not None:

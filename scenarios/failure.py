@@ -40,6 +40,7 @@ from freeswing.experiments.failure import (
     MASS_ERRORS,
     PLANAR_NULL_SPACE_DAMPING,
     RATES,
+    check_comparable,
     check_failed_arm,
     compare,
     planar_failure_scenario,
@@ -143,6 +144,7 @@ def _planar_scenario(args):
 def run(args) -> int:
     out = OutputFolder(args.out, COMMAND)
     scenario, title = _scenario(args)
+    check_comparable(scenario)  # before the progress bar: a refusal is its one line
     handles = make_model_plant(scenario.model)
     check_failure(scenario.failure, handles.plant, handles.end_effector)
     if scenario.certify != "skip":

@@ -139,8 +139,11 @@ class OutputFolder:
     def _check(self):
         out = self.path
         text = str(out)
-        here = Path.cwd().resolve()
-        if out.resolve() == here or out.resolve() in here.parents:
+        try:
+            here = Path.cwd().resolve()
+        except OSError:  # the folder the command runs in was deleted: --out is elsewhere
+            here = None
+        if here is not None and (out.resolve() == here or out.resolve() in here.parents):
             # The folder is replaced whole by a rename, which the folder a process runs in
             # (or one above it) cannot take.
             raise FreeswingError(

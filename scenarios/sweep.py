@@ -57,6 +57,7 @@ from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
+from freeswing.signals import Terminated
 from freeswing.sweeps.runner import (
     DEFAULT_CONNECT_TIMEOUT,
     SweepInterrupted,
@@ -335,13 +336,17 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         return code
     try:
         written = write(result, figure=True)
-    except KeyboardInterrupt:  # the folder still holds the last checkpoint, whole
-        print(
-            f"freeswing: interrupted while writing; {out.path} holds the rows of its last "
-            "checkpoint (run the same command to resume)",
-            file=sys.stderr,
+    except KeyboardInterrupt as interrupt:  # the folder holds its last checkpoint, whole
+        code, word = (
+            (143, "terminated") if isinstance(interrupt, Terminated) else (130, "interrupted")
         )
-        return 130
+        held = (
+            f"{out.path} holds the rows of its last checkpoint (run the same command to resume)"
+            if (out.path / TABLE).is_file()
+            else "nothing was written"
+        )
+        print(f"freeswing: {word} while writing; {held}", file=sys.stderr)
+        return code
     counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
     print(
         f"sweep: {len(result.tasks)} tasks ({result.submitted} run, {result.skipped} resumed): "

@@ -352,7 +352,10 @@ def run_sweep(
         if scheduler is not None:
             client = _connect(scheduler, connect_timeout)
         elif client is None:
-            client = local_client(workers or default_workers())
+            # A Ctrl-C while the workers start makes Dask log the nannies' failure with
+            # its traceback (at ERROR): the interrupt is the one line said.
+            with _quiet_dask(logging.CRITICAL):
+                client = local_client(workers or default_workers())
         try:
             with _progress_bar(len(todo), result.skipped, progress) as bar:
                 _run_on(client, todo, result, finish, bar)
