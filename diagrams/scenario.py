@@ -143,6 +143,20 @@ def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> li
     return out
 
 
+# The largest path coordinate or radius (m): a manipulator's workspace is metres; past
+# 1e6 m a path's length and its certification's samples lose their precision.
+MAX_PATH_COORDINATE_M = 1e6
+# The most a circle may turn: 1,000 turns.
+MAX_SWEEP_RAD = 2000 * math.pi
+
+
+def _within(key: str, values: list[float]) -> list[float]:
+    """``values`` (metres) if each lies within +-MAX_PATH_COORDINATE_M."""
+    if any(abs(v) > MAX_PATH_COORDINATE_M for v in values):
+        raise FreeswingError(f"{key} must lie within +-{MAX_PATH_COORDINATE_M:g} m, got {values!r}")
+    return values
+
+
 def _one_of(key: str, value, choices) -> str:
     if value not in choices:
         raise FreeswingError(f"{key} must be one of {', '.join(choices)}, got {value!r}")
@@ -399,8 +413,8 @@ class LinePath:
     def __post_init__(self):
         _check_types(self, "path")
         _check_orientation(self.orientation)
-        start = _finite_list("path.start", self.start, sizes=(1, 2, 3))
-        end = _finite_list("path.end", self.end, sizes=(1, 2, 3))
+        start = _within("path.start", _finite_list("path.start", self.start, sizes=(1, 2, 3)))
+        end = _within("path.end", _finite_list("path.end", self.end, sizes=(1, 2, 3)))
         if len(end) != len(start):
             raise FreeswingError(
                 f"path.start and path.end must hold as many numbers, got {len(start)} "
@@ -432,13 +446,19 @@ class CirclePath:
     def __post_init__(self):
         _check_types(self, "path")
         _check_orientation(self.orientation)
-        _finite_list("path.center", self.center, sizes=(2, 3))
-        _finite("path.radius", self.radius, positive=True)
+        _within("path.center", _finite_list("path.center", self.center, sizes=(2, 3)))
+        _within("path.radius", [_finite("path.radius", self.radius, positive=True)])
         normal = _finite_list("path.normal", self.normal, size=3)
-        if math.hypot(*normal) == 0.0:
-            raise FreeswingError("path.normal must not be the zero vector")
+        if not 0.0 < math.hypot(*normal) < math.inf:
+            raise FreeswingError(
+                f"path.normal must be a nonzero vector that has a length, got {self.normal!r}"
+            )
         _finite("path.start_angle", self.start_angle)
-        _finite("path.sweep", self.sweep)
+        if abs(_finite("path.sweep", self.sweep)) > MAX_SWEEP_RAD:
+            raise FreeswingError(
+                f"path.sweep must lie within +-{MAX_SWEEP_RAD:.6g} rad (1,000 turns), "
+                f"got {self.sweep!r}"
+            )
         _check_t_final(self.t_final)
 
     @property
@@ -467,9 +487,11 @@ class WaypointsPath:
             raise FreeswingError(f"path.points must be a list of waypoints, got {self.points!r}")
         if len(self.points) < 2:
             raise FreeswingError(f"path.points needs at least two waypoints, got {self.points!r}")
-        first = _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
+        first = _within(
+            "path.points[0]", _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
+        )
         for i, point in enumerate(self.points[1:], start=1):
-            _finite_list(f"path.points[{i}]", point, size=len(first))
+            _within(f"path.points[{i}]", _finite_list(f"path.points[{i}]", point, size=len(first)))
         _check_t_final(self.t_final)
 
     @property

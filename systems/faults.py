@@ -352,7 +352,13 @@ class JointBrake(LeafSystem):
 
 def torque_limit_vector(limits, nu: int) -> np.ndarray:
     """Per-actuator limits (N m) from a scalar or nu values, each > 0 (inf = none)."""
-    values = np.asarray(limits, dtype=float).reshape(-1)
+    items = np.ravel(limits).tolist() if isinstance(limits, list | tuple | np.ndarray) else [limits]
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
+        raise FreeswingError(
+            f"torque limits must be a positive number or {nu} positive numbers "
+            f"(inf for none), got {limits!r}"
+        )
+    values = np.asarray(items, dtype=float).reshape(-1)
     if values.size == 1:
         values = np.full(nu, values.item())
     if values.size != nu or np.any(np.isnan(values)) or np.any(values <= 0.0):

@@ -190,3 +190,59 @@ def test_a_bad_argument_to_the_api_is_one_sentence(case):
     with pytest.raises(FreeswingError, match=sentence) as caught:
         make()
     assert "\n" not in str(caught.value)
+
+
+SECOND_PASS = {
+    "a second key in a value": (
+        lambda: _with("path.t_final", "1\nname: hijack"),
+        "must be one YAML value",
+    ),
+    "10**400": (lambda: _with("path.t_final", 10**400), "must be a finite number, got inf"),
+    "base_dir 5": (
+        lambda: scenario_from_yaml("path: {t_final: 1}\n", base_dir=5),
+        "base_dir must be a folder's path, got 5",
+    ),
+    "a sweep of 1e300 rad": (
+        lambda: _with("path", "!CirclePath {radius: 0.5, sweep: 1e300}"),
+        "path.sweep must lie within",
+    ),
+    "a start at 1e308 m": (lambda: _with("path.start", [1e308, 0.0]), "path.start must lie"),
+    "a normal past every length": (
+        lambda: _with("path", "!CirclePath {radius: 0.5, normal: [1.7e308, 1.7e308, 1.7e308]}"),
+        "path.normal must be a nonzero vector that has a length",
+    ),
+}
+
+
+def _with(key, value):
+    from freeswing.diagrams.scenario import with_value
+
+    return with_value(shipped_scenario("figure7"), key, value)
+
+
+@pytest.mark.parametrize("case", list(SECOND_PASS))
+def test_the_second_passs_inputs_are_one_sentence(case):
+    make, sentence = SECOND_PASS[case]
+    with pytest.raises(FreeswingError, match=sentence) as caught:
+        make()
+    assert "\n" not in str(caught.value)
+
+
+def test_a_run_in_a_deleted_folder_writes_its_out(tmp_path):
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    out = tmp_path / "out"
+    script = (
+        "import os, shutil, sys; os.chdir(sys.argv[1]); shutil.rmtree(sys.argv[1]); "
+        "from freeswing.entry import main; "
+        "sys.exit(main(['run', 'figure7', '--set', 'path.t_final=0.2', '--out', sys.argv[2], "
+        "'--quiet']))"
+    )
+    import sys
+
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(gone), str(out)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert (out / "summary.json").is_file()
