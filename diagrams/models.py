@@ -128,7 +128,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
     drake_log.propagate = False
     parsed = False
     try:
-        if text is None and "://" not in model.file and not Path(model.file).is_file():
+        if text is None and "://" not in model.file and not _is_file(model.file):
             raise FreeswingError(f"model.file {model.file!r} is not a file")
         if model.mass_scale:
             scaled = _mass_scaled_urdf(model, parser.package_map(), text)
@@ -184,6 +184,14 @@ def _urdf_root(model: ModelFile, parser_map, why: str, text: str | None = None):
     if root.tag != "robot":
         raise FreeswingError(f"{why}; {model.file!r} is not a URDF (its root is <{root.tag}>)")
     return root, path
+
+
+def _is_file(name: str) -> bool:
+    """Whether ``name`` is a regular file (a symbolic link loop is not one)."""
+    try:
+        return Path(name).is_file()
+    except (OSError, RuntimeError):  # RuntimeError: pathlib's "Symlink loop"
+        return False
 
 
 def _mass_scaled_urdf(model: ModelFile, parser_map, text: str | None = None) -> str:
@@ -417,7 +425,12 @@ def _finish_model_file(
     plant.RemoveAllJointActuatorEffortLimits()
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(model.gravity, dtype=float))
     _check_physical(plant, model)
-    plant.Finalize()
+    try:
+        plant.Finalize()
+    except RuntimeError as error:  # e.g. joints that close a kinematic loop
+        raise FreeswingError(
+            f"the model file {model.file!r} cannot be built: {_first_line(error)}"
+        ) from None
     if plant.num_positions() != plant.num_velocities():
         floating = [plant.get_body(i).name() for i in plant.GetFloatingBaseBodies()]
         raise FreeswingError(

@@ -21,6 +21,7 @@ import math
 import re
 import types
 import typing
+import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -851,6 +852,10 @@ class Scenario:
         _check_types(self, "")
         if not isinstance(self.name, str) or not self.name:
             raise FreeswingError(f"name must be a non-empty string, got {self.name!r}")
+        if any(unicodedata.category(c) == "Cc" for c in self.name):
+            raise FreeswingError(
+                f"name must not hold control characters (a newline, a NUL), got {self.name!r}"
+            )
         if len(self.name) > MAX_NAME_CHARACTERS:
             raise FreeswingError(
                 f"name must be at most {MAX_NAME_CHARACTERS} characters (it titles the "
@@ -862,6 +867,14 @@ class Scenario:
             )
         _one_of("certify", self.certify, CERTIFY_POLICIES)
         _one_of("saturation", self.saturation, SATURATION_SOURCES)
+        if isinstance(self.simulator, SimulatorSettings) and isinstance(
+            self.path, LinePath | CirclePath | WaypointsPath
+        ):
+            if self.simulator.log_period > self.path.t_final + self.hold_time:
+                raise FreeswingError(
+                    f"simulator.log_period ({self.simulator.log_period:g} s) must not exceed "
+                    f"the run ({self.path.t_final + self.hold_time:g} s): it would log only t = 0"
+                )
         if self.saturation == "ratings" and self.controller.torque_limits:
             raise FreeswingError(
                 "saturation: ratings saturates at the model's ratings; controller.torque_limits "

@@ -62,6 +62,7 @@ from freeswing.sweeps.runner import (
     DEFAULT_CONNECT_TIMEOUT,
     SweepInterrupted,
     check_connect_timeout,
+    check_workers,
     connect,
     run_sweep,
 )
@@ -302,6 +303,7 @@ def _run(args, plan: _Plan, client, started: float) -> int:
             write(result, figure=False)
             last[0] = time.perf_counter()
 
+    check_workers(args.workers)  # before the line below: a refusal is its one line
     resumed = len({row.get("task") for row in plan.done} & {t.key for t in plan.tasks})
     progress(
         args,

@@ -245,6 +245,21 @@ def _postfix(result: SweepResult) -> str:
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 
 
+def check_workers(workers) -> None:
+    """Refuses a LocalCluster size that is not 0 (in this process) .. MAX_WORKERS (or None)."""
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int):
+        raise FreeswingError(f"workers must be a whole number, got {workers!r}")
+    if workers < 0:
+        raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
+    if workers > MAX_WORKERS:
+        raise FreeswingError(
+            f"--workers {workers} is more processes than this machine runs well "
+            f"({MAX_WORKERS} at most: 4 per core)"
+        )
+
+
 def run_sweep(
     base,
     variations,
@@ -284,21 +299,13 @@ def run_sweep(
     """
     check_scenario_argument(base, "run_sweep")
     variations = check_variations(variations, "run_sweep")
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
-        raise FreeswingError(f"workers must be a whole number, got {workers!r}")
+    check_workers(workers)
     if on_row is not None and not callable(on_row):
         raise FreeswingError(f"on_row must be a function on_row(row, result), got {on_row!r}")
     if client is not None and scheduler is not None:
         raise FreeswingError("give a Dask client or a scheduler address, not both")
     if workers is not None and (client is not None or scheduler is not None):
         raise FreeswingError("--workers is for the LocalCluster; a running cluster has its own")
-    if workers is not None and workers < 0:
-        raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
-    if workers is not None and workers > MAX_WORKERS:
-        raise FreeswingError(
-            f"--workers {workers} is more processes than this machine runs well "
-            f"({MAX_WORKERS} at most: 4 per core)"
-        )
     if not isinstance(zip, bool):
         raise FreeswingError(f"zip must be true or false, got {zip!r}")
     if not isinstance(progress, bool):

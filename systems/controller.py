@@ -30,6 +30,8 @@ from freeswing.systems.dynamics import (
 from freeswing.systems.tasks import measure_task, task_error
 
 DEFAULT_KP = 1000.0
+# The shortest sampling period of a digital law: 100 kHz, ten times any robot's loop.
+MIN_PERIOD_S = 1e-5
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
@@ -158,6 +160,11 @@ class ControllerConfig:
             raise FreeswingError(f"posture must be finite joint positions, got {self.posture!r}")
         object.__setattr__(self, "posture", posture)
         period = _finite_number("period", self.period)
+        if 0.0 < period < MIN_PERIOD_S:
+            raise FreeswingError(
+                f"period must be 0 (continuous) or at least {MIN_PERIOD_S:g} s (100 kHz), "
+                f"got {self.period!r}"
+            )
         object.__setattr__(self, "period", period)
 
     def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:

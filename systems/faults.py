@@ -88,6 +88,10 @@ def actuator_index(plant: MultibodyPlant, actuator: str) -> int:
 
     Raises FreeswingError, listing the valid names, for an unknown name.
     """
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise FreeswingError(
+            f"the failure's plant must be a finalized MultibodyPlant, got {plant!r}"
+        )
     names = actuator_names(plant)
     if actuator not in names:
         valid = ", ".join(names) if names else "none"
@@ -613,6 +617,10 @@ class MomentumObserver(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, gain: float, thresholds=None):
         super().__init__()
+        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+            raise FreeswingError(
+                f"the observer's plant must be a finalized MultibodyPlant, got {plant!r}"
+            )
         self._plant = plant
         self._gain = _check_positive("the observer gain", gain)
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)

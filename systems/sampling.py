@@ -20,6 +20,9 @@ from pydrake.systems.framework import LeafSystem
 
 from freeswing.systems.dynamics import FreeswingError, check_count, check_period
 
+# The largest signal a SampleAndHold holds: far past any robot's state.
+MAX_SIGNAL_SIZE = 10_000
+
 
 class SampleAndHold(LeafSystem):
     """Samples named vector inputs every ``period`` s (first at initialization) and holds them.
@@ -53,6 +56,11 @@ class SampleAndHold(LeafSystem):
             if not isinstance(name, str) or not name:
                 raise FreeswingError(f"a SampleAndHold's signal names are text, got {name!r}")
             check_count(f"the size of signal {name!r}", size, minimum=1)
+            if size > MAX_SIGNAL_SIZE:
+                raise FreeswingError(
+                    f"the size of signal {name!r} must be at most {MAX_SIGNAL_SIZE:,} (a robot's "
+                    f"torques and state), got {size:,}"
+                )
         self._period = period
         self._inputs, self._slices = {}, {}
         start = 0

@@ -246,3 +246,62 @@ def test_a_run_in_a_deleted_folder_writes_its_out(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert (out / "summary.json").is_file()
+
+
+LOOP_URDF = """<?xml version="1.0"?>
+<robot name="r">
+  <link name="base"/><link name="l1"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="l2"><inertial><mass value="1"/>
+    <inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="l1"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10"/></joint>
+</robot>
+"""
+
+
+def test_a_kinematic_loop_or_a_link_loop_is_one_sentence(tmp_path):
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.diagrams.scenario import ModelFile
+
+    (tmp_path / "loop.urdf").write_text(LOOP_URDF)
+    with pytest.raises(FreeswingError, match="cannot be built|does not parse"):
+        make_model_plant(ModelFile(file=str(tmp_path / "loop.urdf"), end_effector_frame="l2"))
+    (tmp_path / "a.urdf").symlink_to(tmp_path / "b.urdf")
+    (tmp_path / "b.urdf").symlink_to(tmp_path / "a.urdf")
+    with pytest.raises(FreeswingError, match="is not a file"):
+        make_model_plant(ModelFile(file=str(tmp_path / "a.urdf"), end_effector_frame="l2"))
+
+
+def test_the_third_passs_bounds():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from freeswing.systems.controller import ControllerConfig
+    from freeswing.systems.faults import MomentumObserver
+    from freeswing.systems.sampling import SampleAndHold
+
+    with pytest.raises(FreeswingError, match="must be at most 10,000"):
+        SampleAndHold(1e-3, {"a": 10**9})
+    with pytest.raises(FreeswingError, match="at least 1e-05 s"):
+        ControllerConfig(period=1e-7)
+    with pytest.raises(FreeswingError, match="a finalized MultibodyPlant"):
+        MomentumObserver(MultibodyPlant(0.0), 100.0)
+    with pytest.raises(FreeswingError, match="log_period .* must not exceed the run"):
+        _with("simulator.log_period", 1e12)
+    import dataclasses
+
+    with pytest.raises(FreeswingError, match="control characters"):
+        dataclasses.replace(shipped_scenario("figure7"), name="line1\nline2")
+
+
+def test_a_bad_workers_is_refused_before_the_sweeps_first_line(tmp_path):
+    result = freeswing(
+        "sweep", "figure7", "--vary", "path.t_final=0.5,1", "--workers", "-1",
+        "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "--workers must be 0")
