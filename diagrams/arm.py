@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
+from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number, is_number
 
 GRAVITY = 9.81
 PLANES = ("horizontal", "vertical")
@@ -82,8 +82,7 @@ def _positive_tuple(name: str, values, unit: str) -> tuple[float, ...]:
     items = values.tolist() if isinstance(values, np.ndarray) else values
     if not isinstance(items, list | tuple):
         raise FreeswingError(f"{name}s must be a list of numbers in {unit}, got {values!r}")
-    numbers = (int, float, np.number)
-    if not all(isinstance(x, numbers) and not isinstance(x, bool | np.bool_) for x in items):
+    if not all(is_number(x) for x in items):
         raise FreeswingError(f"{name}s must be numbers in {unit}, got {values!r}")
     out = tuple(float(x) for x in items)
     if not out:

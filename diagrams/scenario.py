@@ -30,7 +30,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
 from freeswing.systems.controller import ControllerConfig
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.dynamics import FreeswingError, is_number
 from freeswing.systems.faults import (
     DEFAULT_BRAKE_DAMPING,
     DEFAULT_BRAKE_STIFFNESS,
@@ -101,7 +101,7 @@ def _conforms(value, hint) -> bool:
     if hint is type(None):
         return value is None
     if hint is float:
-        return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
+        return is_number(value)
     if hint is int:
         return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
     if hint is bool:

@@ -24,6 +24,7 @@ from freeswing.systems.dynamics import (
     check_number,
     damping_schedule,
     inverse,
+    is_number,
     pseudoinverse,
     pseudoinverse_factors,
 )
@@ -43,7 +44,7 @@ def _number_list(name: str, value) -> list[float]:
         items = [items]
     out = []
     for item in items:
-        if isinstance(item, bool | np.bool_) or not isinstance(item, int | float | np.number):
+        if not is_number(item):
             raise FreeswingError(f"{name} must be numbers, got {value!r}")
         try:
             out.append(float(item))

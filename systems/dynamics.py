@@ -54,6 +54,11 @@ class FreeswingError(ValueError):
     """Bad input or an impossible request, stated in one sentence."""
 
 
+def is_number(value) -> bool:
+    """An int, a float or a numpy scalar: not a bool (True is not 1 s), not text."""
+    return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
+
+
 def check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
     """``value`` as a finite float, or one FreeswingError sentence naming ``name``.
 
@@ -61,7 +66,7 @@ def check_number(name: str, value, *, positive: bool = False, nonnegative: bool 
     not text ("1e-3" is refused: a YAML file's numbers are converted where they
     are read). ``positive``: > 0; ``nonnegative``: >= 0.
     """
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.number):
+    if not is_number(value):
         raise FreeswingError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)

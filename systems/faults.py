@@ -50,6 +50,7 @@ from freeswing.systems.dynamics import (
     check_number,
     damping_schedule,
     decoupling_matrix_and_drift,
+    is_number,
     pseudoinverse_solve,
     singularity_measure,
 )
@@ -83,15 +84,18 @@ def actuator_names(plant: MultibodyPlant) -> list[str]:
     return [actuator.name() for actuator in actuators]
 
 
+def check_finalized(plant, what: str) -> None:
+    """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {plant!r}")
+
+
 def actuator_index(plant: MultibodyPlant, actuator: str) -> int:
     """Index of the named actuator in the plant's actuation vector.
 
     Raises FreeswingError, listing the valid names, for an unknown name.
     """
-    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-        raise FreeswingError(
-            f"the failure's plant must be a finalized MultibodyPlant, got {plant!r}"
-        )
+    check_finalized(plant, "the failure's plant")
     names = actuator_names(plant)
     if actuator not in names:
         valid = ", ".join(names) if names else "none"
@@ -357,7 +361,7 @@ class JointBrake(LeafSystem):
 def torque_limit_vector(limits, nu: int) -> np.ndarray:
     """Per-actuator limits (N m) from a scalar or nu values, each > 0 (inf = none)."""
     items = np.ravel(limits).tolist() if isinstance(limits, list | tuple | np.ndarray) else [limits]
-    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
+    if not all(is_number(v) for v in items):
         raise FreeswingError(
             f"torque limits must be a positive number or {nu} positive numbers "
             f"(inf for none), got {limits!r}"
@@ -617,10 +621,7 @@ class MomentumObserver(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, gain: float, thresholds=None):
         super().__init__()
-        if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-            raise FreeswingError(
-                f"the observer's plant must be a finalized MultibodyPlant, got {plant!r}"
-            )
+        check_finalized(plant, "the observer's plant")
         self._plant = plant
         self._gain = _check_positive("the observer gain", gain)
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
