@@ -14,4 +14,7 @@ def main(argv=None) -> int:
     from freeswing.scenarios.cli import main as command_line
 
     signals.while_running()
-    return command_line(argv)
+    try:
+        return command_line(argv)
+    finally:
+        signals.after_running()

@@ -6,7 +6,10 @@ process at once, with one line and exit 130 (143 for SIGTERM): nothing has
 been written yet, so nothing needs cleaning up, and no half-imported module
 gets to print a traceback. Once it is loaded (``while_running``), a Ctrl-C is
 a KeyboardInterrupt and a SIGTERM a ``Terminated``, which each command ends
-cleanly (``freeswing.scenarios.common.execute``).
+cleanly (``freeswing.scenarios.common.execute``). Once the command has its
+exit code (``after_running``), both are ignored while the interpreter shuts down:
+Python resets its handlers to the defaults as it exits, and a Ctrl-C in those
+milliseconds would end a finished run by the signal (-2), saying nothing.
 """
 
 import os
@@ -41,3 +44,9 @@ def while_running() -> None:
     """Ctrl-C raises KeyboardInterrupt, SIGTERM raises Terminated."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _raise_terminated)
+
+
+def after_running() -> None:
+    """The command is done: Ctrl-C and SIGTERM are ignored while the interpreter exits."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)

@@ -57,7 +57,7 @@ from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
-from freeswing.signals import Terminated
+from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 from freeswing.sweeps.runner import (
     DEFAULT_CONNECT_TIMEOUT,
     SweepInterrupted,
@@ -259,11 +259,32 @@ def _in_own_session(args) -> int:
     )
     while True:
         try:
-            return child.wait()
+            return _exit_code(child.wait())
         except Terminated:
             child.send_signal(signal.SIGTERM)
         except KeyboardInterrupt:
             child.send_signal(signal.SIGINT)
+
+
+def _exit_code(returncode: int) -> int:
+    """The sweep's exit code; a sweep ended by a signal before it could answer it says so.
+
+    A signal that reaches the sweep while its interpreter starts (before its own
+    handlers are in place) ends it as the signal's default does, with nothing
+    written and nothing said: that is exit 130 (143) and one line, as at any other
+    moment, not Popen's negative code.
+    """
+    if returncode >= 0:
+        return returncode
+    if -returncode == signal.SIGINT:
+        print("freeswing: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if -returncode == signal.SIGTERM:
+        print("freeswing: terminated; nothing was written", file=sys.stderr)
+        return EXIT_TERMINATED
+    name = signal.Signals(-returncode).name if -returncode in signal.valid_signals() else "?"
+    print(f"freeswing: error: the sweep's process was ended by signal {name}", file=sys.stderr)
+    return 128 - returncode
 
 
 def _stop_with_parent() -> None:

@@ -482,6 +482,24 @@ def test_a_signal_at_any_moment_is_one_line_and_writes_nothing(tmp_path, signal_
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_a_signal_after_the_command_is_done_does_not_end_it_by_the_signal(signal_name):
+    """CI saw a sweep that had finished end with -2 and no word: the Ctrl-C came while the
+    interpreter shut down, after Python had put the default handlers back."""
+    script = (
+        "import atexit, os, signal, sys\n"
+        "from freeswing.entry import main\n"
+        f"atexit.register(lambda: os.kill(os.getpid(), signal.{signal_name}))\n"
+        "code = main(['regions', '--help'])\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    assert "usage: freeswing regions" in done.stdout
+    assert done.stderr == ""
+
+
 @pytest.mark.parametrize(
     "argv, needle",
     [

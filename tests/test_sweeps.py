@@ -552,6 +552,34 @@ def test_an_unbounded_wait_or_an_in_process_scheduler_is_refused(tmp_path, argum
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    "returncode, code, line",
+    [
+        (0, 0, ""),
+        (3, 3, ""),
+        (-signal.SIGINT, 130, "freeswing: interrupted; nothing was written\n"),
+        (-signal.SIGTERM, 143, "freeswing: terminated; nothing was written\n"),
+        (
+            -signal.SIGKILL,
+            137,
+            "freeswing: error: the sweep's process was ended by signal SIGKILL\n",
+        ),
+    ],
+)
+def test_a_sweep_ended_by_a_signal_while_it_starts_is_one_line(capsys, returncode, code, line):
+    """A Ctrl-C passed on before the sweep's interpreter has its handlers kills it (Popen: -2).
+
+    CI saw this as exit 254 (sys.exit(-2)) and nothing on stderr when the Ctrl-C
+    came 4.5 s after the start, as the sweep's own process was being started.
+    """
+    from freeswing.scenarios.sweep import _exit_code
+
+    assert _exit_code(returncode) == code
+    captured = capsys.readouterr()
+    assert captured.err == line
+    assert captured.out == ""
+
+
 @pytest.mark.long
 @pytest.mark.parametrize("after", [2.0, 3.0, 4.5])
 def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, after):
@@ -573,7 +601,9 @@ def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, afte
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
     if process.returncode == 0:  # the two tasks finished first: a fast machine
+        assert err.strip() == "" and out.is_dir(), err
         return
     assert process.returncode == 130, err
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("freeswing: interrupted;"), err
+    # "interrupted;" or, when the two tasks had finished, "interrupted while writing;"
+    assert len(lines) == 1 and lines[0].startswith("freeswing: interrupted"), err
