@@ -558,7 +558,35 @@ def add_model(builder: DiagramBuilder, model, *, scene_graph: bool = False) -> M
                 f"an animation of {model.file} would show nothing: the model has no visual "
                 "geometry (<visual> elements)"
             )
+        _check_visual_meshes(graph, model)
     return handles
+
+
+def _check_visual_meshes(graph, model: ModelFile) -> None:
+    """Refuses a visual mesh file that holds no mesh (Meshcat would draw nothing of it).
+
+    Drake reads a kept .obj/.gltf/.vtk only when it is drawn, and says nothing if
+    it is garbage; its convex hull is a parse of the file that says why.
+    """
+    from pydrake.geometry import Convex, Mesh, Role
+
+    inspector = graph.model_inspector()
+    seen = set()
+    for geometry in inspector.GetAllGeometryIds(Role.kIllustration):
+        shape = inspector.GetShape(geometry)
+        if not isinstance(shape, Mesh | Convex):
+            continue
+        where = shape.source().description()
+        if where in seen:
+            continue
+        seen.add(where)
+        try:
+            shape.GetConvexHull()
+        except RuntimeError as error:
+            raise FreeswingError(
+                f"an animation of {model.file} cannot show the mesh {Path(where).name}: "
+                f"{_first_line(error)}"
+            ) from None
 
 
 def make_model_plant(model) -> ModelHandles:
@@ -617,14 +645,39 @@ def control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
     if scenario.controller_model is None:
         return simulated
     believed = make_model_plant(scenario.controller_model)
-    a, b = simulated.plant, believed.plant
-    sizes = lambda p: (p.num_positions(), p.num_velocities(), p.num_actuators())  # noqa: E731
-    if sizes(a) != sizes(b) or position_names(a) != position_names(b):
+    difference = _structural_difference(simulated.plant, believed.plant)
+    if difference is not None:
         raise FreeswingError(
             "controller_model must have the simulated model's joints and actuators, in the "
-            f"same order: (nq, nv, nu) = {sizes(b)} against {sizes(a)}"
+            f"same order: {difference}"
         )
     return believed
+
+
+def actuated_joint_names(plant: MultibodyPlant) -> list[str]:
+    """The joint each actuator drives, in actuation-port order."""
+    names = [""] * plant.num_actuators()
+    for index in plant.GetJointActuatorIndices():
+        actuator = plant.get_joint_actuator(index)
+        names[actuator.input_start()] = actuator.joint().name()
+    return names
+
+
+def _structural_difference(simulated: MultibodyPlant, believed: MultibodyPlant) -> str | None:
+    """What differs between two plants' coordinates and actuators (None: nothing)."""
+    for what, count in (
+        ("positions", MultibodyPlant.num_positions),
+        ("velocities", MultibodyPlant.num_velocities),
+        ("actuators", MultibodyPlant.num_actuators),
+    ):
+        if count(believed) != count(simulated):
+            return f"it has {count(believed)} {what}, the simulated model {count(simulated)}"
+    for what, names in (("q", position_names), ("actuator", actuated_joint_names)):
+        pairs = zip(names(believed), names(simulated), strict=True)
+        for k, (mine, theirs) in enumerate(pairs):
+            if mine != theirs:
+                return f"its {what}[{k}] is joint {mine!r}, the simulated model's {theirs!r}"
+    return None
 
 
 def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:

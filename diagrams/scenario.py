@@ -29,7 +29,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
-from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, is_number
 from freeswing.systems.faults import (
     DEFAULT_BRAKE_DAMPING,
@@ -325,7 +325,10 @@ class ModelFile:
             )
         if not self.end_effector_frame:
             raise FreeswingError("model.end_effector_frame must name a frame of the model")
-        _finite_list("model.end_effector_point", self.end_effector_point, size=3)
+        _within(
+            "model.end_effector_point",
+            _finite_list("model.end_effector_point", self.end_effector_point, size=3),
+        )
         _finite_list("model.gravity", self.gravity, size=3)
         axes = self.axes
         if not axes or any(a not in _AXIS_LETTERS for a in axes) or len(set(axes)) != len(axes):
@@ -581,9 +584,10 @@ class SimulatorSettings:
     Attributes:
         integration_scheme: a Drake integrator name (runge_kutta3, ...).
         accuracy: the error-controlled integrator's target accuracy.
-        max_step_size: the largest step (s).
+        max_step_size: the largest step (s), 10 us..1e9 s.
         use_error_control: error control on (True) or fixed steps.
-        log_period: seconds between logged samples (0: every step).
+        log_period: seconds between logged samples (0: every step; else at
+            least 10 us, and at most the run's duration).
         max_wall_seconds: the run's budget of wall-clock time; a run that
             overruns it ends with the outcome "limit" (0: no budget).
         stall_seconds: a run that simulates less than 1e-4 s per second of
@@ -606,10 +610,24 @@ class SimulatorSettings:
         _finite("simulator.accuracy", self.accuracy, positive=True)
         if self.accuracy >= 1.0:
             raise FreeswingError(f"simulator.accuracy must be below 1, got {self.accuracy!r}")
-        _finite("simulator.max_step_size", self.max_step_size, positive=True)
-        _finite("simulator.log_period", self.log_period, nonnegative=True)
-        _finite("simulator.max_wall_seconds", self.max_wall_seconds, nonnegative=True)
-        _finite("simulator.stall_seconds", self.stall_seconds, nonnegative=True)
+        step = _finite("simulator.max_step_size", self.max_step_size, positive=True)
+        if not MIN_PERIOD_S <= step <= MAX_DURATION_S:
+            raise FreeswingError(
+                f"simulator.max_step_size must lie within {MIN_PERIOD_S:g}..{MAX_DURATION_S:g} s "
+                f"(a smaller step makes a run of a second take hours), got {self.max_step_size!r}"
+            )
+        log = _finite("simulator.log_period", self.log_period, nonnegative=True)
+        if log != 0.0 and not MIN_PERIOD_S <= log <= MAX_DURATION_S:
+            raise FreeswingError(
+                f"simulator.log_period must be 0 (every step) or lie within "
+                f"{MIN_PERIOD_S:g}..{MAX_DURATION_S:g} s, got {self.log_period!r}"
+            )
+        for key in ("max_wall_seconds", "stall_seconds"):
+            value = getattr(self, key)
+            if _finite(f"simulator.{key}", value, nonnegative=True) > MAX_DURATION_S:
+                raise FreeswingError(
+                    f"simulator.{key} must lie within 0..{MAX_DURATION_S:g} s, got {value!r}"
+                )
         if not isinstance(self.use_error_control, bool):
             raise FreeswingError(
                 f"simulator.use_error_control must be true or false, got {self.use_error_control!r}"
@@ -960,9 +978,10 @@ _BOOL_TAG = "tag:yaml.org,2002:bool"
 _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 # YAML 1.2's numbers, not 1.1's: no sexagesimal 1:30 (90), no octal 010, no 1_000. An
-# integer of more than 18 digits stays text, which a number field reads as a float (a
-# 5,000-digit integer is past Python's int-from-text limit; 1e35 is the same number).
+# integer of more than 18 digits is read as the float it stands for (a 5,000-digit
+# integer is past Python's int-from-text limit; 1e35 is the same number).
 _INT = re.compile(r"^[-+]?(?:0|[1-9][0-9]{0,17})$")
+_LONG_INT = re.compile(r"^[-+]?[1-9][0-9]{18,}$")
 _FLOAT = re.compile(
     r"^[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+)$"
     r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
@@ -992,6 +1011,7 @@ _Loader.add_implicit_resolver(
 )
 _Loader.add_implicit_resolver(_INT_TAG, _INT, list("-+0123456789"))
 _Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT, list("-+0123456789."))
+_Loader.add_implicit_resolver(_FLOAT_TAG, _LONG_INT, list("-+123456789"))
 
 
 def _bool(loader, node):
@@ -1101,16 +1121,12 @@ def _type_name(schema) -> str:
     return f"a {schema.__name__} mapping"
 
 
-# YAML 1.1 reads an exponent without a dot (1e5) as text; a number field takes it, as
-# pydrake's loader does.
-_NUMBER_TEXT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?")
-
-
 def _number(value, key: str) -> float:
+    """A number field's value: a YAML number (1e5 is one: YAML 1.2), never text ('0.5')."""
     if isinstance(value, int | float) and not isinstance(value, bool):
         return float(value)
-    if isinstance(value, str) and _NUMBER_TEXT.fullmatch(value.strip()):
-        return float(value)
+    if isinstance(value, str):
+        raise FreeswingError(f"{key} must be a number, got {value!r} (text)")
     raise FreeswingError(f"{key} must be a number, got {value!r}")
 
 

@@ -33,6 +33,7 @@ from freeswing.systems.tasks import measure_task, task_error
 DEFAULT_KP = 1000.0
 # The shortest sampling period of a digital law: 100 kHz, ten times any robot's loop.
 MIN_PERIOD_S = 1e-5
+MAX_PERIOD_S = 1e9
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
@@ -161,10 +162,10 @@ class ControllerConfig:
             raise FreeswingError(f"posture must be finite joint positions, got {self.posture!r}")
         object.__setattr__(self, "posture", posture)
         period = _finite_number("period", self.period)
-        if 0.0 < period < MIN_PERIOD_S:
+        if period != 0.0 and not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
             raise FreeswingError(
-                f"period must be 0 (continuous) or at least {MIN_PERIOD_S:g} s (100 kHz), "
-                f"got {self.period!r}"
+                f"period must be 0 (continuous) or lie within {MIN_PERIOD_S:g} s (100 kHz).."
+                f"{MAX_PERIOD_S:g} s, got {self.period!r}"
             )
         object.__setattr__(self, "period", period)
 

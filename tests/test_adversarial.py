@@ -287,12 +287,12 @@ def test_the_third_passs_bounds():
 
     with pytest.raises(FreeswingError, match="must be at most 10,000"):
         SampleAndHold(1e-3, {"a": 10**9})
-    with pytest.raises(FreeswingError, match="at least 1e-05 s"):
+    with pytest.raises(FreeswingError, match="lie within 1e-05 s"):
         ControllerConfig(period=1e-7)
     with pytest.raises(FreeswingError, match="a finalized MultibodyPlant"):
         MomentumObserver(MultibodyPlant(0.0), 100.0)
     with pytest.raises(FreeswingError, match="log_period .* must not exceed the run"):
-        _with("simulator.log_period", 1e12)
+        _with("simulator.log_period", 100.0)
     import dataclasses
 
     with pytest.raises(FreeswingError, match="control characters"):
@@ -305,3 +305,86 @@ def test_a_bad_workers_is_refused_before_the_sweeps_first_line(tmp_path):
         "--out", tmp_path / "o",
     )  # fmt: skip
     assert_one_sentence(result, "--workers must be 0")
+
+
+FOURTH = {
+    "quoted text as t_final": ("path.t_final", "'0.5'", "got '0.5' \\(text\\)"),
+    "!!str as t_final": ("path.t_final", "!!str 0.5", "got '0.5' \\(text\\)"),
+    "text in a list of numbers": ("controller.kp", "['1e3']", r"kp\[0\] must be a number"),
+    "a 1 ns max step": ("simulator.max_step_size", "1e-9", "max_step_size must lie within 1e-05"),
+    "a 1 ns log period": ("simulator.log_period", "1e-9", "log_period must be 0 \\(every step\\)"),
+    "a 1e300 s wall budget": (
+        "simulator.max_wall_seconds",
+        "1e300",
+        "must lie within 0..1e\\+09 s",
+    ),
+    "a 1e300 s stall window": ("simulator.stall_seconds", "1e300", "must lie within 0..1e\\+09 s"),
+    "a 1e12 s period": ("controller.period", "1e12", "period must be 0 \\(continuous\\) or lie"),
+}
+
+
+@pytest.mark.parametrize("case", list(FOURTH))
+def test_the_fourth_passs_values_are_refused(case):
+    """Text is not a number (even a number's text); steps, periods and budgets are bounded."""
+    key, text, message = FOURTH[case]
+    with pytest.raises(FreeswingError, match=message):
+        _with(key, text)  # a YAML text, as --set takes it
+
+
+def test_numbers_still_read_as_numbers():
+    assert _with("path.t_final", parse_yaml("1.5e0")).path.t_final == 1.5
+    assert _with("path.t_final", parse_yaml("2")).path.t_final == 2.0
+    assert _with("simulator.log_period", parse_yaml("0")).simulator.log_period == 0.0
+
+
+def test_an_end_effector_point_far_off_is_refused_before_the_solver(tmp_path):
+    """A point at 1e300 m made the IK solver print 'Singular basis' on stdout first."""
+    result = freeswing(
+        "run", "ur5_line", "--set", "model.end_effector_point=[1e300, 0, 0]",
+        "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "model.end_effector_point must lie within +-1e+06 m")
+    assert result.out == ""
+
+
+def test_a_controller_model_with_other_actuators_is_refused_naming_the_joint(tmp_path):
+    """It ran (motor1/motor3 believed, motor1/motor2 simulated) to the outcome 'limit'."""
+    believed = "!PlanarArmModel {lengths: [1,1,1], masses: [1,1,1], passive_joints: [2]}"
+    result = freeswing(
+        "run", "figure7", "--set", f"controller_model={believed}", "--out", tmp_path / "o"
+    )
+    assert_one_sentence(
+        result,
+        "controller_model must have the simulated model's joints and actuators, in the same "
+        "order: its actuator[1] is joint 'joint3', the simulated model's 'joint2'",
+    )
+
+
+GARBAGE_MESH_URDF = """<robot name="r">
+  <link name="l1"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><mesh filename="bad.obj"/></geometry></visual></link>
+  <link name="l2"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>
+    <inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="j0" type="fixed"><parent link="world"/><child link="l1"/></joint>
+  <joint name="j1" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="1 0 0"/>
+    <axis xyz="0 0 1"/><limit effort="100" lower="-3" upper="3" velocity="10"/></joint>
+</robot>
+"""
+
+
+def test_an_animation_of_a_garbage_mesh_is_refused_naming_it(tmp_path):
+    """A kept .obj is read by Drake only when drawn: the page showed nothing of it."""
+    (tmp_path / "bad.obj").write_text("garbage here\n")
+    (tmp_path / "m.urdf").write_text(GARBAGE_MESH_URDF)
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: m.urdf, end_effector_frame: l2, end_effector_point: [1, 0, 0],"
+        " actuators: from_limits, passive_joints: [], axes: x}\n"
+        "path: !LinePath {start: [1.0], end: [1.0], t_final: 0.2}\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
+    assert_one_sentence(result, "cannot show the mesh bad.obj")
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
+    result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
+    assert result.code == 0, result.err
+    assert (tmp_path / "o" / "animation.html").is_file()

@@ -116,9 +116,11 @@ def test_a_controller_told_not_to_stop_stays_finite_at_a_singular_state():
 def test_a_run_that_stops_advancing_ends_stalled_in_bounded_time():
     from freeswing.diagrams.scenario import SimulatorSettings
 
-    scenario = Scenario(
-        simulator=SimulatorSettings(max_step_size=1e-9, stall_seconds=2.0), certify="skip"
-    )
+    # A scenario refuses a step below 10 us; the guard is for runs that crawl anyway (a
+    # stiff model), so the crawl is forged here past the check, at 1 ns steps.
+    settings = SimulatorSettings(stall_seconds=2.0)
+    object.__setattr__(settings, "max_step_size", 1e-9)
+    scenario = Scenario(simulator=settings, certify="skip")
     start = time.perf_counter()
     run = run_scenario(scenario)
     assert time.perf_counter() - start < 30
