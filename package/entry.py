@@ -11,6 +11,11 @@ def main(argv=None) -> int:
     # The command draws only into files: Agg, whatever MPLBACKEND says (a name matplotlib
     # does not know would end the run in its traceback).
     os.environ["MPLBACKEND"] = "Agg"
+    import logging
+
+    # A cache folder matplotlib cannot make (XDG_CACHE_HOME a file) is its warning of two
+    # lines before the run's own; it then uses a temporary one, which is all a run needs.
+    logging.getLogger("matplotlib").setLevel(logging.ERROR)
     from freeswing.scenarios.cli import main as command_line
 
     signals.while_running()

@@ -388,3 +388,16 @@ def test_an_animation_of_a_garbage_mesh_is_refused_naming_it(tmp_path):
     result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
     assert result.code == 0, result.err
     assert (tmp_path / "o" / "animation.html").is_file()
+
+
+def test_a_cache_folder_matplotlib_cannot_make_prints_nothing(tmp_path):
+    """XDG_CACHE_HOME a file: matplotlib's two warning lines came before the run's own."""
+    (tmp_path / "file").write_text("")
+    done = subprocess.run(
+        [FREESWING, "run", "figure7", "--set", "path.t_final=0.1", "--quiet",
+         "--out", str(tmp_path / "o")],
+        capture_output=True, text=True, timeout=300,
+        env={**os.environ, "XDG_CACHE_HOME": str(tmp_path / "file"), "MPLCONFIGDIR": ""},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
