@@ -482,6 +482,39 @@ def test_a_signal_at_any_moment_is_one_line_and_writes_nothing(tmp_path, signal_
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
+def _tree(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
+            if p.is_file()}  # fmt: skip
+
+
+@pytest.mark.long
+def test_a_signal_during_the_failure_comparison_leaves_the_previous_folder_as_it_was(tmp_path):
+    """Ctrl-C or SIGTERM while the four variants run (each takes about a second): the
+    previous complete comparison is left byte for byte, and nothing is left beside it."""
+    import signal
+
+    out = tmp_path / "failure"
+    command = [FREESWING, "failure", "--quick", "--out", str(out), "--quiet"]
+    first = subprocess.run(command, capture_output=True, text=True, timeout=600)
+    assert first.returncode == 0, first.stderr
+    before = _tree(out)
+    for signal_name, after in [("SIGINT", 0.3), ("SIGINT", 2.5), ("SIGTERM", 4.0)]:
+        process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                   text=True)  # fmt: skip
+        time.sleep(after)
+        process.send_signal(getattr(signal, signal_name))
+        _, err = process.communicate(timeout=120)
+        if process.returncode == 0:  # it had finished: a fast machine
+            before = _tree(out)
+            continue
+        code, word = {"SIGINT": (130, "interrupted"), "SIGTERM": (143, "terminated")}[signal_name]
+        assert process.returncode == code, err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith(f"freeswing: {word}"), err
+        assert _tree(out) == before
+        assert [p.name for p in tmp_path.iterdir()] == ["failure"]
+
+
 @pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
 def test_a_signal_after_the_command_is_done_does_not_end_it_by_the_signal(signal_name):
     """CI saw a sweep that had finished end with -2 and no word: the Ctrl-C came while the
