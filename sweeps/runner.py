@@ -182,7 +182,8 @@ def local_client(workers: int):
 
     cluster = client = None
     try:
-        with dask.config.set({"distributed.scheduler.http.routes": []}):
+        # The scheduler's start (State start, Scheduler at ...) is logged at INFO.
+        with _quiet_dask(), dask.config.set({"distributed.scheduler.http.routes": []}):
             cluster = LocalCluster(
                 n_workers=int(workers),
                 threads_per_worker=1,
