@@ -150,7 +150,9 @@ def draw_real_failure_figure(comparison, title: str) -> Figure:
                 )
         axes[3, 0].set(ylabel="m", title="(g) the switch at each controller rate: position error")
         axes[3, 0].set_ylim(1e-12, 1.0)
-        axes[3, 0].legend(fontsize=7, loc="lower right", framealpha=0.92)
+        # Above the curves (the errors stay under 1e-3 m): the continuous law's error
+        # falls through the lower right.
+        axes[3, 0].legend(fontsize=7, loc="upper right", framealpha=0.92)
         if oriented:
             axes[3, 1].set_ylim(1e-12, 3.0)
             axes[3, 1].set(ylabel="rad", title="(h) and orientation error")

@@ -47,8 +47,11 @@ def draw_hold_figure(runs: dict, title: str) -> Figure:
             + (f"period {period:.3f} s" if period else "no full period"),
             fontsize=9,
         )
-        ax.legend(fontsize=7, loc="upper right", framealpha=0.9)
-        ax.set_ylim(min(rate.min(), -0.5 * np.pi) - 0.5, max(rate.max(), 1.5 * np.pi) * 1.4)
+        # Room above the curves (the angle reaches 2 pi) for the legend's one row.
+        low = min(rate.min(), 0.0) - 0.5
+        high = max(rate.max(), 2 * np.pi)
+        ax.set_ylim(low, high + 0.3 * (high - low))
+        ax.legend(fontsize=7, loc="upper right", ncol=2, framealpha=0.9)
         ax = row[1]
         ax.plot(_wrapped(angle), rate, "C1.", ms=1.5, rasterized=True)
         ax.set(xlabel=r"$\theta_3$ (rad, one turn)", ylabel=r"$\dot\theta_3$ (rad/s)")

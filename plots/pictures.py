@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 from matplotlib.patches import Arc, Circle, Rectangle
 
 ACTIVE = "#2a73c7"
@@ -175,7 +176,7 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
             rasterized=True,
         )
         i, j = np.nonzero(singular)
-        ax.scatter(a2[i], a3[j], s=2, c="red", marker="s", linewidths=0, label="singular")
+        ax.scatter(a2[i], a3[j], s=2, c="red", marker="s", linewidths=0)
         joint_names = run.summary["joint_names"]
         q = np.mod(np.degrees(run.log.q[:, [joint_names.index(n) for n in names]]), 360.0)
         jumps = np.flatnonzero(np.abs(np.diff(q, axis=0)).max(axis=1) > 180.0)
@@ -192,8 +193,8 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
                 s=3,
                 linewidths=0,
             )
-        ax.plot(*q[0], "o", mfc="none", mec="lime", ms=10, mew=2, label="start")
-        ax.plot(*q[-1], "s", mfc="none", mec="cyan", ms=10, mew=2, label="end")
+        ax.plot(*q[0], "o", mfc="none", mec="lime", ms=10, mew=2)
+        ax.plot(*q[-1], "s", mfc="none", mec="cyan", ms=10, mew=2)
         measure = run.summary["min_singularity_measure"]
         ax.set(
             xlim=(0, 360),
@@ -201,8 +202,7 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
             xlabel=f"$q_2$ ({names[0]}) mod 360 (deg)",
             ylabel=f"$q_3$ ({names[1]}) mod 360 (deg)",
         )
-        ax.set_title(f"{label}: smallest det(D D^T) on the way {measure:.3f}", fontsize=10)
-        ax.legend(loc="upper right", fontsize=8, framealpha=0.9, markerscale=1.0)
+        ax.set_title(f"{label}: smallest $\\det(D D^T)$ on the way {measure:.3f}", fontsize=10)
     figure.colorbar(
         mesh, ax=axes.tolist(), location="right", shrink=0.7, label=r"$\log_{10} \det(D D^T)$"
     )
@@ -210,5 +210,12 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
     figure.colorbar(
         mappable, ax=axes.tolist(), location="bottom", shrink=0.5, label="t (s) along the path"
     )
+    # One legend for the four maps, under them all (off the maps).
+    handles = [
+        Line2D([], [], ls="none", marker="s", color="red", ms=5, label="singular cells"),
+        Line2D([], [], ls="none", marker="o", mfc="none", mec="lime", ms=9, mew=2, label="start"),
+        Line2D([], [], ls="none", marker="s", mfc="none", mec="cyan", ms=9, mew=2, label="end"),
+    ]
+    figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     figure.suptitle(title)
     return figure

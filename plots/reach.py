@@ -32,6 +32,7 @@ def draw_reach_figure(study, title: str) -> Figure:
             for a, r in reach.items()
         ]
         ax.add_patch(Polygon(corners, closed=True, fill=False, ec="C0", lw=1.5))
+        extent = 1.35  # the axes' half width: at least the disc, and every start marked whole
         for row in (r for r in study.rows if r["figure"] == number):
             key = (number, row["direction_deg"], row["factor"])
             good = row["converged"] and row["max_tip_radius_m"] <= radius
@@ -40,13 +41,15 @@ def draw_reach_figure(study, title: str) -> Figure:
                 tip = study.tips[key]
                 ax.plot(tip[:200, 0], tip[:200, 1], "-", color=color, lw=0.8, alpha=0.8)
                 ax.plot(*tip[0], marker, color=color, ms=7)
+                extent = max(extent, float(np.abs(tip[0]).max()) + 0.1)
             else:
                 angle = np.radians(row["direction_deg"])
                 point = start + row["error_m"] * np.array([np.cos(angle), np.sin(angle)])
                 ax.plot(*point, marker, color="k", ms=7)
+                extent = max(extent, float(np.abs(point).max()) + 0.1)
         ax.plot(*start, "k*", ms=12)
         ax.plot(0, 0, "ks", ms=5)
-        ax.set(aspect="equal", xlim=(-1.35, 1.35), ylim=(-1.35, 1.35), xlabel="x (m)")
+        ax.set(aspect="equal", xlim=(-extent, extent), ylim=(-extent, extent), xlabel="x (m)")
         ax.set_ylabel("y (m)")
         scenario = study.scenarios[number]
         ax.set_title(
@@ -67,6 +70,17 @@ def draw_reach_figure(study, title: str) -> Figure:
             [], [], ls="none", marker="X", color="C3", label="left the disc or did not converge"
         ),
     ]
+    if any(row["outcome"] == "refused" for row in study.rows):
+        handles.append(
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="X",
+                color="k",
+                label="refused: no configuration reaches the start",
+            )
+        )
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     figure.suptitle(title)
     return figure

@@ -16,6 +16,8 @@ OUTCOME_COLOURS = {
 }
 # Where a bar of a quantity that was never measured (a refused start) sits on a log axis.
 TINY = 1e-30
+# A value's label on a white box, so that a reference line passing behind it leaves it legible.
+ON_WHITE = {"facecolor": "w", "edgecolor": "none", "pad": 0.5}
 
 
 def _label(joint: str, chosen: bool) -> str:
@@ -86,8 +88,8 @@ def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
         ax.set_yticks(y, [""] * len(rows))
         ax.set_xlabel(r"largest $|\tau|$ / rating")
         for k, value in enumerate(torque):
-            if value > TINY:
-                ax.text(value * 1.3, y[k], f"{value:.2g}", va="center", fontsize=8)
+            if value > TINY:  # on white: the rating's line may pass behind it
+                ax.text(value * 1.3, y[k], f"{value:.2g}", va="center", fontsize=8, bbox=ON_WHITE)
         ax.set_title(r"(c) the largest $|\tau|$ / rating over the run", fontsize=10)
         ax.legend(fontsize=7, loc="lower right")
         for a in figure.axes[-3:]:
@@ -114,7 +116,8 @@ def draw_posture_figure(comparison, title: str) -> Figure:
         for k, (law, entry) in enumerate(laws.items()):
             travel = entry["joint_max_travel_rad"]
             bars = ax.bar(x + (k - (len(laws) - 1) / 2) * width, travel, width, label=law)
-            ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1)
+            # On white: the 1 rad line may pass behind a label.
+            ax.bar_label(bars, fmt="%.2f", fontsize=7, padding=1, bbox=ON_WHITE)
             ended = "" if entry["outcome"] == "completed" else f" [{entry['outcome']}]"
             lines.append(f"{law.split(' (')[0]}: max error {entry['max_tracking_error_m']:.1e} m")
             lines[-1] += ended

@@ -120,7 +120,7 @@ def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
     )
     small = [hi for lo, hi in region_map.nonsingular if lo <= 0.0 and hi < 0.15 * r_max]
     if small:  # a small disc about the base would hide under the base marker: zoom in
-        inset = cart.inset_axes([0.68, 0.68, 0.3, 0.3])
+        inset = cart.inset_axes([0.68, 0.64, 0.3, 0.3])  # its title inside the frame
         _draw_annuli(inset, region_map, exact=exact)
         zoom = 1.6 * small[0]
         inset.set(
@@ -128,9 +128,9 @@ def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
             ylim=(center[1] - zoom, center[1] + zoom),
             aspect="equal",
         )
+        # No tick labels (over the hatching they were unreadable): the title gives the scale.
         inset.set_title(f"zoom: disc of {small[0]:.3f} m", fontsize=7, pad=3)
-        inset.tick_params(labelsize=6)
-        inset.locator_params(nbins=3)
+        inset.set(xticks=[], yticks=[])
 
 
 def _draw_joint_map(figure, joint_ax, smap) -> None:

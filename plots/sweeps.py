@@ -14,6 +14,7 @@ import math
 import textwrap
 
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
@@ -268,6 +269,8 @@ def _heat_map(ax, values, outcomes, x_var, y_var, norm):
                     fontsize=9,
                     fontweight="bold",
                     color=OUTCOME_COLORS[kind],
+                    # Outlined in white: legible on a dark cell as on a light one.
+                    path_effects=[patheffects.withStroke(linewidth=2.5, foreground="w")],
                 )
             elif annotate and math.isfinite(grid[i, j]):
                 shade = norm(grid[i, j])

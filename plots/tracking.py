@@ -8,13 +8,21 @@ closed form, so a URDF arm or a spatial one draws the same way.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from matplotlib import colormaps
 from matplotlib.figure import Figure
+from matplotlib.font_manager import FontProperties
+from matplotlib.textpath import TextToPath
+from matplotlib.transforms import ScaledTranslation
 
 AXIS_NAMES = "xyz"
 TIME_MAP = colormaps["viridis"]
 STYLES = ["-", "--", "-.", ":"]
+# How far below an axes' bottom edge its x tick labels and x label end (points, at the
+# default font sizes): a legend drawn under the axes starts there, off the data.
+BELOW_X_LABEL_PT = 34.0
 
 
 def _view_axes(run) -> tuple[int, int] | None:
@@ -34,12 +42,59 @@ def _q_label(j: int, name: str, passive: bool) -> str:
     return text
 
 
+def legend_columns(labels, width_pt: float, fontsize: float = 7.0) -> int:
+    """How many columns a legend of ``labels`` may have within ``width_pt`` points.
+
+    Each entry is its text's rendered width plus the legend's line handle and pad
+    (matplotlib's defaults, in font sizes); the columns are then balanced so that the
+    last row is not nearly empty.
+    """
+    labels = list(labels)
+    if not labels:
+        return 1
+    measure = TextToPath()
+    font = FontProperties(size=fontsize)
+    widest = max(
+        measure.get_text_width_height_descent(text, font, ismath="$" in text)[0] for text in labels
+    )
+    entry = widest + (2.0 + 0.8) * fontsize  # handlelength + handletextpad
+    spacing = 2.0 * fontsize  # columnspacing
+    room = width_pt - 2 * (0.4 + 0.5) * fontsize  # borderpad + borderaxespad, each side
+    ncol = max(1, min(len(labels), int((room + spacing) // (entry + spacing))))
+    rows = math.ceil(len(labels) / ncol)
+    return math.ceil(len(labels) / rows)
+
+
+def legend_below(ax, *, width_pt: float, fontsize: float = 7.0, handles=None, **kwargs):
+    """The axes' legend under its x label (off the data), in as many columns as fit in
+    ``width_pt`` (any number of entries: a 7-joint arm's fits in 2 columns of 4 rows).
+    Constrained layout makes room for it. A 3-D axes' labels sit inside its box (its
+    nearest tick labels a little below it), so its legend goes just under the box."""
+    if handles is None:
+        handles, labels = ax.get_legend_handles_labels()
+    else:
+        labels = [h.get_label() for h in handles]
+    below = 14.0 if hasattr(ax, "zaxis") else BELOW_X_LABEL_PT
+    anchor = ax.transAxes + ScaledTranslation(0.0, -below / 72.0, ax.figure.dpi_scale_trans)
+    return ax.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        bbox_transform=anchor,
+        ncol=legend_columns(labels, width_pt, fontsize),
+        fontsize=fontsize,
+        **kwargs,
+    )
+
+
 def _tau_label(name: str) -> str:
     return rf"$\tau$ {name}"
 
 
-def draw_snapshots(ax, run, *, gravity=None):
-    """The arm at the snapshot times, coloured by time, start and end marked."""
+def draw_snapshots(ax, run, *, gravity=None, legend_width_pt=200.0):
+    """The arm at the snapshot times, coloured by time, start and end marked (their
+    legend under the axes, off the arm)."""
     view = _view_axes(run)
     chain, times = run.chain, run.log.times[run.snapshot_indices]
     t_end = max(float(times[-1]), 1e-9)
@@ -61,7 +116,12 @@ def draw_snapshots(ax, run, *, gravity=None):
         ax.plot(*desired.T, "k--", lw=1)
         ax.plot(*tips[0], "o", mfc="none", mec="g", ms=9, mew=2, label="start")
         ax.plot(*tips[-1], "s", mfc="none", mec="r", ms=9, mew=2, label="end")
-        ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
+        # The labels a little further out than matplotlib's, off the tick labels.
+        ax.set_xlabel("x (m)", labelpad=8)
+        ax.set_ylabel("y (m)", labelpad=8)
+        ax.set_zlabel("z (m)")
+        # A 3-D axis's default ticks run into each other (no 2.5 steps: long labels).
+        ax.locator_params(nbins=4, steps=[1, 2, 5, 10])
     else:
         if len(run.axes) == 2:
             ax.plot(desired[:, 0], desired[:, 1], "k--", lw=1)
@@ -90,7 +150,7 @@ def draw_snapshots(ax, run, *, gravity=None):
                 arrowprops={"arrowstyle": "-|>", "color": "k", "lw": 1.5},
             )
             ax.text(start[0] + 0.02 * (x1 - x0), start[1] - 0.5 * size, "$g$", fontsize=11)
-    ax.legend(fontsize=7, loc="lower left")
+    legend_below(ax, width_pt=legend_width_pt)
     return view
 
 
@@ -125,13 +185,22 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     joint_names = summary["joint_names"]
     m = run.tip.shape[1]
     times = log.times
+    # The width a panel's legend may take (points): most of a column of the grid.
+    panel_pt = 0.8 * 72.0 * figure.get_figwidth() / 3
 
     ax = figure.add_subplot(grid[0, 0], projection="3d" if view is None else None)
-    draw_snapshots(ax, run, gravity=np.asarray(summary.get("gravity_m_per_s2", np.zeros(3))))
+    draw_snapshots(
+        ax,
+        run,
+        gravity=np.asarray(summary.get("gravity_m_per_s2", np.zeros(3))),
+        legend_width_pt=panel_pt,
+    )
     ax.set_title("(a) snapshots, coloured by time (passive links dashed)", fontsize=10)
     if len(times):
         mappable = ax.scatter([], [], c=[], cmap=TIME_MAP, vmin=0.0, vmax=float(times[-1]))
-        figure.colorbar(mappable, ax=ax, label="t (s)", shrink=0.8, pad=0.01)
+        # A 3-D axes' z tick labels and label stick out of its box: the bar further off.
+        pad = 0.14 if view is None else 0.01
+        figure.colorbar(mappable, ax=ax, label="t (s)", shrink=0.8, pad=pad)
 
     ax = figure.add_subplot(grid[0, 1])
     desired = log.desired[:, :m]
@@ -149,7 +218,10 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
             ax.plot(times, desired[:, k], "k--", lw=1, label="desired" if k == 0 else None)
         ax.set(xlabel="t (s)", ylabel="position (m)")
     ax.set_title(f"(b) end-effector path, max error {error_text}", fontsize=10)
-    ax.legend(fontsize=8, loc="best")
+    if m == 2:
+        ax.legend(fontsize=8, loc="best")
+    else:  # curves over the whole time axis: the legend under it
+        legend_below(ax, width_pt=panel_pt)
 
     ax = figure.add_subplot(grid[0, 2])
     e = np.linalg.norm(run.tip - desired, axis=1)
@@ -181,14 +253,13 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
         )
     ax.set(xlabel="t (s)", ylabel="joint angle (rad)")
     ax.set_title("(c) joint angles", fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    legend_below(ax, width_pt=panel_pt)  # any number of joints, never on the curves
 
     ax = figure.add_subplot(grid[1, 1])
     for j, name in enumerate(joint_names):
         ax.plot(times, log.v[:, j], STYLES[j % 4], label=_q_label(j, name, name in passive))
     ax.set(xlabel="t (s)", ylabel="joint rate (rad/s)")
-    ax.set_title("(f) joint rates", fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    ax.set_title("(f) joint rates (lines as in (c))", fontsize=10)
 
     ax = figure.add_subplot(grid[1, 2])
     saturated = summary.get("saturated_log_samples_per_actuator") or []
@@ -202,7 +273,7 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     ax.set(xlabel="t (s)", ylabel="torque (N m)")
     peak = summary["max_abs_torque_Nm"]
     ax.set_title(f"(d) control torques, peak {peak:.1f} N m", fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    legend_below(ax, width_pt=panel_pt)
 
     ax = figure.add_subplot(grid[2, :])
     eps = summary["singularity_threshold"]
@@ -337,7 +408,7 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
             else stopped.outcome
         )
         ax.set(aspect="equal", xlabel="$x$ (m)", ylabel="$y$ (m)", title=f"{label}: {where}")
-        ax.legend(fontsize=7, loc="lower left")
+        legend_below(ax, width_pt=0.8 * 72.0 * figure.get_figwidth() / 3)  # off the tip's path
         ax = row[1]
         ax.semilogy(
             stopped.log.times,
@@ -474,10 +545,13 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
         title=f"(c) the failed joint's angle $q_{{{failed_joint + 1}}}$ ({names[failed_joint]})",
     )
     axes[1, 1].set(ylabel=r"$\det(D D^T)$", title=r"(d) $\det(D D^T)$ of the law in use")
-    axes[0, 0].set_ylim(1e-17, 1e6)
-    axes[0, 0].legend(fontsize=7, loc="upper left", framealpha=0.92)
-    axes[1, 1].set_ylim(1e-8, 1e4)
-    axes[1, 1].legend(fontsize=7, loc="upper right", ncol=2, framealpha=0.92)
+    axes[0, 0].set_ylim(1e-17, 1e3)
+    axes[1, 1].set_ylim(1e-8, 1e3)
+    # One legend for every panel (the variants are drawn alike in each), under them all:
+    # panel (a)'s entries, with each variant's errors, and panel (d)'s threshold.
+    threshold = axes[1, 1].get_legend_handles_labels()[0][-1]  # labelled last
+    handles = [*axes[0, 0].get_legend_handles_labels()[0], threshold]
+    figure.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8)
     delay = failure.get("detection_delay_s")
     null = any_run.scenario.controller.null_space_damping
     figure.suptitle(
