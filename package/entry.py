@@ -4,7 +4,12 @@ from freeswing import signals
 
 
 def main(argv=None) -> int:
-    """``freeswing COMMAND ...``: Ctrl-C and SIGTERM are clean from the first instruction."""
+    """``freeswing COMMAND ...``: Ctrl-C and SIGTERM are clean from the first instruction.
+
+    The console script's, called once as the process's last work: it leaves Ctrl-C
+    and SIGTERM ignored for the interpreter's exit. A program that runs commands in
+    its own process calls ``freeswing.scenarios.cli.main`` instead.
+    """
     signals.while_loading()
     import os
 
