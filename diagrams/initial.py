@@ -20,6 +20,7 @@ from pydrake.solvers import Solve
 
 from freeswing.diagrams.arm import hanging_configuration
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
+from freeswing.signals import reraise_interrupt
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 
 # How close (m, and rad for an orientation) the solved tip must be to the target.
@@ -176,7 +177,11 @@ def ik_configuration(
         prog.AddQuadraticErrorCost(np.eye(nq), seed, q)
         if with_equilibrium:
             _add_equilibrium_constraint(prog, plant, q, passive_v)
-        result = Solve(prog, guess)
+        try:
+            result = Solve(prog, guess)
+        except RuntimeError as error:  # a Ctrl-C inside the equilibrium constraint
+            reraise_interrupt(error)
+            raise
         q_sol = result.GetSolution(q)
         miss = _miss(plant, end_effector, q_sol, target, rotation)
         if result.is_success() and miss <= IK_TOLERANCE:

@@ -50,3 +50,17 @@ def after_running() -> None:
     """The command is done: Ctrl-C and SIGTERM are ignored while the interpreter exits."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+
+
+def reraise_interrupt(error: BaseException) -> None:
+    """Raises the Ctrl-C (or SIGTERM) that a C++ solver wrapped into ``error``, if it holds one.
+
+    A signal that lands in a Python cost or constraint while SNOPT evaluates it comes
+    back as RuntimeError("Exception while evaluating SNOPT costs and constraints:
+    'KeyboardInterrupt: ...'"); the command must see the interrupt, not a failure.
+    """
+    text = str(error)
+    if "'Terminated" in text or " Terminated:" in text:
+        raise Terminated() from None
+    if "KeyboardInterrupt" in text:
+        raise KeyboardInterrupt() from None

@@ -401,3 +401,38 @@ def test_a_cache_folder_matplotlib_cannot_make_prints_nothing(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stderr == ""
+
+
+@pytest.mark.parametrize("interrupt", ["KeyboardInterrupt", "Terminated"])
+def test_a_ctrl_c_inside_the_starts_ik_is_the_interrupt_not_a_solver_failure(
+    monkeypatch, interrupt
+):
+    """SNOPT wraps an exception of a Python constraint into a RuntimeError; a Ctrl-C there
+    gave a traceback (run) or an 'error' row and the next task (sweep --workers 0)."""
+    import numpy as np
+
+    from freeswing.diagrams import initial
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.signals import Terminated
+
+    raised = {"KeyboardInterrupt": KeyboardInterrupt, "Terminated": Terminated}[interrupt]
+    calls = {"n": 0}
+
+    def constraint_that_is_interrupted(prog, plant, q, passive_v):
+        def interrupted(q_value):
+            calls["n"] += 1
+            if calls["n"] == 3:
+                raise raised()
+            return 0.0 * q_value[: len(passive_v)]  # of the type it is called with
+
+        prog.AddConstraint(interrupted, lb=np.zeros(len(passive_v)),
+                           ub=np.zeros(len(passive_v)), vars=q)  # fmt: skip
+
+    monkeypatch.setattr(initial, "_add_equilibrium_constraint", constraint_that_is_interrupted)
+    scenario = shipped_scenario("figure9")  # vertical: gravity acts on the passive joint
+    model = make_model_plant(scenario.model)
+    with pytest.raises(raised):
+        initial.ik_configuration(
+            model.plant, model.end_effector, [0.5, -0.5], passive_joints=model.passive_joints
+        )
+    assert calls["n"] == 3
