@@ -382,6 +382,12 @@ def _lock_joints(plant: MultibodyPlant, model: ModelFile, notes: list) -> None:
         plant.WeldFrames(parent, child, X_FM)
 
 
+# The most joint positions a model may have: a manipulator (or a few, with their hands)
+# has tens; a chain of 200 links still starts and runs in well under a minute, one of
+# 2,000 spends minutes in the start's inverse kinematics (fresh pass 4, F2).
+MAX_POSITIONS = 200
+
+
 def _finish_model_file(
     plant: MultibodyPlant, model: ModelFile, parser_map, notes: list
 ) -> tuple[tuple[str, ...], np.ndarray]:
@@ -389,6 +395,13 @@ def _finish_model_file(
 
     Returns the passive joints' names and the actuators' ratings.
     """
+    positions = sum(plant.get_joint(i).num_positions() for i in plant.GetJointIndices())
+    if positions > MAX_POSITIONS:
+        raise FreeswingError(
+            f"the model file {model.file!r} has {positions:,} joint positions, more "
+            f"than the {MAX_POSITIONS} freeswing controls (the start's inverse kinematics alone "
+            "would take minutes)"
+        )
     _lock_joints(plant, model, notes)
     if model.payload is not None:
         _add_payload(plant, model)

@@ -41,6 +41,7 @@ finished rows are written first).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -52,7 +53,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from freeswing.diagrams.scenario import dump_scenario, read_scenario
-from freeswing.scenarios.common import progress
+from freeswing.scenarios.common import progress, progress_bar
 from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
@@ -198,25 +199,56 @@ class _Plan:
     done: list
 
 
-def _plan(args) -> _Plan:
-    """Every check of the input, before any work."""
+def _plan(args, *, tasks: bool = True) -> _Plan | None:
+    """Every check of the input, before any work; without ``tasks``, all but the tasks'
+    own (each task's scenario built: seconds for thousands), and no plan."""
     base = apply_overrides(read_scenario(args.scenario), args.set)
     variations = [parse_vary(text) for text in args.vary]
     metrics = metric_list(args.metric)
     requested = [k.strip() for k in args.plot.split(",")] if args.plot else None
     keys = figure_keys(variations, zip=args.zip, keys=requested)
     check_connect_timeout(args.connect_timeout)
+    check_workers(args.workers)
     if not math.isfinite(args.checkpoint_seconds) or args.checkpoint_seconds < 0:
         raise FreeswingError(
             "--checkpoint-seconds must be a finite number of seconds >= 0, got "
             f"{args.checkpoint_seconds!r}"
         )
-    tasks = expand(base, variations, zip=args.zip)
+    if not tasks:
+        firsts = [
+            dataclasses.replace(v, values=v.values[:1], labels=v.labels[:1]) for v in variations
+        ]
+        expand(base, firsts, zip=args.zip)  # the keys and the first values: one task
+        OutputFolder(args.out, COMMAND)
+        return None
+    tasks = _expand_showing_progress(args, base, variations)
     description = describe(base, variations, zip=args.zip)
     base_yaml = dump_scenario(base)
     out = OutputFolder(args.out, COMMAND)
     done = _existing_rows(out.path, description, base_yaml) if out.path.is_dir() else []
     return _Plan(base, variations, tasks, description, base_yaml, metrics, keys, out, done)
+
+
+# A sweep of this many tasks shows a bar while it prepares them (about 3 ms each).
+PREPARING_BAR_TASKS = 1000
+
+
+def _expand_showing_progress(args, base, variations):
+    """The tasks; a bar on stderr while a large sweep's are prepared (unless --quiet)."""
+    bar = None
+
+    def shown(done, total):
+        nonlocal bar
+        if bar is None and total >= PREPARING_BAR_TASKS and not args.quiet:
+            bar = progress_bar(total, "preparing the tasks", unit="task")
+        if bar is not None:
+            bar.update(done - bar.n)
+
+    try:
+        return expand(base, variations, zip=args.zip, progress=shown)
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 # Set in the environment of a sweep that runs in its own session (``_in_own_session``).
@@ -225,9 +257,10 @@ SESSION_ENV = "FREESWING_SWEEP_SESSION"
 
 def run(args) -> int:
     started = time.perf_counter()
-    plan = _plan(args)
     if args.scheduler is None and args.workers != 0 and os.environ.get(SESSION_ENV) != "1":
+        _plan(args, tasks=False)  # the input refused here, before a second process starts
         return _in_own_session(args)
+    plan = _plan(args)
     client = None
     if args.scheduler is not None:  # reached (or refused) before any work
         client = connect(args.scheduler, timeout=args.connect_timeout)
@@ -324,7 +357,6 @@ def _run(args, plan: _Plan, client, started: float) -> int:
             write(result, figure=False)
             last[0] = time.perf_counter()
 
-    check_workers(args.workers)  # before the line below: a refusal is its one line
     resumed = len({row.get("task") for row in plan.done} & {t.key for t in plan.tasks})
     progress(
         args,

@@ -17,6 +17,7 @@ import contextlib
 import logging
 import os
 import sys
+import threading
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -150,6 +151,10 @@ def _connect(scheduler: str, timeout: float):
     except (ValueError, TypeError) as error:
         reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         raise FreeswingError(f"--scheduler {scheduler!r} is not a Dask address: {reason}") from None
+    if not _answers(scheduler, timeout):  # Client's own timeout misses a mute listener
+        raise FreeswingError(
+            f"cannot reach the Dask scheduler at {scheduler!r} within {timeout:g} s"
+        )
     try:
         client = Client(scheduler, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError) as error:
@@ -168,6 +173,38 @@ def _connect(scheduler: str, timeout: float):
             f"the Dask scheduler at {scheduler!r} has no worker after {timeout:g} s"
         ) from None
     return client
+
+
+def _answers(address: str, timeout: float) -> bool:
+    """Whether a Dask comm at ``address`` completes its handshake within ``timeout`` s.
+
+    A Client waits past its timeout, minutes or for ever, on a port that accepts a
+    connection and never speaks Dask (an HTTP server, a mute listener); this
+    handshake is bounded. It runs on a thread of its own, so that a caller's event
+    loop (a notebook's) is not in the way.
+    """
+    import asyncio
+
+    from distributed.comm import connect as comm_connect
+
+    async def handshake():
+        comm = await asyncio.wait_for(comm_connect(address, timeout=timeout), timeout)
+        await comm.close()
+
+    outcome = {}
+
+    def attempt():
+        try:
+            asyncio.run(handshake())
+            outcome["ok"] = True
+        except Exception:  # OSError, TimeoutError, a closed comm: it did not answer
+            outcome["ok"] = False
+
+    with _quiet_dask(logging.CRITICAL):
+        thread = threading.Thread(target=attempt, name="freeswing-dask-probe", daemon=True)
+        thread.start()
+        thread.join(timeout + 1.0)
+    return outcome.get("ok", False)
 
 
 def local_client(workers: int):

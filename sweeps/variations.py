@@ -129,9 +129,10 @@ def _number(text: str):
     return int(text) if _WHOLE.match(text) and digits <= 18 else float(text)
 
 
-# The most tasks one sweep expands (each task's scenario is built and hashed first:
-# about 1 ms and a few kB each, so 1e5 tasks take minutes and hundreds of MB).
-MAX_TASKS = 100_000
+# The most tasks one sweep expands. Each task's scenario is built, written as YAML and
+# hashed first: about 3 ms each (pydrake's pure-Python YAML writer takes two thirds),
+# so 10,000 tasks take half a minute to prepare (hours to run), 100,000 five minutes.
+MAX_TASKS = 10_000
 
 
 def _range(key: str, item: str, parts: list[str]) -> list:
@@ -283,19 +284,23 @@ def check_variations(variations, who: str) -> list:
     return variations
 
 
-def expand(base: Scenario, variations, *, zip: bool = False) -> list[Task]:
+def expand(base: Scenario, variations, *, zip: bool = False, progress=None) -> list[Task]:
     """The tasks of a sweep: ``base`` with each combination of values set.
 
     Every task is checked like a loaded scenario before any runs, so a key
     the scenario does not have (the message lists the valid keys) or a value
-    a field refuses is one FreeswingError naming it.
+    a field refuses is one FreeswingError naming it. ``progress`` (optional)
+    is called as ``progress(done, total)`` after each task is prepared.
     """
     check_scenario_argument(base, "expand")
     variations = check_variations(variations, "expand")
     if not isinstance(zip, bool):
         raise FreeswingError(f"zip must be true or false, got {zip!r}")
+    if progress is not None and not callable(progress):
+        raise FreeswingError(f"progress must be a function (done, total) or None, got {progress!r}")
     tasks, seen = [], {}
-    for index, values in enumerate(combinations(variations, zip=zip)):
+    everything = combinations(variations, zip=zip)
+    for index, values in enumerate(everything):
         scenario = base
         for variation, value in builtins.zip(variations, values):
             scenario = with_value(scenario, variation.key, value)
@@ -310,6 +315,8 @@ def expand(base: Scenario, variations, *, zip: bool = False) -> list[Task]:
             )
         seen[key] = pairs
         tasks.append(Task(index=index, values=pairs, scenario=scenario, yaml=text, key=key))
+        if progress is not None:
+            progress(index + 1, len(everything))
     return tasks
 
 

@@ -607,3 +607,41 @@ def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, afte
     lines = err.strip().splitlines()
     # "interrupted;" or, when the two tasks had finished, "interrupted while writing;"
     assert len(lines) == 1 and lines[0].startswith("freeswing: interrupted"), err
+
+
+@pytest.mark.parametrize("answer", [None, b"HTTP/1.0 400 Bad Request\r\n\r\n"])
+def test_a_port_that_does_not_speak_dask_is_refused_within_the_timeout(tmp_path, answer):
+    """A mute listener or an HTTP server: the Client waited minutes past --connect-timeout."""
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(8)
+    port = server.getsockname()[1]
+    held = []
+
+    def serve():
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            held.append(connection)
+            if answer is not None:
+                connection.sendall(answer)
+                connection.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    try:
+        start = time.perf_counter()
+        result = freeswing(
+            "sweep", "figure7", "--vary", "path.t_final=1,2", "--out", tmp_path / "o",
+            "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "2", "--quiet",
+        )  # fmt: skip
+        assert time.perf_counter() - start < 20
+    finally:
+        server.close()
+        for connection in held:
+            connection.close()
+    assert_one_sentence(result, f"cannot reach the Dask scheduler at 'tcp://127.0.0.1:{port}'")
+    assert not (tmp_path / "o").exists()
