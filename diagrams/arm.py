@@ -215,6 +215,12 @@ def add_planar_arm(plant: MultibodyPlant, params: ArmParameters) -> PlanarArm:
     as spheres; the passive link and joint in colours of their own) is
     registered when the plant has a SceneGraph.
     """
+    if not isinstance(plant, MultibodyPlant) or plant.is_finalized():
+        raise FreeswingError(
+            f"add_planar_arm needs a MultibodyPlant that is not finalized yet, got {plant!r}"
+        )
+    if not isinstance(params, ArmParameters):
+        raise FreeswingError(f"add_planar_arm needs ArmParameters, got {params!r}")
     instance = plant.AddModelInstance("freeswing_arm")
     bodies, joints = [], []
     parent_frame = plant.world_frame()
@@ -295,7 +301,17 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
     Closed-form planar kinematics for drawing and for the initial
     configuration; the controller reads kinematics from the plant.
     """
-    q = np.asarray(q, dtype=float)
+    if not isinstance(params, ArmParameters):
+        raise FreeswingError(f"forward_kinematics needs ArmParameters, got {params!r}")
+    try:
+        q = np.asarray(q, dtype=float)
+    except (TypeError, ValueError):
+        raise FreeswingError(f"q must be joint angles (rad), got {q!r}") from None
+    if q.ndim == 0 or q.shape[-1] != params.n:
+        raise FreeswingError(
+            f"q must hold {params.n} joint angles (one per link) in its last axis, got shape "
+            f"{q.shape}"
+        )
     phi = np.cumsum(q, axis=-1)
     L = np.asarray(params.lengths)
     steps = L * np.stack([np.cos(phi), np.sin(phi)], axis=-1).swapaxes(-1, -2)
@@ -329,9 +345,11 @@ def hanging_configuration(
             f"has {len(free)}; give the initial configuration q0 explicitly"
         )
     L = np.asarray(params.lengths)
+    if not is_number(passive_angle) or not np.isfinite(passive_angle):
+        raise FreeswingError(
+            f"the passive links' angle must be a finite number (rad), got {passive_angle!r}"
+        )
     down = float(passive_angle)
-    if not np.isfinite(down):
-        raise FreeswingError(f"the passive links' angle must be finite, got {passive_angle!r}")
     pointing = np.array([np.cos(down), np.sin(down)])
     hanging = sum(L[i] * pointing for i in range(params.n) if i not in free)
     w = tip - hanging

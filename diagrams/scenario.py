@@ -151,6 +151,22 @@ MAX_PATH_COORDINATE_M = 1e6
 MAX_SWEEP_RAD = 2000 * math.pi
 
 
+# The largest angle a field takes: 1,000 turns (beyond, an angle's sine and cosine
+# have lost their precision, and no task turns that far).
+MAX_ANGLE_DEG = 360_000.0
+
+
+def _angles(key: str, values, *, degrees: bool = True):
+    """``values`` (a list, or one angle) if each lies within +-1,000 turns (MAX_ANGLE_DEG)."""
+    bound = MAX_ANGLE_DEG if degrees else math.radians(MAX_ANGLE_DEG)
+    if any(abs(v) > bound for v in (values if isinstance(values, list) else [values])):
+        unit = "deg" if degrees else "rad"
+        raise FreeswingError(
+            f"{key} must lie within +-{bound:g} {unit} (1,000 turns), got {values!r}"
+        )
+    return values
+
+
 def _within(key: str, values: list[float]) -> list[float]:
     """``values`` (metres) if each lies within +-MAX_PATH_COORDINATE_M."""
     if any(abs(v) > MAX_PATH_COORDINATE_M for v in values):
@@ -383,8 +399,10 @@ class Orientation:
 
     def __post_init__(self):
         _check_types(self, "path.orientation")
-        _finite_list("path.orientation.start_rpy_deg", self.start_rpy_deg, size=3)
-        _finite_list("path.orientation.end_rpy_deg", self.end_rpy_deg, sizes=(0, 3))
+        for key in ("start_rpy_deg", "end_rpy_deg"):
+            sizes = (3,) if key == "start_rpy_deg" else (0, 3)
+            values = _finite_list(f"path.orientation.{key}", getattr(self, key), sizes=sizes)
+            _angles(f"path.orientation.{key}", values)
 
     def rotations(self):
         """(R_start, R_end or None) as Drake RotationMatrix."""
@@ -457,7 +475,13 @@ class CirclePath:
             raise FreeswingError(
                 f"path.normal must be a nonzero vector that has a length, got {self.normal!r}"
             )
-        _finite("path.start_angle", self.start_angle)
+        if len(self.center) == 2 and not (normal[0] == normal[1] == 0.0 < normal[2]):
+            raise FreeswingError(
+                f"path.normal {self.normal!r} turns only a circle in space (a center of 3 "
+                "coordinates); a circle of a 2-coordinate center lies in the plane of the two "
+                "controlled axes"
+            )
+        _angles("path.start_angle", _finite("path.start_angle", self.start_angle), degrees=False)
         if abs(_finite("path.sweep", self.sweep)) > MAX_SWEEP_RAD:
             raise FreeswingError(
                 f"path.sweep must lie within +-{MAX_SWEEP_RAD:.6g} rad (1,000 turns), "
@@ -566,8 +590,11 @@ class InitialState:
         _finite_list("initial.v0", self.v0)
         _finite_list("initial.seed", self.seed)
         _one_of("initial.rule", self.rule, INITIAL_RULES)
-        _finite("initial.passive_angle_deg", self.passive_angle_deg)
-        _finite_list("initial.tip_offset", self.tip_offset)
+        _angles(
+            "initial.passive_angle_deg",
+            _finite("initial.passive_angle_deg", self.passive_angle_deg),
+        )
+        _within("initial.tip_offset", _finite_list("initial.tip_offset", self.tip_offset))
 
 
 @dataclass(frozen=True)

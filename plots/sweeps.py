@@ -20,7 +20,8 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
 from freeswing.sweeps.tasks import DEFAULT_METRIC, ROW_OUTCOMES, metric_list
-from freeswing.sweeps.variations import plot_keys
+from freeswing.sweeps.variations import check_variations, plot_keys
+from freeswing.systems.dynamics import FreeswingError
 
 MAX_PANELS = 12
 LETTERS = {
@@ -137,6 +138,12 @@ def draw_sweep_figure(
         zip: the sweep zipped its values (no grid: lines).
         keys: the keys to draw over (default: ``plot_keys``'s rule).
     """
+    variations = check_variations(variations, "draw_sweep_figure")
+    if isinstance(rows, str | bytes | dict) or not hasattr(rows, "__iter__"):
+        raise FreeswingError(f"draw_sweep_figure needs a list of rows (mappings), got {rows!r}")
+    rows = list(rows)
+    if not all(isinstance(row, dict) for row in rows):
+        raise FreeswingError("draw_sweep_figure needs rows that are mappings (column: value)")
     metrics = metric_list(metric)
     variations = list(variations)
     keys = plot_keys(variations, zip=zip, keys=keys)

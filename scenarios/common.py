@@ -9,6 +9,7 @@ COMMAND, HELP, ``add_arguments(parser)`` and ``run(args) -> exit code``;
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import warnings
 
@@ -46,8 +47,14 @@ def execute(command, args) -> int:
         print("freeswing: interrupted; nothing was written", file=sys.stderr)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
-        # The reader went away (e.g. `| head`): say nothing more on that stream.
+        # The reader of stdout went away (e.g. `| head`): nothing more on that stream, the
+        # sentence on stderr (a folder the command wrote is whole: it was written first).
         sys.stdout = None
+        with contextlib.suppress(OSError):
+            print(
+                "freeswing: error: standard output's reader went away (broken pipe)",
+                file=sys.stderr,
+            )
         return 5
     except OSError as error:
         where = f" ({error.filename})" if error.filename else ""

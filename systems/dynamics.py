@@ -187,6 +187,12 @@ def _resolve_joints(plant: MultibodyPlant, joints) -> list:
     return resolved
 
 
+def check_finalized(plant, what: str) -> None:
+    """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {plant!r}")
+
+
 def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> ActuationPartition:
     """Reads the active/passive split from a finalized plant's actuators.
 
@@ -199,6 +205,8 @@ def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> Actuation
             counts only the live actuators) and their velocities join
             ``passive``.
     """
+    if not isinstance(plant, MultibodyPlant):
+        raise FreeswingError(f"the plant must be a finalized MultibodyPlant, got {plant!r}")
     if not plant.is_finalized():
         raise FreeswingError(
             "the MultibodyPlant must be finalized (call plant.Finalize()) before "
@@ -956,4 +964,9 @@ def calc_decoupling_terms(
         partition: the plant's actuation partition; computed when omitted
             (in hot loops keep a DecouplingEvaluator instead).
     """
+    from pydrake.systems.framework import Context
+
+    check_finalized(plant, "calc_decoupling_terms's plant")
+    if not isinstance(context, Context):
+        raise FreeswingError(f"calc_decoupling_terms needs a context of the plant, got {context!r}")
     return DecouplingEvaluator(plant, end_effector, partition).terms(context)

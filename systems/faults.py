@@ -47,6 +47,7 @@ from freeswing.systems.dynamics import (
     actuation_partition,
     calc_nonactuation_forces,
     check_assumption_1,
+    check_finalized,
     check_number,
     damping_schedule,
     decoupling_matrix_and_drift,
@@ -82,12 +83,6 @@ def actuator_names(plant: MultibodyPlant) -> list[str]:
     actuators = [plant.get_joint_actuator(index) for index in plant.GetJointActuatorIndices()]
     actuators.sort(key=lambda actuator: actuator.input_start())
     return [actuator.name() for actuator in actuators]
-
-
-def check_finalized(plant, what: str) -> None:
-    """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
-    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-        raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {plant!r}")
 
 
 def actuator_index(plant: MultibodyPlant, actuator: str) -> int:
@@ -316,6 +311,7 @@ class JointBrake(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, brake: BrakeGains | None = None):
         super().__init__()
+        check_finalized(plant, "JointBrake's plant")
         self._brake = BrakeGains() if brake is None else brake
         self._nq = plant.num_positions()
         self._coordinates = actuator_coordinates(plant)
@@ -403,6 +399,7 @@ class ActuatorSaturation(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, limits):
         super().__init__()
+        check_finalized(plant, "ActuatorSaturation's plant")
         nu = plant.num_actuators()
         self._limits = torque_limit_vector(limits, nu)
         self._input = self.DeclareVectorInputPort("actuation", nu)
@@ -757,6 +754,7 @@ class FailureSupervisor(LeafSystem):
         threshold_input: bool = False,
     ):
         super().__init__()
+        check_finalized(plant, "FailureSupervisor's plant")
         if detection not in DETECTION_METHODS:
             raise FreeswingError(
                 f"unknown detection {detection!r}: use one of {', '.join(DETECTION_METHODS)}"
@@ -898,6 +896,7 @@ class LockedJointController(LeafSystem):
 
     def __init__(self, plant: MultibodyPlant, end_effector, locked_joints, config=None):
         super().__init__()
+        check_finalized(plant, "LockedJointController's plant")
         config = ControllerConfig() if config is None else config
         partition = actuation_partition(plant, locked_joints)
         check_assumption_1(partition, end_effector)

@@ -436,3 +436,178 @@ def test_a_ctrl_c_inside_the_starts_ik_is_the_interrupt_not_a_solver_failure(
             model.plant, model.end_effector, [0.5, -0.5], passive_joints=model.passive_joints
         )
     assert calls["n"] == 3
+
+
+# The fourth fresh pass (pass 4's findings F2-F9), each refused in one sentence.
+FIFTH = {
+    "a passive angle of 1e308 deg": ("initial.passive_angle_deg", "1e308", "within \\+-360000 deg"),
+    "a roll of 1e300 deg": (
+        "path.orientation",
+        "{start_rpy_deg: [1e300, 0, 0]}",
+        "start_rpy_deg must lie within \\+-360000 deg",
+    ),
+    "a start angle of 1e9 rad": (
+        "path",
+        "!CirclePath {start_angle: 1e9}",
+        "within \\+-6283.19 rad",
+    ),
+    "a tip offset of 1e300 m": ("initial.tip_offset", "[1e300, 0]", "tip_offset must lie within"),
+    "a normal of a plane circle": (
+        "path",
+        "!CirclePath {radius: 0.5, normal: [1, 0, 0]}",
+        "path.normal \\[1.0, 0.0, 0.0\\] turns only a circle in space",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(FIFTH))
+def test_the_fifth_passs_values_are_refused(case):
+    key, text, message = FIFTH[case]
+    with pytest.raises(FreeswingError, match=message):
+        _with(key, text)
+
+
+def test_a_plane_circle_keeps_the_default_normal_or_one_along_z():
+    assert _with("path", "!CirclePath {radius: 0.5, normal: [0, 0, 2]}").path.normal == [0, 0, 2]
+
+
+def _planar_plant():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from freeswing.diagrams.arm import add_planar_arm, preset
+
+    plant = MultibodyPlant(0.0)
+    arm = add_planar_arm(plant, preset("I", passive=3, plane="vertical"))
+    plant.Finalize()
+    return plant, arm
+
+
+def _fifth_api_cases():
+    from freeswing.diagrams.arm import (
+        add_planar_arm,
+        forward_kinematics,
+        hanging_configuration,
+        preset,
+    )
+    from freeswing.plots.sweeps import draw_sweep_figure
+    from freeswing.systems.controller import CartesianUnderactuatedController
+    from freeswing.systems.dynamics import actuation_partition, calc_decoupling_terms
+    from freeswing.systems.faults import ActuatorSaturation, FailureSupervisor, JointBrake
+
+    plant, arm = _planar_plant()
+    params = preset("I", passive=3, plane="vertical")
+    return {
+        "JointBrake(None)": (lambda: JointBrake(None), "JointBrake's plant must be a finalized"),
+        "ActuatorSaturation(None)": (
+            lambda: ActuatorSaturation(None, [1.0]),
+            "ActuatorSaturation's plant must be a finalized",
+        ),
+        "FailureSupervisor(None)": (
+            lambda: FailureSupervisor(None),
+            "FailureSupervisor's plant must be a finalized",
+        ),
+        "actuation_partition(None)": (
+            lambda: actuation_partition(None),
+            "the plant must be a finalized MultibodyPlant",
+        ),
+        "calc_decoupling_terms without a context": (
+            lambda: calc_decoupling_terms(plant, None, arm.end_effector),
+            "needs a context of the plant",
+        ),
+        "add_planar_arm(None)": (
+            lambda: add_planar_arm(None, params),
+            "a MultibodyPlant that is not finalized yet",
+        ),
+        "add_planar_arm on a finalized plant": (
+            lambda: add_planar_arm(plant, params),
+            "a MultibodyPlant that is not finalized yet",
+        ),
+        "a passive angle 'up'": (
+            lambda: hanging_configuration(params, tip=(0.5, 0.0), passive_angle="up"),
+            "must be a finite number \\(rad\\), got 'up'",
+        ),
+        "five angles for three links": (
+            lambda: forward_kinematics(params, [0.0] * 5),
+            "q must hold 3 joint angles",
+        ),
+        "one angle for three links": (
+            lambda: forward_kinematics(params, [0.0]),
+            "q must hold 3 joint angles",
+        ),
+        "draw_sweep_figure(None, None)": (
+            lambda: draw_sweep_figure(None, None),
+            "draw_sweep_figure needs a list of variations",
+        ),
+        "the controller's frame None": (
+            lambda: CartesianUnderactuatedController(plant, None, arm.end_effector.p_FE, (0, 1)),
+            "end_effector must be an EndEffector or a Frame of the plant, got NoneType",
+        ),
+    }
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "JointBrake(None)", "ActuatorSaturation(None)", "FailureSupervisor(None)",
+        "actuation_partition(None)", "calc_decoupling_terms without a context",
+        "add_planar_arm(None)", "add_planar_arm on a finalized plant", "a passive angle 'up'",
+        "five angles for three links", "one angle for three links",
+        "draw_sweep_figure(None, None)", "the controller's frame None",
+    ],
+)  # fmt: skip
+def test_the_fifth_passs_api_calls_are_one_sentence(case):
+    make, message = _fifth_api_cases()[case]
+    with pytest.raises(FreeswingError, match=message):
+        make()
+
+
+def test_forward_kinematics_of_the_right_count_still_draws_the_arm():
+    import numpy as np
+
+    from freeswing.diagrams.arm import forward_kinematics, preset
+
+    points = forward_kinematics(preset("I", passive=3, plane="vertical"), [0.0, 0.0, 0.0])
+    np.testing.assert_allclose(points[-1], [sum(preset("I", passive=3).lengths), 0.0])
+
+
+def test_a_model_past_200_joint_positions_is_refused_before_the_ik(tmp_path):
+    links = "".join(
+        f'<link name="l{i}"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" '
+        f'izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        for i in range(1, 202)
+    )
+    joints = "".join(
+        f'<joint name="j{i}" type="revolute"><parent link="{"world" if i == 1 else f"l{i - 1}"}"/>'
+        f'<child link="l{i}"/><origin xyz="0 0 -0.01"/><axis xyz="0 1 0"/></joint>'
+        for i in range(1, 202)
+    )
+    (tmp_path / "m.urdf").write_text(f'<robot name="r">{links}{joints}</robot>')
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: m.urdf, end_effector_frame: l201, actuators: from_limits,"
+        " passive_joints: [], axes: z}\npath: !LinePath {start: [-1.9], end: [-1.6]}\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "o")
+    assert_one_sentence(result, "has 201 joint positions, more than the 200 freeswing controls")
+
+
+def test_a_sweep_past_10000_tasks_is_refused_before_it_prepares_them(tmp_path):
+    result = freeswing(
+        "sweep", "figure7", "--vary", "path.t_final=1:2:101", "--vary", "path.radius=1:2:100",
+        "--workers", "0", "--out", tmp_path / "o",
+    )  # fmt: skip
+    assert_one_sentence(result, "101 x 100 = 10,100 tasks, more than 10,000")
+
+
+def test_a_broken_pipe_is_one_sentence_on_stderr(tmp_path):
+    """The README's exit table: 5 and one sentence; the folder a run wrote is whole."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # stdout's reader has gone: the first write breaks the pipe
+    done = subprocess.run(
+        [FREESWING, "run", "figure7", "--set", "path.t_final=0.2", "--quiet",
+         "--out", str(tmp_path / "o")],
+        stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=300,
+    )  # fmt: skip
+    os.close(write_end)
+    assert done.returncode == 5, done.stderr
+    assert done.stderr == "freeswing: error: standard output's reader went away (broken pipe)\n"
+    assert (tmp_path / "o" / "summary.json").is_file()
