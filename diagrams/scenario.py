@@ -18,6 +18,7 @@ lines."""
 
 import dataclasses
 import math
+import os
 import re
 import types
 import typing
@@ -334,6 +335,8 @@ class ModelFile:
                 )
         if not isinstance(self.file, str) or not self.file:
             raise FreeswingError("model.file must name a model file (URDF, SDFormat or MJCF)")
+        if any(unicodedata.category(c) == "Cc" for c in self.file):
+            raise FreeswingError(f"model.file must not hold control characters, got {self.file!r}")
         if "://" in self.file and ".." in self.file.split("://", 1)[1].split("/"):
             raise FreeswingError(
                 f"model.file {self.file!r} climbs out of its package ('..'); name the file "
@@ -1343,7 +1346,11 @@ def _resolve_model_files(scenario: Scenario, base_dir: Path) -> Scenario:
         path = Path(model.file)
         if path.is_absolute():
             return model
-        return dataclasses.replace(model, file=str((base_dir / path).resolve()))
+        try:
+            file = (base_dir / path).resolve()
+        except (OSError, RuntimeError):  # a symbolic-link loop: the model's loader says so
+            file = Path(os.path.abspath(base_dir / path))
+        return dataclasses.replace(model, file=str(file))
 
     return dataclasses.replace(
         scenario,

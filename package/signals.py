@@ -12,6 +12,7 @@ Python resets its handlers to the defaults as it exits, and a Ctrl-C in those
 milliseconds would end a finished run by the signal (-2), saying nothing.
 """
 
+import contextlib
 import os
 import signal
 
@@ -64,3 +65,22 @@ def reraise_interrupt(error: BaseException) -> None:
         raise Terminated() from None
     if "KeyboardInterrupt" in text:
         raise KeyboardInterrupt() from None
+
+
+@contextlib.contextmanager
+def held():
+    """A second Ctrl-C or SIGTERM while a command saves what an interrupt left is held.
+
+    The first interrupt's clean-up (closing a sweep's cluster, writing its finished
+    rows) takes seconds; a second signal then would lose those rows and say
+    "nothing was written" beside a folder that holds an older checkpoint. Inside,
+    both signals are noted and dropped; the handlers are restored at the end.
+    """
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    for signum in saved:
+        signal.signal(signum, lambda signum, frame: None)
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)

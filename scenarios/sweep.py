@@ -58,7 +58,7 @@ from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
-from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, held
 from freeswing.sweeps.runner import (
     DEFAULT_CONNECT_TIMEOUT,
     SweepInterrupted,
@@ -382,7 +382,8 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         if not result.finished:
             print(f"freeswing: {word}; no row had finished, nothing was written", file=sys.stderr)
             return code
-        write(result, figure=False)
+        with held():  # a second signal would lose the rows since the last checkpoint
+            write(result, figure=False)
         print(
             f"freeswing: {word}; {len(result.finished)} of {len(result.tasks)} rows "
             f"are in {out.path / TABLE} (run the same command to resume)",
@@ -395,12 +396,12 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         code, word = (
             (143, "terminated") if isinstance(interrupt, Terminated) else (130, "interrupted")
         )
-        held = (
+        there = (
             f"{out.path} holds the rows of its last checkpoint (run the same command to resume)"
             if (out.path / TABLE).is_file()
             else "nothing was written"
         )
-        print(f"freeswing: {word} while writing; {held}", file=sys.stderr)
+        print(f"freeswing: {word} while writing; {there}", file=sys.stderr)
         return code
     counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
     print(

@@ -22,7 +22,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 
 from freeswing.diagrams.scenario import check_scenario_argument
-from freeswing.signals import Terminated
+from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, check_variations, expand
@@ -406,7 +406,7 @@ def run_sweep(
                 _run_on(client, todo, result, finish, bar)
         except KeyboardInterrupt as interrupt:
             result.interrupted = True
-            with _quiet_dask(logging.CRITICAL):
+            with _quiet_dask(logging.CRITICAL), held():
                 if own:
                     _close(client)
                 own = False

@@ -645,3 +645,36 @@ def test_a_port_that_does_not_speak_dask_is_refused_within_the_timeout(tmp_path,
             connection.close()
     assert_one_sentence(result, f"cannot reach the Dask scheduler at 'tcp://127.0.0.1:{port}'")
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.long
+def test_a_second_signal_while_a_sweep_saves_its_rows_loses_none(tmp_path):
+    """SIGINT, then SIGTERM 0.2 s later: the rows finished are written and said, once."""
+    out = tmp_path / "sweep"
+    command = ["sweep", "figure7", "--set", "path.t_final=5", "--vary", "hold_time=0:1:16"]
+    process = subprocess.Popen(
+        [FREESWING, *command, "--workers", "2", "--out", str(out), "--quiet"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        time.sleep(7.0)
+        os.killpg(process.pid, signal.SIGINT)
+        time.sleep(0.2)
+        os.killpg(process.pid, signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    if process.returncode == 0:  # it had finished: a fast machine
+        return
+    assert process.returncode in (130, 143), err
+    (line,) = err.strip().splitlines()
+    if "no row had finished" in line:
+        assert not out.exists()
+        return
+    match = re.search(r"; (\d+) of 16 rows are in", line)
+    assert match, line
+    assert json.loads((out / "summary.json").read_text())["finished"] == int(match.group(1))
