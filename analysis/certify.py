@@ -505,6 +505,7 @@ def certify_scenario(
     ``evidence_points`` path points. The scenario's ``certify`` policy is not
     applied here (see ``check_scenario``).
     """
+    check_scenario_argument(scenario, "certify_scenario")
     resolution = DEFAULT_RESOLUTION_DEG if resolution_deg is None else resolution_deg
     eps = scenario.controller.singularity_threshold
     handles = make_model_plant(scenario.model)

@@ -34,7 +34,11 @@ from freeswing.analysis.singularity import (
     singularity_map,
 )
 from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
-from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
+from freeswing.systems.dynamics import (
+    DEFAULT_SINGULARITY_THRESHOLD,
+    FreeswingError,
+    check_number,
+)
 
 NONSINGULAR, SEMI_SINGULAR, UNREACHABLE = 0, 1, 2
 
@@ -187,7 +191,9 @@ def planar_chain_workspace(lengths) -> tuple[float, float]:
 
     r_max = sum L, r_min = max(0, 2 max L - sum L).
     """
-    lengths = np.asarray(lengths, dtype=float)
+    if isinstance(lengths, str | bytes) or not hasattr(lengths, "__len__") or not lengths:
+        raise FreeswingError(f"lengths must be the links' lengths (m), got {lengths!r}")
+    lengths = np.array([check_number("a link's length", x, positive=True) for x in lengths])
     total = float(lengths.sum())
     return (max(0.0, 2.0 * float(lengths.max()) - total), total)
 

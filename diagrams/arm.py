@@ -304,9 +304,15 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
     if not isinstance(params, ArmParameters):
         raise FreeswingError(f"forward_kinematics needs ArmParameters, got {params!r}")
     try:
+        if isinstance(q, str | bytes) or any(
+            isinstance(x, bool | np.bool_) for x in np.asarray(q, dtype=object).flat
+        ):
+            raise ValueError
         q = np.asarray(q, dtype=float)
     except (TypeError, ValueError):
         raise FreeswingError(f"q must be joint angles (rad), got {q!r}") from None
+    if not np.all(np.isfinite(q)):
+        raise FreeswingError(f"q must be finite joint angles (rad), got {q!r}")
     if q.ndim == 0 or q.shape[-1] != params.n:
         raise FreeswingError(
             f"q must hold {params.n} joint angles (one per link) in its last axis, got shape "
@@ -335,9 +341,19 @@ def hanging_configuration(
     Raises FreeswingError when the tip cannot be reached this way, or when
     the arm does not leave exactly two links free (give q0 explicitly then).
     """
-    tip = np.asarray(tip, dtype=float).reshape(-1)
+    if not isinstance(params, ArmParameters):
+        raise FreeswingError(f"hanging_configuration needs ArmParameters, got {params!r}")
+    given = tip
+    try:
+        if isinstance(tip, str | bytes) or any(
+            isinstance(x, bool | np.bool_) for x in np.asarray(tip, dtype=object).flat
+        ):
+            raise ValueError
+        tip = np.asarray(tip, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        tip = np.full(1, np.nan)
     if tip.shape != (2,) or not np.all(np.isfinite(tip)):
-        raise FreeswingError(f"the start point must be (x, y), got {tip!r}")
+        raise FreeswingError(f"the start point must be (x, y) in metres, got {given!r}")
     free = [i for i in range(params.n) if i + 1 not in params.passive]
     if len(free) != 2:
         raise FreeswingError(

@@ -1370,6 +1370,8 @@ _KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 def parse_key(key: str) -> list:
     """ "initial.q0[2]" -> ["initial", "q0", 2]."""
+    if not isinstance(key, str):
+        raise FreeswingError(f"a scenario key is text (path.radius), got {key!r}")
     parts = []
     for piece in key.split("."):
         match = _KEY_PART.match(piece)
@@ -1382,6 +1384,7 @@ def parse_key(key: str) -> list:
 
 def scenario_fields(scenario: Scenario) -> list[str]:
     """The dotted keys of every leaf field of the scenario, as YAML prints them."""
+    check_scenario_argument(scenario, "scenario_fields")
     keys = []
 
     def walk(value, prefix):

@@ -9,6 +9,7 @@ from matplotlib.patches import Circle, Patch, Wedge
 
 from freeswing.analysis.regions import RegionMap
 from freeswing.experiments.regions import exact_case1_bands, intervals_text
+from freeswing.systems.dynamics import FreeswingError
 
 SEMI_SINGULAR_COLOR = "#e8a33d"
 NONSINGULAR_COLOR = "#7cc47f"
@@ -68,6 +69,8 @@ def draw_regions_figure(region_map: RegionMap, title: str, paths=None):
     Returns:
         A matplotlib Figure (not registered with pyplot; no display needed).
     """
+    if not isinstance(region_map, RegionMap):
+        raise FreeswingError(f"draw_regions_figure needs a RegionMap, got {region_map!r}")
     figure = Figure(figsize=(13.5, 6.6), layout="constrained")
     cart, joint_ax = figure.subplots(1, 2)
     _draw_cartesian(cart, region_map, paths)

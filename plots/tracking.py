@@ -17,6 +17,8 @@ from matplotlib.font_manager import FontProperties
 from matplotlib.textpath import TextToPath
 from matplotlib.transforms import ScaledTranslation
 
+from freeswing.systems.dynamics import FreeswingError
+
 AXIS_NAMES = "xyz"
 TIME_MAP = colormaps["viridis"]
 STYLES = ["-", "--", "-.", ":"]
@@ -167,6 +169,13 @@ def _direction_arrow(ax, points):
     )
 
 
+def _check_run(run, who: str) -> None:
+    from freeswing.runner.run import Run
+
+    if not isinstance(run, Run):
+        raise FreeswingError(f"{who} needs a Run (freeswing.runner.run), got {run!r}")
+
+
 def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     """The paper's panels (a)-(d) and three it leaves out (e)-(g).
 
@@ -177,6 +186,7 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     the threshold eps; an arrow shows gravity where it acts in the drawn
     plane. ``run`` is a ``freeswing.runner.Run``.
     """
+    _check_run(run, "draw_tracking_figure")
     log, summary = run.log, run.summary
     figure = Figure(figsize=(15, 11.5), layout="constrained")
     grid = figure.add_gridspec(3, 3, height_ratios=[1.15, 1.0, 0.55])
@@ -494,6 +504,12 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
     the failed joint's angle, (d) det(D D^T) of the law in use; the failure
     and the switch are marked.
     """
+    if not isinstance(runs, dict) or not runs:
+        raise FreeswingError(
+            f"draw_failure_figure needs a mapping of variants to Runs, got {runs!r}"
+        )
+    for variant in runs.values():
+        _check_run(variant, "draw_failure_figure")
     figure = Figure(figsize=(15, 9), layout="constrained")
     axes = figure.subplots(2, 2)
     any_run = runs.get("switch", next(iter(runs.values())))

@@ -24,6 +24,21 @@ class Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(2, f"freeswing: error: {message} (see {self.prog} --help)\n")
 
+    def _print_message(self, message, file=None):
+        """--help and --version: a reader that went away is one sentence and exit 5
+        (argparse's own says nothing and exits 0)."""
+        try:
+            (file or sys.stdout).write(message)
+            (file or sys.stdout).flush()
+        except BrokenPipeError:
+            if file is not sys.stderr:
+                sys.stdout = None
+                with contextlib.suppress(OSError):
+                    sys.stderr.write(
+                        "freeswing: error: standard output's reader went away (broken pipe)\n"
+                    )
+            sys.exit(5)
+
 
 def execute(command, args) -> int:
     """Runs ``command(args)``; how it ends is its exit code, and at most one line on stderr.

@@ -16,6 +16,7 @@ import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from freeswing.sweeps.tasks import RESULT_COLUMNS
+from freeswing.sweeps.variations import check_variations
 from freeswing.systems.dynamics import FreeswingError
 
 RESULT_TYPES = {
@@ -40,23 +41,49 @@ def _key_array(variation, values) -> pa.Array:
 
 def rows_table(rows: list[dict], variations) -> pa.Table:
     """The table of ``rows`` (each with ``task``, the varied keys and RESULT_COLUMNS)."""
-    variations = list(variations)
-    columns = {"task": pa.array([row["task"] for row in rows], type=pa.string())}
-    for variation in variations:
-        columns[variation.key] = _key_array(variation, [row[variation.key] for row in rows])
-    for name in RESULT_COLUMNS:
-        kind = RESULT_TYPES.get(name, pa.float64())
-        columns[name] = pa.array([row.get(name) for row in rows], type=kind)
+    variations = check_variations(variations, "rows_table")
+    if isinstance(rows, str | bytes | dict) or not hasattr(rows, "__iter__"):
+        raise FreeswingError(f"rows_table needs a list of rows (mappings), got {rows!r}")
+    rows = list(rows)
+    needed = ["task", *(v.key for v in variations)]
+    for row in rows:
+        missing = [k for k in needed if not isinstance(row, dict) or k not in row]
+        if missing:
+            raise FreeswingError(
+                f"rows_table needs rows (mappings) with task and the varied keys; a row lacks "
+                f"{', '.join(missing)}"
+            )
+    column = "task"
+    try:
+        columns = {"task": pa.array([row["task"] for row in rows], type=pa.string())}
+        for variation in variations:
+            column = variation.key
+            columns[column] = _key_array(variation, [row[column] for row in rows])
+        for column in RESULT_COLUMNS:
+            kind = RESULT_TYPES.get(column, pa.float64())
+            columns[column] = pa.array([row.get(column) for row in rows], type=kind)
+    except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, ValueError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise FreeswingError(
+            f"rows_table: the column {column} cannot hold its values: {reason}"
+        ) from None
     return pa.table(columns)
 
 
+def _check_table(table, who: str) -> None:
+    if not isinstance(table, pa.Table):
+        raise FreeswingError(f"{who} needs a pyarrow Table (rows_table), got {table!r}")
+
+
 def parquet_bytes(table: pa.Table) -> bytes:
+    _check_table(table, "parquet_bytes")
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd")
     return sink.getvalue().to_pybytes()
 
 
 def table_csv_bytes(table: pa.Table) -> bytes:
+    _check_table(table, "table_csv_bytes")
     stream = io.BytesIO()
     pa_csv.write_csv(table, stream)
     return stream.getvalue()

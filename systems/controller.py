@@ -15,6 +15,8 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
+    MAX_PERIOD_S,
+    MIN_PERIOD_S,
     DecouplingEvaluator,
     DynamicSingularityError,
     EndEffector,
@@ -31,9 +33,6 @@ from freeswing.systems.dynamics import (
 from freeswing.systems.tasks import measure_task, task_error
 
 DEFAULT_KP = 1000.0
-# The shortest sampling period of a digital law: 100 kHz, ten times any robot's loop.
-MIN_PERIOD_S = 1e-5
-MAX_PERIOD_S = 1e9
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 

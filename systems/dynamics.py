@@ -78,14 +78,25 @@ def check_number(name: str, value, *, positive: bool = False, nonnegative: bool 
     return x
 
 
+# A digital system's sampling period: at most 100 kHz (ten times any robot's loop), at
+# least once in 1e9 s.
+MIN_PERIOD_S = 1e-5
+MAX_PERIOD_S = 1e9
+
+
 def check_period(value, name: str = "period") -> float:
-    """A sampling period in seconds: a finite number > 0."""
+    """A sampling period in seconds: a number within MIN_PERIOD_S..MAX_PERIOD_S."""
     try:
-        return check_number(name, value, positive=True)
+        period = check_number(name, value, positive=True)
     except FreeswingError:
         raise FreeswingError(
             f"{name} must be a positive number of seconds, got {value!r}"
         ) from None
+    if not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
+        raise FreeswingError(
+            f"{name} must lie within {MIN_PERIOD_S:g}..{MAX_PERIOD_S:g} s, got {value!r}"
+        )
+    return period
 
 
 def check_count(name: str, value, *, minimum: int = 0) -> int:
@@ -296,6 +307,10 @@ class EndEffector:
             )
         try:
             p = np.asarray(self.p_FE, dtype=float).reshape(-1)
+            if any(
+                isinstance(x, bool | np.bool_) for x in np.asarray(self.p_FE, dtype=object).flat
+            ):
+                p = np.full(1, np.nan)  # True is not 1 m
         except (TypeError, ValueError):
             p = np.full(1, np.nan)
         if p.shape != (3,) or not np.all(np.isfinite(p)):

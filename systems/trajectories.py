@@ -41,7 +41,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.dynamics import FreeswingError, check_number, is_number
 
 
 def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
@@ -112,6 +112,8 @@ def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np
     try:
         if isinstance(value, str | bytes):
             raise ValueError
+        if any(isinstance(x, bool | np.bool_) for x in np.asarray(value, dtype=object).flat):
+            raise ValueError  # True is not 1 m
         point = np.asarray(value, dtype=float).reshape(-1)
     except (TypeError, ValueError):
         raise FreeswingError(f"{name} must be coordinates (numbers), got {value!r}") from None
@@ -539,10 +541,10 @@ class CircleSource(CartesianPathSource):
         R_end=None,
     ):
         center = _check_point("center", center, (2, 3))
-        radius = float(radius)
-        if not np.isfinite(radius) or radius <= 0.0:
+        if not is_number(radius) or not np.isfinite(radius) or radius <= 0.0:
             raise FreeswingError(f"radius must be a positive length, got {radius!r}")
-        theta = (float(theta_start), float(theta_end))
+        radius = float(radius)
+        theta = (check_number("theta_start", theta_start), check_number("theta_end", theta_end))
         if not np.all(np.isfinite(theta)):
             raise FreeswingError(f"the angles must be finite, got {theta!r}")
         t_final = _check_t_final(t_final)

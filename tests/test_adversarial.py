@@ -611,3 +611,93 @@ def test_a_broken_pipe_is_one_sentence_on_stderr(tmp_path):
     assert done.returncode == 5, done.stderr
     assert done.stderr == "freeswing: error: standard output's reader went away (broken pipe)\n"
     assert (tmp_path / "o" / "summary.json").is_file()
+
+
+# The fifth fresh pass's findings (pass 5, F1-F10).
+def _sixth_api_cases():
+    import math
+
+    from freeswing.analysis.certify import certify_scenario
+    from freeswing.analysis.regions import planar_chain_workspace
+    from freeswing.diagrams.arm import forward_kinematics, hanging_configuration, preset
+    from freeswing.diagrams.scenario import parse_key, scenario_fields
+    from freeswing.plots.regions import draw_regions_figure
+    from freeswing.plots.tracking import draw_failure_figure, draw_tracking_figure
+    from freeswing.runner import data_columns
+    from freeswing.sweeps import parquet_bytes, rows_table, table_csv_bytes
+    from freeswing.systems import CircleSource
+    from freeswing.systems.dynamics import EndEffector
+    from freeswing.systems.sampling import SampleAndHold
+
+    plant, arm = _planar_plant()
+    params = preset("I", passive=3)
+    return {
+        "a radius of text": (lambda: CircleSource((0, 0), "a", 5.0), "radius must be a positive"),
+        "a radius True": (lambda: CircleSource((0, 0), True, 5.0), "radius must be a positive"),
+        "a center True": (lambda: CircleSource((True, 0), 1.0, 5.0), "center must be coordinates"),
+        "a point True": (
+            lambda: EndEffector(arm.end_effector.frame, [True, 0, 0], (0, 1)),
+            "the end-effector point must be 3 finite numbers",
+        ),
+        "a tip of text": (lambda: hanging_configuration(params, tip="ab"), "the start point must"),
+        "a tip True": (lambda: hanging_configuration(params, tip=(True, 0)), "the start point"),
+        "no arm": (lambda: hanging_configuration(None, tip=(0.5, 0)), "needs ArmParameters"),
+        "an angle True": (lambda: forward_kinematics(params, [True, 0, 0]), "q must be joint"),
+        "an angle NaN": (lambda: forward_kinematics(params, [math.nan, 0, 0]), "q must be finite"),
+        "a length NaN": (lambda: planar_chain_workspace([1, math.nan]), "a link's length"),
+        "a 1 ns hold": (lambda: SampleAndHold(1e-9, {"a": 2}), "period must lie within 1e-05"),
+        "rows None": (lambda: rows_table(None, []), "rows_table needs a list of rows"),
+        "a task number": (lambda: rows_table([{"task": 1}], []), "the column task cannot hold"),
+        "parquet of None": (lambda: parquet_bytes(None), "parquet_bytes needs a pyarrow Table"),
+        "csv of text": (lambda: table_csv_bytes("x"), "table_csv_bytes needs a pyarrow Table"),
+        "a tracking figure of None": (lambda: draw_tracking_figure(None, "x"), "needs a Run"),
+        "a failure figure of None": (lambda: draw_failure_figure(None, "x"), "a mapping of"),
+        "a regions figure of None": (lambda: draw_regions_figure(None, "x"), "needs a RegionMap"),
+        "columns of None": (lambda: data_columns(None), "data_columns needs a Run"),
+        "a key None": (lambda: parse_key(None), "a scenario key is text"),
+        "fields of None": (lambda: scenario_fields(None), "scenario_fields needs a Scenario"),
+        "certify None": (lambda: certify_scenario(None), "certify_scenario needs a Scenario"),
+    }
+
+
+SIXTH = [
+    "a radius of text", "a radius True", "a center True", "a point True", "a tip of text",
+    "a tip True", "no arm", "an angle True", "an angle NaN", "a length NaN", "a 1 ns hold",
+    "rows None", "a task number", "parquet of None", "csv of text", "a tracking figure of None",
+    "a failure figure of None", "a regions figure of None", "columns of None", "a key None",
+    "fields of None", "certify None",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", SIXTH)
+def test_the_sixth_passs_api_calls_are_one_sentence(case):
+    make, message = _sixth_api_cases()[case]
+    with pytest.raises(FreeswingError, match=message):
+        make()
+
+
+def test_a_model_file_that_is_a_link_loop_or_holds_a_nul_is_one_sentence(tmp_path):
+    (tmp_path / "a.urdf").symlink_to(tmp_path / "b.urdf")
+    (tmp_path / "b.urdf").symlink_to(tmp_path / "a.urdf")
+    for name, file, sentence in [
+        ("loop.yaml", "a.urdf", "is not a file"),
+        ("nul.yaml", '"a\\0b.urdf"', "model.file must not hold control characters"),
+    ]:
+        (tmp_path / name).write_text(
+            f"model: !ModelFile {{file: {file}, end_effector_frame: l2, axes: x}}\n"
+            "path: !LinePath {start: [1.0], end: [1.1]}\n"
+        )
+        result = freeswing("run", tmp_path / name, "--out", tmp_path / "o")
+        assert_one_sentence(result, sentence)
+
+
+@pytest.mark.parametrize("argv", [["track", "--help"], ["--version"]])
+def test_help_into_a_closed_pipe_is_one_sentence(argv):
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    done = subprocess.run(
+        [FREESWING, *argv], stdout=write_end, stderr=subprocess.PIPE, text=True, timeout=120
+    )
+    os.close(write_end)
+    assert done.returncode == 5
+    assert done.stderr == "freeswing: error: standard output's reader went away (broken pipe)\n"
