@@ -19,7 +19,13 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number, is_number
+from freeswing.systems.dynamics import (
+    EndEffector,
+    FreeswingError,
+    check_number,
+    is_number,
+    number_array,
+)
 
 GRAVITY = 9.81
 PLANES = ("horizontal", "vertical")
@@ -304,11 +310,7 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
     if not isinstance(params, ArmParameters):
         raise FreeswingError(f"forward_kinematics needs ArmParameters, got {params!r}")
     try:
-        if isinstance(q, str | bytes) or any(
-            isinstance(x, bool | np.bool_) for x in np.asarray(q, dtype=object).flat
-        ):
-            raise ValueError
-        q = np.asarray(q, dtype=float)
+        q = number_array(q)
     except (TypeError, ValueError):
         raise FreeswingError(f"q must be joint angles (rad), got {q!r}") from None
     if not np.all(np.isfinite(q)):
@@ -345,11 +347,7 @@ def hanging_configuration(
         raise FreeswingError(f"hanging_configuration needs ArmParameters, got {params!r}")
     given = tip
     try:
-        if isinstance(tip, str | bytes) or any(
-            isinstance(x, bool | np.bool_) for x in np.asarray(tip, dtype=object).flat
-        ):
-            raise ValueError
-        tip = np.asarray(tip, dtype=float).reshape(-1)
+        tip = number_array(tip).reshape(-1)
     except (TypeError, ValueError):
         tip = np.full(1, np.nan)
     if tip.shape != (2,) or not np.all(np.isfinite(tip)):

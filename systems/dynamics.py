@@ -59,6 +59,15 @@ def is_number(value) -> bool:
     return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
 
 
+def number_array(value) -> np.ndarray:
+    """``value`` as a float array; ValueError when it holds text or a bool (True is not 1)."""
+    if isinstance(value, str | bytes) or any(
+        isinstance(x, bool | np.bool_ | str | bytes) for x in np.asarray(value, dtype=object).flat
+    ):
+        raise ValueError("not numbers")
+    return np.asarray(value, dtype=float)
+
+
 def check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
     """``value`` as a finite float, or one FreeswingError sentence naming ``name``.
 
@@ -306,11 +315,7 @@ class EndEffector:
                 f"{type(self.frame).__name__} {self.frame!r}"
             )
         try:
-            p = np.asarray(self.p_FE, dtype=float).reshape(-1)
-            if any(
-                isinstance(x, bool | np.bool_) for x in np.asarray(self.p_FE, dtype=object).flat
-            ):
-                p = np.full(1, np.nan)  # True is not 1 m
+            p = number_array(self.p_FE).reshape(-1)
         except (TypeError, ValueError):
             p = np.full(1, np.nan)
         if p.shape != (3,) or not np.all(np.isfinite(p)):

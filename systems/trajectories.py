@@ -41,7 +41,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from freeswing.systems.dynamics import FreeswingError, check_number, is_number
+from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 
 
 def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
@@ -110,11 +110,7 @@ def _check_t_final(t_final) -> float:
 
 def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np.ndarray:
     try:
-        if isinstance(value, str | bytes):
-            raise ValueError
-        if any(isinstance(x, bool | np.bool_) for x in np.asarray(value, dtype=object).flat):
-            raise ValueError  # True is not 1 m
-        point = np.asarray(value, dtype=float).reshape(-1)
+        point = number_array(value).reshape(-1)
     except (TypeError, ValueError):
         raise FreeswingError(f"{name} must be coordinates (numbers), got {value!r}") from None
     sizes = (m,) if isinstance(m, int) else m
