@@ -904,6 +904,11 @@ class Scenario:
             raise FreeswingError(
                 f"name must not hold control characters (a newline, a NUL), got {self.name!r}"
             )
+        if "$" in self.name:  # matplotlib reads $...$ in a title as math, and may fail
+            raise FreeswingError(
+                f"name must not hold '$' (the figures' titles would read it as math), got "
+                f"{self.name!r}"
+            )
         if len(self.name) > MAX_NAME_CHARACTERS:
             raise FreeswingError(
                 f"name must be at most {MAX_NAME_CHARACTERS} characters (it titles the "

@@ -28,3 +28,8 @@ def main(argv=None) -> int:
         return command_line(argv)
     finally:
         signals.after_running()
+        # The command has said how it ended. What the tasks of a cluster whose start was
+        # interrupted log as the interpreter collects them ("Task exception was never
+        # retrieved", asyncio's logger) is not the user's to read.
+        for name in ("asyncio", "distributed", "tornado"):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)

@@ -391,7 +391,16 @@ def _run(args, plan: _Plan, client, started: float) -> int:
         )
         return code
     try:
-        written = write(result, figure=True)
+        try:
+            written = write(result, figure=True)
+        except (OverflowError, ValueError) as error:  # matplotlib cannot draw the values
+            reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
+            print(
+                f"freeswing: note: the sweep's figure cannot be drawn ({type(error).__name__}: "
+                f"{reason}); its rows are written without it",
+                file=sys.stderr,
+            )
+            written = write(result, figure=False)
     except KeyboardInterrupt as interrupt:  # the folder holds its last checkpoint, whole
         code, word = (
             (143, "terminated") if isinstance(interrupt, Terminated) else (130, "interrupted")

@@ -701,3 +701,20 @@ def test_help_into_a_closed_pipe_is_one_sentence(argv):
     os.close(write_end)
     assert done.returncode == 5
     assert done.stderr == "freeswing: error: standard output's reader went away (broken pipe)\n"
+
+
+def test_a_name_with_a_dollar_is_refused_before_the_run():
+    """Fresh pass 6: '$$' ran the whole simulation, then matplotlib's math text failed."""
+    with pytest.raises(FreeswingError, match="name must not hold '\\$'"):
+        _with("name", "'$$'")
+
+
+def test_a_sweep_whose_figure_cannot_be_drawn_keeps_its_rows(tmp_path):
+    """Fresh pass 6: kp = 1e300 on a log axis ended in matplotlib's OverflowError, rows lost."""
+    result = freeswing(
+        "sweep", "figure7", "--vary", "controller.kp=1e300,1000", "--set", "path.t_final=0.3",
+        "--workers", "0", "--out", tmp_path / "o", "--quiet",
+    )  # fmt: skip
+    assert result.code == 0, result.err
+    assert "the sweep's figure cannot be drawn" in result.err
+    assert (tmp_path / "o" / "results.parquet").is_file()
