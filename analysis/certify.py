@@ -34,9 +34,12 @@ from freeswing.systems.dynamics import (
     FreeswingError,
     actuation_partition,
     calc_decoupling_terms,
+    check_count,
 )
 
 DEFAULT_PATH_SAMPLES = 1001
+# The most path samples a certificate takes (each is a point of the path and its radius).
+MAX_PATH_SAMPLES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -282,8 +285,10 @@ def certify_source(
     """
     if isinstance(region_map, ArmParameters):
         region_map = region_map_for_arm(region_map)
-    if int(num_samples) < 2:
-        raise FreeswingError(f"num_samples must be at least 2, got {num_samples!r}")
+    if check_count("num_samples", num_samples, minimum=2) > MAX_PATH_SAMPLES:
+        raise FreeswingError(
+            f"num_samples must be at most {MAX_PATH_SAMPLES:,}, got {num_samples!r}"
+        )
     times = np.linspace(0.0, source.t_final, int(num_samples))
     points = source.sample(times)[0]
     # A curve strays from its chord by at most max|pddot| dt^2 / 8 between samples;

@@ -21,7 +21,12 @@ from pydrake.solvers import Solve
 from freeswing.diagrams.arm import hanging_configuration
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.signals import reraise_interrupt
-from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
+from freeswing.systems.dynamics import (
+    EndEffector,
+    FreeswingError,
+    calc_task_position,
+    check_count,
+)
 
 # How close (m, and rad for an orientation) the solved tip must be to the target.
 IK_TOLERANCE = 1e-6
@@ -159,7 +164,10 @@ def ik_configuration(
     best_miss = np.inf
     # The seed first; then, deterministically, other starting guesses (the seed of a
     # planar arm, q = 0, is its straight and singular pose, where a local solver stalls).
-    restarts = IK_RESTARTS if restarts is None else int(restarts)
+    if restarts is None:
+        restarts = IK_RESTARTS
+    elif check_count("restarts", restarts) > MAX_IK_RESTARTS:
+        raise FreeswingError(f"restarts must be at most {MAX_IK_RESTARTS}, got {restarts!r}")
     guesses = [seed] + [_spread(plant, k) for k in range(restarts)]
     for with_equilibrium, guess in itertools.product(attempts, guesses):
         ik = InverseKinematics(plant, with_joint_limits=True)
@@ -198,8 +206,9 @@ def ik_configuration(
     )
 
 
-# Starting guesses inverse kinematics tries after the seed.
+# Starting guesses inverse kinematics tries after the seed (at most MAX_IK_RESTARTS).
 IK_RESTARTS = 8
+MAX_IK_RESTARTS = 1000
 
 
 def _spread(plant, k: int) -> np.ndarray:

@@ -718,3 +718,18 @@ def test_a_sweep_whose_figure_cannot_be_drawn_keeps_its_rows(tmp_path):
     assert result.code == 0, result.err
     assert "the sweep's figure cannot be drawn" in result.err
     assert (tmp_path / "o" / "results.parquet").is_file()
+
+
+def test_the_starts_ik_and_a_certificate_bound_their_counts():
+    """Fresh pass 6: restarts=10**9 built a billion guesses (3.9 GB, 8 min); num_samples=10**9
+    asked numpy for 45 GiB."""
+    from freeswing.analysis.certify import certify_source
+    from freeswing.diagrams.initial import ik_configuration
+    from freeswing.diagrams.models import make_model_plant
+
+    model = make_model_plant(shipped_scenario("figure9").model)
+    for restarts, message in [(10**9, "at most 1000"), (True, "a whole number"), (1.5, "a whole")]:
+        with pytest.raises(FreeswingError, match=f"restarts must be {message}"):
+            ik_configuration(model.plant, model.end_effector, [0.5, -0.5], restarts=restarts)
+    with pytest.raises(FreeswingError, match="num_samples must be at most 1,000,000"):
+        certify_source(None, None, num_samples=10**9)
