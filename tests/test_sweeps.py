@@ -580,26 +580,36 @@ def test_a_sweep_ended_by_a_signal_while_it_starts_is_one_line(capsys, returncod
     assert captured.out == ""
 
 
-@pytest.mark.long
-@pytest.mark.parametrize("after", [2.0, 3.0, 4.5])
-def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, after):
-    """No 'Exception ignored in atexit callback' from a cluster whose start was interrupted."""
-    out = tmp_path / "sweep"
-    command = ["sweep", "study_survival", "--vary", "path.radius=0.5,0.75", "--out", out]
+def _signalled_sweep(argv, signals):
+    """Runs ``freeswing *argv`` in a session of its own, sends each (delay s, signal) to its
+    group as a terminal would, and waits: (the finished process, its stderr)."""
     process = subprocess.Popen(
-        [FREESWING, *map(str, command), "--workers", "2", "--quiet"],
+        [FREESWING, *map(str, argv)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
     )
     try:
-        time.sleep(after)
-        os.killpg(process.pid, signal.SIGINT)
+        for delay, signum in signals:
+            time.sleep(delay)
+            os.killpg(process.pid, signum)
         _, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
             os.killpg(process.pid, signal.SIGKILL)
+    return process, err
+
+
+@pytest.mark.long
+@pytest.mark.parametrize("after", [2.0, 3.0, 4.5])
+def test_ctrl_c_while_the_cluster_starts_is_one_line_and_exit_130(tmp_path, after):
+    """No 'Exception ignored in atexit callback' from a cluster whose start was interrupted."""
+    out = tmp_path / "sweep"
+    command = ["sweep", "study_survival", "--vary", "path.radius=0.5,0.75", "--out", out]
+    process, err = _signalled_sweep(
+        [*command, "--workers", "2", "--quiet"], [(after, signal.SIGINT)]
+    )
     if process.returncode == 0:  # the two tasks finished first: a fast machine
         assert err.strip() == "" and out.is_dir(), err
         return
@@ -652,22 +662,10 @@ def test_a_second_signal_while_a_sweep_saves_its_rows_loses_none(tmp_path):
     """SIGINT, then SIGTERM 0.2 s later: the rows finished are written and said, once."""
     out = tmp_path / "sweep"
     command = ["sweep", "figure7", "--set", "path.t_final=5", "--vary", "hold_time=0:1:16"]
-    process = subprocess.Popen(
-        [FREESWING, *command, "--workers", "2", "--out", str(out), "--quiet"],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
+    process, err = _signalled_sweep(
+        [*command, "--workers", "2", "--out", out, "--quiet"],
+        [(7.0, signal.SIGINT), (0.2, signal.SIGTERM)],
     )
-    try:
-        time.sleep(7.0)
-        os.killpg(process.pid, signal.SIGINT)
-        time.sleep(0.2)
-        os.killpg(process.pid, signal.SIGTERM)
-        _, err = process.communicate(timeout=60)
-    finally:
-        if process.poll() is None:
-            os.killpg(process.pid, signal.SIGKILL)
     if process.returncode == 0:  # it had finished: a fast machine
         return
     assert process.returncode in (130, 143), err
