@@ -30,6 +30,7 @@ from freeswing.diagrams.initial import ik_configuration
 from freeswing.diagrams.models import make_model_plant, task_positions
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import PlanarArmModel, check_scenario_argument
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     FreeswingError,
     actuation_partition,
@@ -283,12 +284,12 @@ def certify_source(
         source: a path source with ``sample(times)`` and ``t_final``.
         num_samples: number of evenly spaced times on [0, t_final].
     """
-    if isinstance(region_map, ArmParameters):
-        region_map = region_map_for_arm(region_map)
     if check_count("num_samples", num_samples, minimum=2) > MAX_PATH_SAMPLES:
         raise FreeswingError(
             f"num_samples must be at most {MAX_PATH_SAMPLES:,}, got {num_samples!r}"
         )
+    if isinstance(region_map, ArmParameters):
+        region_map = region_map_for_arm(region_map)
     times = np.linspace(0.0, source.t_final, int(num_samples))
     points = source.sample(times)[0]
     # A curve strays from its chord by at most max|pddot| dt^2 / 8 between samples;
@@ -648,3 +649,6 @@ def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | N
     if certificate.refused and (scenario.certify == "refuse" or certificate.unreachable):
         raise CertificationRefused(certificate)
     return certificate
+
+
+check_arguments(globals())

@@ -34,6 +34,7 @@ from freeswing.analysis.singularity import (
     singularity_map,
 )
 from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     FreeswingError,
@@ -299,3 +300,6 @@ def _compute_region_map(
         "r_min = max(0, 2 max L - sum L)",
         params=params,
     )
+
+
+check_arguments(globals())

@@ -46,6 +46,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     EndEffector,
@@ -728,3 +729,6 @@ def _evaluate_grid(evaluate, interpolant, q_nominal, sampled_joints, B, chunk_sa
         if progress is not None:
             progress(rows.stop, shape[0])
     return measure, signed, p_WE, speed
+
+
+check_arguments(globals())

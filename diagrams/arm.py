@@ -19,6 +19,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -385,3 +386,6 @@ def hanging_configuration(
     q = np.diff(np.concatenate([[0.0], phi]))
     # Report angles in (-pi, pi].
     return np.arctan2(np.sin(q), np.cos(q))
+
+
+check_arguments(globals())

@@ -42,6 +42,7 @@ from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 from freeswing.diagrams.models import ModelHandles, add_model, control_model
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import EndEffector, FreeswingError
 from freeswing.systems.faults import (
@@ -253,7 +254,7 @@ class ClosedLoop:
     laws: tuple
     switch: PortSwitch | None
     supervisor: FailureSupervisor | None
-    observer: MomentumObserver | None
+    observer: MomentumObserver | DiscreteMomentumObserver | None
     fault: ActuatorFault | None
     brake: JointBrake | None
     saturation: Saturation | None
@@ -639,3 +640,6 @@ def _rest_source(path: CartesianPathSource, model: ModelHandles, scenario: Scena
             f"({', '.join(passive) or 'none'})"
         )
     return RestPathSource(path, model.plant, model.end_effector, passive[0], scenario.hold)
+
+
+check_arguments(globals())

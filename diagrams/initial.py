@@ -21,6 +21,7 @@ from pydrake.solvers import Solve
 from freeswing.diagrams.arm import hanging_configuration
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.signals import reraise_interrupt
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -301,3 +302,6 @@ def initial_state(
         rotation=start_rotation,
     )
     return q0, v0, "ik"
+
+
+check_arguments(globals())

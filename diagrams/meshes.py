@@ -39,6 +39,7 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 # Bumped when the conversion changes, so old cache entries are not used.
@@ -208,3 +209,6 @@ def needs_conversion(urdf_file) -> bool:
         if name and Path(urlparse(name).path or name).suffix.lower() not in DRAKE_READS:
             return True
     return False
+
+
+check_arguments(globals())

@@ -26,6 +26,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import PlanarArm, add_planar_arm
 from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 
 
@@ -772,3 +773,6 @@ __all__ = [
     "resolve_package_folder",
     "task_positions",
 ]
+
+
+check_arguments(globals())

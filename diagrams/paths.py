@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from freeswing.diagrams.scenario import CirclePath, LinePath, WaypointsPath
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import (
     CartesianPathSource,
@@ -34,3 +35,6 @@ def make_source(path) -> CartesianPathSource:
     if isinstance(path, WaypointsPath):
         return WaypointsSource(points=path.points, t_final=path.t_final, **rotations)
     raise FreeswingError(f"unknown path type {type(path).__name__}")
+
+
+check_arguments(globals())

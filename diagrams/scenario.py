@@ -30,6 +30,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, is_number
 from freeswing.systems.faults import (
@@ -1480,3 +1481,6 @@ def _to_plain(value):
     if isinstance(value, dict):
         return {k: _to_plain(v) for k, v in value.items()}
     return value
+
+
+check_arguments(globals())

@@ -26,6 +26,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
 
 OUTCOMES = (
@@ -310,3 +311,6 @@ def advance(simulator, monitor: StepMonitor, duration: float):
     if monitor.stop is not None:
         return monitor.stop
     return "completed", "", None
+
+
+check_arguments(globals())

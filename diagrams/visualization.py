@@ -36,6 +36,7 @@ import warnings
 import numpy as np
 from pydrake.geometry import Rgba
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 # The desired path in the replay: green, distinct from the links (blue, orange)
@@ -424,3 +425,6 @@ def mark_failed_joint(meshcat, visualizer, plant, joint_name: str, times, q, t_f
         X_WJ = joint.frame_on_child().CalcPoseInWorld(context)
         animation.SetTransform(frame, FAILED_JOINT_PATH, RigidTransform(X_WJ.translation()))
         animation.SetProperty(frame, FAILED_JOINT_PATH, "visible", bool(t >= t_fail))
+
+
+check_arguments(globals())

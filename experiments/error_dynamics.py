@@ -9,6 +9,7 @@ import numpy as np
 
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.runner import Run, run
+from freeswing.systems.arguments import check_arguments
 
 INITIAL_OFFSET_M = (0.06, -0.04)
 
@@ -54,3 +55,6 @@ def error_dynamics(offset=INITIAL_OFFSET_M, accuracy: float = 1e-8) -> ErrorDyna
     }
     arrays = {"t": result.log.times, "e": e, "e_exact": exact, "actuation": result.log.actuation}
     return ErrorDynamicsStudy(result, exact, summary, arrays)
+
+
+check_arguments(globals())

@@ -32,6 +32,7 @@ from freeswing.diagrams.scenario import (
     SensingSettings,
 )
 from freeswing.runner import Run, run
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -431,3 +432,6 @@ __all__ = [
     "planar_failure_scenario",
     "with_mass_error",
 ]
+
+
+check_arguments(globals())

@@ -10,6 +10,7 @@ import numpy as np
 
 from freeswing.diagrams.scenario import shipped_scenario, with_value
 from freeswing.runner import Run, data_columns, run
+from freeswing.systems.arguments import check_arguments
 
 HOLD_SECONDS = 20.0
 FIGURES = (7, 8, 9, 10)
@@ -80,3 +81,6 @@ def hold_after_paths(
         scenarios[scenario.name] = scenario
         summary["runs"][scenario.name] = {"outcome": result.outcome, **result.summary["hold"]}
     return HoldStudy(mode, runs, summary, scenarios)
+
+
+check_arguments(globals())

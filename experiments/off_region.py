@@ -15,6 +15,7 @@ from freeswing.diagrams.scenario import (
     Scenario,
 )
 from freeswing.runner import run
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import ControllerConfig
 
 RADII_M = (1.2, 1.5)
@@ -79,3 +80,6 @@ def off_region(radii=RADII_M) -> OffRegionStudy:
             arrays[f"r{radius:g}_{name}_q"] = result.log.q
             arrays[f"r{radius:g}_{name}_measure"] = result.log.measure
     return OffRegionStudy(rows, summary, arrays)
+
+
+check_arguments(globals())

@@ -6,6 +6,7 @@ import dataclasses
 
 from freeswing.diagrams.arm import CASES
 from freeswing.diagrams.scenario import CirclePath, LinePath, PlanarArmModel, Scenario
+from freeswing.systems.arguments import check_arguments
 
 # The region figures: (figure number, table, passive joint).
 REGION_FIGURES = [(2, "I", 3), (3, "II", 3), (4, "III", 3), (5, "I", 2), (6, "I", 1)]
@@ -73,3 +74,6 @@ def scenario_title(scenario: Scenario) -> str:
         if same_run(scenario, paper_scenario(path, plane)):
             return f"Fig. {number}. {caption}"
     return scenario.name
+
+
+check_arguments(globals())

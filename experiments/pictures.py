@@ -12,6 +12,7 @@ from freeswing.diagrams.models import chain_joints, chain_points, make_model_pla
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run
+from freeswing.systems.arguments import check_arguments
 
 
 @dataclass(frozen=True)
@@ -90,3 +91,6 @@ def joint_path_table(run: Run, joints=("joint2", "joint3")) -> dict:
         columns[f"q_{name}_mod_360_deg"] = np.mod(np.degrees(q), 360.0)
     columns["det_DDt"] = run.log.measure
     return columns
+
+
+check_arguments(globals())

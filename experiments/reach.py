@@ -23,6 +23,7 @@ from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.experiments.regions import paper_region_study
 from freeswing.runner import run
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 FIGURES = (7, 8, 9, 10)
@@ -173,3 +174,6 @@ def reach_study(figures=FIGURES, directions: int = DIRECTIONS, cache=None) -> Re
     summary["directions"] = int(directions)
     summary["inside_factor"], summary["beyond_factor"] = INSIDE, BEYOND
     return ReachStudy(radius, rows, summary, tips, paths, scenarios)
+
+
+check_arguments(globals())

@@ -24,6 +24,7 @@ import numpy as np
 
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run, run
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 # The candidates of each shipped real-arm task: the Panda's seven joints, the UR5's wrists.
@@ -226,3 +227,6 @@ __all__ = [
     "shipped_study",
     "summary_row",
 ]
+
+
+check_arguments(globals())

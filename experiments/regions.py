@@ -18,6 +18,7 @@ from freeswing.analysis.regions import RegionMap, region_map_for_arm
 from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, check_eps, check_resolution
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.experiments.paper import REGION_CAPTIONS, REGION_FIGURES
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
@@ -231,3 +232,6 @@ def paper_region_study(
         cache=cache,
         extra={"figure": number, "caption": REGION_CAPTIONS[number]},
     )
+
+
+check_arguments(globals())

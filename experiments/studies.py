@@ -13,6 +13,7 @@ from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenari
 from freeswing.sweeps.runner import SweepResult, run_sweep
 from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.variations import describe, parse_vary, plot_keys
+from freeswing.systems.arguments import check_arguments
 
 # (shipped scenario and folder, --vary lists, --metric).
 STUDIES = (
@@ -96,3 +97,6 @@ def format_studies(rows: list[dict]) -> str:
             f"{row['study']:<18} {row['tasks']:>3} tasks{seconds}: {counts}; completed: {ranges}"
         )
     return "\n".join(lines)
+
+
+check_arguments(globals())

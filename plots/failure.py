@@ -16,6 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from freeswing.plots.tracking import VARIANT_STYLES, mark_failure_events
+from freeswing.systems.arguments import check_arguments
 
 RATE_STYLES = {"continuous": ("k", "-"), "1 kHz": ("C0", "-"), "500 Hz": ("C1", "--")}
 ERROR_STYLES = ("C2", "C4", "C5", "C6")
@@ -207,3 +208,6 @@ def _rate_label(period: float) -> str:
 
 
 __all__ = ["draw_real_failure_figure", "failure_columns"]
+
+
+check_arguments(globals())

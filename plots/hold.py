@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from freeswing.systems.arguments import check_arguments
+
 STYLES = ["-", "--", "-.", ":"]
 
 
@@ -151,3 +153,6 @@ def draw_rest_figure(held: dict, rested: dict, title: str) -> Figure:
             a.grid(True, alpha=0.3)
     figure.suptitle(title)
     return figure
+
+
+check_arguments(globals())

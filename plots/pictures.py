@@ -8,6 +8,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Arc, Circle, Rectangle
 
+from freeswing.systems.arguments import check_arguments
+
 ACTIVE = "#2a73c7"
 PASSIVE = "#f08a1c"
 
@@ -219,3 +221,6 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     figure.suptitle(title)
     return figure
+
+
+check_arguments(globals())

@@ -7,6 +7,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
+from freeswing.systems.arguments import check_arguments
+
 OUTCOME_MARKERS = {True: ("o", "C2"), False: ("X", "C3")}
 
 
@@ -84,3 +86,6 @@ def draw_reach_figure(study, title: str) -> Figure:
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
     figure.suptitle(title)
     return figure
+
+
+check_arguments(globals())

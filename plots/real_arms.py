@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from freeswing.systems.arguments import check_arguments
+
 OUTCOME_COLOURS = {
     "completed": "C2",
     "tracking_lost": "C4",
@@ -131,3 +133,6 @@ def draw_posture_figure(comparison, title: str) -> Figure:
         ax.legend(fontsize=8, loc="upper left")
     figure.suptitle(title, fontsize=11)
     return figure
+
+
+check_arguments(globals())

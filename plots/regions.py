@@ -9,6 +9,7 @@ from matplotlib.patches import Circle, Patch, Wedge
 
 from freeswing.analysis.regions import RegionMap
 from freeswing.experiments.regions import exact_case1_bands, intervals_text
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 SEMI_SINGULAR_COLOR = "#e8a33d"
@@ -226,3 +227,6 @@ def _draw_joint_map(figure, joint_ax, smap) -> None:
         f"({skipped} not sampled: invariant){extra}",
         fontsize=10,
     )
+
+
+check_arguments(globals())

@@ -21,6 +21,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from freeswing.sweeps.tasks import DEFAULT_METRIC, ROW_OUTCOMES, metric_list
 from freeswing.sweeps.variations import check_variations, plot_keys
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 MAX_PANELS = 12
@@ -350,3 +351,6 @@ def _lines(ax, groups, x_var, metric, index, *, legend: bool = True):
     if legend and (any(label for label, _ in groups) or marked):
         # Beside the axes, never over the data.
         ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+
+
+check_arguments(globals())

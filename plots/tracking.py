@@ -17,6 +17,7 @@ from matplotlib.font_manager import FontProperties
 from matplotlib.textpath import TextToPath
 from matplotlib.transforms import ScaledTranslation
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 AXIS_NAMES = "xyz"
@@ -579,3 +580,6 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
         "except the purple run (K = 0)"
     )
     return figure
+
+
+check_arguments(globals())

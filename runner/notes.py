@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from freeswing.systems.arguments import check_arguments
+
 # The start transient: this fraction of the path's duration (at least two log samples).
 START_WINDOW_FRACTION = 0.05
 # A start needing more than this many times the path's median torque (or rate) is poor.
@@ -139,3 +141,6 @@ def joint_limit_margins(plant, q: np.ndarray) -> tuple[dict, list[str]]:
         "joint_limit_margin_rad": margins,
         "min_joint_limit_margin_rad": min(known) if known else None,
     }, notes
+
+
+check_arguments(globals())

@@ -51,6 +51,7 @@ from freeswing.runner.summary import (
     orientation_errors,
     run_summary,
 )
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.faults import actuator_joint_name
 
@@ -366,3 +367,6 @@ def data_columns(run: Run) -> dict[str, np.ndarray]:
         if log.threshold is not None and np.isfinite(log.threshold[0, j]):
             columns[f"threshold_{name}_Nm"] = log.threshold[:, j]
     return columns
+
+
+check_arguments(globals())

@@ -10,6 +10,7 @@ from freeswing.diagrams.closed_loop import ClosedLoop, Log
 from freeswing.diagrams.models import position_names
 from freeswing.diagrams.paths import PATH_KINDS
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, calc_decoupling_terms, damping_schedule
 from freeswing.systems.faults import actuator_names
 from freeswing.systems.rest import HoldSettings, link_motion, passive_link, swing_period
@@ -363,3 +364,6 @@ def run_summary(
         summary["lengths_m"] = list(scenario.model.lengths)
         summary["masses_kg"] = list(scenario.model.masses)
     return summary
+
+
+check_arguments(globals())

@@ -23,6 +23,7 @@ import sys
 from freeswing.scenarios import failure, regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
 from freeswing.scenarios.common import Parser, add_command, execute
+from freeswing.systems.arguments import check_arguments
 
 COMMANDS = (run_command, track, regions, failure, sweep, reproduce)
 
@@ -60,3 +61,6 @@ def main(argv=None) -> int:
 
 if __name__ == "__main__":
     sys.exit(main())
+
+
+check_arguments(globals())

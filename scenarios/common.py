@@ -15,6 +15,7 @@ import warnings
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 
@@ -165,7 +166,7 @@ def progress(args, message: str):
         print(message, file=sys.stderr, flush=True)
 
 
-def progress_bar(total: int, label: str, *, quiet: bool = False, unit: str = "step"):
+def progress_bar(total: float, label: str, *, quiet: bool = False, unit: str = "step"):
     """A tqdm progress bar on stderr (rate, ETA); silent with ``quiet``.
 
     On a terminal it is redrawn in place; in a log (CI, a pipe) it writes a
@@ -188,3 +189,6 @@ def progress_bar(total: int, label: str, *, quiet: bool = False, unit: str = "st
             else None
         ),
     )
+
+
+check_arguments(globals())

@@ -49,6 +49,7 @@ from freeswing.scenarios.common import progress, progress_bar
 from freeswing.scenarios.files import comparison_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "failure"
@@ -219,3 +220,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

@@ -22,6 +22,7 @@ from freeswing.runner import Run, data_columns
 from freeswing.scenarios.output import MARKER_KEY
 from freeswing.sweeps.tables import parquet_bytes, table_csv_bytes
 from freeswing.sweeps.tasks import TIMING_COLUMNS
+from freeswing.systems.arguments import check_arguments
 
 # The sweep folder's table.
 SWEEP_TABLE = "results.parquet"
@@ -187,3 +188,6 @@ def sweep_files(
         files["figure.png"] = figure_writer(drawing, "png", dpi=150)
         files["figure.svg"] = figure_writer(drawing, "svg")
     return files
+
+
+check_arguments(globals())

@@ -24,6 +24,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 MARKER_KEY = "freeswing_command"
@@ -249,3 +250,6 @@ class OutputFolder:
         except BaseException:
             shutil.rmtree(staging, ignore_errors=True)
             raise
+
+
+check_arguments(globals())

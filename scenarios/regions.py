@@ -26,6 +26,7 @@ from freeswing.scenarios.common import (
 )
 from freeswing.scenarios.files import region_files
 from freeswing.scenarios.output import OutputFolder
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD
 
 COMMAND = "regions"
@@ -116,3 +117,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

@@ -62,6 +62,7 @@ from freeswing.scenarios.files import (
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -516,3 +517,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

@@ -16,6 +16,7 @@ from freeswing.experiments.real_arms import STUDIES, shipped_study
 from freeswing.plots.real_arms import draw_passive_joint_studies
 from freeswing.runner import run as run_scenario
 from freeswing.scenarios.files import figure_files, run_files
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -140,3 +141,6 @@ def posture_figure(args, cache, shared) -> tuple[dict, dict]:
     scenarios = {run.scenario.name: run.scenario for run in comparison.runs.values()}
     row = {"figure": POSTURE_FOLDER, "scenario": "UR5 line, circle: damping against posture"}
     return row, figure_files(figure, {"cases": comparison.summary}, tables, COMMAND, scenarios)
+
+
+check_arguments(globals())

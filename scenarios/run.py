@@ -30,6 +30,7 @@ from freeswing.runner import run as run_scenario
 from freeswing.scenarios.common import progress, progress_bar
 from freeswing.scenarios.files import run_files
 from freeswing.scenarios.output import OutputFolder
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "run"
@@ -159,3 +160,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

@@ -71,6 +71,7 @@ from freeswing.sweeps.tables import read_rows
 from freeswing.sweeps.tasks import DEFAULT_METRIC, METRICS, metric_list
 from freeswing.sweeps.variations import describe, expand, parse_vary
 from freeswing.sweeps.variations import plot_keys as figure_keys
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "sweep"
@@ -424,3 +425,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

@@ -31,6 +31,7 @@ from freeswing.diagrams.scenario import (
 from freeswing.experiments.paper import paper_figure_number, scenario_title
 from freeswing.scenarios.common import add_arm_arguments, arm_from_arguments
 from freeswing.scenarios.run import add_run_arguments, apply_overrides, execute
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 
@@ -139,3 +140,6 @@ if __name__ == "__main__":
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))
+
+
+check_arguments(globals())

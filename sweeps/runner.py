@@ -26,6 +26,7 @@ from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, check_variations, expand
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
@@ -453,3 +454,6 @@ def _close(client):
     if cluster is not None:
         with contextlib.suppress(Exception):
             cluster.close(timeout=5)
+
+
+check_arguments(globals())

@@ -17,6 +17,7 @@ import pyarrow.parquet as pq
 
 from freeswing.sweeps.tasks import RESULT_COLUMNS
 from freeswing.sweeps.variations import check_variations
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 RESULT_TYPES = {
@@ -95,3 +96,6 @@ def read_rows(filename) -> list[dict]:
         return pq.read_table(filename).to_pylist()
     except (OSError, pa.ArrowException) as error:
         raise FreeswingError(f"cannot read the sweep's table {str(filename)!r}: {error}") from None
+
+
+check_arguments(globals())

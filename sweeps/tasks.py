@@ -21,6 +21,7 @@ from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import scenario_from_yaml
 from freeswing.runner import OUTCOMES as RUN_OUTCOMES
 from freeswing.runner import run
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 # Every outcome a row can have: those of a simulated run (``runner.run``'s), then the
@@ -109,7 +110,7 @@ def _stamp(row: dict, start: float) -> dict:
     return row
 
 
-def run_task(scenario_yaml: str) -> dict:
+def run_task(scenario_yaml) -> dict:
     """Runs one scenario given as YAML text; returns its row (never raises for a scenario).
 
     The row holds ``task`` (the key of the YAML text), ``outcome`` (one of
@@ -165,3 +166,6 @@ def metric_list(metric) -> list[str]:
     if not names:
         raise FreeswingError("--metric needs at least one column name")
     return names
+
+
+check_arguments(globals())

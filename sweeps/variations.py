@@ -43,6 +43,7 @@ from freeswing.diagrams.scenario import (
     with_value,
 )
 from freeswing.sweeps.tasks import yaml_key
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -363,3 +364,6 @@ def plot_keys(variations, *, zip: bool = False, keys=None) -> list[str]:
         return names[:1]
     wide = [v.key for v in variations if len(v.values) >= 3]
     return wide[:2] if wide else names[:1]
+
+
+check_arguments(globals())

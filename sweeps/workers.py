@@ -9,8 +9,13 @@ which stops them), and the workers do not print tracebacks of their own.
 import signal
 import threading
 
+from freeswing.systems.arguments import check_arguments
+
 
 def dask_setup(worker):
     del worker
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+check_arguments(globals())

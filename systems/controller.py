@@ -8,11 +8,13 @@ import math
 from dataclasses import field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     MAX_PERIOD_S,
@@ -391,7 +393,7 @@ class CartesianUnderactuatedController(LeafSystem):
         self,
         plant: MultibodyPlant,
         end_effector: EndEffector | Frame,
-        config: ControllerConfig | None = None,
+        config: ControllerConfig | ArrayLike | None = None,
         point=None,
         axes=None,
         *,
@@ -762,3 +764,6 @@ def _make_end_effector(end_effector, point, axes) -> EndEffector:
         p_FE=(0.0, 0.0, 0.0) if point is None else point,
         axes=(0, 1) if axes is None else axes,
     )
+
+
+check_arguments(globals())

@@ -34,7 +34,6 @@ evaluate many configurations with the same code the controller runs.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
@@ -44,77 +43,23 @@ from pydrake.math import inv as drake_inverse
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, MultibodyForces
 
+from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported from here)
+    MAX_PERIOD_S,
+    MIN_PERIOD_S,
+    FreeswingError,
+    check_arguments,
+    check_count,
+    check_finalized,
+    check_number,
+    check_period,
+    is_number,
+    number_array,
+)
+
 # The paper's default singularity criterion |det(D D^T)| <= eps (Section 5.1).
 DEFAULT_SINGULARITY_THRESHOLD = 1e-7
 
 _AXIS_NAMES = "xyz"
-
-
-class FreeswingError(ValueError):
-    """Bad input or an impossible request, stated in one sentence."""
-
-
-def is_number(value) -> bool:
-    """An int, a float or a numpy scalar: not a bool (True is not 1 s), not text."""
-    return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
-
-
-def number_array(value) -> np.ndarray:
-    """``value`` as a float array; ValueError when it holds text or a bool (True is not 1)."""
-    if isinstance(value, str | bytes) or any(
-        isinstance(x, bool | np.bool_ | str | bytes) for x in np.asarray(value, dtype=object).flat
-    ):
-        raise ValueError("not numbers")
-    return np.asarray(value, dtype=float)
-
-
-def check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
-    """``value`` as a finite float, or one FreeswingError sentence naming ``name``.
-
-    A number is an int, a float or a numpy scalar: not a bool (True is not 1 s),
-    not text ("1e-3" is refused: a YAML file's numbers are converted where they
-    are read). ``positive``: > 0; ``nonnegative``: >= 0.
-    """
-    if not is_number(value):
-        raise FreeswingError(f"{name} must be a number, got {value!r}")
-    try:
-        x = float(value)
-    except OverflowError:  # an int past the float range
-        x = math.inf
-    if not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0):
-        bound = " > 0" if positive else " >= 0" if nonnegative else ""
-        raise FreeswingError(f"{name} must be a finite number{bound}, got {value!r}")
-    return x
-
-
-# A digital system's sampling period: at most 100 kHz (ten times any robot's loop), at
-# least once in 1e9 s.
-MIN_PERIOD_S = 1e-5
-MAX_PERIOD_S = 1e9
-
-
-def check_period(value, name: str = "period") -> float:
-    """A sampling period in seconds: a number within MIN_PERIOD_S..MAX_PERIOD_S."""
-    try:
-        period = check_number(name, value, positive=True)
-    except FreeswingError:
-        raise FreeswingError(
-            f"{name} must be a positive number of seconds, got {value!r}"
-        ) from None
-    if not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
-        raise FreeswingError(
-            f"{name} must lie within {MIN_PERIOD_S:g}..{MAX_PERIOD_S:g} s, got {value!r}"
-        )
-    return period
-
-
-def check_count(name: str, value, *, minimum: int = 0) -> int:
-    """``value`` as an int >= ``minimum`` (an int, not a bool or a float)."""
-    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
-        raise FreeswingError(f"{name} must be a whole number, got {value!r}")
-    if value < minimum:
-        raise FreeswingError(f"{name} must be at least {minimum}, got {value!r}")
-    return int(value)
 
 
 class DynamicSingularityError(RuntimeError):
@@ -205,12 +150,6 @@ def _resolve_joints(plant: MultibodyPlant, joints) -> list:
             )
         resolved.append(matches[0])
     return resolved
-
-
-def check_finalized(plant, what: str) -> None:
-    """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
-    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
-        raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {plant!r}")
 
 
 def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> ActuationPartition:
@@ -990,3 +929,6 @@ def calc_decoupling_terms(
     if not isinstance(context, Context):
         raise FreeswingError(f"calc_decoupling_terms needs a context of the plant, got {context!r}")
     return DecouplingEvaluator(plant, end_effector, partition).terms(context)
+
+
+check_arguments(globals())

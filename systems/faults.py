@@ -39,6 +39,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
     DecouplingEvaluator,
@@ -986,3 +987,6 @@ class LockedJointController(LeafSystem):
 
     def _calc_measure(self, context, output):
         output.SetAtIndex(0, self._terms_cache.Eval(context).value[3])
+
+
+check_arguments(globals())

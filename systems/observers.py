@@ -29,6 +29,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, calc_nonactuation_forces
 from freeswing.systems.faults import (
     ResidualThresholds,
@@ -214,3 +215,6 @@ class DiscreteMomentumObserver(LeafSystem):
 
 
 __all__ = ["QUADRATURES", "DiscreteMomentumObserver"]
+
+
+check_arguments(globals())

@@ -58,6 +58,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
 from freeswing.systems.trajectories import CartesianPathSource
 
@@ -571,3 +572,6 @@ __all__ = [
     "passive_link",
     "swing_period",
 ]
+
+
+check_arguments(globals())

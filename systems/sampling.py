@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, check_count, check_period
 
 # The largest signal a SampleAndHold holds: far past any robot's state.
@@ -92,3 +93,6 @@ class SampleAndHold(LeafSystem):
 
 
 __all__ = ["SampleAndHold"]
+
+
+check_arguments(globals())

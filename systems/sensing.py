@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, check_period
 
 # Samples drawn at once (a memo of the noise of 1,024 samples, about 0.1 MB for 14 states).
@@ -157,3 +158,6 @@ class JointStateSensor(LeafSystem):
         samples = context.get_discrete_state(self._samples).get_value()
         nx = self._nx
         output.SetFromVector(samples[nx : 2 * nx] if self._delay else samples[:nx])
+
+
+check_arguments(globals())

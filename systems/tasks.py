@@ -42,6 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import EndEffector, FreeswingError, TaskEvaluation
 
 
@@ -287,3 +288,6 @@ def task_command(
     stack = task_error(end_effector, measured, desired_state, desired_acceleration)
     m = end_effector.m
     return TaskCommand(stack[:m], stack[m : 2 * m], commanded_task_acceleration(stack, kp, kd))
+
+
+check_arguments(globals())

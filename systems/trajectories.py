@@ -41,6 +41,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 
 
@@ -664,3 +665,6 @@ def paper_line(t_final: float = 5.0) -> StraightLineSource:
 def paper_circle(t_final: float = 5.0) -> CircleSource:
     """The paper's circle, R = 0.5 about (0, 0), one turn from (0.5, 0) in 5 s."""
     return CircleSource(center=(0.0, 0.0), radius=0.5, t_final=t_final)
+
+
+check_arguments(globals())

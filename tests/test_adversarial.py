@@ -135,7 +135,7 @@ def _api_cases():
         ),
         "add_closed_loop None": (
             lambda: add_closed_loop(None, base),
-            "add_closed_loop needs a pydrake DiagramBuilder, got None",
+            "builder must be a DiagramBuilder, got None",
         ),
         "add_closed_loop built": (lambda: add_closed_loop(built, base), "was built already"),
         "add_closed_loop meshcat 5": (
@@ -144,7 +144,7 @@ def _api_cases():
         ),
         "controller source None": (
             lambda: add_cartesian_controller(DiagramBuilder(), plant, ee, None),
-            "source must be a path source",
+            "source must be a CartesianPathSource, got None",
         ),
         "observer thresholds text": (
             lambda: MomentumObserver(plant, 200.0, thresholds="x"),
@@ -200,7 +200,7 @@ SECOND_PASS = {
     "10**400": (lambda: _with("path.t_final", 10**400), "must be a finite number, got inf"),
     "base_dir 5": (
         lambda: scenario_from_yaml("path: {t_final: 1}\n", base_dir=5),
-        "base_dir must be a folder's path, got 5",
+        "base_dir must be a Path or None, got 5",
     ),
     "a sweep of 1e300 rad": (
         lambda: _with("path", "!CirclePath {radius: 0.5, sweep: 1e300}"),
@@ -497,18 +497,21 @@ def _fifth_api_cases():
     plant, arm = _planar_plant()
     params = preset("I", passive=3, plane="vertical")
     return {
-        "JointBrake(None)": (lambda: JointBrake(None), "JointBrake's plant must be a finalized"),
+        "JointBrake(None)": (
+            lambda: JointBrake(None),
+            "JointBrake\\(\\): plant must be a MultibodyPlant, got None",
+        ),
         "ActuatorSaturation(None)": (
             lambda: ActuatorSaturation(None, [1.0]),
-            "ActuatorSaturation's plant must be a finalized",
+            "ActuatorSaturation\\(\\): plant must be a MultibodyPlant, got None",
         ),
         "FailureSupervisor(None)": (
             lambda: FailureSupervisor(None),
-            "FailureSupervisor's plant must be a finalized",
+            "FailureSupervisor\\(\\): plant must be a MultibodyPlant, got None",
         ),
         "actuation_partition(None)": (
             lambda: actuation_partition(None),
-            "the plant must be a finalized MultibodyPlant",
+            "actuation_partition\\(\\): plant must be a MultibodyPlant, got None",
         ),
         "calc_decoupling_terms without a context": (
             lambda: calc_decoupling_terms(plant, None, arm.end_effector),
@@ -516,7 +519,7 @@ def _fifth_api_cases():
         ),
         "add_planar_arm(None)": (
             lambda: add_planar_arm(None, params),
-            "a MultibodyPlant that is not finalized yet",
+            "add_planar_arm\\(\\): plant must be a MultibodyPlant, got None",
         ),
         "add_planar_arm on a finalized plant": (
             lambda: add_planar_arm(plant, params),
@@ -524,7 +527,7 @@ def _fifth_api_cases():
         ),
         "a passive angle 'up'": (
             lambda: hanging_configuration(params, tip=(0.5, 0.0), passive_angle="up"),
-            "must be a finite number \\(rad\\), got 'up'",
+            "passive_angle must be a number, got 'up'",
         ),
         "five angles for three links": (
             lambda: forward_kinematics(params, [0.0] * 5),
@@ -540,7 +543,7 @@ def _fifth_api_cases():
         ),
         "the controller's frame None": (
             lambda: CartesianUnderactuatedController(plant, None, arm.end_effector.p_FE, (0, 1)),
-            "end_effector must be an EndEffector or a Frame of the plant, got NoneType",
+            "end_effector must be an EndEffector or a Frame, got None",
         ),
     }
 
@@ -632,8 +635,14 @@ def _sixth_api_cases():
     plant, arm = _planar_plant()
     params = preset("I", passive=3)
     return {
-        "a radius of text": (lambda: CircleSource((0, 0), "a", 5.0), "radius must be a positive"),
-        "a radius True": (lambda: CircleSource((0, 0), True, 5.0), "radius must be a positive"),
+        "a radius of text": (
+            lambda: CircleSource((0, 0), "a", 5.0),
+            "radius must be a number, got 'a'",
+        ),
+        "a radius True": (
+            lambda: CircleSource((0, 0), True, 5.0),
+            "radius must be a number, got True",
+        ),
         "a center True": (lambda: CircleSource((True, 0), 1.0, 5.0), "center must be coordinates"),
         "a point True": (
             lambda: EndEffector(arm.end_effector.frame, [True, 0, 0], (0, 1)),
@@ -641,21 +650,30 @@ def _sixth_api_cases():
         ),
         "a tip of text": (lambda: hanging_configuration(params, tip="ab"), "the start point must"),
         "a tip True": (lambda: hanging_configuration(params, tip=(True, 0)), "the start point"),
-        "no arm": (lambda: hanging_configuration(None, tip=(0.5, 0)), "needs ArmParameters"),
+        "no arm": (
+            lambda: hanging_configuration(None, tip=(0.5, 0)),
+            "params must be an ArmParameters, got None",
+        ),
         "an angle True": (lambda: forward_kinematics(params, [True, 0, 0]), "q must be joint"),
         "an angle NaN": (lambda: forward_kinematics(params, [math.nan, 0, 0]), "q must be finite"),
         "a length NaN": (lambda: planar_chain_workspace([1, math.nan]), "a link's length"),
         "a 1 ns hold": (lambda: SampleAndHold(1e-9, {"a": 2}), "period must lie within 1e-05"),
-        "rows None": (lambda: rows_table(None, []), "rows_table needs a list of rows"),
+        "rows None": (lambda: rows_table(None, []), "rows must be a list of mappings, got None"),
         "a task number": (lambda: rows_table([{"task": 1}], []), "the column task cannot hold"),
-        "parquet of None": (lambda: parquet_bytes(None), "parquet_bytes needs a pyarrow Table"),
-        "csv of text": (lambda: table_csv_bytes("x"), "table_csv_bytes needs a pyarrow Table"),
+        "parquet of None": (lambda: parquet_bytes(None), "table must be a Table, got None"),
+        "csv of text": (lambda: table_csv_bytes("x"), "table must be a Table, got 'x'"),
         "a tracking figure of None": (lambda: draw_tracking_figure(None, "x"), "needs a Run"),
-        "a failure figure of None": (lambda: draw_failure_figure(None, "x"), "a mapping of"),
-        "a regions figure of None": (lambda: draw_regions_figure(None, "x"), "needs a RegionMap"),
-        "columns of None": (lambda: data_columns(None), "data_columns needs a Run"),
-        "a key None": (lambda: parse_key(None), "a scenario key is text"),
-        "fields of None": (lambda: scenario_fields(None), "scenario_fields needs a Scenario"),
+        "a failure figure of None": (
+            lambda: draw_failure_figure(None, "x"),
+            "runs must be a mapping, got None",
+        ),
+        "a regions figure of None": (
+            lambda: draw_regions_figure(None, "x"),
+            "region_map must be a RegionMap, got None",
+        ),
+        "columns of None": (lambda: data_columns(None), "run must be a Run, got None"),
+        "a key None": (lambda: parse_key(None), "key must be a string, got None"),
+        "fields of None": (lambda: scenario_fields(None), "scenario must be a Scenario, got None"),
         "certify None": (lambda: certify_scenario(None), "certify_scenario needs a Scenario"),
     }
 
@@ -724,12 +742,16 @@ def test_the_starts_ik_and_a_certificate_bound_their_counts():
     """Fresh pass 6: restarts=10**9 built a billion guesses (3.9 GB, 8 min); num_samples=10**9
     asked numpy for 45 GiB."""
     from freeswing.analysis.certify import certify_source
+    from freeswing.diagrams.arm import ArmParameters
     from freeswing.diagrams.initial import ik_configuration
     from freeswing.diagrams.models import make_model_plant
+    from freeswing.systems.trajectories import paper_line
 
     model = make_model_plant(shipped_scenario("figure9").model)
     for restarts, message in [(10**9, "at most 1000"), (True, "a whole number"), (1.5, "a whole")]:
         with pytest.raises(FreeswingError, match=f"restarts must be {message}"):
             ik_configuration(model.plant, model.end_effector, [0.5, -0.5], restarts=restarts)
     with pytest.raises(FreeswingError, match="num_samples must be at most 1,000,000"):
-        certify_source(None, None, num_samples=10**9)
+        certify_source(
+            ArmParameters((1.0, 1.0, 1.0), (1.0, 1.0, 1.0)), paper_line(), num_samples=10**9
+        )

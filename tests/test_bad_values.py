@@ -128,10 +128,10 @@ CASES = {
         lambda: GuardSettings(max_abs_joint_rate_rad_per_s=np.inf),
         "guard.max_abs_joint_rate_rad_per_s must be a finite",
     ),
-    "not a scenario": (lambda: run("figure7.yaml"), "run needs a Scenario, got str"),
+    "not a scenario": (lambda: run("figure7.yaml"), "scenario must be a Scenario, got '"),
     "build not a scenario": (
         lambda: add_closed_loop(DiagramBuilder(), None),
-        "add_closed_loop needs a Scenario, got NoneType",
+        "scenario must be a Scenario, got None",
     ),
     "guard relative 1": (lambda: GuardSettings(relative_measure=1.0), "must be below 1"),
     # Wrong types (the review's raw AttributeError / TypeError / ValueError).
@@ -149,7 +149,7 @@ CASES = {
     "state q0 text": (lambda: set_state("abc"), "q0 and v0 must be lists of numbers"),
     "controller plant": (
         lambda: CartesianUnderactuatedController(None, None),
-        "plant must be a MultibodyPlant, got NoneType",
+        "plant must be a MultibodyPlant, got None",
     ),
     "path t_final text": (lambda: LinePath(t_final="5"), "path.t_final must be a number"),
     "path t_final 1e308": (lambda: LinePath(t_final=1e308), "path.t_final must lie within"),
@@ -168,7 +168,7 @@ CASES = {
         lambda: SimulatorSettings(max_wall_seconds=-1),
         "simulator.max_wall_seconds must be >= 0",
     ),
-    "run None": (lambda: run(None), "run needs a Scenario, got NoneType"),
+    "run None": (lambda: run(None), "scenario must be a Scenario, got None"),
     "passive 2.7": (
         lambda: PlanarArmModel(passive_joints=[2.7]),
         r"model.passive_joints must be a list of whole numbers, got \[2.7\]",
@@ -200,8 +200,8 @@ CASES = {
     ),
     "check None": (lambda: check_scenario(None), "check_scenario needs a Scenario"),
     "check a name": (lambda: check_scenario("figure7"), "check_scenario needs a Scenario"),
-    "dump None": (lambda: dump_scenario(None), "dump_scenario needs a Scenario"),
-    "with_value key 5": (lambda: with_value(Scenario(), 5, 1.0), "a scenario key is text"),
+    "dump None": (lambda: dump_scenario(None), "dump_scenario\\(\\): scenario must be a Scenario"),
+    "with_value key 5": (lambda: with_value(Scenario(), 5, 1.0), "key must be a string, got 5"),
     "with_values text": (
         lambda: with_values(Scenario(), "hold_time=1"),
         "with_values needs \\(key, value\\) pairs",
@@ -222,7 +222,7 @@ CASES = {
     ),
     "line t_final text": (
         lambda: StraightLineSource(start=[1.5, 0.5], end=[0.5, 1.5], t_final="5"),
-        "t_final must be a number of seconds, got '5'",
+        "t_final must be a number, got '5'",
     ),
 }
 
@@ -351,11 +351,11 @@ def _systems_cases():
     return {
         "failure time True": (
             lambda: ActuatorFault(plant, "motor1", True),
-            "the failure time must be a finite number of seconds >= 0, got True",
+            "t_fail must be a number, got True",
         ),
         "failure time text": (
             lambda: ActuatorFault(plant, "motor1", "1.0"),
-            "the failure time must be a finite number of seconds >= 0, got '1.0'",
+            "t_fail must be a number, got '1.0'",
         ),
         "brake stiffness text": (
             lambda: BrakeGains(stiffness="1e4"),
@@ -363,21 +363,33 @@ def _systems_cases():
         ),
         "observer gain True": (
             lambda: MomentumObserver(plant, True),
-            "the observer gain must be positive and finite, got True",
+            "gain must be a number, got True",
         ),
         "hold period True": (
             lambda: SampleAndHold(True, {"a": 1}),
-            "period must be a positive number of seconds, got True",
+            "period must be a number, got True",
         ),
         "hold size 0": (lambda: SampleAndHold(1e-3, {"a": 0}), "must be at least 1, got 0"),
         "hold size -1": (lambda: SampleAndHold(1e-3, {"a": -1}), "must be at least 1, got -1"),
-        "hold size 2.7": (lambda: SampleAndHold(1e-3, {"a": 2.7}), "must be a whole number"),
-        "hold size True": (lambda: SampleAndHold(1e-3, {"a": True}), "must be a whole number"),
-        "hold name 5": (lambda: SampleAndHold(1e-3, {5: 3}), "signal names are text, got 5"),
-        "hold sizes text": (lambda: SampleAndHold(1e-3, "ab"), "needs a dict of signal name"),
+        "hold size 2.7": (
+            lambda: SampleAndHold(1e-3, {"a": 2.7}),
+            "mapping of strings to whole numbers, got",
+        ),
+        "hold size True": (
+            lambda: SampleAndHold(1e-3, {"a": True}),
+            "mapping of strings to whole numbers, got",
+        ),
+        "hold name 5": (
+            lambda: SampleAndHold(1e-3, {5: 3}),
+            "sizes must be a mapping of strings to whole numbers, got {5: 3}",
+        ),
+        "hold sizes text": (
+            lambda: SampleAndHold(1e-3, "ab"),
+            "sizes must be a mapping of strings to whole numbers, got 'ab'",
+        ),
         "sensor period True": (
             lambda: JointStateSensor(plant, True),
-            "period must be a positive number of seconds, got True",
+            "period must be a number, got True",
         ),
     }
 

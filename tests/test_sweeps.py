@@ -510,12 +510,12 @@ def test_every_outcome_of_a_run_is_counted_in_a_sweep():
 @pytest.mark.parametrize(
     "call, needle",
     [
-        (lambda: parse_vary(None), "--vary takes KEY=VALUES text, got None"),
+        (lambda: parse_vary(None), "text must be a string, got None"),
         (lambda: run_sweep(Scenario(), "str"), "needs a list of variations"),
         (lambda: run_sweep("x", []), "run_sweep needs a Scenario, got str"),
         (
             lambda: run_sweep(Scenario(), [parse_vary("hold_time=0,1")], workers="2"),
-            "workers must be a whole number, got '2'",
+            "workers must be a whole number or None, got '2'",
         ),
         (
             lambda: run_sweep(Scenario(), [parse_vary("hold_time=0,1")], workers=0, on_row=5),

@@ -1,0 +1,363 @@
+"""Arguments checked where they enter: the one layer behind every public function.
+
+Every module of freeswing ends with ``check_arguments(globals())``. It wraps each
+public function and class constructor the module defines, so that a call whose
+argument does not have the type its annotation names is refused, before any work,
+with one ``FreeswingError`` sentence naming the function, the argument and the
+value (``actuator_names(): plant must be a MultibodyPlant, got None``). The rules
+are the scenario types' (``freeswing.diagrams.scenario`` checks its fields with
+the same ``conforms``): a bool is not a number, a float is not a whole number,
+text is neither, ``'no'`` is not ``True``; an ``ArrayLike`` is finite numbers (a
+number, a list, a tuple or a numpy array of them); a ``Literal`` is one of its
+values. A call with an argument too many or a keyword that does not exist is the
+same kind of sentence. What an annotation cannot say (a size that depends on the
+plant, a range) each function checks after this, with the helpers below.
+
+Only calls from outside the package are checked (a user's program, a notebook, a
+test): inside it, an argument is a value that was checked where it entered (the
+scenario's fields, a constructor's arguments), and the closed loop's per-step math
+calls public functions thousands of times a second. The wrapper tells the two
+apart by its caller's module, for about 0.3 us a call.
+"""
+
+from __future__ import annotations
+
+import collections.abc
+import functools
+import inspect
+import math
+import os
+import types
+import typing
+from sys import _getframe
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+
+class FreeswingError(ValueError):
+    """A bad model, scenario or argument: one sentence that names it."""
+
+
+def is_number(value) -> bool:
+    """An int, a float or a numpy scalar: not a bool (True is not 1 s), not text."""
+    return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
+
+
+def number_array(value) -> np.ndarray:
+    """``value`` as a float array; ValueError when it holds text or a bool (True is not 1)."""
+    if isinstance(value, str | bytes) or any(
+        isinstance(x, bool | np.bool_ | str | bytes) for x in np.asarray(value, dtype=object).flat
+    ):
+        raise ValueError("not numbers")
+    return np.asarray(value, dtype=float)
+
+
+def _finite_numbers(value) -> bool:
+    """Whether ``value`` is a number or a (nested) list, tuple or array of finite ones."""
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        return bool(np.isfinite(value).all())
+    if not (is_number(value) or isinstance(value, list | tuple | np.ndarray)):
+        return False
+    try:
+        array = number_array(value)
+    except (ValueError, TypeError, OverflowError):
+        return False
+    return array.dtype.kind == "f" and bool(np.isfinite(array).all())
+
+
+def check_number(name: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """``value`` as a finite float, or one FreeswingError sentence naming ``name``.
+
+    A number is an int, a float or a numpy scalar: not a bool (True is not 1 s),
+    not text ("1e-3" is refused: a YAML file's numbers are converted where they
+    are read). ``positive``: > 0; ``nonnegative``: >= 0.
+    """
+    if not is_number(value):
+        raise FreeswingError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)
+    except OverflowError:  # an int past the float range
+        x = math.inf
+    if not math.isfinite(x) or (positive and x <= 0.0) or (nonnegative and x < 0.0):
+        bound = " > 0" if positive else " >= 0" if nonnegative else ""
+        raise FreeswingError(f"{name} must be a finite number{bound}, got {value!r}")
+    return x
+
+
+# A digital system's sampling period: at most 100 kHz (ten times any robot's loop), at
+# least once in 1e9 s.
+MIN_PERIOD_S = 1e-5
+MAX_PERIOD_S = 1e9
+
+
+def check_period(value, name: str = "period") -> float:
+    """A sampling period in seconds: a number within MIN_PERIOD_S..MAX_PERIOD_S."""
+    try:
+        period = check_number(name, value, positive=True)
+    except FreeswingError:
+        raise FreeswingError(
+            f"{name} must be a positive number of seconds, got {value!r}"
+        ) from None
+    if not MIN_PERIOD_S <= period <= MAX_PERIOD_S:
+        raise FreeswingError(
+            f"{name} must lie within {MIN_PERIOD_S:g}..{MAX_PERIOD_S:g} s, got {value!r}"
+        )
+    return period
+
+
+def check_count(name: str, value, *, minimum: int = 0) -> int:
+    """``value`` as an int >= ``minimum`` (an int, not a bool or a float)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise FreeswingError(f"{name} must be a whole number, got {value!r}")
+    if value < minimum:
+        raise FreeswingError(f"{name} must be at least {minimum}, got {value!r}")
+    return int(value)
+
+
+def check_vector(name: str, value, size: int | None = None) -> np.ndarray:
+    """``value`` as a 1-D float array of finite numbers (of ``size`` of them if given)."""
+    if not _finite_numbers(value) or np.ndim(value) != 1:
+        raise FreeswingError(f"{name} must be a list of finite numbers, got {shown(value)}")
+    array = np.asarray(value, dtype=float)
+    if size is not None and array.size != size:
+        raise FreeswingError(f"{name} must hold {size} numbers, got {array.size}: {shown(value)}")
+    return array
+
+
+def check_finalized(plant, what: str) -> None:
+    """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    if not isinstance(plant, MultibodyPlant) or not plant.is_finalized():
+        raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {shown(plant)}")
+
+
+def shown(value, limit: int = 120) -> str:
+    """``repr(value)`` on one line, cut at ``limit`` characters."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _is_array(hint) -> bool:
+    return hint is np.ndarray or typing.get_origin(hint) is np.ndarray
+
+
+def _numeric_array(value) -> bool:
+    """Whether ``value`` is a numpy array, or a number or a (nested) list or tuple of
+    numbers (infinities and NaN included: an array may mean them)."""
+    if isinstance(value, np.ndarray):
+        return True
+    if not (is_number(value) or isinstance(value, list | tuple)):
+        return False
+    try:
+        return number_array(value).dtype.kind == "f"
+    except (ValueError, TypeError, OverflowError):
+        return False
+
+
+def conforms(value, hint) -> bool:
+    """Whether ``value`` has the type that the annotation ``hint`` names.
+
+    A bool is not a number, a float is not an int, text is neither; a list takes
+    a list, a tuple or a 1-D numpy array; an ``ArrayLike`` takes finite numbers, an
+    ``np.ndarray`` numbers (an array, or a list of them); a class takes its instances; what this cannot decide (a
+    type variable, a protocol) conforms."""
+    if hint is typing.Any or hint is inspect.Parameter.empty or isinstance(hint, typing.TypeVar):
+        return True
+    if hint is ArrayLike:
+        return _finite_numbers(value)
+    if _is_array(hint):
+        return _numeric_array(value)
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        return any(conforms(value, a) for a in args)
+    if hint is None or hint is type(None):
+        return value is None
+    if hint is float:
+        return is_number(value)
+    if hint is int:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if hint is bool:
+        return isinstance(value, bool | np.bool_)
+    if hint is str:
+        return isinstance(value, str)
+    if origin is typing.Literal:
+        return any(type(value) is type(a) and value == a for a in args)
+    if origin is typing.Annotated:
+        return conforms(value, args[0])
+    if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
+        if isinstance(value, np.ndarray):
+            if value.ndim != 1:
+                return False
+            value = value.tolist()
+        if isinstance(value, str | bytes) or not isinstance(value, list | tuple):
+            return False
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            return len(value) == len(args) and all(map(conforms, value, args))
+        return not args or all(conforms(v, args[0]) for v in value)
+    if origin in (dict, collections.abc.Mapping):
+        return isinstance(value, collections.abc.Mapping) and (
+            not args or all(conforms(k, args[0]) and conforms(v, args[1]) for k, v in value.items())
+        )
+    if origin is collections.abc.Callable or hint is collections.abc.Callable:
+        return callable(value)
+    if hint is os.PathLike:
+        return isinstance(value, os.PathLike)
+    if isinstance(origin, type):
+        hint = origin
+    if isinstance(hint, type):
+        try:
+            return isinstance(value, hint)
+        except TypeError:  # a protocol that is not runtime-checkable
+            return True
+    return True
+
+
+_NAMES = {
+    float: "a number",
+    int: "a whole number",
+    str: "a string",
+    bool: "true or false",
+    type(None): "None",
+    dict: "a mapping",
+    list: "a list",
+    tuple: "a tuple",
+}
+
+
+def _plural(name: str) -> str:
+    """'a whole number' -> 'whole numbers', 'an array of numbers' -> 'arrays of numbers'."""
+    if not name.startswith(("a ", "an ")):
+        return name
+    parts = []
+    for part in name.split(" or "):
+        head, _, tail = part.split(" ", 1)[1].partition(" of ")
+        parts.append(head + "s" + (f" of {tail}" if tail else ""))
+    return " or ".join(parts)
+
+
+def type_name(hint) -> str:
+    """The annotation ``hint`` in words: 'a number', 'a MultibodyPlant or None'."""
+    if hint is ArrayLike:
+        return "finite numbers (a number, a list or an array)"
+    if _is_array(hint):
+        return "an array of numbers"
+    if hint in _NAMES or hint is None:
+        return _NAMES.get(hint, "None")
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        named = [type_name(a) for a in args if a is not type(None)]
+        if type(None) in args:
+            named.append("None")
+        return " or ".join(dict.fromkeys(named))
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin is typing.Annotated:
+        return type_name(args[0])
+    if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            return f"a tuple of {len(args)} ({', '.join(type_name(a) for a in args)})"
+        return f"a list of {_plural(type_name(args[0])) if args else 'items'}"
+    if origin in (dict, collections.abc.Mapping):
+        if not args:
+            return "a mapping"
+        keys, values = (_plural(type_name(a)) for a in args)
+        return f"a mapping of {keys} to {values}"
+    if origin is collections.abc.Callable or hint is collections.abc.Callable:
+        return "a callable"
+    if hint is os.PathLike:
+        return "a path"
+    if isinstance(origin, type):
+        hint = origin
+    name = getattr(hint, "__name__", str(hint))
+    name = name.split("_[")[0].rstrip("_")  # pydrake's MultibodyPlant_[float]
+    return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
+
+
+def _hints(function, namespace) -> dict:
+    """``function``'s annotations resolved in ``namespace``; one that cannot be is left out."""
+    try:
+        return typing.get_type_hints(function, globalns=namespace, include_extras=True)
+    except Exception:  # noqa: BLE001 - a name that is not importable at run time
+        hints = {}
+        for name, text in getattr(function, "__annotations__", {}).items():
+            try:
+                hints[name] = eval(text, namespace) if isinstance(text, str) else text  # noqa: S307
+            except Exception:  # noqa: BLE001
+                continue
+        return hints
+
+
+def _checking(function, label: str, namespace):
+    """``function`` with its arguments checked against its annotations first."""
+    signature = inspect.signature(function)
+    hints = _hints(function, namespace)
+    checks = []
+    for name, parameter in signature.parameters.items():
+        hint = hints.get(name, typing.Any)
+        if hint is typing.Any:
+            continue
+        kind = parameter.kind
+        if kind is inspect.Parameter.VAR_KEYWORD:
+            checks.append((name, hint, "values"))
+        elif kind is inspect.Parameter.VAR_POSITIONAL:
+            checks.append((name, hint, "items"))
+        else:
+            checks.append((name, hint, None))
+
+    @functools.wraps(function)
+    def checked(*args, **kwargs):
+        if _getframe(1).f_globals.get("__name__", "").startswith("freeswing."):
+            return function(*args, **kwargs)  # from inside: checked where they entered
+        try:
+            bound = signature.bind(*args, **kwargs)
+        except TypeError as error:
+            raise FreeswingError(f"{label}(): {error}") from None
+        arguments = bound.arguments
+        for name, hint, many in checks:
+            if name not in arguments:
+                continue
+            value = arguments[name]
+            values = value.values() if many == "values" else value if many else (value,)
+            for item in values:
+                if not conforms(item, hint):
+                    raise FreeswingError(
+                        f"{label}(): {name} must be {type_name(hint)}, got {shown(item)}"
+                    )
+        return function(*args, **kwargs)
+
+    checked.__freeswing_checked__ = True
+    return checked
+
+
+def is_checked(obj) -> bool:
+    """Whether the public function (or class constructor) ``obj`` checks its arguments."""
+    target = obj.__dict__.get("__init__") if isinstance(obj, type) else obj
+    return bool(getattr(target, "__freeswing_checked__", False))
+
+
+def _checks_itself(cls) -> bool:
+    """An exception without a constructor of its own, a NamedTuple (a record) and a
+    dataclass with a ``__post_init__`` (which checks, and may convert, its fields)."""
+    return (
+        (issubclass(cls, BaseException) and "__init__" not in cls.__dict__)
+        or (issubclass(cls, tuple) and hasattr(cls, "_fields"))
+        or "__post_init__" in cls.__dict__
+    )
+
+
+def check_arguments(namespace: dict, *, skip: tuple[str, ...] = ()) -> None:
+    """Wraps each public function and class constructor defined in the module whose
+    ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in
+    ``skip``, which check their own) so that its arguments are checked first."""
+    module = namespace["__name__"]
+    for name, obj in list(namespace.items()):
+        if name.startswith("_") or name in skip or getattr(obj, "__module__", None) != module:
+            continue
+        if inspect.isfunction(obj) and not is_checked(obj):
+            namespace[name] = _checking(obj, name, namespace)
+        elif inspect.isclass(obj) and not _checks_itself(obj):
+            init = obj.__dict__.get("__init__")
+            if inspect.isfunction(init) and not is_checked(obj):
+                obj.__init__ = _checking(init, name, namespace)
