@@ -11,15 +11,19 @@ its closest point to its farther end point).
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.analysis.regions import (
     NONSINGULAR,
     SEMI_SINGULAR,
+    RegionCache,
     RegionMap,
     region_map_for_arm,
     region_map_for_plant,
@@ -29,14 +33,16 @@ from freeswing.diagrams.arm import ArmParameters
 from freeswing.diagrams.initial import ik_configuration
 from freeswing.diagrams.models import make_model_plant, task_positions
 from freeswing.diagrams.paths import make_source
-from freeswing.diagrams.scenario import PlanarArmModel, check_scenario_argument
-from freeswing.systems.arguments import check_arguments
+from freeswing.diagrams.scenario import PlanarArmModel, Scenario, check_scenario_argument
+from freeswing.systems.arguments import check_arguments, check_vector
 from freeswing.systems.dynamics import (
+    EndEffector,
     FreeswingError,
     actuation_partition,
     calc_decoupling_terms,
     check_count,
 )
+from freeswing.systems.trajectories import CartesianPathSource
 
 DEFAULT_PATH_SAMPLES = 1001
 # The most path samples a certificate takes (each is a point of the path and its radius).
@@ -117,7 +123,11 @@ def _band_of(region_map: RegionMap, radius: float):
 
 
 def certify_path(
-    region_map: RegionMap, points, times=None, *, tolerance: float = 0.0
+    region_map: RegionMap,
+    points: ArrayLike,
+    times: ArrayLike | None = None,
+    *,
+    tolerance: float = 0.0,
 ) -> PathCertificate:
     """Says whether a sampled path lies inside the nonsingular region.
 
@@ -272,7 +282,7 @@ def _violation_sentence(region_map, when, point, unit, time_name):
 
 def certify_source(
     region_map: RegionMap | ArmParameters,
-    source,
+    source: CartesianPathSource,
     *,
     num_samples: int = DEFAULT_PATH_SAMPLES,
 ) -> PathCertificate:
@@ -372,14 +382,14 @@ class ScenarioCertificate:
 
 
 def sample_path_evidence(
-    plant,
-    end_effector,
-    points,
+    plant: MultibodyPlant,
+    end_effector: EndEffector,
+    points: ArrayLike,
     *,
     seeds: int = DEFAULT_EVIDENCE_SEEDS,
-    rng=None,
+    rng: np.random.Generator | None = None,
     max_seconds: float = DEFAULT_EVIDENCE_SECONDS,
-    rotations=None,
+    rotations: Sequence[RotationMatrix] | None = None,
 ) -> SamplingEvidence:
     """Samples configurations reaching each point (IK from random seeds) and their measure.
 
@@ -447,15 +457,23 @@ def sample_path_evidence(
     )
 
 
-def error_response(times, e0, e0_dot, kp, kd) -> np.ndarray:
+def error_response(
+    times: ArrayLike, e0: ArrayLike, e0_dot: ArrayLike, kp: ArrayLike, kd: ArrayLike
+) -> np.ndarray:
     """The exact solution of e'' + kd e' + kp e = 0 per axis (Theorem 1), (N, m).
 
     The tip of an exactly linearized arm is at p_d(t) + e(t): from an error
     e0 at the start it approaches the path along this response.
     """
-    t = np.asarray(times, dtype=float)[:, None]
-    e0, e0_dot = np.atleast_1d(e0).astype(float), np.atleast_1d(e0_dot).astype(float)
-    kp, kd = np.broadcast_to(kp, e0.shape), np.broadcast_to(kd, e0.shape)
+    t = check_vector("times", np.atleast_1d(times))[:, None]
+    e0 = check_vector("e0", np.atleast_1d(e0))
+    e0_dot = check_vector("e0_dot", np.atleast_1d(e0_dot), e0.size)
+    try:
+        kp, kd = np.broadcast_to(kp, e0.shape), np.broadcast_to(kd, e0.shape)
+    except ValueError:
+        raise FreeswingError(
+            f"kp and kd must be one number or {e0.size} (one per axis), got {kp!r} and {kd!r}"
+        ) from None
     out = np.empty((t.shape[0], e0.size))
     for k in range(e0.size):
         disc = kd[k] ** 2 - 4 * kp[k]
@@ -496,9 +514,9 @@ def _approach(scenario, source, start_tip, num_samples: int = DEFAULT_PATH_SAMPL
 
 
 def certify_scenario(
-    scenario,
+    scenario: Scenario,
     *,
-    cache=None,
+    cache: RegionCache | None = None,
     resolution_deg: float | None = None,
     evidence_points: int = DEFAULT_EVIDENCE_POINTS,
     evidence_seeds: int = DEFAULT_EVIDENCE_SEEDS,
@@ -634,7 +652,9 @@ class CertificationRefused(FreeswingError):
         self.certificate = certificate
 
 
-def check_scenario(scenario, *, cache=None, **kwargs) -> ScenarioCertificate | None:
+def check_scenario(
+    scenario: Scenario, *, cache: RegionCache | None = None, **kwargs
+) -> ScenarioCertificate | None:
     """Applies the scenario's ``certify`` policy before a run.
 
     "skip": returns None. "record": certifies and returns the certificate;

@@ -22,8 +22,11 @@ the same edge, with no corner below eps, is not seen.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.analysis.singularity import (
     DEFAULT_RESOLUTION_DEG,
@@ -37,6 +40,7 @@ from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
+    EndEffector,
     FreeswingError,
     check_number,
 )
@@ -109,7 +113,9 @@ def merge_intervals(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]
     return [(float(lo[s]), float(reach[e])) for s, e in zip(starts, ends, strict=True)]
 
 
-def complement_intervals(outer: tuple[float, float], intervals) -> list[tuple[float, float]]:
+def complement_intervals(
+    outer: tuple[float, float], intervals: Sequence[tuple[float, float]]
+) -> list[tuple[float, float]]:
     """[outer] minus the union of sorted disjoint ``intervals`` (closures kept)."""
     out = []
     cursor = outer[0]
@@ -187,7 +193,7 @@ def cartesian_regions(
     )
 
 
-def planar_chain_workspace(lengths) -> tuple[float, float]:
+def planar_chain_workspace(lengths: ArrayLike) -> tuple[float, float]:
     """Exact reachable radii of a planar revolute chain without joint limits.
 
     r_max = sum L, r_min = max(0, 2 max L - sum L).
@@ -229,7 +235,7 @@ def region_map_for_arm(
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
-    progress=None,
+    progress: Callable | None = None,
     cache: RegionCache | None = None,
 ) -> RegionMap:
     """The Cartesian regions of a planar thin-rod arm.
@@ -259,12 +265,12 @@ def region_map_for_arm(
 
 
 def region_map_for_plant(
-    plant,
-    end_effector,
+    plant: MultibodyPlant,
+    end_effector: EndEffector,
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
-    progress=None,
+    progress: Callable | None = None,
     max_samples: int | None = None,
 ) -> RegionMap:
     """The Cartesian regions of any planar-task plant (e.g. a URDF arm).

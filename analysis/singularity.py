@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -391,7 +391,12 @@ def _neighbour_reduce(array: np.ndarray, axis: int, periodic: bool, op) -> np.nd
     return op(array[tuple(lo)], array[tuple(hi)])
 
 
-def cell_reduce(sample_values: np.ndarray, periodic, op=np.logical_or, skip=None):
+def cell_reduce(
+    sample_values: np.ndarray,
+    periodic: Sequence[bool],
+    op: Callable = np.logical_or,
+    skip: Sequence[int] | None = None,
+):
     """Reduces sample values over the 2^d corners of every cell with ``op``.
 
     Args:

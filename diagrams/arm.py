@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.geometry import Box, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
@@ -51,6 +52,8 @@ LINK_WIDTH = 0.05
 
 def joint_name(number: int) -> str:
     """The name of joint ``number`` (1-based, from the base)."""
+    if number < 1:
+        raise FreeswingError(f"joints are numbered from 1 (the base), got {number!r}")
     return f"joint{number}"
 
 
@@ -302,7 +305,7 @@ def make_arm_plant(params: ArmParameters) -> tuple[MultibodyPlant, PlanarArm]:
     return plant, arm
 
 
-def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
+def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     """Joint positions and tip in the plane, shape (..., n + 1, 2), base first.
 
     Closed-form planar kinematics for drawing and for the initial
@@ -330,7 +333,10 @@ def forward_kinematics(params: ArmParameters, q) -> np.ndarray:
 
 
 def hanging_configuration(
-    params: ArmParameters, tip, elbow_up: bool = True, passive_angle: float = -np.pi / 2
+    params: ArmParameters,
+    tip: ArrayLike,
+    elbow_up: bool = True,
+    passive_angle: float = -np.pi / 2,
 ) -> np.ndarray:
     """The default initial configuration (the README's "paper's choices", item 4).
 

@@ -31,18 +31,20 @@ off): ``stepping.advance`` stops a run on an accepted step. One handle,
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 
 from freeswing.diagrams.models import ModelHandles, add_model, control_model
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_fields
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import EndEffector, FreeswingError
 from freeswing.systems.faults import (
@@ -80,7 +82,7 @@ def add_cartesian_controller(
     config: ControllerConfig | None = None,
     control_plant: MultibodyPlant | None = None,
     control_end_effector: EndEffector | None = None,
-    passive_joints=None,
+    passive_joints: str | Joint | Sequence[str | Joint] | None = None,
     name: str = "cartesian_controller",
     state_port=None,
 ) -> CartesianUnderactuatedController:
@@ -208,6 +210,7 @@ class Log:
     threshold: np.ndarray | None = None
 
     def __post_init__(self):
+        check_fields(self)
         # An error inside one logger's publish (a run stopped at its first sample)
         # leaves the loggers before it one sample ahead: keep the samples all hold.
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -295,7 +298,9 @@ class ClosedLoop:
         )
 
 
-def add_closed_loop(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None) -> ClosedLoop:
+def add_closed_loop(
+    builder: DiagramBuilder, scenario: Scenario, *, meshcat: Meshcat | None = None
+) -> ClosedLoop:
     """Adds the closed loop ``scenario`` describes to ``builder``; returns its handles.
 
     Args:

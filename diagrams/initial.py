@@ -13,12 +13,18 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Joint
 from pydrake.solvers import Solve
 
 from freeswing.diagrams.arm import hanging_configuration
+from freeswing.diagrams.models import ModelHandles
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.signals import reraise_interrupt
 from freeswing.systems.arguments import check_arguments
@@ -33,7 +39,11 @@ from freeswing.systems.dynamics import (
 IK_TOLERANCE = 1e-6
 
 
-def orientation_miss(end_effector: EndEffector, R_WF, R_target) -> float:
+def orientation_miss(
+    end_effector: EndEffector,
+    R_WF: RotationMatrix | ArrayLike,
+    R_target: RotationMatrix | ArrayLike,
+) -> float:
     """The angle (rad) between the frame and the target: the whole rotation for a pose,
     the tool axis's direction for pointing, 0 for a position task."""
     if end_effector.kind == "position" or R_target is None:
@@ -126,15 +136,15 @@ def _add_orientation_constraint(ik, plant, end_effector: EndEffector, rotation, 
 
 
 def ik_configuration(
-    plant,
+    plant: MultibodyPlant,
     end_effector: EndEffector,
-    target,
+    target: ArrayLike,
     *,
-    seed=None,
-    passive_joints=(),
+    seed: ArrayLike | None = None,
+    passive_joints: str | Joint | Sequence[str | Joint] = (),
     equilibrium: bool = True,
     restarts: int | None = None,
-    rotation=None,
+    rotation: RotationMatrix | ArrayLike | None = None,
 ) -> np.ndarray:
     """A configuration whose controlled coordinates equal ``target``.
 
@@ -152,6 +162,11 @@ def ik_configuration(
             saying by how much the best one misses.
     """
     target = np.asarray(target, dtype=float).reshape(-1)
+    if target.size != len(end_effector.axes):
+        raise FreeswingError(
+            f"the target must hold {len(end_effector.axes)} coordinates (the end effector's "
+            f"axes), got {target.size}: {target.tolist()!r}"
+        )
     nq = plant.num_positions()
     seed = np.zeros(nq) if seed is None or len(seed) == 0 else np.asarray(seed, dtype=float)
     if seed.shape != (nq,):
@@ -250,7 +265,10 @@ def _add_equilibrium_constraint(prog, plant, q, passive_v):
 
 
 def initial_state(
-    scenario: Scenario, model, start_point, start_rotation=None
+    scenario: Scenario,
+    model: ModelHandles,
+    start_point: ArrayLike,
+    start_rotation: RotationMatrix | ArrayLike | None = None,
 ) -> tuple[np.ndarray, np.ndarray, str]:
     """(q0, v0, rule used) for a scenario built into ``model`` (ModelHandles).
 

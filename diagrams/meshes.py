@@ -39,6 +39,8 @@ import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
+from pydrake.multibody.parsing import PackageMap
+
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
@@ -110,11 +112,13 @@ def _export(source: Path, target: str, folder: Path) -> None:
             (folder / extra_name).write_bytes(data)
 
 
-def convert(source, target: str) -> tuple[Path, bool]:
+def convert(source: str | os.PathLike, target: str) -> tuple[Path, bool]:
     """The cached conversion of mesh file ``source`` to ``target`` (".gltf" or ".obj").
 
     Returns (the converted file, whether it came from the cache).
     """
+    if not Path(source).is_file():
+        raise FreeswingError(f"the mesh file {str(source)!r} does not exist")
     source = Path(source)
     key = f"{_sha256(source)[:32]}-{target.lstrip('.')}-v{CONVERTER_VERSION}"
     root = cache_root()
@@ -144,7 +148,7 @@ def convert(source, target: str) -> tuple[Path, bool]:
     return out, False
 
 
-def resolve_mesh(uri: str, urdf_folder: Path, package_map) -> Path:
+def resolve_mesh(uri: str, urdf_folder: Path, package_map: PackageMap) -> Path:
     """A ``<mesh filename>`` as a file path (``package_map``: Drake's PackageMap)."""
     if uri.startswith("package://"):
         package, _, relative = uri[len("package://") :].partition("/")
@@ -160,7 +164,7 @@ def resolve_mesh(uri: str, urdf_folder: Path, package_map) -> Path:
     return path if path.is_absolute() else urdf_folder / path
 
 
-def drake_ready_urdf(urdf_file, package_map) -> tuple[str, dict]:
+def drake_ready_urdf(urdf_file: str | os.PathLike, package_map: PackageMap) -> tuple[str, dict]:
     """The URDF's text with every mesh in a format Drake reads, and counts of what was done.
 
     Args:
@@ -196,7 +200,7 @@ def drake_ready_urdf(urdf_file, package_map) -> tuple[str, dict]:
     return ElementTree.tostring(tree.getroot(), encoding="unicode"), counts
 
 
-def needs_conversion(urdf_file) -> bool:
+def needs_conversion(urdf_file: str | os.PathLike) -> bool:
     """Whether a URDF names any mesh in a format a Drake SceneGraph does not read."""
     try:
         root = ElementTree.parse(urdf_file).getroot()

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
@@ -26,7 +27,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import PlanarArm, add_planar_arm
 from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_fields
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 
 
@@ -56,6 +57,7 @@ class ModelHandles:
     ratings: np.ndarray | None = None
 
     def __post_init__(self):
+        check_fields(self)
         if self.ratings is None:
             object.__setattr__(self, "ratings", np.full(self.plant.num_actuators(), np.inf))
 
@@ -534,7 +536,9 @@ def _drake_ready_text(model: ModelFile, notes: list) -> str | None:
     return text
 
 
-def add_model(builder: DiagramBuilder, model, *, scene_graph: bool = False) -> ModelHandles:
+def add_model(
+    builder: DiagramBuilder, model: PlanarArmModel | ModelFile, *, scene_graph: bool = False
+) -> ModelHandles:
     """Adds a scenario's model to ``builder`` as a finalized continuous-time plant.
 
     Args:
@@ -603,7 +607,7 @@ def _check_visual_meshes(graph, model: ModelFile) -> None:
             ) from None
 
 
-def make_model_plant(model) -> ModelHandles:
+def make_model_plant(model: PlanarArmModel | ModelFile) -> ModelHandles:
     """A standalone finalized plant of the model, without geometry."""
     return _fill(MultibodyPlant(time_step=0.0), None, model, [])
 
@@ -694,8 +698,20 @@ def _structural_difference(simulated: MultibodyPlant, believed: MultibodyPlant) 
     return None
 
 
-def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+def configurations(plant: MultibodyPlant, q: ArrayLike) -> np.ndarray:
+    """``q`` as rows of the plant's positions (N, nq): one configuration or many."""
+    rows = np.atleast_2d(np.asarray(q, dtype=float))
+    if rows.ndim != 2 or rows.shape[1] != plant.num_positions():
+        raise FreeswingError(
+            f"q must be configurations of {plant.num_positions()} joint positions (one row "
+            f"each), got shape {np.shape(q)}"
+        )
+    return rows
+
+
+def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
     """The controlled position coordinates of the end-effector at each row of ``q`` (N, k)."""
+    q = configurations(plant, q)
     context = plant.CreateDefaultContext()
     tip = np.empty((len(q), end_effector.position_size))
     for k, q_k in enumerate(q):
@@ -704,8 +720,9 @@ def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarr
     return tip
 
 
-def frame_rotations(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+def frame_rotations(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
     """R_WF of the end-effector frame at each row of ``q`` (N, 3, 3)."""
+    q = configurations(plant, q)
     context = plant.CreateDefaultContext()
     out = np.empty((len(q), 3, 3))
     for k, q_k in enumerate(q):
@@ -738,14 +755,14 @@ def chain_joints(plant: MultibodyPlant, end_effector: EndEffector) -> list:
     )
 
 
-def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray) -> np.ndarray:
+def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
     """World positions of the chain's joints and the end-effector, (N, k + 2, 3).
 
     For each configuration in ``q`` (N, nq): the first joint's parent frame
     origin (the base), each joint's child frame origin, then the controlled
     point. What the figures draw, from the plant's own kinematics.
     """
-    q = np.atleast_2d(np.asarray(q, dtype=float))
+    q = configurations(plant, q)
     joints = chain_joints(plant, end_effector)
     context = plant.CreateDefaultContext()
     world = plant.world_frame()

@@ -15,7 +15,7 @@ from freeswing.systems.trajectories import (
 PATH_KINDS = {LinePath: "line", CirclePath: "circle", WaypointsPath: "waypoints"}
 
 
-def make_source(path) -> CartesianPathSource:
+def make_source(path: LinePath | CirclePath | WaypointsPath) -> CartesianPathSource:
     """The Drake source of a scenario's path (a new system each call)."""
     rotations = {}
     if getattr(path, "orientation", None) is not None:

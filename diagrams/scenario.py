@@ -1254,7 +1254,7 @@ def _build(value, schema, key: str, default=None):
     return value
 
 
-def load_typed(schema, text: str):
+def load_typed(schema: type, text: str):
     """Any of the scenario's dataclasses (``schema``) from YAML text, every value checked."""
     data = parse_yaml(text)
     return _build({} if data is None else data, schema, "")
@@ -1299,7 +1299,7 @@ def shipped_scenario(name: str) -> Scenario:
     return scenario_from_yaml(text)
 
 
-def load_scenario(filename) -> Scenario:
+def load_scenario(filename: str | os.PathLike) -> Scenario:
     """Reads and checks a scenario file (YAML)."""
     if not isinstance(filename, str | Path):
         raise FreeswingError(f"a scenario file is a path, got {filename!r}")
@@ -1326,7 +1326,7 @@ def load_scenario(filename) -> Scenario:
     return scenario_from_yaml(text, base_dir=path.resolve().parent)
 
 
-def read_scenario(name) -> Scenario:
+def read_scenario(name: str | os.PathLike) -> Scenario:
     """A scenario file, or (when no such file exists) a shipped scenario of that name."""
     if isinstance(name, str) and not Path(name).exists() and name in shipped_scenario_names():
         return shipped_scenario(name)

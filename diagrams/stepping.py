@@ -23,8 +23,10 @@ import re
 import time
 
 import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.framework import Context, Diagram, EventStatus
 
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
@@ -41,7 +43,9 @@ OUTCOMES = (
 STALL_REALTIME_RATE = 1e-4
 
 
-def set_initial_state(plant, plant_context, q0, v0=None) -> None:
+def set_initial_state(
+    plant: MultibodyPlant, plant_context: Context, q0: ArrayLike, v0: ArrayLike | None = None
+) -> None:
     """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
     try:
         q0 = np.asarray(q0, dtype=float)
@@ -58,7 +62,13 @@ def set_initial_state(plant, plant_context, q0, v0=None) -> None:
     plant.SetVelocities(plant_context, v0)
 
 
-def new_simulator(diagram, plant, q0, v0, config: SimulatorConfig) -> Simulator:
+def new_simulator(
+    diagram: Diagram,
+    plant: MultibodyPlant,
+    q0: ArrayLike,
+    v0: ArrayLike | None,
+    config: SimulatorConfig,
+) -> Simulator:
     """A Simulator of ``diagram`` configured by ``config``, with ``plant`` at (q0, v0)."""
     simulator = Simulator(diagram)
     ApplySimulatorConfig(config, simulator)
@@ -276,7 +286,7 @@ def failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
     return f"the integrator failed at t = {t:.4f} s: {first}, at q = [{q_text}] rad"
 
 
-def advance(simulator, monitor: StepMonitor, duration: float):
+def advance(simulator: Simulator, monitor: StepMonitor, duration: float):
     """Initializes ``simulator`` and advances it to ``duration`` under ``monitor``.
 
     Returns (outcome, message, stop): ("completed", "", None), or the

@@ -34,10 +34,14 @@ import subprocess
 import warnings
 
 import numpy as np
-from pydrake.geometry import Rgba
+from numpy.typing import ArrayLike
+from pydrake.geometry import Meshcat, MeshcatVisualizer, Rgba
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import System
 
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
+from freeswing.systems.trajectories import CartesianPathSource
 
 # The desired path in the replay: green, distinct from the links (blue, orange)
 # and joints (near-black, red) of diagrams/arm.py.
@@ -88,7 +92,7 @@ def make_recording_meshcat():
         logger.setLevel(level)
 
 
-def path_points_xy(source, count: int = 200) -> np.ndarray:
+def path_points_xy(source: CartesianPathSource, count: int = 200) -> np.ndarray:
     """(count, 2) points of a path source's desired position, from t = 0 to t_final.
 
     Args:
@@ -99,7 +103,9 @@ def path_points_xy(source, count: int = 200) -> np.ndarray:
     return source.sample(times)[0]
 
 
-def draw_desired_path(meshcat, points_xy, *, height: float = PATH_HEIGHT) -> None:
+def draw_desired_path(
+    meshcat: Meshcat, points_xy: ArrayLike, *, height: float = PATH_HEIGHT
+) -> None:
     """Draws the desired path as a line in the plane of the arm.
 
     Args:
@@ -130,7 +136,7 @@ def draw_desired_path(meshcat, points_xy, *, height: float = PATH_HEIGHT) -> Non
     )
 
 
-def set_top_down_view(meshcat, reach: float) -> None:
+def set_top_down_view(meshcat: Meshcat, reach: float) -> None:
     """A view of the world x-y plane from above (+z): x to the right, y up.
 
     Hides the background, grid and axes (as Meshcat.Set2dRenderMode does)
@@ -159,7 +165,9 @@ def set_top_down_view(meshcat, reach: float) -> None:
     meshcat.SetCameraPose([0.0, -1e-4 * height, height], [0.0, 0.0, 0.0])
 
 
-def start_replay(meshcat, visualizer, points_xy, *, reach: float) -> None:
+def start_replay(
+    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xy: ArrayLike, *, reach: float
+) -> None:
     """Draws the path, sets the top-down view and starts recording.
 
     Call before the simulation (before Simulator.Initialize, so the first
@@ -186,7 +194,9 @@ SPATIAL_VIEW_DIRECTION = (1.0, -1.0, 0.7)
 SPATIAL_VIEW_DISTANCE = 2.2
 
 
-def start_spatial_replay(meshcat, visualizer, points_xyz) -> None:
+def start_spatial_replay(
+    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xyz: ArrayLike
+) -> None:
     """Draws a spatial path (N, 3; world, m), points the camera at it and starts recording.
 
     For a model file's arm: the view from front right and above, the base at
@@ -212,7 +222,7 @@ def start_spatial_replay(meshcat, visualizer, points_xyz) -> None:
     visualizer.StartRecording()
 
 
-def finish_replay(meshcat, visualizer) -> str:
+def finish_replay(meshcat: Meshcat, visualizer: MeshcatVisualizer) -> str:
     """Stops recording, publishes the animation and returns the page.
 
     Returns:
@@ -324,7 +334,7 @@ def _sorted_edges(dot_source: str) -> str:
 
 
 def diagram_svg(
-    diagram,
+    diagram: System,
     *,
     max_depth: int = DIAGRAM_MAX_DEPTH,
     timeout: float = DOT_TIMEOUT_SECONDS,
@@ -379,7 +389,15 @@ FAILED_JOINT_PATH = "/freeswing/failed_joint"
 FAILED_JOINT_RGBA = (0.9, 0.05, 0.05, 0.85)
 
 
-def mark_failed_joint(meshcat, visualizer, plant, joint_name: str, times, q, t_fail: float):
+def mark_failed_joint(
+    meshcat: Meshcat,
+    visualizer: MeshcatVisualizer,
+    plant: MultibodyPlant,
+    joint_name: str,
+    times: ArrayLike,
+    q: ArrayLike,
+    t_fail: float,
+):
     """Marks the failed joint in a recorded replay: a red sphere on it from ``t_fail`` on.
 
     Call after the simulation and before ``finish_replay``. The sphere is a

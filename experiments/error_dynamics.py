@@ -6,16 +6,21 @@ import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_number, check_vector
 
 INITIAL_OFFSET_M = (0.06, -0.04)
 
 
-def exact_error(times, e0, kp: float) -> np.ndarray:
-    """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0."""
+def exact_error(times: ArrayLike, e0: ArrayLike, kp: float) -> np.ndarray:
+    """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0:
+    (N, m) at the N ``times`` (s) for the m-vector ``e0``."""
+    times = check_vector("exact_error(): times", times)
+    e0 = check_vector("exact_error(): e0", e0)
+    kp = check_number("exact_error(): kp", kp, positive=True)
     w = np.sqrt(kp)
     return ((1.0 + w * times) * np.exp(-w * times))[:, None] * np.asarray(e0)[None, :]
 
@@ -30,8 +35,13 @@ class ErrorDynamicsStudy:
     arrays: dict
 
 
-def error_dynamics(offset=INITIAL_OFFSET_M, accuracy: float = 1e-8) -> ErrorDynamicsStudy:
-    """Figure 9's arm and line started with the tip ``offset`` (m) off the path."""
+def error_dynamics(
+    offset: ArrayLike = INITIAL_OFFSET_M, accuracy: float = 1e-8
+) -> ErrorDynamicsStudy:
+    """Figure 9's arm and line started with the tip ``offset`` (m, 2 numbers) off the
+    path, simulated at ``accuracy``."""
+    offset = check_vector("error_dynamics(): offset", offset, 2).tolist()
+    check_number("error_dynamics(): accuracy", accuracy, positive=True)
     base = shipped_scenario("figure9")
     scenario = dataclasses.replace(
         base,

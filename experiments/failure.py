@@ -12,9 +12,12 @@ Shin & Lee taking over with the joint swinging freely.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
+from pydrake.geometry import Meshcat
 
 from freeswing.analysis.certify import check_scenario
 from freeswing.diagrams.models import make_model_plant
@@ -32,7 +35,7 @@ from freeswing.diagrams.scenario import (
     SensingSettings,
 )
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_count, check_number
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -50,14 +53,18 @@ DETECTION_KEYS = ("detection_time_s", "detected_actuator", "false_alarm", "switc
 
 
 def planar_failure_scenario(
-    path: str,
-    plane: str,
+    path: Literal["line", "circle"],
+    plane: Literal["horizontal", "vertical"],
     joint: int,
     at: float,
-    detect: str,
+    detect: Literal["told", "observer"],
     null_space_damping: float = PLANAR_NULL_SPACE_DAMPING,
 ) -> Scenario:
-    """The paper's arm (Table I), fully actuated, whose joint ``joint`` fails at ``at`` s."""
+    """The paper's arm (Table I), fully actuated, whose joint ``joint`` (1 = base) fails
+    at ``at`` s."""
+    # No upper bound: --set may give the arm more links (a joint it lacks: "no motorN").
+    check_count("planar_failure_scenario(): joint", joint, minimum=1)
+    # ``at`` and ``null_space_damping``: the scenario's fields check their range.
     return Scenario(
         name=f"failure_{path}_{plane}_joint{joint}",
         model=PlanarArmModel(passive_joints=[], plane=plane),
@@ -77,6 +84,7 @@ def planar_failure_scenario(
 
 def failed_arm(scenario: Scenario) -> Scenario:
     """The arm after the failure, as a scenario without one: the failed joint passive."""
+    _needs_failure(scenario, "failed_arm")
     handles = make_model_plant(scenario.model)
     actuator = handles.plant.GetJointActuatorByName(scenario.failure.actuator)
     joint = actuator.joint().name()
@@ -87,6 +95,13 @@ def failed_arm(scenario: Scenario) -> Scenario:
     elif isinstance(model, ModelFile):
         model = dataclasses.replace(model, passive_joints=[*model.passive_joints, joint])
     return dataclasses.replace(scenario, model=model, failure=None, certify="record")
+
+
+def _needs_failure(scenario: Scenario, who: str) -> None:
+    if scenario.failure is None:
+        raise FreeswingError(
+            f"{who}(): scenario must have a failure: section, got {scenario.name!r} without one"
+        )
 
 
 def check_comparable(scenario: Scenario) -> None:
@@ -146,6 +161,7 @@ def at_rate(scenario: Scenario, period: float) -> Scenario:
     integrated with the default integrator; a period keeps the scenario's
     sensing (its noise and delay) and simulator.
     """
+    check_number("at_rate(): period", period, nonnegative=True)
     controller = dataclasses.replace(scenario.controller, period=float(period))
     if period > 0.0:
         return dataclasses.replace(scenario, controller=controller)
@@ -164,6 +180,7 @@ def at_rate(scenario: Scenario, period: float) -> Scenario:
 def with_mass_error(scenario: Scenario, factor: float) -> Scenario:
     """``scenario`` whose controller (and observer) believes every mass and inertia
     ``factor`` times the true one: its ``controller_model`` is the model so scaled."""
+    check_number("with_mass_error(): factor", factor, positive=True)
     model = scenario.model
     if isinstance(model, PlanarArmModel):
         believed = dataclasses.replace(model, masses=[m * factor for m in model.masses])
@@ -173,7 +190,12 @@ def with_mass_error(scenario: Scenario, factor: float) -> Scenario:
 
 
 def compare(
-    scenario: Scenario, *, progress=None, rates=None, mass_errors=(), meshcat=None
+    scenario: Scenario,
+    *,
+    progress: Callable | None = None,
+    rates: Mapping[str, float] | None = None,
+    mass_errors: Sequence[float] = (),
+    meshcat: Meshcat | None = None,
 ) -> FailureComparison:
     """Runs the four variants of ``scenario`` (which must have a ``failure``).
 
@@ -185,6 +207,10 @@ def compare(
     the switch variant's replay (its ``pictures``), the failed joint marked.
     """
     check_comparable(scenario)
+    for label, period in (rates or {}).items():
+        check_number(f"compare(): rates[{label!r}]", period, nonnegative=True)
+    for factor in mass_errors:
+        check_number("compare(): each of mass_errors", factor, positive=True)
     failure = scenario.failure
     runs = {}
     for variant in VARIANTS:
@@ -321,7 +347,7 @@ def _summary(scenario: Scenario, runs: dict[str, Run]) -> dict:
     return summary
 
 
-def motor_choice(scenario: Scenario, *, progress=None) -> dict:
+def motor_choice(scenario: Scenario, *, progress: Callable | None = None) -> dict:
     """Which motor may fail: each actuator's failure, at the scenario's time, on its task.
 
     For each actuator k: the torque it carries at the failure time in the healthy
@@ -331,6 +357,7 @@ def motor_choice(scenario: Scenario, *, progress=None) -> dict:
     passive; at a stop, the stop's), the largest |tau| / rating after the failure
     (logged) and the final errors. Returns actuator -> numbers.
     """
+    check_comparable(scenario)
     failure = scenario.failure
     base = at_rate(scenario, 0.0)
     healthy = run(

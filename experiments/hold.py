@@ -4,13 +4,16 @@ passive link brought to rest first (``hold: rest``)."""
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
-from freeswing.diagrams.scenario import shipped_scenario, with_value
+from freeswing.diagrams.scenario import Scenario, shipped_scenario, with_value
 from freeswing.runner import Run, data_columns, run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_count, check_number
+from freeswing.systems.dynamics import FreeswingError
 
 HOLD_SECONDS = 20.0
 FIGURES = (7, 8, 9, 10)
@@ -47,6 +50,7 @@ _TABLE_PREFIXES = ("t_", "q_", "v_", "tau_", "tip_", "tracking_error", "link_")
 def hold_columns(result: Run, stride: int = TABLE_STRIDE) -> dict:
     """A run's logged columns (time, joints, torques, tip, error), with the passive link's
     absolute angle and rate after the path, every ``stride``-th sample."""
+    stride = check_count("hold_columns(): stride", stride, minimum=1)
     columns = data_columns(result)
     hold = result.hold
     if "link_angle_rad" in hold:
@@ -60,17 +64,34 @@ def hold_columns(result: Run, stride: int = TABLE_STRIDE) -> dict:
     }
 
 
-def hold_scenario(number: int, hold_seconds: float = HOLD_SECONDS, mode: str = "hold"):
+def _check_hold(who: str, number: int, hold_seconds: float) -> None:
+    if number not in FIGURES:
+        raise FreeswingError(
+            f"{who}(): the figure must be one of {', '.join(map(str, FIGURES))}, got {number!r}"
+        )
+    check_number(f"{who}(): hold_seconds", hold_seconds, positive=True)
+
+
+def hold_scenario(
+    number: int, hold_seconds: float = HOLD_SECONDS, mode: Literal["hold", "rest"] = "hold"
+) -> Scenario:
     """Figure ``number``'s shipped scenario with ``hold_seconds`` of ``mode`` after the path."""
+    _check_hold("hold_scenario", number, hold_seconds)
     base = shipped_scenario(f"figure{number}")
     scenario = dataclasses.replace(base, name=f"{base.name}_{mode}", hold_time=hold_seconds)
     return with_value(scenario, "hold.mode", mode)
 
 
 def hold_after_paths(
-    hold_seconds: float = HOLD_SECONDS, figures=FIGURES, mode: str = "hold"
+    hold_seconds: float = HOLD_SECONDS,
+    figures: Sequence[int] = FIGURES,
+    mode: Literal["hold", "rest"] = "hold",
 ) -> HoldStudy:
     """The shipped scenarios of ``figures``, each with ``hold_seconds`` of ``mode`` after it."""
+    if not figures:
+        raise FreeswingError("hold_after_paths(): figures must hold at least one figure, got []")
+    for number in figures:
+        _check_hold("hold_after_paths", number, hold_seconds)
     runs, scenarios = {}, {}
     summary = {"hold_seconds": hold_seconds, "mode": mode, "runs": {}}
     for number in figures:

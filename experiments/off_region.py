@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -14,9 +15,10 @@ from freeswing.diagrams.scenario import (
     PlanarArmModel,
     Scenario,
 )
-from freeswing.runner import run
-from freeswing.systems.arguments import check_arguments
+from freeswing.runner import Run, run
+from freeswing.systems.arguments import check_arguments, check_number
 from freeswing.systems.controller import ControllerConfig
+from freeswing.systems.dynamics import FreeswingError
 
 RADII_M = (1.2, 1.5)
 # The damped law alone does not get through these circles in bounded time (at
@@ -26,8 +28,9 @@ DAMPING = 0.1
 TORQUE_LIMIT_NM = 50.0
 
 
-def saturated_share(result, limit: float) -> float:
+def saturated_share(result: Run, limit: float) -> float:
     """The share of logged samples at which some actuator's command exceeded ``limit``."""
+    limit = check_number("saturated_share(): limit", limit, nonnegative=True)
     commanded = np.abs(result.log.commanded)
     return float(np.mean((commanded > limit).any(axis=1))) if len(commanded) else 0.0
 
@@ -41,8 +44,12 @@ class OffRegionStudy:
     arrays: dict
 
 
-def off_region(radii=RADII_M) -> OffRegionStudy:
+def off_region(radii: Sequence[float] = RADII_M) -> OffRegionStudy:
     """The Table I arm (Case 1) on horizontal circles of ``radii`` (m) about the base."""
+    if not radii:
+        raise FreeswingError("off_region(): radii must hold at least one radius, got []")
+    for radius in radii:
+        check_number("off_region(): each radius", radius, positive=True)
     rows, arrays = [], {}
     summary = {"damping": DAMPING, "torque_limit_Nm": TORQUE_LIMIT_NM, "radii": {}}
     for radius in radii:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Literal
 
 from freeswing.diagrams.arm import CASES
 from freeswing.diagrams.scenario import CirclePath, LinePath, PlanarArmModel, Scenario
@@ -45,7 +46,9 @@ TRACKING_FIGURES = {
 TORQUE_PAIRS = {7: 9, 9: 7, 8: 10, 10: 8}
 
 
-def paper_scenario(path: str, plane: str) -> Scenario:
+def paper_scenario(
+    path: Literal["line", "circle"], plane: Literal["horizontal", "vertical"]
+) -> Scenario:
     """The scenario of one of the paper's Figures 7-10."""
     number, _ = TRACKING_FIGURES[(path, plane)]
     return Scenario(

@@ -3,16 +3,19 @@ tracking run's joint path on its singularity map."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from freeswing.diagrams.initial import initial_state
 from freeswing.diagrams.models import chain_joints, chain_points, make_model_plant
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_vector
+from freeswing.systems.dynamics import FreeswingError
 
 
 @dataclass(frozen=True)
@@ -51,15 +54,16 @@ class ArmDrawing:
 FIGURE1_Q_DEG = (10.0, 60.0, -100.0)
 
 
-def arm_drawing(scenario: Scenario, q=None) -> ArmDrawing:
-    """The arm of ``scenario`` at ``q`` (default: the configuration its run starts from)."""
+def arm_drawing(scenario: Scenario, q: ArrayLike | None = None) -> ArmDrawing:
+    """The arm of ``scenario`` at ``q`` (rad, one per joint position; default: the
+    configuration its run starts from)."""
     handles = make_model_plant(scenario.model)
     plant = handles.plant
     source = make_source(scenario.path)
     if q is None:
         q0, _, _ = initial_state(scenario, handles, source.start_point())
     else:
-        q0 = np.asarray(q, dtype=float)
+        q0 = check_vector("arm_drawing(): q", q, plant.num_positions())
     joints = [j.name() for j in chain_joints(plant, handles.end_effector)]
     return ArmDrawing(
         scenario=scenario,
@@ -81,9 +85,15 @@ def paper_arm_drawings() -> dict:
     }
 
 
-def joint_path_table(run: Run, joints=("joint2", "joint3")) -> dict:
+def joint_path_table(run: Run, joints: Sequence[str] = ("joint2", "joint3")) -> dict:
     """A run's logged joint path over the map's two joints (deg, each turn as 0..360)."""
     names = run.summary["joint_names"]
+    unknown = [name for name in joints if name not in names]
+    if unknown:
+        raise FreeswingError(
+            f"joint_path_table(): joints must be joints of the run's arm ({', '.join(names)}), "
+            f"got {', '.join(map(repr, unknown))}"
+        )
     columns = {"t_s": run.log.times}
     for name in joints:
         q = run.log.q[:, names.index(name)]

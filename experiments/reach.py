@@ -15,32 +15,56 @@ tip leaves the certified region: what then happens is measured, not assumed).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
+from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.experiments.regions import paper_region_study
 from freeswing.runner import run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_count, check_number, shown
 from freeswing.systems.dynamics import FreeswingError
 
 FIGURES = (7, 8, 9, 10)
 DIRECTIONS = 8
+# The most directions a study takes (two runs each, per figure): one a degree.
+MAX_DIRECTIONS = 360
 # The simulated starts: just inside the predicted reach, and beyond it.
 INSIDE, BEYOND = 0.97, 1.25
 CONVERGED_M = 1e-4
 
 
-def approach_factor(times, kp: float) -> np.ndarray:
+def approach_factor(times: ArrayLike, kp: float) -> np.ndarray:
     """s(t) = (1 + w t) e^(-w t), w = sqrt(Kp): the error's shrinking factor (Theorem 1)."""
+    times = np.asarray(times, dtype=float)
+    kp = check_number("approach_factor(): kp", kp, positive=True)
     w = np.sqrt(kp)
     return (1.0 + w * times) * np.exp(-w * times)
 
 
-def predicted_reach(path_points, factor, direction, radius: float) -> float:
-    """The largest |e0| along ``direction`` with |p_d(t) + s(t) e0| <= radius for all t."""
+def predicted_reach(
+    path_points: ArrayLike, factor: ArrayLike, direction: ArrayLike, radius: float
+) -> float:
+    """The largest |e0| along ``direction`` with |p_d(t) + s(t) e0| <= radius for all t:
+    ``path_points`` (N, m) the path, ``factor`` (N,) s(t), ``direction`` (m,)."""
+    path_points = np.asarray(path_points, dtype=float)
+    factor = np.asarray(factor, dtype=float)
+    direction = np.asarray(direction, dtype=float)
+    if (
+        path_points.ndim != 2
+        or not len(path_points)
+        or factor.shape != path_points.shape[:1]
+        or direction.shape != path_points.shape[1:]
+    ):
+        raise FreeswingError(
+            "predicted_reach(): path_points must be (N, m), factor (N,) and direction (m,), "
+            f"got shapes {path_points.shape}, {factor.shape} and {direction.shape}"
+        )
+    radius = check_number("predicted_reach(): radius", radius, positive=True)
     lo, hi = 0.0, 2.0 * radius + float(np.linalg.norm(path_points[0]))
     for _ in range(50):
         mid = 0.5 * (lo + hi)
@@ -84,8 +108,23 @@ class ReachStudy:
         return {k: np.asarray(v, dtype=float) for k, v in columns.items()}
 
 
-def reach_study(figures=FIGURES, directions: int = DIRECTIONS, cache=None) -> ReachStudy:
-    """The paper's scenarios from initial errors around Theorem 1's predicted reach."""
+def reach_study(
+    figures: Sequence[int] = FIGURES,
+    directions: int = DIRECTIONS,
+    cache: RegionCache | None = None,
+) -> ReachStudy:
+    """The paper's scenarios (``figures``, of 7-10) from initial errors around Theorem 1's
+    predicted reach, in ``directions`` directions (1-360)."""
+    if not figures or any(number not in FIGURES for number in figures):
+        raise FreeswingError(
+            f"reach_study(): figures must be some of {', '.join(map(str, FIGURES))}, "
+            f"got {shown(figures)}"
+        )
+    directions = check_count("reach_study(): directions", directions, minimum=1)
+    if directions > MAX_DIRECTIONS:
+        raise FreeswingError(
+            f"reach_study(): directions must be at most {MAX_DIRECTIONS}, got {directions}"
+        )
     regions = paper_region_study(2, cache=cache).summary["nonsingular_radius_intervals"]
     if not regions or regions[0][0] != 0.0:
         raise FreeswingError("the reach study needs a nonsingular disc about the base")

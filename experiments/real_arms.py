@@ -18,10 +18,12 @@ Panda's 7) and ``ur5_pointing`` (wrist_3_joint, of the UR5's 3 wrist joints).
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run, run
 from freeswing.systems.arguments import check_arguments
@@ -107,13 +109,19 @@ def _row(joint: str, result: Run | None, message: str) -> dict:
 
 
 def passive_joint_study(
-    scenario: Scenario, joints, *, progress=None, cache=None
+    scenario: Scenario,
+    joints: Sequence[str],
+    *,
+    progress: Callable | None = None,
+    cache: RegionCache | None = None,
 ) -> PassiveJointStudy:
     """Runs ``scenario`` with each of ``joints`` as its one passive joint.
 
     ``progress(joint)`` is called before each run. A start that cannot be found (the
     inverse kinematics misses) is a row with the outcome ``refused`` and its sentence.
     """
+    if not joints:
+        raise FreeswingError("passive_joint_study(): joints must name at least one joint, got []")
     rows, runs, scenarios = [], {}, {}
     for joint in joints:
         if progress is not None:
@@ -136,7 +144,9 @@ def passive_joint_study(
     return PassiveJointStudy(scenario, rows, runs, scenarios)
 
 
-def shipped_study(name: str, *, progress=None, cache=None) -> PassiveJointStudy:
+def shipped_study(
+    name: str, *, progress: Callable | None = None, cache: RegionCache | None = None
+) -> PassiveJointStudy:
     """The study of a shipped real-arm scenario (``STUDIES``: panda_pose, ur5_pointing)."""
     if name not in STUDIES:
         raise FreeswingError(f"no passive-joint study of {name!r}; there are {', '.join(STUDIES)}")
@@ -185,7 +195,9 @@ class PostureComparison:
     summary: dict
 
 
-def posture_comparison(*, progress=None, cache=None) -> PostureComparison:
+def posture_comparison(
+    *, progress: Callable | None = None, cache: RegionCache | None = None
+) -> PostureComparison:
     """Runs POSTURE_CASES under each of POSTURE_LAWS."""
     from freeswing.diagrams.scenario import with_values
 

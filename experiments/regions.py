@@ -9,16 +9,17 @@ paper's Figures 2-6 (``paper.REGION_FIGURES``).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from freeswing.analysis.certify import certify_source
-from freeswing.analysis.regions import RegionMap, region_map_for_arm
+from freeswing.analysis.regions import RegionCache, RegionMap, region_map_for_arm
 from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, check_eps, check_resolution
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.experiments.paper import REGION_CAPTIONS, REGION_FIGURES
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_number, shown
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
@@ -74,6 +75,7 @@ class RegionStudy:
 
 
 def arm_title(params: ArmParameters) -> str:
+    """The paper's name of the arm ("Case 1 and Table I"), else its parameters."""
     for table, (lengths, masses) in TABLES.items():
         if params.lengths == lengths and params.masses == masses and len(params.passive) == 1:
             case = next((c for c, j in CASES.items() if j == params.passive[0]), None)
@@ -85,14 +87,22 @@ def arm_title(params: ArmParameters) -> str:
     return f"passive joint {passive}, L = ({lengths}) m, m = ({masses}) kg"
 
 
-def intervals_text(intervals, unit: str = "") -> str:
+def intervals_text(intervals: Sequence[Sequence[float]], unit: str = "") -> str:
+    """Radius intervals ``[[lo, hi], ...]`` as text: "[0.000, 0.531] m", or "none"."""
+    for interval in intervals:
+        if len(interval) != 2:
+            raise FreeswingError(
+                f"intervals_text(): each interval must be [low, high], got {shown(interval)}"
+            )
     if not intervals:
         return "none"
     return ", ".join(f"[{lo:.3f}, {hi:.3f}]" for lo, hi in intervals) + unit
 
 
-def summarize(region_map: RegionMap, wall_seconds: float, certificates=None) -> dict:
-    """The headline numbers of a region map, JSON-ready."""
+def summarize(region_map: RegionMap, wall_seconds: float, certificates: dict | None = None) -> dict:
+    """The headline numbers of a region map, JSON-ready (``certificates``: name ->
+    PathCertificate)."""
+    check_number("summarize(): wall_seconds", wall_seconds, nonnegative=True)
     smap = region_map.singularity_map
     params = region_map.params
     summary = {
@@ -131,6 +141,7 @@ def summarize(region_map: RegionMap, wall_seconds: float, certificates=None) -> 
 
 
 def map_arrays(region_map: RegionMap) -> dict:
+    """The map and the regions as arrays (a figure folder's data.npz)."""
     smap = region_map.singularity_map
     axes = list(region_map.plane_axes)
     arrays = {
@@ -153,7 +164,7 @@ def map_arrays(region_map: RegionMap) -> dict:
     return arrays
 
 
-def exact_case1_bands(params: ArmParameters | None):
+def exact_case1_bands(params: ArmParameters | None) -> list[tuple[float, float]] | None:
     """The closed-form semi-singular radii of a 3-link thin-rod arm with joint 3 passive.
 
     D is singular exactly where sin q2 = 0 (README, Figures 2-6), so the
@@ -174,8 +185,8 @@ def region_study(
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
     paths: bool = False,
-    progress=None,
-    cache=None,
+    progress: Callable | None = None,
+    cache: RegionCache | None = None,
     extra: dict | None = None,
 ) -> RegionStudy:
     """The regions of a planar arm, and with ``paths`` the paper's line and circle certified.
@@ -213,8 +224,8 @@ def paper_region_study(
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
     eps: float = DEFAULT_SINGULARITY_THRESHOLD,
     paths: bool | None = None,
-    progress=None,
-    cache=None,
+    progress: Callable | None = None,
+    cache: RegionCache | None = None,
 ) -> RegionStudy:
     """The paper's Figure ``number`` (2-6); its line and circle are certified on Figure 2."""
     entry = next((f for f in REGION_FIGURES if f[0] == number), None)

@@ -7,13 +7,16 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenario
 from freeswing.sweeps.runner import SweepResult, run_sweep
 from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.variations import describe, parse_vary, plot_keys
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 # (shipped scenario and folder, --vary lists, --metric).
 STUDIES = (
@@ -63,8 +66,23 @@ class Study:
         return dump_scenario(self.base)
 
 
-def run_study(name: str, vary, metric: str, *, client, timings: bool = True) -> Study:
-    """A shipped study scenario's grid on a Dask ``client``."""
+@runtime_checkable
+class _Client(Protocol):
+    """What a study uses of a dask.distributed Client (importing distributed here would
+    cost every command line its import)."""
+
+    def submit(self, *args, **kwargs): ...
+
+    def map(self, *args, **kwargs): ...
+
+
+_Client.__name__ = _Client.__qualname__ = "dask.distributed Client"
+
+
+def run_study(
+    name: str, vary: Sequence[str], metric: str, *, client: _Client | None, timings: bool = True
+) -> Study:
+    """A shipped study scenario's grid on a Dask ``client`` (None: in this process)."""
     started = time.perf_counter()
     base = shipped_scenario(name)
     variations = [parse_vary(text) for text in vary]
@@ -82,8 +100,19 @@ def run_study(name: str, vary, metric: str, *, client, timings: bool = True) -> 
     return Study(base, result, describe(base, variations), metrics, plot_keys(variations), row)
 
 
+# The keys of a study's row (``Study.row``) that format_studies reads.
+ROW_KEYS = ("study", "tasks", "outcomes", "completed_ranges")
+
+
 def format_studies(rows: list[dict]) -> str:
     """The studies' headline numbers, one line each (over the completed rows)."""
+    for row in rows:
+        missing = [key for key in ROW_KEYS if key not in row]
+        if missing:
+            raise FreeswingError(
+                f"format_studies(): each row must be a Study's row (with {', '.join(ROW_KEYS)}), "
+                f"got one without {', '.join(missing)}"
+            )
     lines = []
     for row in rows:
         counts = ", ".join(f"{n} {k}" for k, n in row["outcomes"].items())

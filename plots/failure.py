@@ -15,8 +15,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from freeswing.plots.tracking import VARIANT_STYLES, mark_failure_events
+from freeswing.experiments.failure import FailureComparison
+from freeswing.plots.tracking import VARIANT_STYLES, mark_failure_events, plain_text
+from freeswing.runner.run import Run
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 RATE_STYLES = {"continuous": ("k", "-"), "1 kHz": ("C0", "-"), "500 Hz": ("C1", "--")}
 ERROR_STYLES = ("C2", "C4", "C5", "C6")
@@ -50,9 +53,16 @@ def _label(name: str, run) -> str:
     return text
 
 
-def draw_real_failure_figure(comparison, title: str) -> Figure:
+def draw_real_failure_figure(comparison: FailureComparison, title: str) -> Figure:
     """The comparison of a motor failing mid-task on any arm (see the module)."""
     runs = comparison.runs
+    missing = [v for v in ("switch", "no_failure") if v not in runs]
+    unknown = [v for v in runs if v not in VARIANT_STYLES]
+    if missing or unknown:
+        raise FreeswingError(
+            f"draw_real_failure_figure(): comparison.runs must hold the switch and no_failure "
+            f"variants (of {', '.join(VARIANT_STYLES)}), got {', '.join(map(repr, runs))}"
+        )
     switch = runs["switch"]
     s = switch.summary
     failure = s["failure"]
@@ -172,7 +182,8 @@ def draw_real_failure_figure(comparison, title: str) -> Figure:
     period = comparison.scenario.controller.period
     rate = "the continuous law" if period == 0 else f"a {_rate_label(period)} loop"
     figure.suptitle(
-        f"{title}\n{failure['actuator']} fails at t = {failure['failure_time_s']:g} s; the "
+        f"{plain_text(title)}\n{failure['actuator']} fails at "
+        f"t = {failure['failure_time_s']:g} s; the "
         f"observer names {comparison.summary['detected_actuator'] or 'nothing'}"
         + (f" {delay * 1e3:.0f} ms later" if delay is not None else "")
         + f" ({rate}). {len(actuators)} motors before, {len(actuators) - 1} after, for "
@@ -181,9 +192,15 @@ def draw_real_failure_figure(comparison, title: str) -> Figure:
     return figure
 
 
-def failure_columns(run) -> dict[str, np.ndarray]:
-    """What the figure draws of one run, as named columns with their units."""
+def failure_columns(run: Run) -> dict[str, np.ndarray]:
+    """What the figure draws of one run (of a scenario with a failure), as named columns
+    with their units."""
     log, s = run.log, run.summary
+    if not isinstance(s.get("failure"), dict):
+        raise FreeswingError(
+            f"failure_columns(): run must be a run with a failure, got the run of "
+            f"{run.scenario.name!r} (its scenario has no failure: section)"
+        )
     joint = s["failure"]["joint"]
     columns = {
         "t_s": log.times,

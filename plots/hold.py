@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from freeswing.plots.tracking import plain_text
+from freeswing.runner.run import Run
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 STYLES = ["-", "--", "-.", ":"]
 
@@ -24,7 +27,22 @@ def _wrapped(angle):
     return np.mod(angle + 0.5 * np.pi, 2 * np.pi) - 0.5 * np.pi
 
 
-def draw_hold_figure(runs: dict, title: str) -> Figure:
+def _check_after(who: str, runs: dict, name: str, mode: str | None = None) -> None:
+    """``runs`` not empty, each a Run with a hold (of ``mode`` if given) after its path,
+    in which the passive link's motion was read."""
+    if not runs:
+        raise FreeswingError(f"{who}(): {name} must hold at least one run, got {{}}")
+    for label, run in runs.items():
+        hold = run.hold
+        if "link_angle_rad" not in hold or (mode is not None and hold.get("mode") != mode):
+            raise FreeswingError(
+                f"{who}(): {name}[{label!r}] must be a run with a {mode or 'hold'} phase after "
+                f"its path and a passive link (hold_scenario), got the run of "
+                f"{run.scenario.name!r}"
+            )
+
+
+def draw_hold_figure(runs: dict[str, Run], title: str) -> Figure:
     """The tip held after the path; the passive link's absolute angle is a pendulum's.
 
     ``runs`` maps a label to a Run with a hold. Per run (one row): the
@@ -32,6 +50,7 @@ def draw_hold_figure(runs: dict, title: str) -> Figure:
     mod 2 pi), the kinetic energy of the motion the law leaves free, and the
     torques while holding.
     """
+    _check_after("draw_hold_figure", runs, "runs")
     figure = Figure(figsize=(16, 3.3 * len(runs) + 0.7), layout="constrained")
     axes = figure.subplots(len(runs), 4, squeeze=False)
     for row, (label, run) in zip(axes, runs.items(), strict=True):
@@ -45,7 +64,7 @@ def draw_hold_figure(runs: dict, title: str) -> Figure:
         ax.plot(times, rate, "C0-", lw=0.8, label=r"$\dot\theta_3$ (rad/s)")
         ax.set_xlabel("t (s)")
         ax.set_title(
-            f"{label}: the passive link's absolute angle\n"
+            f"{plain_text(label)}: the passive link's absolute angle\n"
             + (f"period {period:.3f} s" if period else "no full period"),
             fontsize=9,
         )
@@ -88,11 +107,11 @@ def draw_hold_figure(runs: dict, title: str) -> Figure:
         ax.legend(fontsize=7, loc="upper right", ncol=2, framealpha=0.9)
         for a in row:
             a.grid(True, alpha=0.3)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 
-def draw_rest_figure(held: dict, rested: dict, title: str) -> Figure:
+def draw_rest_figure(held: dict[str, Run], rested: dict[str, Run], title: str) -> Figure:
     """Hold against rest for each path: the link's rate, the tip's excursion, the torques.
 
     ``held`` and ``rested`` map the same labels to Runs with a hold and with
@@ -100,6 +119,14 @@ def draw_rest_figure(held: dict, rested: dict, title: str) -> Figure:
     time to rest marked), the tip's distance from the path's end against the
     bound, the torques of both.
     """
+    _check_after("draw_rest_figure", rested, "rested", "rest")
+    _check_after("draw_rest_figure", held, "held")
+    missing = [label for label in rested if label not in held]
+    if missing:
+        raise FreeswingError(
+            f"draw_rest_figure(): held must hold the labels of rested, got no "
+            f"{', '.join(map(repr, missing))}"
+        )
     figure = Figure(figsize=(16, 3.2 * len(rested) + 0.8), layout="constrained")
     axes = figure.subplots(len(rested), 3, squeeze=False)
     for row, label in zip(axes, rested, strict=True):
@@ -117,7 +144,7 @@ def draw_rest_figure(held: dict, rested: dict, title: str) -> Figure:
             ax.axvline(t_f + to_rest, color="C0", ls=":", lw=1.2)
         ax.set(xlabel="t (s)", ylabel=r"$|\dot\theta_3|$ (rad/s)", ylim=(1e-12, 1e2))
         rest_text = "not at rest" if to_rest is None else f"at rest {to_rest:.2f} s after the path"
-        ax.set_title(f"{label}: the passive link's rate\n{rest_text}", fontsize=9)
+        ax.set_title(f"{plain_text(label)}: the passive link's rate\n{rest_text}", fontsize=9)
         ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
         ax = row[1]
         bound = rest["max_tip_excursion_bound_m"]
@@ -151,7 +178,7 @@ def draw_rest_figure(held: dict, rested: dict, title: str) -> Figure:
         ax.legend(fontsize=7, loc="upper right", ncol=2, framealpha=0.9)
         for a in row:
             a.grid(True, alpha=0.3)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 

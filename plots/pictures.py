@@ -8,7 +8,13 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Arc, Circle, Rectangle
 
+from freeswing.analysis.regions import RegionMap
+from freeswing.diagrams.scenario import PlanarArmModel
+from freeswing.experiments.pictures import ArmDrawing
+from freeswing.plots.tracking import plain_text
+from freeswing.runner.run import Run
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 ACTIVE = "#2a73c7"
 PASSIVE = "#f08a1c"
@@ -130,17 +136,26 @@ def _draw_arm(ax, drawing, title: str):
     ax.grid(True, alpha=0.25)
 
 
-def draw_arm_figure(drawings: dict, title: str) -> Figure:
+def draw_arm_figure(drawings: dict[str, ArmDrawing], title: str) -> Figure:
     """The arm at its start (the paper's Fig. 1): joints numbered from the base, the
-    passive one open and red, link lengths and masses, joint angles, gravity."""
+    passive one open and red, link lengths and masses, joint angles, gravity. Each
+    drawing is of a planar arm (``arm_drawing``)."""
+    if not drawings:
+        raise FreeswingError("draw_arm_figure(): drawings must hold at least one drawing, got {}")
+    for label, drawing in drawings.items():
+        if not isinstance(drawing.scenario.model, PlanarArmModel):
+            raise FreeswingError(
+                f"draw_arm_figure(): drawings[{label!r}] must be a drawing of a planar arm "
+                f"(PlanarArmModel), got one of a {type(drawing.scenario.model).__name__}"
+            )
     figure = Figure(figsize=(6.2 * len(drawings), 5.6), layout="constrained")
     axes = figure.subplots(1, len(drawings), squeeze=False)[0]
     for ax, (label, drawing) in zip(axes, drawings.items(), strict=True):
         params = drawing.scenario.model
         lengths = ", ".join(f"{x:g}" for x in params.lengths)
         masses = ", ".join(f"{x:g}" for x in params.masses)
-        _draw_arm(ax, drawing, f"{label}\nL = ({lengths}) m, m = ({masses}) kg")
-    figure.suptitle(title)
+        _draw_arm(ax, drawing, f"{plain_text(label)}\nL = ({lengths}) m, m = ({masses}) kg")
+    figure.suptitle(plain_text(title))
     return figure
 
 
@@ -150,16 +165,35 @@ def _map_axis(joint):
     return order, degrees[order]
 
 
-def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
+# One panel per run, on a 2 x 2 grid.
+JOINT_PATH_PANELS = 4
+
+
+def draw_joint_paths_figure(region_map: RegionMap, runs: dict[str, Run], title: str) -> Figure:
     """Each run's path in (q2, q3), over the singularity map of the arm it runs on.
 
-    ``runs`` maps a label to a Run of that arm. The map is log10 det(D D^T);
-    the singular set (red) is where the law cannot go; each path is drawn
-    with each turn folded into 0..360 deg, coloured by time.
+    ``runs`` maps a label to a Run of that arm (four of them: a 2 x 2 grid). The map
+    is log10 det(D D^T); the singular set (red) is where the law cannot go; each path
+    is drawn with each turn folded into 0..360 deg, coloured by time.
     """
+    if len(runs) != JOINT_PATH_PANELS:
+        raise FreeswingError(
+            f"draw_joint_paths_figure(): runs must hold {JOINT_PATH_PANELS} runs (a 2 x 2 "
+            f"grid), got {len(runs)}"
+        )
     smap = region_map.singularity_map
+    if len(smap.joints) < 2:
+        raise FreeswingError(
+            f"draw_joint_paths_figure(): region_map must sample two joints, got {len(smap.joints)}"
+        )
     (o2, a2), (o3, a3) = (_map_axis(j) for j in smap.joints[:2])
     names = [j.name for j in smap.joints[:2]]
+    for label, run in runs.items():
+        if not set(names) <= set(run.summary["joint_names"]) or not len(run.log.times):
+            raise FreeswingError(
+                f"draw_joint_paths_figure(): runs[{label!r}] must be a run of the mapped arm "
+                f"(joints {', '.join(names)}), got one of {', '.join(run.summary['joint_names'])}"
+            )
     values = np.log10(np.maximum(smap.measure, 1e-300))[np.ix_(o2, o3)]
     singular = smap.singular_cells[np.ix_(o2, o3)]
     figure = Figure(figsize=(12.5, 11), layout="constrained")
@@ -204,7 +238,9 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
             xlabel=f"$q_2$ ({names[0]}) mod 360 (deg)",
             ylabel=f"$q_3$ ({names[1]}) mod 360 (deg)",
         )
-        ax.set_title(f"{label}: smallest $\\det(D D^T)$ on the way {measure:.3f}", fontsize=10)
+        ax.set_title(
+            f"{plain_text(label)}: smallest $\\det(D D^T)$ on the way {measure:.3f}", fontsize=10
+        )
     figure.colorbar(
         mesh, ax=axes.tolist(), location="right", shrink=0.7, label=r"$\log_{10} \det(D D^T)$"
     )
@@ -219,7 +255,7 @@ def draw_joint_paths_figure(region_map, runs: dict, title: str) -> Figure:
         Line2D([], [], ls="none", marker="s", mfc="none", mec="cyan", ms=9, mew=2, label="end"),
     ]
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 

@@ -7,17 +7,29 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Polygon
 
+from freeswing.experiments.reach import ReachStudy
+from freeswing.plots.tracking import plain_text
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 OUTCOME_MARKERS = {True: ("o", "C2"), False: ("X", "C3")}
 
 
-def draw_reach_figure(study, title: str) -> Figure:
+# One panel per scenario, on a 2 x 2 grid.
+REACH_PANELS = 4
+
+
+def draw_reach_figure(study: ReachStudy, title: str) -> Figure:
     """Per scenario: the disc, the path, the predicted reach around the start (a polygon
     through the largest safe start in each direction), the simulated starts just inside and
     beyond it (filled circle: converged with the tip in the disc; cross: not), their tip
-    paths."""
+    paths. ``study`` has four scenarios (``reach_study``'s default figures)."""
     numbers = list(study.paths)
+    if len(numbers) != REACH_PANELS:
+        raise FreeswingError(
+            f"draw_reach_figure(): study must be of {REACH_PANELS} scenarios (a 2 x 2 grid), "
+            f"got {len(numbers)}: {numbers}"
+        )
     figure = Figure(figsize=(12.5, 11.5), layout="constrained")
     axes = figure.subplots(2, 2).ravel()
     radius = study.radius
@@ -84,7 +96,7 @@ def draw_reach_figure(study, title: str) -> Figure:
             )
         )
     figure.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 

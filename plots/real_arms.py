@@ -5,7 +5,10 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+from freeswing.experiments.real_arms import PassiveJointStudy, PostureComparison
+from freeswing.plots.tracking import plain_text
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.dynamics import FreeswingError
 
 OUTCOME_COLOURS = {
     "completed": "C2",
@@ -27,13 +30,20 @@ def _label(joint: str, chosen: bool) -> str:
     return f"{name} (chosen)" if chosen else name
 
 
-def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
+def draw_passive_joint_studies(studies: dict[str, PassiveJointStudy], title: str) -> Figure:
     """One row per study (name -> ``PassiveJointStudy``), one bar per candidate joint:
 
     (a) how far along the path the run got, coloured by its outcome; (b) the smallest
     det(D D^T) over the run against the threshold eps, with its ratio to the start; (c)
     the largest |tau| / rating (1: at the rating). The chosen joint is marked.
     """
+    empty = [name for name, study in studies.items() if not study.rows]
+    if not studies or empty:
+        raise FreeswingError(
+            "draw_passive_joint_studies(): studies must hold at least one study, each of at "
+            f"least one joint, got {len(studies)} studies"
+            + (f" ({', '.join(map(repr, empty))} without a row)" if empty else "")
+        )
     figure = Figure(figsize=(15, 2.2 + 0.55 * sum(len(s.rows) for s in studies.values())))
     heights = [len(s.rows) + 1.5 for s in studies.values()]
     grid = figure.add_gridspec(len(studies), 3, height_ratios=heights, hspace=0.55, wspace=0.12)
@@ -51,7 +61,7 @@ def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
             ax.text(min(reached[k], 1.0) + 0.02, y[k], r["outcome"], va="center", fontsize=8)
         ax.set(xlim=(0, 1.55), xlabel=f"fraction of the path reached (of {t_final:g} s)")
         ax.set_yticks(y, labels)
-        ax.set_title(f"{name}: (a) how far each run got, and how it ended", fontsize=10)
+        ax.set_title(f"{plain_text(name)}: (a) how far each run got, and how it ended", fontsize=10)
 
         ax = figure.add_subplot(grid[row, 1])
         smallest = [r["min_singularity_measure"] or TINY for r in rows]
@@ -99,14 +109,23 @@ def draw_passive_joint_studies(studies: dict, title: str) -> Figure:
             for tick in a.get_yticklabels():
                 if "(chosen)" in tick.get_text():
                     tick.set_fontweight("bold")
-    figure.suptitle(title, fontsize=11)
+    figure.suptitle(plain_text(title), fontsize=11)
     return figure
 
 
-def draw_posture_figure(comparison, title: str) -> Figure:
+# One panel per case, on a 2 x 2 grid.
+POSTURE_PANELS = 4
+
+
+def draw_posture_figure(comparison: PostureComparison, title: str) -> Figure:
     """Each joint's largest travel from the start, per case, under each law (grouped bars);
-    each panel's title gives both laws' outcome and largest tip error."""
+    each panel's title gives both laws' outcome and largest tip error (at most four cases)."""
     cases = list(comparison.summary)
+    if not 1 <= len(cases) <= POSTURE_PANELS or not all(comparison.summary.values()):
+        raise FreeswingError(
+            f"draw_posture_figure(): comparison must have 1 to {POSTURE_PANELS} cases, each "
+            f"under at least one law, got {len(cases)} cases"
+        )
     figure = Figure(figsize=(15, 8.5), layout="constrained")
     axes = figure.subplots(2, 2, squeeze=False).flat
     for ax, case in zip(axes, cases, strict=False):
@@ -126,12 +145,12 @@ def draw_posture_figure(comparison, title: str) -> Figure:
         ax.axhline(1.0, color="k", ls=":", lw=1)
         ax.set_xticks(x, [n.removesuffix("_joint") for n in names], fontsize=8)
         ax.set_ylabel("largest travel from the start (rad)")
-        ax.set_title(f"{case}\n" + "; ".join(lines), fontsize=9)
+        ax.set_title(f"{plain_text(case)}\n" + plain_text("; ".join(lines)), fontsize=9)
         top = max(max(e["joint_max_travel_rad"]) for e in laws.values())
         ax.set_ylim(0, 1.2 * max(top, 1.2))
         ax.grid(True, axis="y", alpha=0.3)
         ax.legend(fontsize=8, loc="upper left")
-    figure.suptitle(title, fontsize=11)
+    figure.suptitle(plain_text(title), fontsize=11)
     return figure
 
 

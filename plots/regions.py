@@ -9,6 +9,7 @@ from matplotlib.patches import Circle, Patch, Wedge
 
 from freeswing.analysis.regions import RegionMap
 from freeswing.experiments.regions import exact_case1_bands, intervals_text
+from freeswing.plots.tracking import plain_text
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
@@ -59,7 +60,9 @@ def _draw_annuli(ax, region_map: RegionMap, *, exact=None):
     ax.plot(*center, "k+", ms=10, mew=1.5)
 
 
-def draw_regions_figure(region_map: RegionMap, title: str, paths=None):
+def draw_regions_figure(
+    region_map: RegionMap, title: str, paths: dict[str, np.ndarray] | None = None
+) -> Figure:
     """The figure: Cartesian regions (left) beside the joint-space map (right).
 
     Args:
@@ -72,12 +75,27 @@ def draw_regions_figure(region_map: RegionMap, title: str, paths=None):
     """
     if not isinstance(region_map, RegionMap):
         raise FreeswingError(f"draw_regions_figure needs a RegionMap, got {region_map!r}")
+    paths = _check_paths(paths)
     figure = Figure(figsize=(13.5, 6.6), layout="constrained")
     cart, joint_ax = figure.subplots(1, 2)
     _draw_cartesian(cart, region_map, paths)
     _draw_joint_map(figure, joint_ax, region_map.singularity_map)
-    figure.suptitle(f"Semi-singular and nonsingular regions ({title})")
+    figure.suptitle(f"Semi-singular and nonsingular regions ({plain_text(title)})")
     return figure
+
+
+def _check_paths(paths) -> dict:
+    """Each path (N, 2) numbers (a column beyond the second is not drawn)."""
+    checked = {}
+    for label, points in (paths or {}).items():
+        array = np.asarray(points, dtype=float)
+        if array.ndim != 2 or array.shape[1] < 2 or not len(array):
+            raise FreeswingError(
+                f"draw_regions_figure(): paths[{label!r}] must be (N, 2) points, got an array "
+                f"of shape {array.shape}"
+            )
+        checked[label] = array
+    return checked
 
 
 def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
@@ -102,7 +120,7 @@ def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
             Line2D([], [], color="k", lw=1.0, ls="--", label=r"exact boundaries ($\sin q_2 = 0$)")
         )
     for (label, points), style in zip((paths or {}).items(), ("b-", "m--"), strict=False):
-        (line,) = cart.plot(points[:, 0], points[:, 1], style, lw=2, label=label)
+        (line,) = cart.plot(points[:, 0], points[:, 1], style, lw=2, label=plain_text(label))
         handles.append(line)
     r_max = region_map.workspace_radius[1]
     span = 1.08 * r_max

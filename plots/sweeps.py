@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import textwrap
+from collections.abc import Sequence
 
 import numpy as np
 from matplotlib import patheffects
@@ -19,9 +20,11 @@ from matplotlib.colors import LogNorm, Normalize
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch, Rectangle
 
+from freeswing.plots.tracking import plain_text
 from freeswing.sweeps.tasks import DEFAULT_METRIC, ROW_OUTCOMES, metric_list
 from freeswing.sweeps.variations import check_variations, plot_keys
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import shown as shown_value
 from freeswing.systems.dynamics import FreeswingError
 
 MAX_PANELS = 12
@@ -118,14 +121,15 @@ def _combinations(others):
     return list(itertools.product(*(range(len(v.values)) for v in others)))
 
 
+# ``rows`` and ``variations`` are checked below, each with its own sentence.
 def draw_sweep_figure(
     rows,
     variations,
     *,
-    metric=DEFAULT_METRIC,
+    metric: str | Sequence[str] = DEFAULT_METRIC,
     title: str = "",
     zip: bool = False,
-    keys=None,
+    keys: Sequence[str] | None = None,
 ) -> Figure:
     """Metrics of a sweep's rows over one or two of its varied keys.
 
@@ -145,6 +149,12 @@ def draw_sweep_figure(
     rows = list(rows)
     if not all(isinstance(row, dict) for row in rows):
         raise FreeswingError("draw_sweep_figure needs rows that are mappings (column: value)")
+    for row in rows:
+        if row.get("outcome") not in ROW_OUTCOMES:
+            raise FreeswingError(
+                f"draw_sweep_figure(): each row's outcome must be one of "
+                f"{', '.join(ROW_OUTCOMES)}, got {shown_value(row.get('outcome'))}"
+            )
     metrics = metric_list(metric)
     variations = list(variations)
     keys = plot_keys(variations, zip=zip, keys=keys)
@@ -163,6 +173,7 @@ def draw_sweep_figure(
     for row in rows:
         counts[row["outcome"]] = counts.get(row["outcome"], 0) + 1
     tally = ", ".join(f"{n} {o.replace('_', ' ')}" for o, n in counts.items() if n)
+    title = plain_text(title)
     heading = f"{title} ({tally or 'no rows'})" if title else f"{tally or 'no rows'}"
 
     if zip or len(keys) == 1:

@@ -9,15 +9,22 @@ closed form, so a URDF arm or a spatial one draws the same way.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from matplotlib import colormaps
+from matplotlib.artist import Artist
+from matplotlib.axes import Axes
+from matplotlib.container import Container
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
 from matplotlib.textpath import TextToPath
 from matplotlib.transforms import ScaledTranslation
+from numpy.typing import ArrayLike
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.runner.run import Run
+from freeswing.systems.arguments import check_arguments, check_number, check_vector, shown
 from freeswing.systems.dynamics import FreeswingError
 
 AXIS_NAMES = "xyz"
@@ -45,21 +52,50 @@ def _q_label(j: int, name: str, passive: bool) -> str:
     return text
 
 
-def legend_columns(labels, width_pt: float, fontsize: float = 7.0) -> int:
+def plain_text(text: str) -> str:
+    """``text`` as matplotlib draws it literally: each ``$`` escaped, so a user's title
+    or label is never parsed as math text (a text without ``$`` is unchanged)."""
+    return text.replace("$", r"\$")
+
+
+def _check_size(name: str, value, upper: float) -> float:
+    """A width or font size in points: a number > 0, at most ``upper``."""
+    size = check_number(name, value, positive=True)
+    if size > upper:
+        raise FreeswingError(f"{name} must be at most {upper:g} points, got {value!r}")
+    return size
+
+
+# The largest legend width and font size taken (points): a wall, not a figure.
+MAX_WIDTH_PT = 1e5
+MAX_FONTSIZE_PT = 1e3
+
+
+def _text_width(measure, text: str, font) -> float:
+    """The rendered width of a legend entry; a ``$`` that is not math text measured plain."""
+    if "$" in text:
+        try:
+            return measure.get_text_width_height_descent(text, font, ismath=True)[0]
+        except ValueError:  # not parseable math text: drawn as it is written
+            pass
+    return measure.get_text_width_height_descent(text, font, ismath=False)[0]
+
+
+def legend_columns(labels: Sequence[str], width_pt: float, fontsize: float = 7.0) -> int:
     """How many columns a legend of ``labels`` may have within ``width_pt`` points.
 
     Each entry is its text's rendered width plus the legend's line handle and pad
     (matplotlib's defaults, in font sizes); the columns are then balanced so that the
     last row is not nearly empty.
     """
+    _check_size("legend_columns(): width_pt", width_pt, MAX_WIDTH_PT)
+    _check_size("legend_columns(): fontsize", fontsize, MAX_FONTSIZE_PT)
     labels = list(labels)
     if not labels:
         return 1
     measure = TextToPath()
     font = FontProperties(size=fontsize)
-    widest = max(
-        measure.get_text_width_height_descent(text, font, ismath="$" in text)[0] for text in labels
-    )
+    widest = max(_text_width(measure, text, font) for text in labels)
     entry = widest + (2.0 + 0.8) * fontsize  # handlelength + handletextpad
     spacing = 2.0 * fontsize  # columnspacing
     room = width_pt - 2 * (0.4 + 0.5) * fontsize  # borderpad + borderaxespad, each side
@@ -68,11 +104,21 @@ def legend_columns(labels, width_pt: float, fontsize: float = 7.0) -> int:
     return math.ceil(len(labels) / rows)
 
 
-def legend_below(ax, *, width_pt: float, fontsize: float = 7.0, handles=None, **kwargs):
+def legend_below(
+    ax: Axes,
+    *,
+    width_pt: float,
+    fontsize: float = 7.0,
+    handles: Sequence[Artist | Container] | None = None,
+    **kwargs: Any,
+):
     """The axes' legend under its x label (off the data), in as many columns as fit in
     ``width_pt`` (any number of entries: a 7-joint arm's fits in 2 columns of 4 rows).
     Constrained layout makes room for it. A 3-D axes' labels sit inside its box (its
-    nearest tick labels a little below it), so its legend goes just under the box."""
+    nearest tick labels a little below it), so its legend goes just under the box.
+    ``kwargs`` go to matplotlib's ``Axes.legend``."""
+    _check_size("legend_below(): width_pt", width_pt, MAX_WIDTH_PT)
+    _check_size("legend_below(): fontsize", fontsize, MAX_FONTSIZE_PT)
     if handles is None:
         handles, labels = ax.get_legend_handles_labels()
     else:
@@ -95,10 +141,21 @@ def _tau_label(name: str) -> str:
     return rf"$\tau$ {name}"
 
 
-def draw_snapshots(ax, run, *, gravity=None, legend_width_pt=200.0):
+def draw_snapshots(
+    ax: Axes, run: Run, *, gravity: ArrayLike | None = None, legend_width_pt: float = 200.0
+):
     """The arm at the snapshot times, coloured by time, start and end marked (their
-    legend under the axes, off the arm)."""
+    legend under the axes, off the arm). ``gravity`` (3 numbers, m/s^2) draws an arrow
+    in a planar view; a run in 3-D needs a 3-D ``ax``."""
+    _check_size("draw_snapshots(): legend_width_pt", legend_width_pt, MAX_WIDTH_PT)
+    if gravity is not None:
+        gravity = check_vector("draw_snapshots(): gravity", gravity, 3)
     view = _view_axes(run)
+    if view is None and not hasattr(ax, "zaxis"):
+        raise FreeswingError(
+            f"draw_snapshots(): the run moves in 3-D, so ax must be a 3-D axes "
+            f"(projection='3d'), got {shown(ax)}"
+        )
     chain, times = run.chain, run.log.times[run.snapshot_indices]
     t_end = max(float(times[-1]), 1e-9)
     for k, points in enumerate(chain):
@@ -171,13 +228,22 @@ def _direction_arrow(ax, points):
 
 
 def _check_run(run, who: str) -> None:
-    from freeswing.runner.run import Run
-
     if not isinstance(run, Run):
         raise FreeswingError(f"{who} needs a Run (freeswing.runner.run), got {run!r}")
 
 
-def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
+def _check_range(name: str, value) -> tuple[float, float] | None:
+    """An axis range: two finite numbers, the first below the second (or None)."""
+    if value is None:
+        return None
+    low, high = check_vector(name, value, 2)
+    if not low < high:
+        raise FreeswingError(f"{name} must be (low, high) with low < high, got {shown(value)}")
+    return float(low), float(high)
+
+
+# ``run`` is checked by _check_run (its sentence: "... needs a Run").
+def draw_tracking_figure(run, title: str, *, torque_range: Sequence[float] | None = None) -> Figure:
     """The paper's panels (a)-(d) and three it leaves out (e)-(g).
 
     (a) snapshots of the arm coloured by time, (b) actual and desired path,
@@ -185,9 +251,11 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
     actuator torques (``torque_range`` fixes the axis, to compare figures),
     (e) tracking error on a log scale, (f) joint rates, (g) det(D D^T) with
     the threshold eps; an arrow shows gravity where it acts in the drawn
-    plane. ``run`` is a ``freeswing.runner.Run``.
+    plane. ``run`` is a ``freeswing.runner.Run``; ``title`` is drawn as written (a ``$``
+    is not math text).
     """
     _check_run(run, "draw_tracking_figure")
+    torque_range = _check_range("draw_tracking_figure(): torque_range", torque_range)
     log, summary = run.log, run.summary
     figure = Figure(figsize=(15, 11.5), layout="constrained")
     grid = figure.add_gridspec(3, 3, height_ratios=[1.15, 1.0, 0.55])
@@ -299,8 +367,9 @@ def draw_tracking_figure(run, title: str, *, torque_range=None) -> Figure:
             a.grid(True, alpha=0.3)
     if summary.get("failure"):
         _mark_failure(figure, summary["failure"])
+    title = plain_text(title)
     if run.outcome != "completed":
-        title = f"{title}\n[{run.outcome}] {run.message}"
+        title = f"{title}\n[{run.outcome}] {plain_text(run.message)}"
     figure.suptitle(title)
     return figure
 
@@ -326,9 +395,13 @@ FAILURE_MARKS = {
 }
 
 
-def mark_failure_events(ax, failure: dict, *, labels: bool = False) -> None:
+def mark_failure_events(ax: Axes, failure: dict, *, labels: bool = False) -> None:
     """Vertical lines at a run's failure, detection and switch (those that happened;
     ``failure`` is its summary's ``failure`` section)."""
+    for key in FAILURE_MARKS:
+        t = failure.get(key)
+        if t is not None:
+            check_number(f"mark_failure_events(): failure[{key!r}]", t)
     for key, (label, color, style) in FAILURE_MARKS.items():
         t = failure.get(key)
         if t is not None:
@@ -345,16 +418,24 @@ def _mark_failure(figure, failure: dict) -> None:
         timed[-1].legend(fontsize=7, loc="center right", framealpha=0.9)
 
 
-def draw_error_dynamics_figure(run, exact, title: str) -> Figure:
+def draw_error_dynamics_figure(
+    run: Run, exact: tuple[np.ndarray, np.ndarray], title: str
+) -> Figure:
     """Theorem 1 from an initial error: the simulated e(t) against the exact solution.
 
-    ``exact`` is (times, e_exact (N, m)); the figure shows |e| per axis on a
-    log scale, their difference, and the torque the correction costs.
+    ``exact`` is (times, e_exact (N, m)), at the run's log times; the figure shows |e|
+    per axis on a log scale, their difference, and the torque the correction costs.
     """
     log, summary = run.log, run.summary
     m = run.tip.shape[1]
     e = run.tip - log.desired[:, :m]
-    times, e_exact = exact
+    times, e_exact = (np.asarray(x, dtype=float) for x in exact)
+    if times.shape != log.times.shape or e_exact.shape != e.shape:
+        raise FreeswingError(
+            f"draw_error_dynamics_figure(): exact must be (times, e_exact) at the run's "
+            f"{len(log.times)} log times, shapes {log.times.shape} and {e.shape}, got "
+            f"{times.shape} and {e_exact.shape}"
+        )
     figure = Figure(figsize=(15, 4.6), layout="constrained")
     axes = figure.subplots(1, 3)
     ax = axes[0]
@@ -390,17 +471,19 @@ def draw_error_dynamics_figure(run, exact, title: str) -> Figure:
     ax.legend(fontsize=8)
     for a in axes:
         a.grid(True, alpha=0.3)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 
-def draw_off_region_figure(rows: list, title: str) -> Figure:
+def draw_off_region_figure(rows: list[tuple[str, Run, Run]], title: str) -> Figure:
     """Paths off the safe region: where the exact law stops, and the damped law.
 
-    ``rows`` is a list of (label, stopped_run, damped_run). Per row: the arm
-    where the exact law stopped (its last logged pose) on the desired path,
-    det(D D^T) in time for both, and the torques of both.
+    ``rows`` is a list of (label, stopped_run, damped_run) (``OffRegionStudy.rows``).
+    Per row: the arm where the exact law stopped (its last logged pose) on the desired
+    path, det(D D^T) in time for both, and the torques of both.
     """
+    if not rows:
+        raise FreeswingError("draw_off_region_figure(): rows must hold at least one row, got []")
     figure = Figure(figsize=(16, 4.2 * len(rows) + 0.6), layout="constrained")
     axes = figure.subplots(len(rows), 3, squeeze=False)
     for row, (label, stopped, damped) in zip(axes, rows, strict=True):
@@ -418,7 +501,12 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
             if "singularity_measure" in stop
             else stopped.outcome
         )
-        ax.set(aspect="equal", xlabel="$x$ (m)", ylabel="$y$ (m)", title=f"{label}: {where}")
+        ax.set(
+            aspect="equal",
+            xlabel="$x$ (m)",
+            ylabel="$y$ (m)",
+            title=f"{plain_text(label)}: {where}",
+        )
         legend_below(ax, width_pt=0.8 * 72.0 * figure.get_figwidth() / 3)  # off the tip's path
         ax = row[1]
         ax.semilogy(
@@ -473,7 +561,7 @@ def draw_off_region_figure(rows: list, title: str) -> Figure:
         ax.legend(fontsize=7, loc="upper right", ncol=3)
         for a in row:
             a.grid(True, alpha=0.3)
-    figure.suptitle(title)
+    figure.suptitle(plain_text(title))
     return figure
 
 
@@ -509,8 +597,18 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
         raise FreeswingError(
             f"draw_failure_figure needs a mapping of variants to Runs, got {runs!r}"
         )
-    for variant in runs.values():
-        _check_run(variant, "draw_failure_figure")
+    for variant, result in runs.items():
+        if variant not in VARIANT_STYLES:
+            raise FreeswingError(
+                f"draw_failure_figure(): runs' keys must be variants "
+                f"({', '.join(VARIANT_STYLES)}), got {variant!r}"
+            )
+        _check_run(result, "draw_failure_figure")
+        if not isinstance(result.summary.get("failure"), dict):
+            raise FreeswingError(
+                f"draw_failure_figure(): the {variant} run has no failure (its scenario "
+                "needs a failure: section)"
+            )
     figure = Figure(figsize=(15, 9), layout="constrained")
     axes = figure.subplots(2, 2)
     any_run = runs.get("switch", next(iter(runs.values())))
@@ -572,7 +670,7 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
     delay = failure.get("detection_delay_s")
     null = any_run.scenario.controller.null_space_damping
     figure.suptitle(
-        f"{title}\n{failure['actuator']} fails ({failure['mode']}) at "
+        f"{plain_text(title)}\n{failure['actuator']} fails ({failure['mode']}) at "
         f"t = {failure['failure_time_s'] or 0:g} s; detected by the {failure['detection']}"
         + (f" {delay * 1e3:.0f} ms later" if delay is not None else "")
         + " (dotted: the failure; dash-dotted: the switch).\nBefore the failure (3 motors for "

@@ -19,8 +19,16 @@ run from being judged by its noise.
 from __future__ import annotations
 
 import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import (
+    check_arguments,
+    check_finalized,
+    check_number,
+    number_array,
+    shown,
+)
+from freeswing.systems.dynamics import FreeswingError
 
 # The start transient: this fraction of the path's duration (at least two log samples).
 START_WINDOW_FRACTION = 0.05
@@ -31,8 +39,44 @@ START_TORQUE_FLOOR_NM = 1.0
 START_RATE_FLOOR_RAD_PER_S = 0.5
 
 
+def _numbers(who: str, name: str, value, ndim: int, rows: int | None = None, columns=None):
+    """``value`` as a float array of ``ndim`` dimensions (``rows`` of them, each of
+    ``columns`` numbers, when given), or one FreeswingError sentence naming it."""
+    try:
+        if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+            array = value.astype(float, copy=False)
+        else:
+            array = number_array(value)
+    except (ValueError, TypeError, OverflowError):
+        array = None
+    if (
+        array is None
+        or array.ndim != ndim
+        or (rows is not None and len(array) != rows)
+        or (columns is not None and array.shape[1] != columns)
+    ):
+        shape = {1: "(N,)", 2: "(N, k)", 3: "(N, 3, 3)"}.get(ndim, f"{ndim}-D")
+        if columns is not None and ndim == 2:
+            shape = f"(N, {columns})"
+        sizes = f" with N = {rows}" if rows is not None else ""
+        got = shown(value) if array is None else f"shape {array.shape}: {shown(value)}"
+        raise FreeswingError(
+            f"{who}(): {name} must be an array of numbers of shape {shape}{sizes}, got {got}"
+        )
+    return array
+
+
+def _summary_keys(who: str, summary: dict, keys: tuple[str, ...]) -> None:
+    missing = [key for key in keys if key not in summary]
+    if missing:
+        raise FreeswingError(
+            f"{who}(): summary must be a run's summary (run_summary), it lacks {', '.join(missing)}"
+        )
+
+
 def saturation_notes(summary: dict) -> list[str]:
     """One sentence per actuator whose command passed its limit in the log."""
+    _summary_keys("saturation_notes", summary, ("actuator_names",))
     notes = []
     limits = summary.get("torque_limits_Nm")
     samples = summary.get("logged_samples", 0)
@@ -52,6 +96,11 @@ def saturation_notes(summary: dict) -> list[str]:
 
 def rating_notes(summary: dict) -> list[str]:
     """One sentence per actuator whose peak |tau| exceeded its rating (no saturation there)."""
+    _summary_keys(
+        "rating_notes",
+        summary,
+        ("actuator_names", "torque_ratings_Nm", "max_abs_torque_per_actuator_Nm"),
+    )
     notes = []
     ratios = summary.get("torque_to_rating_per_actuator") or []
     for name, ratio, rating, peak in zip(
@@ -78,7 +127,10 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
         rates: (N, nv) joint rates.
         t_final: the path's duration (s); the hold after it is not judged.
     """
-    times = np.asarray(times, dtype=float)
+    times = _numbers("judge_start", "times", times, 1)
+    torque = _numbers("judge_start", "torque", torque, 2, len(times))
+    rates = _numbers("judge_start", "rates", rates, 2, len(times))
+    t_final = check_number("judge_start(): t_final", t_final, nonnegative=True)
     on_path = times <= t_final + 1e-12
     out = {"window_s": START_WINDOW_FRACTION * t_final, "factor": START_FACTOR, "poor": False}
     if np.count_nonzero(on_path) < 4 or torque.size == 0:
@@ -112,7 +164,7 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
     return out, sentence
 
 
-def joint_limit_margins(plant, q: np.ndarray) -> tuple[dict, list[str]]:
+def joint_limit_margins(plant: MultibodyPlant, q: np.ndarray) -> tuple[dict, list[str]]:
     """How close each joint came to its position limits over the log, and a sentence per
     joint that left them (a continuous plant applies no limit force).
 
@@ -122,6 +174,8 @@ def joint_limit_margins(plant, q: np.ndarray) -> tuple[dict, list[str]]:
     """
     from freeswing.diagrams.models import position_names
 
+    check_finalized(plant, "joint_limit_margins(): plant")
+    q = _numbers("joint_limit_margins", "q", q, 2, columns=plant.num_positions())
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     names = position_names(plant)
     margins, notes = [], []

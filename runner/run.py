@@ -18,9 +18,11 @@ and summary hold the run up to its stop.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.analysis.certify import ScenarioCertificate, check_scenario
@@ -34,7 +36,7 @@ from freeswing.diagrams.models import (
     frame_rotations,
     task_positions,
 )
-from freeswing.diagrams.scenario import Scenario, check_scenario_argument
+from freeswing.diagrams.scenario import Scenario
 from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
 from freeswing.runner.notes import (
     joint_limit_margins,
@@ -51,7 +53,7 @@ from freeswing.runner.summary import (
     orientation_errors,
     run_summary,
 )
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.faults import actuator_joint_name
 
@@ -114,12 +116,11 @@ class Run:
 
 
 def _check_arguments(scenario, meshcat, progress, cache) -> Scenario:
-    check_scenario_argument(scenario, "run")
+    if not isinstance(scenario, Scenario):
+        raise FreeswingError(f"run(): scenario must be a Scenario, got {shown(scenario)}")
     if progress is not None and not callable(progress):
         raise FreeswingError(f"progress must be a function progress(t, duration), got {progress!r}")
     if meshcat is not None:
-        from pydrake.geometry import Meshcat
-
         if not isinstance(meshcat, Meshcat):
             raise FreeswingError(f"meshcat must be a pydrake Meshcat, got {meshcat!r}")
     if cache is not None and not isinstance(cache, RegionCache):
@@ -127,7 +128,13 @@ def _check_arguments(scenario, meshcat, progress, cache) -> Scenario:
     return scenario
 
 
-def run(scenario: Scenario, *, meshcat=None, progress=None, cache=None) -> Run:
+def run(
+    scenario: Scenario,
+    *,
+    meshcat: Meshcat | None = None,
+    progress: Callable[[float, float], None] | None = None,
+    cache: RegionCache | None = None,
+) -> Run:
     """Certifies (per ``scenario.certify``), builds, initializes and simulates ``scenario``.
 
     Args:
@@ -369,4 +376,5 @@ def data_columns(run: Run) -> dict[str, np.ndarray]:
     return columns
 
 
-check_arguments(globals())
+# run checks each of its arguments itself (``_check_arguments``), in its own sentences.
+check_arguments(globals(), skip=("run",))

@@ -3,15 +3,27 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
+from typing import Literal
 
 import numpy as np
+from numpy.typing import ArrayLike
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context
 
 from freeswing.diagrams.closed_loop import ClosedLoop, Log
 from freeswing.diagrams.models import position_names
 from freeswing.diagrams.paths import PATH_KINDS
-from freeswing.diagrams.scenario import PlanarArmModel, Scenario
-from freeswing.systems.arguments import check_arguments
-from freeswing.systems.dynamics import FreeswingError, calc_decoupling_terms, damping_schedule
+from freeswing.diagrams.scenario import FailureSpec, PlanarArmModel, Scenario
+from freeswing.diagrams.stepping import OUTCOMES
+from freeswing.runner.notes import _numbers
+from freeswing.systems.arguments import check_arguments, check_count, check_finalized, check_number
+from freeswing.systems.dynamics import (
+    EndEffector,
+    FreeswingError,
+    calc_decoupling_terms,
+    damping_schedule,
+)
 from freeswing.systems.faults import actuator_names
 from freeswing.systems.rest import HoldSettings, link_motion, passive_link, swing_period
 
@@ -25,10 +37,19 @@ TRACKING_LOST_M = 1e-3
 TRACKING_LOST_RAD = 1e-2
 
 
-def desired_parts(log: Log, kind: str, k: int) -> dict[str, np.ndarray | None]:
+def desired_parts(
+    log: Log, kind: Literal["position", "pointing", "pose"], k: int
+) -> dict[str, np.ndarray | None]:
     """The logged desired state split by the task's layout (``kind``, k position
     coordinates): p (N, k), pdot (N, k), and for a pointing or pose task quaternion
     (N, 4, w x y z) and w (N, 3, world)."""
+    k = check_count("desired_parts(): k", k)
+    needed = 2 * k if kind == "position" else 2 * k + 7
+    if log.desired.ndim != 2 or log.desired.shape[1] != needed:
+        raise FreeswingError(
+            f"desired_parts(): a {kind} task of k = {k} coordinates logs {needed} desired "
+            f"columns; this log has {log.desired.shape[1:] or 'none'}"
+        )
     if kind == "position":
         return {
             "p": log.desired[:, :k],
@@ -44,8 +65,20 @@ def desired_parts(log: Log, kind: str, k: int) -> dict[str, np.ndarray | None]:
     }
 
 
-def orientation_errors(rotations: np.ndarray, quaternions: np.ndarray, end_effector) -> np.ndarray:
-    """The angle (rad) between each frame R_WF (N, 3, 3) and its desired orientation."""
+def orientation_errors(
+    rotations: np.ndarray, quaternions: np.ndarray, end_effector: EndEffector
+) -> np.ndarray:
+    """The angle (rad) between each frame R_WF (N, 3, 3) and its desired orientation
+    (quaternions (N, 4), w x y z)."""
+    rotations = _numbers("orientation_errors", "rotations", rotations, 3)
+    if rotations.shape[1:] != (3, 3):
+        raise FreeswingError(
+            f"orientation_errors(): rotations must be (N, 3, 3) rotation matrices, got shape "
+            f"{rotations.shape}"
+        )
+    quaternions = _numbers(
+        "orientation_errors", "quaternions", quaternions, 2, len(rotations), columns=4
+    )
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RotationMatrix
 
@@ -61,6 +94,17 @@ def orientation_errors(rotations: np.ndarray, quaternions: np.ndarray, end_effec
 def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | None = None):
     """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error (or the
     tool TRACKING_LOST_RAD beyond its start orientation error)."""
+    n = len(log.times)
+    tip = _numbers("lost_tracking", "tip", tip, 2, n)
+    if not 1 <= tip.shape[1] <= log.desired.shape[1]:
+        raise FreeswingError(
+            f"lost_tracking(): tip must hold the controlled coordinates (at most "
+            f"{log.desired.shape[1]}), got shape {tip.shape}"
+        )
+    if orientation_error is not None:
+        orientation_error = _numbers("lost_tracking", "orientation_error", orientation_error, 1, n)
+    if n == 0:
+        return None
     m = tip.shape[1]
     checks = [(np.linalg.norm(tip - log.desired[:, :m], axis=1), TRACKING_LOST_M, "tip", "m")]
     if orientation_error is not None:
@@ -78,8 +122,14 @@ def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | Non
     return None
 
 
-def damped_samples(plant, end_effector, q, v, damping: float) -> int:
+def damped_samples(
+    plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray, v: np.ndarray, damping: float
+) -> int:
     """How many logged states the damped inverse acted at (lambda > 0)."""
+    damping = check_number("damped_samples(): damping", damping, nonnegative=True)
+    check_finalized(plant, "damped_samples(): plant")
+    q = _numbers("damped_samples", "q", q, 2, columns=plant.num_positions())
+    v = _numbers("damped_samples", "v", v, 2, len(q), columns=plant.num_velocities())
     if damping <= 0.0:
         return 0
     context = plant.CreateDefaultContext()
@@ -91,7 +141,9 @@ def damped_samples(plant, end_effector, q, v, damping: float) -> int:
     return int(count)
 
 
-def failure_summary(failure, loop, root_context, log: Log) -> dict:
+def failure_summary(
+    failure: FailureSpec, loop: ClosedLoop, root_context: Context, log: Log
+) -> dict:
     """When the failure happened, was detected and the law switched; the residual's peaks."""
     supervisor_context = loop.supervisor.GetMyContextFromRoot(root_context)
     detected = loop.supervisor.detection_time(supervisor_context)
@@ -149,15 +201,15 @@ def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:
 
 
 def hold_summary(
-    plant,
+    plant: MultibodyPlant,
     log: Log,
     t_final: float,
     passive_index: list[int],
     *,
-    end_effector=None,
-    passive_joints=(),
+    end_effector: EndEffector | None = None,
+    passive_joints: Sequence[str] = (),
     tip: np.ndarray | None = None,
-    end=None,
+    end: ArrayLike | None = None,
     settings: HoldSettings | None = None,
 ) -> dict:
     """What the arm does after the path (t > t_final): held, or brought to rest.
@@ -174,6 +226,21 @@ def hold_summary(
     ``end``; ``growth`` the peak torque of the last third of the phase over
     that of the first third.
     """
+    check_finalized(plant, "hold_summary(): plant")
+    t_final = check_number("hold_summary(): t_final", t_final, nonnegative=True)
+    nq = plant.num_positions()
+    for index in passive_index:
+        if not 0 <= index < nq:
+            raise FreeswingError(
+                f"hold_summary(): passive_index must hold position indices 0..{nq - 1}, got "
+                f"{passive_index!r}"
+            )
+    if tip is not None:
+        tip = _numbers("hold_summary", "tip", tip, 2, len(log.times))
+        if end is not None and np.size(end) != tip.shape[1]:
+            raise FreeswingError(
+                f"hold_summary(): end must hold the tip's {tip.shape[1]} coordinates, got {end!r}"
+            )
     settings = HoldSettings() if settings is None else settings
     hold = log.times > t_final
     if np.count_nonzero(hold) < 3:
@@ -241,8 +308,8 @@ def hold_summary(
 def rating_ratios(peaks: np.ndarray, ratings: np.ndarray) -> dict:
     """``max_torque_to_rating`` (the largest |tau| / rating over the actuators, None when no
     actuator has a rating) and ``torque_to_rating_per_actuator`` (None where unrated)."""
-    peaks = np.asarray(peaks, dtype=float)
-    ratings = np.asarray(ratings, dtype=float)
+    peaks = _numbers("rating_ratios", "peaks", peaks, 1)
+    ratings = _numbers("rating_ratios", "ratings", ratings, 1)
     if peaks.shape != ratings.shape:  # no step was monitored
         return {"max_torque_to_rating": None, "torque_to_rating_per_actuator": []}
     rated = np.isfinite(ratings) & (ratings > 0)
@@ -277,6 +344,13 @@ def run_summary(
     ``peak_torques`` are the largest |tau| per actuator over every accepted
     integration step (the step monitor's; the log can miss a peak).
     """
+    if outcome not in OUTCOMES:
+        raise FreeswingError(
+            f"run_summary(): outcome must be one of {', '.join(OUTCOMES)}, got {outcome!r}"
+        )
+    wall_seconds = check_number("run_summary(): wall_seconds", wall_seconds, nonnegative=True)
+    integrator_steps = check_count("run_summary(): integrator_steps", integrator_steps)
+    tip = _numbers("run_summary", "tip", tip, 2, len(log.times))
     model = loop.model
     plant = model.plant
     m = tip.shape[1]

@@ -18,7 +18,9 @@ exit codes:
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+from collections.abc import Sequence
 
 from freeswing.scenarios import failure, regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
@@ -52,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv=None) -> int:
+def main(argv: Sequence[str | os.PathLike | float] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
     args = build_parser().parse_args(argv)
     args.argv = argv  # the command line itself, for a command that runs itself again

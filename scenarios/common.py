@@ -10,12 +10,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import os
 import sys
+import types
 import warnings
+from collections.abc import Callable, Sequence
+from typing import Literal
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_number
 from freeswing.systems.dynamics import FreeswingError
 
 
@@ -29,6 +33,8 @@ class Parser(argparse.ArgumentParser):
         """--help and --version: a reader that went away is one sentence and exit 5
         (argparse's own says nothing and exits 0)."""
         try:
+            if (file or sys.stdout) is None:  # standard output closed (`>&-`)
+                raise BrokenPipeError
             (file or sys.stdout).write(message)
             (file or sys.stdout).flush()
         except BrokenPipeError:
@@ -41,7 +47,7 @@ class Parser(argparse.ArgumentParser):
             sys.exit(5)
 
 
-def execute(command, args) -> int:
+def execute(command: Callable[[argparse.Namespace], int], args: argparse.Namespace) -> int:
     """Runs ``command(args)``; how it ends is its exit code, and at most one line on stderr.
 
     0-4 are the command's own (its run's outcome); 2 bad input (FreeswingError);
@@ -51,6 +57,9 @@ def execute(command, args) -> int:
     # Overflow and NaN are caught by name (the controller, the guards, strict JSON);
     # numpy's RuntimeWarnings would only add lines of code to that one sentence.
     warnings.filterwarnings("ignore", category=RuntimeWarning)
+    if sys.stdout is None:  # started with its standard output closed (`>&-`)
+        print("freeswing: error: standard output is closed", file=sys.stderr)
+        return 5
     try:
         return command(args)
     except FreeswingError as error:
@@ -78,7 +87,7 @@ def execute(command, args) -> int:
         return 5
 
 
-def add_command(commands, module) -> None:
+def add_command(commands: argparse._SubParsersAction, module: types.ModuleType) -> None:
     """Adds a command module's subparser to ``commands`` (argparse subparsers)."""
     sub = commands.add_parser(
         module.COMMAND,
@@ -90,7 +99,9 @@ def add_command(commands, module) -> None:
     sub.set_defaults(run=module.run)
 
 
-def script_main(module, argv=None) -> int:
+def script_main(
+    module: types.ModuleType, argv: Sequence[str | os.PathLike | float] | None = None
+) -> int:
     """Runs one command module as a plain script, with the CLI's errors and exit codes."""
     parser = Parser(
         prog=f"freeswing {module.COMMAND}",
@@ -139,7 +150,9 @@ def add_arm_arguments(parser: argparse.ArgumentParser, *, default_passive: int =
     )
 
 
-def arm_from_arguments(args, plane: str = "horizontal") -> ArmParameters:
+def arm_from_arguments(
+    args: argparse.Namespace, plane: Literal["horizontal", "vertical"] = "horizontal"
+) -> ArmParameters:
     return preset(
         args.table,
         passive=args.passive,
@@ -160,7 +173,7 @@ def add_output_arguments(parser: argparse.ArgumentParser, default_out: str):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-def progress(args, message: str):
+def progress(args: argparse.Namespace, message: str):
     """One progress line on stderr, unless --quiet."""
     if not getattr(args, "quiet", False):
         print(message, file=sys.stderr, flush=True)
@@ -172,6 +185,7 @@ def progress_bar(total: float, label: str, *, quiet: bool = False, unit: str = "
     On a terminal it is redrawn in place; in a log (CI, a pipe) it writes a
     line at most every 10 seconds.
     """
+    check_number("progress_bar(): total", total, nonnegative=True)
     from tqdm import tqdm
 
     return tqdm(

@@ -30,6 +30,7 @@ switch variant's replay with the failed joint marked from the failure on.
 Exit codes: 0 when the switched law completes; 2 bad input; 3 when it does not.
 """
 
+import argparse
 import math
 import sys
 
@@ -56,7 +57,7 @@ COMMAND = "failure"
 HELP = "a joint fails mid-task: no failure, no switch, brake, switch (four-way comparison)"
 
 
-def add_arguments(parser):
+def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
         nargs="?",
@@ -142,7 +143,7 @@ def _planar_scenario(args):
     return apply_overrides(scenario, args.set), title
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     out = OutputFolder(args.out, COMMAND)
     scenario, title = _scenario(args)
     check_comparable(scenario)  # before the progress bar: a refusal is its one line

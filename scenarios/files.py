@@ -8,9 +8,12 @@ and the plain figure folders of the other experiments.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
+
+from matplotlib.figure import Figure
 
 from freeswing.diagrams import visualization
-from freeswing.diagrams.scenario import ModelFile, dump_scenario
+from freeswing.diagrams.scenario import ModelFile, Scenario, dump_scenario
 from freeswing.experiments.failure import FailureComparison
 from freeswing.experiments.regions import RegionStudy
 from freeswing.plots.failure import draw_real_failure_figure, failure_columns
@@ -20,16 +23,21 @@ from freeswing.plots.tracking import draw_failure_figure, draw_tracking_figure
 from freeswing.records import csv_bytes, figure_writer, json_bytes, npz_writer, runs_csv_bytes
 from freeswing.runner import Run, data_columns
 from freeswing.scenarios.output import MARKER_KEY
+from freeswing.sweeps.runner import SweepResult
 from freeswing.sweeps.tables import parquet_bytes, table_csv_bytes
 from freeswing.sweeps.tasks import TIMING_COLUMNS
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_number
 
 # The sweep folder's table.
 SWEEP_TABLE = "results.parquet"
 
 
 def figure_files(
-    figure, summary: dict, tables: dict, command: str, scenarios: dict | None = None
+    figure: Figure,
+    summary: dict,
+    tables: dict[str, Mapping],
+    command: str,
+    scenarios: dict[str, Scenario] | None = None,
 ) -> dict:
     """A figure (PNG, SVG), its data (one CSV, a ``run`` column naming each run), its summary
     (with an outcome) and the scenarios it ran (``scenario.yaml`` for one, else
@@ -44,7 +52,7 @@ def figure_files(
     return files
 
 
-def scenario_files(scenarios: dict) -> dict:
+def scenario_files(scenarios: dict[str, Scenario]) -> dict:
     """name -> Scenario as YAML files: ``scenario.yaml`` for one, ``scenario_<name>.yaml`` each."""
     if len(scenarios) == 1:
         (scenario,) = scenarios.values()
@@ -52,7 +60,9 @@ def scenario_files(scenarios: dict) -> dict:
     return {f"scenario_{name}.yaml": dump_scenario(s).encode() for name, s in scenarios.items()}
 
 
-def run_files(run: Run, title: str, command: str, torque_range=None) -> dict:
+def run_files(
+    run: Run, title: str, command: str, torque_range: Sequence[float] | None = None
+) -> dict:
     """Every file of a tracking run's folder, name -> bytes or writer."""
     figure = draw_tracking_figure(run, title, torque_range=torque_range)
     files = {
@@ -109,7 +119,7 @@ def comparison_files(comparison: FailureComparison, title: str, command: str) ->
     return files
 
 
-def region_files(study: RegionStudy, command: str, scenario=None) -> dict:
+def region_files(study: RegionStudy, command: str, scenario: Scenario | None = None) -> dict:
     """The files of a region figure's folder: figure (PNG, SVG), map (NPZ, and a coarser
     CSV), summary, and the arm as a scenario when given."""
     figure = draw_regions_figure(study.region_map, study.title, study.path_points)
@@ -129,24 +139,26 @@ def region_files(study: RegionStudy, command: str, scenario=None) -> dict:
 
 
 def sweep_files(
-    result,
-    description,
-    base_yaml,
+    result: SweepResult,
+    description: dict,
+    base_yaml: str,
     *,
-    metric,
-    keys,
-    zip,
-    started,
+    metric: str | list[str],
+    keys: list[str],
+    zip: bool,
+    started: float,
     command: str,
-    figure=True,
-    timings=True,
-):
+    figure: bool = True,
+    timings: bool = True,
+) -> dict:
     """Every file of the sweep's folder, name -> bytes or writer.
 
     ``timings=False`` (``reproduce --update-figures``) leaves out everything
     machine-dependent: the timing columns, the wall time, and the Parquet
-    copy of the table (its metadata names the pyarrow version).
+    copy of the table (its metadata names the pyarrow version). ``started`` is the
+    ``time.perf_counter()`` the sweep began at.
     """
+    check_number("sweep_files(): started", started)
     table = result.table()
     if not timings:
         table = table.drop_columns(list(TIMING_COLUMNS))

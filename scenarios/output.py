@@ -107,7 +107,7 @@ class OutputFolder:
             writable, or a folder of someone else's files).
     """
 
-    def __init__(self, path, command: str):
+    def __init__(self, path: str | os.PathLike, command: str):
         if not str(path).strip():
             raise FreeswingError("--out must name a folder, got ''")
         name = os.fsencode(Path(path).name)

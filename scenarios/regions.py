@@ -80,7 +80,7 @@ def add_arguments(parser: argparse.ArgumentParser):
     add_output_arguments(parser, DEFAULT_OUT)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     out = OutputFolder(args.out, COMMAND)
     with MapProgress(quiet=args.quiet) as map_progress:
         study = region_study(

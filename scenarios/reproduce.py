@@ -20,9 +20,12 @@ nothing machine-dependent is committed.
 
 from __future__ import annotations
 
+import argparse
 import json
 import time
+import typing
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -73,7 +76,7 @@ COMMITTED_FIGURES = "figures"
 TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds", "timings")
 
 
-def add_arguments(parser):
+def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "--animate",
         action="store_true",
@@ -109,8 +112,20 @@ def _tracking_run(args, number: int, cache, shared: dict):
     return shared[number]
 
 
-def tracking_figure(args, number: int, caption: str, cache, shared) -> tuple[dict, dict]:
+def tracking_figure(
+    args: argparse.Namespace,
+    number: int,
+    caption: str,
+    cache: RegionCache | None,
+    shared: dict,
+) -> tuple[dict, dict]:
     """Figure 7-10: one shipped tracking scenario, certified first."""
+    numbers = sorted(n for n, _ in TRACKING_FIGURES.values())
+    if number not in numbers:
+        raise FreeswingError(
+            f"tracking_figure(): number must be one of {', '.join(map(str, numbers))}, got "
+            f"{number!r}"
+        )
     run = _tracking_run(args, number, cache, shared)
     files = run_files(run, f"Fig. {number}. {caption}", COMMAND)
     s = run.summary
@@ -127,8 +142,21 @@ def tracking_figure(args, number: int, caption: str, cache, shared) -> tuple[dic
     return row, files
 
 
-def region_figure(args, number: int, table: str, passive: int, cache, shared):
+def region_figure(
+    args: argparse.Namespace,
+    number: int,
+    table: str,
+    passive: int,
+    cache: RegionCache | None,
+    shared: dict,
+) -> tuple[dict, dict]:
     """Figures 2-6: the regions of one arm and passive joint."""
+    if (number, table, passive) not in REGION_FIGURES:
+        known = ", ".join(f"({n}, {t!r}, {j})" for n, t, j in REGION_FIGURES)
+        raise FreeswingError(
+            f"region_figure(): (number, table, passive) must be one of the paper's {known}, got "
+            f"({number!r}, {table!r}, {passive!r})"
+        )
     study = paper_region_study(number, cache=cache)
     row = {
         "figure": number,
@@ -154,7 +182,9 @@ def _hold_study(shared: dict, mode: str):
     return shared[key]
 
 
-def hold_figure(args, cache, shared) -> tuple[dict, dict]:
+def hold_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Beyond the paper: the tip held at the end point for 20 s after each path."""
     study = _hold_study(shared, "hold")
     figure = draw_hold_figure(
@@ -169,7 +199,9 @@ def hold_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, files
 
 
-def rest_figure(args, cache, shared) -> tuple[dict, dict]:
+def rest_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Beyond the paper: hold against rest (``hold: rest``) after each path."""
     held, rested = _hold_study(shared, "hold"), _hold_study(shared, "rest")
     bound = next(iter(rested.scenarios.values())).hold.max_tip_excursion_m
@@ -190,7 +222,9 @@ def rest_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, files
 
 
-def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
+def error_dynamics_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Beyond the paper: Theorem 1 from an initial tip error, against its exact solution."""
     study = error_dynamics()
     kp = study.summary["kp"]
@@ -219,7 +253,9 @@ def error_dynamics_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, files
 
 
-def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
+def off_region_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Beyond the paper: circles off the safe region, exact law and damped law."""
     study = off_region()
     figure = draw_off_region_figure(
@@ -236,7 +272,9 @@ def off_region_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, figure_files(figure, study.summary, tables, COMMAND, scenarios)
 
 
-def arm_figure(args, cache, shared) -> tuple[dict, dict]:
+def arm_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """The paper's Fig. 1: the arm, from the model's kinematics, in both planes."""
     drawings = paper_arm_drawings()
     figure = draw_arm_figure(
@@ -255,7 +293,9 @@ def arm_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, figure_files(figure, summary, tables, COMMAND, scenarios)
 
 
-def joint_paths_figure(args, cache, shared) -> tuple[dict, dict]:
+def joint_paths_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Each tracking run's (q2, q3) path on the singularity map of its arm (Figure 2's)."""
     region_map = paper_region_study(2, cache=cache).region_map
     runs = {}
@@ -286,7 +326,9 @@ def joint_paths_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, figure_files(figure, summary, tables, COMMAND, scenarios)
 
 
-def reach_figure(args, cache, shared) -> tuple[dict, dict]:
+def reach_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """Theorem 1's reach: the largest initial error whose approach stays nonsingular."""
     study = reach_study(cache=cache)
     figure = draw_reach_figure(
@@ -304,7 +346,12 @@ def reach_figure(args, cache, shared) -> tuple[dict, dict]:
     return row, figure_files(figure, study.summary, {"starts": study.table()}, COMMAND, scenarios)
 
 
-def failure_figure(args, path: str, cache, shared) -> tuple[dict, dict]:
+def failure_figure(
+    args: argparse.Namespace,
+    path: Literal["line", "circle"],
+    cache: RegionCache | None,
+    shared: dict,
+) -> tuple[dict, dict]:
     """Beyond the paper, first: joint 3 fails at 2 s, four ways (``freeswing failure``)."""
     comparison = compare(planar_failure_scenario(path, "vertical", 3, 2.0, "observer"))
     title = f"Joint 3 fails mid-task: the {path} in the vertical plane, Table I arm"
@@ -327,9 +374,16 @@ REAL_ARM_FAILURES = {
 }
 
 
-def real_failure_figure(args, name: str, cache, shared) -> tuple[dict, dict]:
+def real_failure_figure(
+    args: argparse.Namespace, name: str, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """A motor fails on a real arm: the four variants, the rates, the model error and
     which motor may fail (``experiments.failure.motor_choice``)."""
+    if name not in REAL_ARM_FAILURES:
+        raise FreeswingError(
+            f"real_failure_figure(): name must be one of {', '.join(REAL_ARM_FAILURES)}, got "
+            f"{name!r}"
+        )
     import importlib.metadata
 
     try:
@@ -390,6 +444,13 @@ def figure_jobs():
 
 
 def format_table(rows: list[dict]) -> str:
+    """The figures' headline numbers as a text table (the rows of the jobs)."""
+    for row in rows:
+        if "figure" not in row or "scenario" not in row:
+            raise FreeswingError(
+                f"format_table(): rows must be the jobs' rows (with figure and scenario), got "
+                f"{row!r}"
+            )
     lines = [
         f"{'fig':>3}  {'scenario':<38} {'max err (m)':>11} {'max|tau| (Nm)':>13} "
         f"{'q1 turns':>8} {'x realtime':>10}  nonsingular radii (m)"
@@ -421,8 +482,29 @@ def _without_timings(files: dict) -> dict:
     return {**files, "summary.json": json_bytes(summary)}
 
 
-def run_studies(args, folders, bar) -> list[dict]:
+@typing.runtime_checkable
+class _Bar(typing.Protocol):
+    """What ``run_studies`` uses of a tqdm progress bar, as an annotation (tqdm is
+    imported when a bar is made)."""
+
+    def set_postfix_str(self, *args, **kwargs): ...
+
+    def update(self, *args, **kwargs): ...
+
+
+_Bar.__name__ = _Bar.__qualname__ = "tqdm progress bar"
+
+
+def run_studies(
+    args: argparse.Namespace, folders: dict[str, OutputFolder], bar: _Bar
+) -> list[dict]:
     """The studies' small grids, each a sweep folder, on one LocalCluster."""
+    missing = [name for name, *_ in STUDIES if name not in folders]
+    if missing:
+        raise FreeswingError(
+            f"run_studies(): folders must hold an OutputFolder for each study; it lacks "
+            f"{', '.join(missing)}"
+        )
     from freeswing.sweeps.runner import close_client, default_workers, local_client
 
     client = local_client(default_workers())
@@ -452,7 +534,7 @@ def run_studies(args, folders, bar) -> list[dict]:
     return rows
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     check_robots()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)

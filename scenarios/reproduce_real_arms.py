@@ -7,10 +7,12 @@ lists them; they need the ``robots`` extra (``check_robots`` says so before any 
 
 from __future__ import annotations
 
+import argparse
 import importlib.metadata
 
 import numpy as np
 
+from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.experiments.real_arms import STUDIES, shipped_study
 from freeswing.plots.real_arms import draw_passive_joint_studies
@@ -58,8 +60,14 @@ def check_robots() -> None:
             ) from None
 
 
-def real_arm_figure(args, folder: str, cache, shared) -> tuple[dict, dict]:
+def real_arm_figure(
+    args: argparse.Namespace, folder: str, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """A shipped real-arm scenario's run and figure."""
+    if folder not in REAL_ARM_RUNS:
+        raise FreeswingError(
+            f"real_arm_figure(): folder must be one of {', '.join(REAL_ARM_RUNS)}, got {folder!r}"
+        )
     name, caption = REAL_ARM_RUNS[folder]
     run = run_scenario(shipped_scenario(name), cache=cache)
     if run.outcome != "completed":
@@ -82,7 +90,9 @@ def _numeric(value) -> float:
     return float("nan") if value is None else float(value)
 
 
-def passive_joint_figure(args, cache, shared) -> tuple[dict, dict]:
+def passive_joint_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """The passive-joint studies of panda_pose and ur5_pointing, one figure."""
     studies = {name: shipped_study(name, cache=cache) for name in STUDIES}
     figure = draw_passive_joint_studies(
@@ -124,7 +134,9 @@ def real_arm_jobs():
 POSTURE_FOLDER = "posture"
 
 
-def posture_figure(args, cache, shared) -> tuple[dict, dict]:
+def posture_figure(
+    args: argparse.Namespace, cache: RegionCache | None, shared: dict
+) -> tuple[dict, dict]:
     """The UR5's self-motion under the old null-space damping and the posture term."""
     from freeswing.experiments.real_arms import posture_comparison
     from freeswing.plots.real_arms import draw_posture_figure

@@ -21,10 +21,12 @@ refused; 130 interrupted (nothing written).
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Sequence
 
 from freeswing.diagrams import visualization
-from freeswing.diagrams.scenario import dump_scenario, read_scenario, with_values
+from freeswing.diagrams.scenario import Scenario, dump_scenario, read_scenario, with_values
 from freeswing.experiments.paper import scenario_title
 from freeswing.runner import run as run_scenario
 from freeswing.scenarios.common import progress, progress_bar
@@ -47,7 +49,7 @@ EXIT_CODES = {
 }
 
 
-def add_run_arguments(parser, default_out: str):
+def add_run_arguments(parser: argparse.ArgumentParser, default_out: str):
     """--set, --out, --quiet, --animate, --dump-scenario (run and track)."""
     parser.add_argument(
         "--set",
@@ -76,7 +78,7 @@ def add_run_arguments(parser, default_out: str):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
-def add_arguments(parser):
+def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
         metavar="SCENARIO.yaml",
@@ -85,7 +87,7 @@ def add_arguments(parser):
     add_run_arguments(parser, "out/run")
 
 
-def apply_overrides(scenario, settings):
+def apply_overrides(scenario: Scenario, settings: Sequence[str]) -> Scenario:
     """Applies ``--set KEY=VALUE`` strings, in order, checked once at the end."""
     items = []
     for setting in settings:
@@ -96,7 +98,9 @@ def apply_overrides(scenario, settings):
     return with_values(scenario, items) if items else scenario
 
 
-def execute(args, scenario, *, command: str, title: str | None = None) -> int:
+def execute(
+    args: argparse.Namespace, scenario: Scenario, *, command: str, title: str | None = None
+) -> int:
     """Runs and writes one scenario (certified per its policy); returns its outcome's exit code."""
     if args.dump_scenario:
         print(dump_scenario(scenario), end="")
@@ -151,7 +155,7 @@ def execute(args, scenario, *, command: str, title: str | None = None) -> int:
     return EXIT_CODES[run.outcome]
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     scenario = apply_overrides(read_scenario(args.scenario), args.set)
     return execute(args, scenario, command=COMMAND)
 

@@ -41,6 +41,7 @@ finished rows are written first).
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import json
 import math
@@ -81,7 +82,7 @@ DEFAULT_OUT = "out/sweep"
 IDENTITY = ("mode", "keys", "values")
 
 
-def add_arguments(parser):
+def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
         metavar="SCENARIO.yaml",
@@ -256,7 +257,7 @@ def _expand_showing_progress(args, base, variations):
 SESSION_ENV = "FREESWING_SWEEP_SESSION"
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     if args.scheduler is None and args.workers != 0 and os.environ.get(SESSION_ENV) != "1":
         _plan(args, tasks=False)  # the input refused here, before a second process starts

@@ -16,6 +16,7 @@ or a stalled run; 5 the operating system refused; 130 interrupted.
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 
 from freeswing.diagrams.arm import ArmParameters
@@ -51,7 +52,7 @@ def planar_model(params: ArmParameters) -> PlanarArmModel:
     )
 
 
-def add_arguments(parser):
+def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--path", choices=sorted(PATHS), default="line")
     parser.add_argument(
         "--plane",
@@ -100,7 +101,7 @@ def add_arguments(parser):
     add_run_arguments(parser, "out/track")
 
 
-def scenario_from_arguments(args) -> Scenario:
+def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
     """The scenario the flags describe (then --set overrides)."""
     params = arm_from_arguments(args, plane=args.plane)
     if args.q0 is not None and len(args.q0) != params.n:
@@ -129,7 +130,7 @@ def scenario_from_arguments(args) -> Scenario:
     return apply_overrides(scenario, args.set)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     scenario = scenario_from_arguments(args)
     return execute(args, scenario, command=COMMAND, title=scenario_title(scenario))
 

@@ -18,21 +18,38 @@ import logging
 import os
 import sys
 import threading
+import typing
 from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from freeswing.diagrams.scenario import check_scenario_argument
+from freeswing.diagrams.scenario import Scenario, check_scenario_argument
 from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, check_variations, expand
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_count
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
 # The longest wait for a scheduler (s): an hour is patience enough.
 MAX_CONNECT_TIMEOUT = 3600.0
 _DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+@typing.runtime_checkable
+class _DaskClient(typing.Protocol):
+    """What a sweep uses of a dask.distributed Client, as an annotation (importing
+    distributed here would cost every command line its 1.5 s)."""
+
+    def submit(self, *args, **kwargs): ...
+
+    def map(self, *args, **kwargs): ...
+
+    def close(self, *args, **kwargs): ...
+
+
+_DaskClient.__name__ = _DaskClient.__qualname__ = "dask.distributed Client"
 
 
 def default_workers() -> int:
@@ -122,7 +139,7 @@ def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
         return _connect(scheduler, timeout)
 
 
-def check_connect_timeout(timeout) -> float:
+def check_connect_timeout(timeout: float) -> float:
     """A finite timeout (s) above 0 and at most MAX_CONNECT_TIMEOUT."""
     if isinstance(timeout, bool) or not isinstance(timeout, int | float):
         raise FreeswingError(f"--connect-timeout must be a number of seconds, got {timeout!r}")
@@ -208,13 +225,20 @@ def _answers(address: str, timeout: float) -> bool:
     return outcome.get("ok", False)
 
 
-def local_client(workers: int):
+def local_client(workers: int) -> _DaskClient:
     """A Client of a new LocalCluster: ``workers`` processes, one thread each, no dashboard.
 
     The scheduler of dask.distributed always opens an HTTP listener (port 8787
     by default, even without a dashboard); ours listens on 127.0.0.1 at a free
     port and serves no routes, so two sweeps never compete for a port.
+    ``workers`` is 1 .. MAX_WORKERS.
     """
+    workers = check_count("local_client(): workers", workers, minimum=1)
+    if workers > MAX_WORKERS:
+        raise FreeswingError(
+            f"local_client(): workers {workers} is more processes than this machine runs "
+            f"well ({MAX_WORKERS} at most: 4 per core)"
+        )
     import dask
     from distributed import Client, LocalCluster
 
@@ -284,12 +308,12 @@ def _postfix(result: SweepResult) -> str:
 MAX_WORKERS = 4 * (os.cpu_count() or 1)
 
 
-def check_workers(workers) -> None:
+def check_workers(workers: int | None) -> None:
     """Refuses a LocalCluster size that is not 0 (in this process) .. MAX_WORKERS (or None)."""
     if workers is None:
         return
     if isinstance(workers, bool) or not isinstance(workers, int):
-        raise FreeswingError(f"workers must be a whole number, got {workers!r}")
+        raise FreeswingError(f"workers must be a whole number or None, got {workers!r}")
     if workers < 0:
         raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
     if workers > MAX_WORKERS:
@@ -300,15 +324,15 @@ def check_workers(workers) -> None:
 
 
 def run_sweep(
-    base,
-    variations,
+    base: Scenario,
+    variations: list[Variation],
     *,
     zip: bool = False,
-    client=None,
+    client: _DaskClient | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
-    done=(),
-    on_row=None,
+    done: Sequence[dict] = (),
+    on_row: Callable[[dict, SweepResult], None] | None = None,
     progress: bool = False,
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
     tasks: list[Task] | None = None,
@@ -336,9 +360,14 @@ def run_sweep(
             scheduler.
         SweepInterrupted: Ctrl-C; its ``result`` holds the finished rows.
     """
+    # run_sweep checks its own arguments (check_arguments skips it): its sentences name
+    # what each argument must be the way a sweep's user reads them.
     check_scenario_argument(base, "run_sweep")
     variations = check_variations(variations, "run_sweep")
     check_workers(workers)
+    if scheduler is not None and not isinstance(scheduler, str):
+        raise FreeswingError(f"--scheduler must be an address (tcp://host:8786), got {scheduler!r}")
+    check_connect_timeout(connect_timeout)
     if on_row is not None and not callable(on_row):
         raise FreeswingError(f"on_row must be a function on_row(row, result), got {on_row!r}")
     if client is not None and scheduler is not None:
@@ -349,7 +378,7 @@ def run_sweep(
         raise FreeswingError(f"zip must be true or false, got {zip!r}")
     if not isinstance(progress, bool):
         raise FreeswingError(f"progress must be true or false, got {progress!r}")
-    if client is not None and not hasattr(client, "submit"):
+    if client is not None and not isinstance(client, _DaskClient):
         raise FreeswingError(
             f"client must be a dask.distributed Client (or give scheduler=), got {client!r}"
         )
@@ -441,14 +470,14 @@ def _run_on(client, todo, result, finish, bar):
         raise
 
 
-def close_client(client):
+def close_client(client: _DaskClient) -> None:
     """Closes a Client and, when it has one, its (local) cluster, quietly."""
     with _quiet_dask(logging.CRITICAL):
         _close(client)
 
 
 def _close(client):
-    cluster = client.cluster
+    cluster = getattr(client, "cluster", None)
     with contextlib.suppress(Exception):
         client.close(timeout=5)
     if cluster is not None:
@@ -456,4 +485,5 @@ def _close(client):
             cluster.close(timeout=5)
 
 
-check_arguments(globals())
+# run_sweep checks each of its arguments itself, in its own sentences (see its first lines).
+check_arguments(globals(), skip=("run_sweep",))

@@ -10,13 +10,14 @@ sweep's task order, whatever order they finished in.
 from __future__ import annotations
 
 import io
+import os
 
 import pyarrow as pa
 import pyarrow.csv as pa_csv
 import pyarrow.parquet as pq
 
 from freeswing.sweeps.tasks import RESULT_COLUMNS
-from freeswing.sweeps.variations import check_variations
+from freeswing.sweeps.variations import Variation, check_variations
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
@@ -40,7 +41,7 @@ def _key_array(variation, values) -> pa.Array:
         return pa.array([str(v) for v in stored], type=pa.string())
 
 
-def rows_table(rows: list[dict], variations) -> pa.Table:
+def rows_table(rows: list[dict], variations: list[Variation]) -> pa.Table:
     """The table of ``rows`` (each with ``task``, the varied keys and RESULT_COLUMNS)."""
     variations = check_variations(variations, "rows_table")
     if isinstance(rows, str | bytes | dict) or not hasattr(rows, "__iter__"):
@@ -90,7 +91,7 @@ def table_csv_bytes(table: pa.Table) -> bytes:
     return stream.getvalue()
 
 
-def read_rows(filename) -> list[dict]:
+def read_rows(filename: str | os.PathLike) -> list[dict]:
     """The rows of a results.parquet a sweep wrote (for resuming)."""
     try:
         return pq.read_table(filename).to_pylist()

@@ -14,7 +14,9 @@ import hashlib
 import math
 import threading
 import time
+from collections.abc import Sequence
 from datetime import UTC, datetime
+from typing import Literal
 
 from freeswing.analysis.certify import CertificationRefused
 from freeswing.analysis.regions import RegionCache
@@ -97,7 +99,7 @@ def _number(value):
     return x if math.isfinite(x) else None
 
 
-def empty_row(task: str, outcome: str, message: str) -> dict:
+def empty_row(task: str, outcome: Literal["refused", "error"], message: str) -> dict:
     """A row of a task that did not simulate (refused, error)."""
     row = {"task": task, **{column: None for column in RESULT_COLUMNS}}
     row.update(outcome=outcome, message=one_line(message))
@@ -110,6 +112,8 @@ def _stamp(row: dict, start: float) -> dict:
     return row
 
 
+# ``scenario_yaml`` has no annotation on purpose: run_task never raises, and a value that
+# is not YAML text is its ``error`` row.
 def run_task(scenario_yaml) -> dict:
     """Runs one scenario given as YAML text; returns its row (never raises for a scenario).
 
@@ -159,7 +163,7 @@ def check_metric(metric: str) -> str:
     return metric
 
 
-def metric_list(metric) -> list[str]:
+def metric_list(metric: str | Sequence[str]) -> list[str]:
     """``"a,b"`` or ``["a", "b"]`` -> checked metric names."""
     names = metric.split(",") if isinstance(metric, str) else list(metric)
     names = [check_metric(name.strip()) for name in names]

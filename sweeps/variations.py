@@ -30,6 +30,7 @@ import itertools
 import json
 import math
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,7 +44,7 @@ from freeswing.diagrams.scenario import (
     with_value,
 )
 from freeswing.sweeps.tasks import yaml_key
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -69,6 +70,17 @@ class Variation:
     spec: str = ""
 
     def __post_init__(self):
+        if not isinstance(self.key, str):
+            raise FreeswingError(f"Variation(): key must be a string, got {shown(self.key)}")
+        for name in ("values", "labels"):
+            if not isinstance(getattr(self, name), tuple):
+                raise FreeswingError(
+                    f"Variation(): {name} must be a tuple, got {shown(getattr(self, name))}"
+                )
+        if not all(isinstance(label, str) for label in self.labels):
+            raise FreeswingError(f"Variation(): labels must be strings, got {shown(self.labels)}")
+        if not isinstance(self.spec, str):
+            raise FreeswingError(f"Variation(): spec must be a string, got {shown(self.spec)}")
         parse_key(self.key)  # a well-formed key (whether the scenario has it is checked later)
         if not self.values:
             raise FreeswingError(f"--vary {self.key} gives no values")
@@ -247,7 +259,7 @@ def task_key(scenario: Scenario) -> str:
     return yaml_key(dump_scenario(scenario))
 
 
-def combinations(variations, *, zip: bool = False) -> list[tuple]:
+def combinations(variations: list[Variation], *, zip: bool = False) -> list[tuple]:
     """The value tuples of a sweep: the product, or the values side by side with ``zip``."""
     variations = list(variations)
     if not variations:
@@ -273,7 +285,7 @@ def combinations(variations, *, zip: bool = False) -> list[tuple]:
     return list(itertools.product(*columns))
 
 
-def check_variations(variations, who: str) -> list:
+def check_variations(variations: list[Variation], who: str) -> list:
     """``variations`` as a list of Variation objects, or one FreeswingError sentence."""
     if isinstance(variations, str | bytes) or not hasattr(variations, "__iter__"):
         raise FreeswingError(f"{who} needs a list of variations (parse_vary), got {variations!r}")
@@ -285,7 +297,13 @@ def check_variations(variations, who: str) -> list:
     return variations
 
 
-def expand(base: Scenario, variations, *, zip: bool = False, progress=None) -> list[Task]:
+def expand(
+    base: Scenario,
+    variations: list[Variation],
+    *,
+    zip: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[Task]:
     """The tasks of a sweep: ``base`` with each combination of values set.
 
     Every task is checked like a loaded scenario before any runs, so a key
@@ -321,13 +339,15 @@ def expand(base: Scenario, variations, *, zip: bool = False, progress=None) -> l
     return tasks
 
 
-def describe(base: Scenario, variations, *, zip: bool = False) -> dict:
+def describe(base: Scenario, variations: list[Variation], *, zip: bool = False) -> dict:
     """What identifies a sweep (sweep.json): the keys, their values and the mode.
 
     Two sweeps with the same description and base scenario have the same tasks.
     """
     check_scenario_argument(base, "describe")
     variations = check_variations(variations, "describe")
+    if not isinstance(zip, bool):
+        raise FreeswingError(f"zip must be true or false, got {zip!r}")
     return {
         "base_scenario": base.name,
         "mode": "zip" if zip else "product",
@@ -338,7 +358,9 @@ def describe(base: Scenario, variations, *, zip: bool = False) -> dict:
     }
 
 
-def plot_keys(variations, *, zip: bool = False, keys=None) -> list[str]:
+def plot_keys(
+    variations: list[Variation], *, zip: bool = False, keys: list[str] | None = None
+) -> list[str]:
     """The keys a figure is drawn over: ``keys`` if given, else by rule.
 
     The rule: over the first two keys with at least 3 values each (a heat
@@ -366,4 +388,5 @@ def plot_keys(variations, *, zip: bool = False, keys=None) -> list[str]:
     return wide[:2] if wide else names[:1]
 
 
-check_arguments(globals())
+# expand and describe check each of their arguments themselves, in their own sentences.
+check_arguments(globals(), skip=("expand", "describe"))

@@ -9,10 +9,13 @@ which stops them), and the workers do not print tracebacks of their own.
 import signal
 import threading
 
+from distributed import Worker
+
 from freeswing.systems.arguments import check_arguments
 
 
-def dask_setup(worker):
+def dask_setup(worker: Worker):
+    """Dask calls it in each worker process as it starts (this module is its preload)."""
     del worker
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)

@@ -44,13 +44,18 @@ def is_number(value) -> bool:
     return isinstance(value, int | float | np.number) and not isinstance(value, bool | np.bool_)
 
 
-def number_array(value) -> np.ndarray:
-    """``value`` as a float array; ValueError when it holds text or a bool (True is not 1)."""
-    if isinstance(value, str | bytes) or any(
-        isinstance(x, bool | np.bool_ | str | bytes) for x in np.asarray(value, dtype=object).flat
-    ):
-        raise ValueError("not numbers")
-    return np.asarray(value, dtype=float)
+def number_array(value, name: str = "the value") -> np.ndarray:
+    """``value`` as a float array; a FreeswingError (a ValueError) naming ``name``
+    when it holds text or a bool (True is not 1) or is not numbers at all."""
+    try:
+        if isinstance(value, str | bytes) or any(
+            isinstance(x, bool | np.bool_ | str | bytes)
+            for x in np.asarray(value, dtype=object).flat
+        ):
+            raise ValueError
+        return np.asarray(value, dtype=float)
+    except (ValueError, TypeError, OverflowError):
+        raise FreeswingError(f"{name} must be numbers, got {shown(value)}") from None
 
 
 def _finite_numbers(value) -> bool:
@@ -144,11 +149,11 @@ def _is_array(hint) -> bool:
 
 
 def _numeric_array(value) -> bool:
-    """Whether ``value`` is a numpy array, or a number or a (nested) list or tuple of
-    numbers (infinities and NaN included: an array may mean them)."""
+    """Whether ``value`` is a numpy array, or a (nested) list or tuple of numbers
+    (infinities and NaN included: an array may mean them); a lone number is not."""
     if isinstance(value, np.ndarray):
         return True
-    if not (is_number(value) or isinstance(value, list | tuple)):
+    if not isinstance(value, list | tuple):
         return False
     try:
         return number_array(value).dtype.kind == "f"
@@ -156,13 +161,70 @@ def _numeric_array(value) -> bool:
         return False
 
 
+class Shape:
+    """``Annotated`` metadata for an array argument: its words and its test.
+
+    ``Annotated[np.ndarray, Shape("a square matrix", test)]`` takes a numpy array
+    of numbers for which ``test(array)`` holds."""
+
+    def __init__(self, words: str, test):
+        self.words = words
+        self.test = test
+
+    def __call__(self, value) -> bool:
+        return (
+            isinstance(value, np.ndarray) and value.dtype.kind in "iuf" and bool(self.test(value))
+        )
+
+
+# The array arguments of the paper's matrix functions (``freeswing.systems.dynamics``).
+Matrix = typing.Annotated[
+    np.ndarray, Shape("a numpy matrix (an array of 2 or more dimensions)", lambda a: a.ndim >= 2)
+]
+Matrix2D = typing.Annotated[np.ndarray, Shape("a 2-D numpy array", lambda a: a.ndim == 2)]
+SquareMatrix = typing.Annotated[
+    np.ndarray,
+    Shape("a square 2-D numpy array", lambda a: a.ndim == 2 and a.shape[0] == a.shape[1] > 0),
+]
+
+
+_ARRAY_LIKE_MEMBERS = frozenset(typing.get_args(ArrayLike))
+
+
+def _members(args: tuple) -> tuple:
+    """A union's members, ``ArrayLike`` whole again (``ArrayLike | None`` flattens it)."""
+    if not _ARRAY_LIKE_MEMBERS <= set(args):
+        return args
+    return (ArrayLike, *(a for a in args if a not in _ARRAY_LIKE_MEMBERS))
+
+
+Vector = typing.Annotated[np.ndarray, Shape("a 1-D numpy array", lambda a: a.ndim == 1)]
+
+
+def check_fields(obj, label: str | None = None) -> None:
+    """Each field of the dataclass ``obj`` against its annotation, for a
+    ``__post_init__`` (the layer leaves such a class's constructor to it)."""
+    import dataclasses
+
+    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
+        raise FreeswingError(f"check_fields(): obj must be a dataclass instance, got {shown(obj)}")
+    label = label or type(obj).__name__
+    hints = typing.get_type_hints(type(obj), include_extras=True)
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if f.name in hints and not conforms(value, hints[f.name]):
+            raise FreeswingError(
+                f"{label}(): {f.name} must be {type_name(hints[f.name])}, got {shown(value)}"
+            )
+
+
 def conforms(value, hint) -> bool:
     """Whether ``value`` has the type that the annotation ``hint`` names.
 
     A bool is not a number, a float is not an int, text is neither; a list takes
-    a list, a tuple or a 1-D numpy array; an ``ArrayLike`` takes finite numbers, an
-    ``np.ndarray`` numbers (an array, or a list of them); a class takes its instances; what this cannot decide (a
-    type variable, a protocol) conforms."""
+    a list, a tuple or a 1-D numpy array; an ``ArrayLike`` takes finite numbers,
+    an ``np.ndarray`` numbers (an array, or a list of them); a class takes its
+    instances; what this cannot decide (a type variable, a protocol) conforms."""
     if hint is typing.Any or hint is inspect.Parameter.empty or isinstance(hint, typing.TypeVar):
         return True
     if hint is ArrayLike:
@@ -171,7 +233,7 @@ def conforms(value, hint) -> bool:
         return _numeric_array(value)
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
-        return any(conforms(value, a) for a in args)
+        return any(conforms(value, a) for a in _members(args))
     if hint is None or hint is type(None):
         return value is None
     if hint is float:
@@ -185,7 +247,8 @@ def conforms(value, hint) -> bool:
     if origin is typing.Literal:
         return any(type(value) is type(a) and value == a for a in args)
     if origin is typing.Annotated:
-        return conforms(value, args[0])
+        shapes = [m for m in hint.__metadata__ if isinstance(m, Shape)]
+        return all(m(value) for m in shapes) if shapes else conforms(value, args[0])
     if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
         if isinstance(value, np.ndarray):
             if value.ndim != 1:
@@ -239,6 +302,8 @@ def _plural(name: str) -> str:
 
 def type_name(hint) -> str:
     """The annotation ``hint`` in words: 'a number', 'a MultibodyPlant or None'."""
+    if not isinstance(hint, collections.abc.Hashable):
+        return shown(hint)
     if hint is ArrayLike:
         return "finite numbers (a number, a list or an array)"
     if _is_array(hint):
@@ -247,14 +312,15 @@ def type_name(hint) -> str:
         return _NAMES.get(hint, "None")
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
-        named = [type_name(a) for a in args if a is not type(None)]
+        named = [type_name(a) for a in _members(args) if a is not type(None)]
         if type(None) in args:
             named.append("None")
         return " or ".join(dict.fromkeys(named))
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in args)
     if origin is typing.Annotated:
-        return type_name(args[0])
+        shapes = [m.words for m in hint.__metadata__ if isinstance(m, Shape)]
+        return " and ".join(shapes) if shapes else type_name(args[0])
     if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
         if origin is tuple and args and args[-1] is not Ellipsis:
             return f"a tuple of {len(args)} ({', '.join(type_name(a) for a in args)})"
@@ -347,17 +413,23 @@ def _checks_itself(cls) -> bool:
     )
 
 
-def check_arguments(namespace: dict, *, skip: tuple[str, ...] = ()) -> None:
+def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] = ()) -> None:
     """Wraps each public function and class constructor defined in the module whose
     ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in
     ``skip``, which check their own) so that its arguments are checked first."""
     module = namespace["__name__"]
     for name, obj in list(namespace.items()):
-        if name.startswith("_") or name in skip or getattr(obj, "__module__", None) != module:
+        if name.startswith("_") or getattr(obj, "__module__", None) != module:
             continue
-        if inspect.isfunction(obj) and not is_checked(obj):
+        if name in skip:  # its body checks its arguments, in sentences of its own
+            target = obj.__dict__.get("__init__") if isinstance(obj, type) else obj
+            target.__freeswing_checked__ = "by itself"
+        elif inspect.isfunction(obj) and not is_checked(obj):
             namespace[name] = _checking(obj, name, namespace)
         elif inspect.isclass(obj) and not _checks_itself(obj):
             init = obj.__dict__.get("__init__")
             if inspect.isfunction(init) and not is_checked(obj):
                 obj.__init__ = _checking(init, name, namespace)
+
+
+check_arguments(globals())

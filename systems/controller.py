@@ -5,13 +5,14 @@
 
 import dataclasses
 import math
+from collections.abc import Sequence
 from dataclasses import field
 
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Frame
+from pydrake.multibody.tree import Frame, Joint
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from freeswing.systems.arguments import check_arguments
@@ -394,14 +395,14 @@ class CartesianUnderactuatedController(LeafSystem):
         plant: MultibodyPlant,
         end_effector: EndEffector | Frame,
         config: ControllerConfig | ArrayLike | None = None,
-        point=None,
-        axes=None,
+        point: ArrayLike | None = None,
+        axes: str | Sequence[int] | None = None,
         *,
-        kp=None,
-        kd=None,
+        kp: ArrayLike | None = None,
+        kd: ArrayLike | None = None,
         singularity_threshold: float | None = None,
         damping: float | None = None,
-        passive_joints=None,
+        passive_joints: str | Joint | Sequence[str | Joint] | None = None,
     ):
         super().__init__()
         if not isinstance(plant, MultibodyPlant):

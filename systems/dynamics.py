@@ -34,6 +34,7 @@ evaluate many configurations with the same code the controller runs.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import NamedTuple
@@ -42,11 +43,15 @@ import numpy as np
 from pydrake.math import inv as drake_inverse
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, MultibodyForces
+from pydrake.systems.framework import Context
 
 from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported from here)
     MAX_PERIOD_S,
     MIN_PERIOD_S,
     FreeswingError,
+    Matrix,
+    Matrix2D,
+    SquareMatrix,
     check_arguments,
     check_count,
     check_finalized,
@@ -152,7 +157,9 @@ def _resolve_joints(plant: MultibodyPlant, joints) -> list:
     return resolved
 
 
-def actuation_partition(plant: MultibodyPlant, passive_joints=None) -> ActuationPartition:
+def actuation_partition(
+    plant: MultibodyPlant, passive_joints: str | Joint | Sequence[str | Joint] | None = None
+) -> ActuationPartition:
     """Reads the active/passive split from a finalized plant's actuators.
 
     Args:
@@ -361,7 +368,9 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
 # ---------------------------------------------------------------------------
 
 
-def decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
+def decoupling_matrix_and_drift(
+    M: Matrix, J: Matrix, B: Matrix2D, F: np.ndarray | None = None, Jdot_v: np.ndarray | None = None
+):
     """D = J M^-1 B (eq. 10) and, given F and Jdot_v, b = Jdot v - J M^-1 F (eq. 11).
 
     Batched: M (..., n, n), J (..., m, n), B (n, r), F (..., n), Jdot_v (..., m).
@@ -388,19 +397,19 @@ def _decoupling_one_state(M, J, B, F, Jdot_v):
     return J_Minv.dot(B), Jdot_v - J_Minv.dot(F)
 
 
-def decoupling_matrix(M: np.ndarray, J: np.ndarray, B: np.ndarray) -> np.ndarray:
+def decoupling_matrix(M: Matrix, J: Matrix, B: Matrix2D) -> np.ndarray:
     """D = J M^-1 B (eq. 10); M (..., n, n), J (..., m, n), B (n, r)."""
     return decoupling_matrix_and_drift(M, J, B)[0]
 
 
-def singularity_measure(D: np.ndarray) -> np.ndarray:
+def singularity_measure(D: Matrix) -> np.ndarray:
     """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0."""
     if D.ndim == 2:
         return determinant(D @ D.T)
     return np.linalg.det(D @ np.swapaxes(D, -1, -2))
 
 
-def determinant(A: np.ndarray) -> float:
+def determinant(A: SquareMatrix) -> float:
     """det(A) of one square matrix; the expansion by minors up to 3 x 3.
 
     np.linalg.det costs several microseconds of call overhead on a tiny
@@ -422,7 +431,7 @@ def determinant(A: np.ndarray) -> float:
     )
 
 
-def signed_singularity_measure(D: np.ndarray) -> np.ndarray:
+def signed_singularity_measure(D: Matrix) -> np.ndarray:
     """A measure whose sign changes across the singular set where it can.
 
     With r = m, det(D D^T) = det(D)^2 touches zero without changing sign, so a
@@ -435,7 +444,7 @@ def signed_singularity_measure(D: np.ndarray) -> np.ndarray:
     return singularity_measure(D)
 
 
-def effective_inertia(M: np.ndarray, partition: ActuationPartition) -> np.ndarray:
+def effective_inertia(M: Matrix, partition: ActuationPartition) -> np.ndarray:
     """M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), in the active-coordinate order.
 
     The order is that of v (``partition.active``), while D's columns follow the
@@ -452,7 +461,7 @@ def effective_inertia(M: np.ndarray, partition: ActuationPartition) -> np.ndarra
     return M_aa - M_ap @ np.linalg.solve(M_pp, M_pa)
 
 
-def effective_jacobian(M: np.ndarray, J: np.ndarray, partition: ActuationPartition) -> np.ndarray:
+def effective_jacobian(M: Matrix, J: Matrix, partition: ActuationPartition) -> np.ndarray:
     """J~_a = J_a - J_p M_pp^-1 M_pa (eq. 9), in the active-coordinate order."""
     a, p = partition.active, partition.passive
     J_a = J[..., :, a]
@@ -464,7 +473,7 @@ def effective_jacobian(M: np.ndarray, J: np.ndarray, partition: ActuationPartiti
     return J_a - J_p @ np.linalg.solve(M_pp, M_pa)
 
 
-def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
+def pseudoinverse_factors(D: Matrix2D) -> tuple[float, np.ndarray | None]:
     """(det(D D^T), the inverse D# applies) for one D of full-rank rows.
 
     The inverse is D^-1 when D is square (r = m, Property 1 case 3: D# =
@@ -481,7 +490,7 @@ def pseudoinverse_factors(D: np.ndarray) -> tuple[float, np.ndarray | None]:
     return measure, gram_inverse
 
 
-def determinant_and_inverse(A: np.ndarray) -> tuple[float, np.ndarray | None]:
+def determinant_and_inverse(A: SquareMatrix) -> tuple[float, np.ndarray | None]:
     """(det(A), A^-1) of one square matrix; the inverse None when det(A) is exactly 0.
 
     Up to 2 x 2 both come from one list of A's entries (the inverse is the
@@ -504,7 +513,7 @@ def determinant_and_inverse(A: np.ndarray) -> tuple[float, np.ndarray | None]:
 
 
 def pseudoinverse(
-    D: np.ndarray, damping: float = 0.0, factor: np.ndarray | None = None
+    D: Matrix2D, damping: float = 0.0, factor: SquareMatrix | None = None
 ) -> np.ndarray:
     """D# = D^T (D D^T + damping^2 I)^-1 (r x m; Property 1, r >= m).
 
@@ -526,12 +535,12 @@ def pseudoinverse(
     return D.T @ inverse(gram)
 
 
-def pseudoinverse_solve(D: np.ndarray, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
+def pseudoinverse_solve(D: Matrix2D, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1; see ``pseudoinverse``."""
     return pseudoinverse(D, damping) @ rhs
 
 
-def damping_schedule(D: np.ndarray, damping: float, measure: float | None = None) -> float:
+def damping_schedule(D: Matrix2D, damping: float, measure: float | None = None) -> float:
     """The damping lambda of the damped least-squares inverse at D.
 
     Zero while the smallest singular value sigma of D is at least
@@ -559,7 +568,7 @@ def damping_schedule(D: np.ndarray, damping: float, measure: float | None = None
     return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
-def inverse(A: np.ndarray) -> np.ndarray:
+def inverse(A: SquareMatrix) -> np.ndarray:
     """A^-1 of one square matrix, by Eigen's partial-pivoting LU (pydrake.math.inv).
 
     About 1 us against 4-5 us for np.linalg.inv or solve on a 3 x 3 matrix,
@@ -583,7 +592,7 @@ def _axis_rows(end_effector: EndEffector):
     return np.array(axes)
 
 
-def calc_task_jacobian(plant: MultibodyPlant, context, end_effector: EndEffector):
+def calc_task_jacobian(plant: MultibodyPlant, context: Context, end_effector: EndEffector):
     """J (m x nv) of the task rows (position rows, then orientation rows) with respect to v."""
     if end_effector.kind == "position":
         Jv = plant.CalcJacobianTranslationalVelocity(
@@ -598,7 +607,7 @@ def calc_task_jacobian(plant: MultibodyPlant, context, end_effector: EndEffector
     return _SpatialRows(plant, end_effector).evaluate(context, with_bias=False)[1]
 
 
-def calc_task_position(plant: MultibodyPlant, context, end_effector: EndEffector):
+def calc_task_position(plant: MultibodyPlant, context: Context, end_effector: EndEffector):
     """The controlled position coordinates p_e (k,) of the end-effector point in world."""
     p_WE = plant.CalcPointsPositions(
         context, end_effector.frame, end_effector.p_FE, plant.world_frame()
@@ -606,7 +615,9 @@ def calc_task_position(plant: MultibodyPlant, context, end_effector: EndEffector
     return p_WE[_axis_rows(end_effector), 0]
 
 
-def calc_nonactuation_forces(plant: MultibodyPlant, context, forces=None) -> np.ndarray:
+def calc_nonactuation_forces(
+    plant: MultibodyPlant, context: Context, forces: MultibodyForces | None = None
+) -> np.ndarray:
     """F = C(q, v) v + G(q) + (damping and other force elements), eq. (4).
 
     Computed as the inverse dynamics at zero acceleration with the plant's
@@ -910,7 +921,7 @@ class DecouplingTerms:
 
 def calc_decoupling_terms(
     plant: MultibodyPlant,
-    context,
+    context: Context,
     end_effector: EndEffector,
     partition: ActuationPartition | None = None,
 ) -> DecouplingTerms:

@@ -27,12 +27,14 @@ for joint 3 of the planar preset) and indexed in the order of the plant's
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import (
+    Context,
     EventStatus,
     InputPortIndex,
     LeafSystem,
@@ -44,6 +46,7 @@ from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
     DecouplingEvaluator,
     DynamicSingularityError,
+    EndEffector,
     FreeswingError,
     actuation_partition,
     calc_nonactuation_forces,
@@ -355,8 +358,10 @@ class JointBrake(LeafSystem):
         output.SetFromVector(tau)
 
 
-def torque_limit_vector(limits, nu: int) -> np.ndarray:
+def torque_limit_vector(limits: float | np.ndarray | Sequence[float], nu: int) -> np.ndarray:
     """Per-actuator limits (N m) from a scalar or nu values, each > 0 (inf = none)."""
+    if not 0 <= nu <= 10_000:
+        raise FreeswingError(f"nu (the actuators) must lie within 0..10,000, got {nu!r}")
     items = np.ravel(limits).tolist() if isinstance(limits, list | tuple | np.ndarray) else [limits]
     if not all(is_number(v) for v in items):
         raise FreeswingError(
@@ -398,7 +403,7 @@ class ActuatorSaturation(LeafSystem):
         limits: a positive scalar or one per actuator (N m); inf: no limit.
     """
 
-    def __init__(self, plant: MultibodyPlant, limits):
+    def __init__(self, plant: MultibodyPlant, limits: float | np.ndarray | Sequence[float]):
         super().__init__()
         check_finalized(plant, "ActuatorSaturation's plant")
         nu = plant.num_actuators()
@@ -511,7 +516,9 @@ def check_thresholds(thresholds):
     return thresholds
 
 
-def threshold_floors(ratings, rating_fraction: float, absolute: float) -> np.ndarray:
+def threshold_floors(
+    ratings: np.ndarray | Sequence[float], rating_fraction: float, absolute: float
+) -> np.ndarray:
     """Per actuator: ``rating_fraction`` of its rating, or ``absolute`` (N m) without one."""
     ratings = np.asarray(ratings, dtype=float)
     rated = np.isfinite(ratings) & (ratings > 0.0) & (rating_fraction > 0.0)
@@ -549,7 +556,9 @@ def _declare_terms_cache(system: LeafSystem, plant: MultibodyPlant, state_port, 
 _MDOT_STEP = np.cbrt(np.finfo(float).eps)
 
 
-def calc_mass_matrix_rate_times_v(plant: MultibodyPlant, context, shifted_context) -> np.ndarray:
+def calc_mass_matrix_rate_times_v(
+    plant: MultibodyPlant, context: Context, shifted_context: Context
+) -> np.ndarray:
     """Mdot(q, v) v by a central difference of M(q) along qdot.
 
     ``shifted_context`` is a scratch context of ``plant`` (its positions are
@@ -617,7 +626,9 @@ class MomentumObserver(LeafSystem):
             no such output (the supervisor's fixed threshold).
     """
 
-    def __init__(self, plant: MultibodyPlant, gain: float, thresholds=None):
+    def __init__(
+        self, plant: MultibodyPlant, gain: float, thresholds: ResidualThresholds | None = None
+    ):
         super().__init__()
         check_finalized(plant, "the observer's plant")
         self._plant = plant
@@ -895,7 +906,13 @@ class LockedJointController(LeafSystem):
         config: a ControllerConfig (gains, threshold, damping).
     """
 
-    def __init__(self, plant: MultibodyPlant, end_effector, locked_joints, config=None):
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        end_effector: EndEffector,
+        locked_joints: str | Sequence[str],
+        config: ControllerConfig | None = None,
+    ):
         super().__init__()
         check_finalized(plant, "LockedJointController's plant")
         config = ControllerConfig() if config is None else config

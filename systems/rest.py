@@ -53,12 +53,13 @@ import dataclasses
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import DiagramBuilder, LeafSystem, ValueProducer
+from pydrake.multibody.tree import JacobianWrtVariable, Joint
+from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, ValueProducer
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_vector
 from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
 from freeswing.systems.trajectories import CartesianPathSource
 
@@ -233,7 +234,9 @@ def passive_link(plant: MultibodyPlant, end_effector: EndEffector, joint_name: s
     )
 
 
-def link_angle_and_rate(plant, context, link: PassiveLink, end_effector: EndEffector):
+def link_angle_and_rate(
+    plant: MultibodyPlant, context: Context, link: PassiveLink, end_effector: EndEffector
+):
     """(theta, theta', v_T) at the plant ``context``: the link's absolute angle and rate in
     the plane (rad, rad/s) and the tip's velocity in it (m/s, 2)."""
     joint = plant.GetJointByName(link.joint)
@@ -250,7 +253,9 @@ def link_angle_and_rate(plant, context, link: PassiveLink, end_effector: EndEffe
     return math.atan2(along[1], along[0]), float(omega @ link.normal), v_T
 
 
-def link_motion(plant, link: PassiveLink, end_effector: EndEffector, q, v):
+def link_motion(
+    plant: MultibodyPlant, link: PassiveLink, end_effector: EndEffector, q: ArrayLike, v: ArrayLike
+):
     """The link's absolute angle (unwrapped) and rate at each logged state, (N,) each."""
     context = plant.CreateDefaultContext()
     angle, rate = np.empty(len(q)), np.empty(len(q))
@@ -298,7 +303,7 @@ def _upward_crossings(times, values, rates) -> np.ndarray:
     )
 
 
-def swing_period(times, angle, rate) -> float | None:
+def swing_period(times: ArrayLike, angle: ArrayLike, rate: ArrayLike) -> float | None:
     """The period (s) of the passive link's motion, from its absolute angle and rate.
 
     A link that turns over (its unwrapped angle spans more than a turn) has
@@ -308,6 +313,13 @@ def swing_period(times, angle, rate) -> float | None:
     range. Crossing times are refined on the cubic through the neighbouring
     samples' angles and rates. None with fewer than two crossings.
     """
+    times, angle, rate = (
+        check_vector(n, x) for n, x in (("times", times), ("angle", angle), ("rate", rate))
+    )
+    if not times.size == angle.size == rate.size:
+        raise FreeswingError(
+            f"times, angle and rate must be as long, got {times.size}, {angle.size} and {rate.size}"
+        )
     times, angle, rate = (np.asarray(a, dtype=float) for a in (times, angle, rate))
     if len(times) < 3:
         return None
@@ -526,7 +538,14 @@ class RestPathSource(CartesianPathSource):
             phase starts at the path's ``t_final``.
     """
 
-    def __init__(self, path: CartesianPathSource, plant, end_effector, passive_joint, settings):
+    def __init__(
+        self,
+        path: CartesianPathSource,
+        plant: MultibodyPlant,
+        end_effector: EndEffector,
+        passive_joint: str | Joint,
+        settings: HoldSettings,
+    ):
         if not isinstance(path, CartesianPathSource) or path.m != 2:
             raise FreeswingError("the rest phase needs a planar path (2 coordinates)")
         super().__init__(path.m, path.t_final)

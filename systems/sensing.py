@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
@@ -77,8 +78,8 @@ class JointStateSensor(LeafSystem):
         plant: MultibodyPlant,
         period: float,
         *,
-        position_std=0.0,
-        velocity_std=0.0,
+        position_std: ArrayLike = 0.0,
+        velocity_std: ArrayLike = 0.0,
         delay: bool = False,
         seed: int = 0,
     ):

@@ -41,13 +41,15 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import Matrix2D, Vector, check_arguments, check_vector
 from freeswing.systems.dynamics import EndEffector, FreeswingError, TaskEvaluation
 
 
-def quaternion_to_rotation(quaternion) -> np.ndarray:
+def quaternion_to_rotation(quaternion: ArrayLike) -> np.ndarray:
     """R (3 x 3) of the quaternion (w, x, y, z), which is normalized first."""
+    quaternion = check_vector("quaternion", quaternion, 4)
     w, x, y, z = _unit_quaternion(quaternion, "quaternion")
     return np.array(
         [
@@ -58,8 +60,10 @@ def quaternion_to_rotation(quaternion) -> np.ndarray:
     )
 
 
-def rotation_to_quaternion(R) -> tuple[float, float, float, float]:
+def rotation_to_quaternion(R: ArrayLike) -> tuple[float, float, float, float]:
     """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    if np.shape(R) != (3, 3):
+        raise FreeswingError(f"R must be a 3 x 3 rotation matrix, got shape {np.shape(R)}")
     (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
     trace = r00 + r11 + r22
     if trace >= max(r00, r11, r22):
@@ -77,8 +81,9 @@ def rotation_to_quaternion(R) -> tuple[float, float, float, float]:
     return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
 
 
-def rotation_vector(quaternion) -> np.ndarray:
+def rotation_vector(quaternion: ArrayLike) -> np.ndarray:
     """The rotation vector (log) of a quaternion (w, x, y, z): angle (<= pi) times unit axis."""
+    quaternion = check_vector("quaternion", quaternion, 4)
     w, x, y, z = _unit_quaternion(quaternion, "quaternion")
     return np.array(_log(w, x, y, z))
 
@@ -133,7 +138,16 @@ class TaskMeasurement:
         "position_state",
     )
 
-    def __init__(self, p, velocity, R_WF=None, w_WF=None, S=None, tool_axis=None, drift=None):
+    def __init__(
+        self,
+        p: Vector,
+        velocity: Vector,
+        R_WF: Matrix2D | None = None,
+        w_WF: Vector | None = None,
+        S: Matrix2D | None = None,
+        tool_axis: Vector | None = None,
+        drift: Vector | None = None,
+    ):
         self.p = p
         self.velocity = velocity
         self.drift = np.zeros(velocity.size) if drift is None else drift
@@ -150,7 +164,7 @@ class TaskMeasurement:
 
 
 def measure_task(
-    end_effector: EndEffector, evaluation: TaskEvaluation, v, with_drift: bool = False
+    end_effector: EndEffector, evaluation: TaskEvaluation, v: ArrayLike, with_drift: bool = False
 ) -> TaskMeasurement:
     """The TaskMeasurement from a DecouplingEvaluator's TaskEvaluation and the velocities v.
 
@@ -173,7 +187,10 @@ def measure_task(
 
 
 def task_error(
-    end_effector: EndEffector, measured: TaskMeasurement, desired_state, desired_acceleration
+    end_effector: EndEffector,
+    measured: TaskMeasurement,
+    desired_state: ArrayLike,
+    desired_acceleration: ArrayLike,
 ) -> np.ndarray:
     """[e; e_dot; a_ff - drift] (3m, each block in task rows), measured against desired.
 
@@ -259,7 +276,7 @@ class TaskCommand(NamedTuple):
     acceleration: np.ndarray
 
 
-def commanded_task_acceleration(stack: np.ndarray, kp, kd) -> np.ndarray:
+def commanded_task_acceleration(stack: np.ndarray, kp: ArrayLike, kd: ArrayLike) -> np.ndarray:
     """v_cmd = a_ff + Kd e_dot + Kp e from the stack [e; e_dot; a_ff] of ``task_error``.
 
     (v_cmd - b when the measurement carried the drift b.)
@@ -271,10 +288,10 @@ def commanded_task_acceleration(stack: np.ndarray, kp, kd) -> np.ndarray:
 def task_command(
     end_effector: EndEffector,
     measured: TaskMeasurement,
-    desired_state,
-    desired_acceleration,
-    kp,
-    kd,
+    desired_state: ArrayLike,
+    desired_acceleration: ArrayLike,
+    kp: ArrayLike,
+    kd: ArrayLike,
 ) -> TaskCommand:
     """The task error and the commanded task acceleration, for every task kind.
 

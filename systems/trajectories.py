@@ -34,6 +34,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 from pydrake.polynomial import Polynomial
@@ -45,7 +46,7 @@ from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 
 
-def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
+def quintic_coefficients(start: ArrayLike, end: ArrayLike, t_final: float) -> np.ndarray:
     """Coefficients c0..c5 of the rest-to-rest quintic from start to end.
 
     For each component, c(t) = c0 + c1 t + ... + c5 t^5 with c(0) = start,
@@ -70,7 +71,7 @@ def quintic_coefficients(start, end, t_final: float) -> np.ndarray:
     )
 
 
-def quintic_blend(times, t_final: float):
+def quintic_blend(times: ArrayLike, t_final: float):
     """s(t), sdot(t), sddot(t) of the 0 -> 1 rest-to-rest quintic, held after t_final.
 
     ``times`` may be a float or an array; the results have its shape.
@@ -177,8 +178,16 @@ class CartesianPathSource(Diagram):
     path certification reads) evaluates those same ports.
     """
 
-    def __init__(self, m: int, t_final: float, R_start=None, R_end=None):
+    def __init__(
+        self,
+        m: int,
+        t_final: float,
+        R_start: RotationMatrix | ArrayLike | None = None,
+        R_end: RotationMatrix | ArrayLike | None = None,
+    ):
         super().__init__()
+        if not 1 <= m <= 3:
+            raise FreeswingError(f"a path's m (its coordinates) must be 1, 2 or 3, got {m!r}")
         self._m = int(m)
         self._t_final = _check_t_final(t_final)
         self._orientation = _orientation_path(R_start, R_end)
@@ -412,7 +421,15 @@ class StraightLineSource(_PiecewiseQuinticSource):
             line's quintic time law (see the module docstring).
     """
 
-    def __init__(self, start, end, t_final: float, *, R_start=None, R_end=None):
+    def __init__(
+        self,
+        start: ArrayLike,
+        end: ArrayLike,
+        t_final: float,
+        *,
+        R_start: RotationMatrix | ArrayLike | None = None,
+        R_end: RotationMatrix | ArrayLike | None = None,
+    ):
         start = _check_point("start", start)
         end = _check_point("end", end, start.size)
         t_final = _check_t_final(t_final)
@@ -453,7 +470,14 @@ class WaypointsSource(_PiecewiseQuinticSource):
             segment (it does not stop at the waypoints).
     """
 
-    def __init__(self, points, t_final: float, *, R_start=None, R_end=None):
+    def __init__(
+        self,
+        points: ArrayLike,
+        t_final: float,
+        *,
+        R_start: RotationMatrix | ArrayLike | None = None,
+        R_end: RotationMatrix | ArrayLike | None = None,
+    ):
         try:
             points = np.array(points, dtype=float)
         except (TypeError, ValueError):
@@ -526,16 +550,16 @@ class CircleSource(CartesianPathSource):
 
     def __init__(
         self,
-        center,
+        center: ArrayLike,
         radius: float,
         t_final: float,
         theta_start: float = 0.0,
         theta_end: float = 2 * np.pi,
-        normal=None,
-        reference=None,
+        normal: ArrayLike | None = None,
+        reference: ArrayLike | None = None,
         *,
-        R_start=None,
-        R_end=None,
+        R_start: RotationMatrix | ArrayLike | None = None,
+        R_end: RotationMatrix | ArrayLike | None = None,
     ):
         center = _check_point("center", center, (2, 3))
         if not is_number(radius) or not np.isfinite(radius) or radius <= 0.0:

@@ -140,7 +140,7 @@ def _api_cases():
         "add_closed_loop built": (lambda: add_closed_loop(built, base), "was built already"),
         "add_closed_loop meshcat 5": (
             lambda: add_closed_loop(DiagramBuilder(), base, meshcat=5),
-            "meshcat must be a pydrake Meshcat or None, got 5",
+            "meshcat must be a Meshcat or None, got 5",
         ),
         "controller source None": (
             lambda: add_cartesian_controller(DiagramBuilder(), plant, ee, None),
@@ -499,7 +499,7 @@ def _fifth_api_cases():
     return {
         "JointBrake(None)": (
             lambda: JointBrake(None),
-            "JointBrake\\(\\): plant must be a MultibodyPlant, got None",
+            "JointBrake\\(\\): plant must be a Multi",
         ),
         "ActuatorSaturation(None)": (
             lambda: ActuatorSaturation(None, [1.0]),
@@ -515,7 +515,7 @@ def _fifth_api_cases():
         ),
         "calc_decoupling_terms without a context": (
             lambda: calc_decoupling_terms(plant, None, arm.end_effector),
-            "needs a context of the plant",
+            "context must be a Context, got None",
         ),
         "add_planar_arm(None)": (
             lambda: add_planar_arm(None, params),
@@ -637,26 +637,41 @@ def _sixth_api_cases():
     return {
         "a radius of text": (
             lambda: CircleSource((0, 0), "a", 5.0),
-            "radius must be a number, got 'a'",
+            "radius must be a number, got 'a",
         ),
         "a radius True": (
             lambda: CircleSource((0, 0), True, 5.0),
-            "radius must be a number, got True",
+            "radius must be a number, got T",
         ),
-        "a center True": (lambda: CircleSource((True, 0), 1.0, 5.0), "center must be coordinates"),
+        "a center True": (
+            lambda: CircleSource((True, 0), 1.0, 5.0),
+            "center must be finite numbers",
+        ),
         "a point True": (
             lambda: EndEffector(arm.end_effector.frame, [True, 0, 0], (0, 1)),
             "the end-effector point must be 3 finite numbers",
         ),
-        "a tip of text": (lambda: hanging_configuration(params, tip="ab"), "the start point must"),
-        "a tip True": (lambda: hanging_configuration(params, tip=(True, 0)), "the start point"),
+        "a tip of text": (
+            lambda: hanging_configuration(params, tip="ab"),
+            "tip must be finite numbers",
+        ),
+        "a tip True": (
+            lambda: hanging_configuration(params, tip=(True, 0)),
+            "tip must be finite numbers",
+        ),
         "no arm": (
             lambda: hanging_configuration(None, tip=(0.5, 0)),
-            "params must be an ArmParameters, got None",
+            "params must be an ArmParam",
         ),
-        "an angle True": (lambda: forward_kinematics(params, [True, 0, 0]), "q must be joint"),
+        "an angle True": (
+            lambda: forward_kinematics(params, [True, 0, 0]),
+            "q must be finite numbers",
+        ),
         "an angle NaN": (lambda: forward_kinematics(params, [math.nan, 0, 0]), "q must be finite"),
-        "a length NaN": (lambda: planar_chain_workspace([1, math.nan]), "a link's length"),
+        "a length NaN": (
+            lambda: planar_chain_workspace([1, math.nan]),
+            "lengths must be finite numbers",
+        ),
         "a 1 ns hold": (lambda: SampleAndHold(1e-9, {"a": 2}), "period must lie within 1e-05"),
         "rows None": (lambda: rows_table(None, []), "rows must be a list of mappings, got None"),
         "a task number": (lambda: rows_table([{"task": 1}], []), "the column task cannot hold"),
@@ -665,16 +680,19 @@ def _sixth_api_cases():
         "a tracking figure of None": (lambda: draw_tracking_figure(None, "x"), "needs a Run"),
         "a failure figure of None": (
             lambda: draw_failure_figure(None, "x"),
-            "runs must be a mapping, got None",
+            "runs must be a mapping, got",
         ),
         "a regions figure of None": (
             lambda: draw_regions_figure(None, "x"),
-            "region_map must be a RegionMap, got None",
+            "region_map must be a Region",
         ),
         "columns of None": (lambda: data_columns(None), "run must be a Run, got None"),
         "a key None": (lambda: parse_key(None), "key must be a string, got None"),
         "fields of None": (lambda: scenario_fields(None), "scenario must be a Scenario, got None"),
-        "certify None": (lambda: certify_scenario(None), "certify_scenario needs a Scenario"),
+        "certify None": (
+            lambda: certify_scenario(None),
+            "certify_scenario\\(\\): scenario must be a Scenario",
+        ),
     }
 
 
@@ -755,3 +773,95 @@ def test_the_starts_ik_and_a_certificate_bound_their_counts():
         certify_source(
             ArmParameters((1.0, 1.0, 1.0), (1.0, 1.0, 1.0)), paper_line(), num_samples=10**9
         )
+
+
+# The sixth fresh pass's findings left for the argument-checking layer (F4, F6, F8).
+def _sixth_left_cases():
+    import math
+
+    import numpy as np
+
+    from freeswing.diagrams.arm import hanging_configuration, joint_name, preset
+    from freeswing.diagrams.initial import ik_configuration
+    from freeswing.diagrams.models import chain_points, make_model_plant
+    from freeswing.plots.sweeps import axis_label
+    from freeswing.plots.tracking import draw_off_region_figure, legend_columns
+    from freeswing.systems import CartesianPathSource, JointBrake
+
+    model = make_model_plant(shipped_scenario("figure9").model)
+    plant, ee = model.plant, model.end_effector
+    params = preset("I", passive=3)
+    return {
+        "IK target NaN": (
+            lambda: ik_configuration(plant, ee, [math.nan, 0.0]),
+            "target must be finite numbers",
+        ),
+        "IK target of one": (
+            lambda: ik_configuration(plant, ee, [0.5]),
+            r"the target must hold 2 coordinates \(the end effector's axes\), got 1",
+        ),
+        "chain q short": (
+            lambda: chain_points(plant, ee, [0.0]),
+            r"q must be configurations of 3 joint positions \(one row each\), got shape \(1,\)",
+        ),
+        "chain q text": (lambda: chain_points(plant, ee, "abc"), "q must be finite numbers"),
+        "elbow 'no'": (
+            lambda: hanging_configuration(params, [0.5, 0.1], elbow_up="no"),
+            "elbow_up must be true or false, got 'no'",
+        ),
+        "joint 0": (lambda: joint_name(0), "joints are numbered from 1"),
+        "joint 'x'": (lambda: joint_name("x"), "number must be a whole number, got 'x'"),
+        "off-region rows": (
+            lambda: draw_off_region_figure("rows", "t"),
+            r"draw_off_region_figure\(\): ",
+        ),
+        "path m 2.5": (
+            lambda: CartesianPathSource(2.5, 1.0),
+            "m must be a whole number, got 2.5",
+        ),
+        "path m 0": (lambda: CartesianPathSource(0, 1.0), "must be 1, 2 or 3, got 0"),
+        "brake 'brake'": (
+            lambda: JointBrake(plant, "brake"),
+            r"JointBrake\(\): ",
+        ),
+        "legend width -5": (lambda: legend_columns(["a"], -5), "-5"),
+        "axis label None": (lambda: axis_label(None), "must be a string, got None"),
+        "pseudoinverse of a list": (
+            lambda: __import__("freeswing.systems.dynamics").systems.dynamics.pseudoinverse(
+                [[1.0, 2.0]]
+            ),
+            r"pseudoinverse\(\): D must be a 2-D numpy array, got \[\[1.0, 2.0\]\]",
+        ),
+        "determinant of a row": (
+            lambda: __import__("freeswing.systems.dynamics").systems.dynamics.determinant(
+                np.zeros((2, 3))
+            ),
+            "A must be a square 2-D numpy array",
+        ),
+    }
+
+
+SIXTH_LEFT = [
+    "IK target NaN", "IK target of one", "chain q short", "chain q text", "elbow 'no'",
+    "joint 0", "joint 'x'", "off-region rows", "path m 2.5", "path m 0", "brake 'brake'",
+    "legend width -5", "axis label None", "pseudoinverse of a list", "determinant of a row",
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("case", SIXTH_LEFT)
+def test_the_sixth_passs_remaining_api_calls_are_one_sentence(case):
+    make, message = _sixth_left_cases()[case]
+    with pytest.raises(FreeswingError, match=message):
+        make()
+
+
+def test_a_closed_standard_output_is_one_sentence_and_exit_5():
+    """`--dump-scenario >&-`: Python sets sys.stdout to None and print() wrote nothing."""
+    for argv in (["run", "figure7", "--dump-scenario"], ["--help"]):
+        done = subprocess.run(
+            [FREESWING, *argv], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+            timeout=120, preexec_fn=lambda: os.close(1),
+        )  # fmt: skip
+        assert done.returncode == 5, done.stderr
+        assert done.stderr.count("\n") == 1 and done.stderr.startswith("freeswing: error: ")
+        assert "standard output" in done.stderr

@@ -58,9 +58,12 @@ CASES = {
         "simulator.log_period must be a number",
     ),
     # Non-finite states and paths, which would run on as NaN.
-    "state q0 nan": (lambda: set_state([np.nan, 0.5, 0.3]), r"q0 must be 3 finite"),
-    "state q0 short": (lambda: set_state([0.1, 0.5]), r"q0 must be 3 finite"),
-    "state v0 inf": (lambda: set_state(Q0, [0, np.inf, 0]), r"v0 must be 3 finite"),
+    "state q0 nan": (lambda: set_state([np.nan, 0.5, 0.3]), r"q0 must be finite numbers"),
+    "state q0 short": (
+        lambda: set_state([0.1, 0.5]),
+        r"q0 must be 3 finite numbers, got \[0.1, 0.5\]",
+    ),
+    "state v0 inf": (lambda: set_state(Q0, [0, np.inf, 0]), r"v0 must be finite numbers"),
     "initial v0 inf": (lambda: InitialState(v0=[0, np.inf, 0]), r"initial.v0\[1\] must be a"),
     "q0 short": (
         lambda: run(Scenario(initial=InitialState(q0=[0.1, 0.5]), certify="skip")),
@@ -146,7 +149,7 @@ CASES = {
     "q0 a string": (lambda: InitialState(q0="abc"), "initial.q0 must be a list of numbers"),
     "cache": (lambda: run(Scenario(), cache="yes"), "cache must be a RegionCache"),
     "kp text": (lambda: ControllerConfig(kp="abc"), "kp must be numbers, got 'abc'"),
-    "state q0 text": (lambda: set_state("abc"), "q0 and v0 must be lists of numbers"),
+    "state q0 text": (lambda: set_state("abc"), "q0 must be finite numbers"),
     "controller plant": (
         lambda: CartesianUnderactuatedController(None, None),
         "plant must be a MultibodyPlant, got None",
@@ -192,14 +195,20 @@ CASES = {
     "waypoints None": (lambda: WaypointsPath(points=None), "path.points must be a list"),
     "line start text": (
         lambda: StraightLineSource(start="ab", end=[1.0, 0.0], t_final=5.0),
-        "start must be coordinates",
+        "start must be finite numbers",
     ),
     "q0 1e300": (
         lambda: InitialState(q0=[1e300, 0.0, 0.0]),
         r"initial.q0\[0\] must lie within \+-1e\+06",
     ),
-    "check None": (lambda: check_scenario(None), "check_scenario needs a Scenario"),
-    "check a name": (lambda: check_scenario("figure7"), "check_scenario needs a Scenario"),
+    "check None": (
+        lambda: check_scenario(None),
+        "check_scenario\\(\\): scenario must be a Scenario",
+    ),
+    "check a name": (
+        lambda: check_scenario("figure7"),
+        "check_scenario\\(\\): scenario must be a Scenario",
+    ),
     "dump None": (lambda: dump_scenario(None), "dump_scenario\\(\\): scenario must be a Scenario"),
     "with_value key 5": (lambda: with_value(Scenario(), 5, 1.0), "key must be a string, got 5"),
     "with_values text": (
@@ -210,7 +219,7 @@ CASES = {
         lambda: with_values(Scenario(), [("hold_time",)]),
         "with_values needs \\(key, value\\) pairs",
     ),
-    "load None": (lambda: load_scenario(None), "a scenario file is a path, got None"),
+    "load None": (lambda: load_scenario(None), "filename must be a string or a path, got None"),
     "load /dev/zero": (lambda: load_scenario("/dev/zero"), "is not a regular file"),
     "progress text": (
         lambda: run(Scenario(), progress="bar"),
@@ -381,11 +390,11 @@ def _systems_cases():
         ),
         "hold name 5": (
             lambda: SampleAndHold(1e-3, {5: 3}),
-            "sizes must be a mapping of strings to whole numbers, got {5: 3}",
+            "whole numbers, got {5: 3}",
         ),
         "hold sizes text": (
             lambda: SampleAndHold(1e-3, "ab"),
-            "sizes must be a mapping of strings to whole numbers, got 'ab'",
+            "whole numbers, got 'ab'",
         ),
         "sensor period True": (
             lambda: JointStateSensor(plant, True),

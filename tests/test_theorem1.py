@@ -67,7 +67,9 @@ def test_a_bad_initial_state_is_refused():
 
     plant, _ = make_arm_plant(preset("I"))
     context = plant.CreateDefaultContext()
-    with pytest.raises(FreeswingError, match=r"q0 must be 3 finite numbers, got \[0.0, nan, 1.0\]"):
+    with pytest.raises(
+        FreeswingError, match=r"q0 must be finite numbers .*, got \[0.0, nan, 1.0\]"
+    ):
         set_initial_state(plant, context, [0.0, np.nan, 1.0])
     with pytest.raises(FreeswingError, match="v0 must be 3 finite numbers"):
         set_initial_state(plant, context, [0.0, 1.0, 1.0], [0.0, 0.0])

@@ -364,7 +364,7 @@ def test_waypoints_turn_by_one_quintic_not_per_segment():
         (dict(R_start=np.eye(3) * 2.0), "R_start must be a rotation"),
         (dict(R_start=np.diag([1.0, 1.0, -1.0])), "R_start must be a rotation"),
         (dict(R_start=[0.0, 0.0, 0.0, 0.0]), "R_start must be a rotation"),
-        (dict(R_start="up"), "R_start must be a rotation"),
+        (dict(R_start="up"), "R_start must be finite numbers .* or a RotationMatrix"),
         (dict(R_end=np.eye(3)), "R_end needs R_start"),
         (dict(R_start=np.eye(3), R_end=np.ones((3, 3))), "R_end must be a rotation"),
     ],

@@ -102,14 +102,16 @@ def test_top_down_view_hides_background_grid_and_axes(run):
 
 
 def test_draw_desired_path_refuses_bad_points():
-    class NoMeshcat:
-        def SetLine(self, *args, **kwargs):
-            raise AssertionError("must not draw")
+    from unittest import mock
 
+    from pydrake.geometry import Meshcat
+
+    meshcat = mock.create_autospec(Meshcat, instance=True)  # a Meshcat that draws nothing
     with pytest.raises(FreeswingError, match="N >= 2 points"):
-        draw_desired_path(NoMeshcat(), [[0.0, 1.0, 2.0]])
-    with pytest.raises(FreeswingError, match="non-finite"):
-        draw_desired_path(NoMeshcat(), [[0.0, 0.0], [np.nan, 1.0]])
+        draw_desired_path(meshcat, [[0.0, 1.0, 2.0]])
+    with pytest.raises(FreeswingError, match="points_xy must be finite numbers"):
+        draw_desired_path(meshcat, [[0.0, 0.0], [np.nan, 1.0]])
+    meshcat.SetLine.assert_not_called()
 
 
 def test_external_resources_finds_what_a_page_would_load():
