@@ -33,9 +33,9 @@ def main() -> None:
         outside = min(outside)
         outside /= number // 10
         rows.append((name, bare, inside, outside))
-    print(
-        f"{'function':24} {'bare us':>8} {'inside us':>10} {'x bare':>7} {'outside us':>11} {'x bare':>7}"
-    )
+    header = ("bare us", "inside us", "x bare", "outside us", "x bare")
+    widths = (8, 10, 7, 11, 7)
+    print(f"{'function':24} " + " ".join(f"{h:>{w}}" for h, w in zip(header, widths, strict=True)))
     for name, bare, inside, outside in rows:
         print(
             f"{name:24} {bare * 1e6:8.2f} {inside * 1e6:10.2f} {inside / bare:7.2f} "
