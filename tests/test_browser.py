@@ -223,14 +223,15 @@ def real_arm_pixels(rgb) -> dict:
 
 def empty_spatial_page(path, points):
     """The replay page's scene without any arm: the path and the camera of a real arm's."""
+    from unittest import mock
+
+    from pydrake.geometry import MeshcatVisualizer
+
     from freeswing.diagrams.visualization import start_spatial_replay
 
-    class NoRecording:
-        def StartRecording(self):
-            pass
-
     meshcat = make_recording_meshcat()
-    start_spatial_replay(meshcat, NoRecording(), points)
+    no_arm = mock.create_autospec(MeshcatVisualizer, instance=True)  # records nothing
+    start_spatial_replay(meshcat, no_arm, points)
     path.write_text(meshcat.StaticHtml())
     del meshcat
 
