@@ -20,7 +20,6 @@ from numpy.typing import ArrayLike
 from pydrake.math import RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import Joint
 from pydrake.solvers import Solve
 
 from freeswing.diagrams.arm import hanging_configuration
@@ -141,7 +140,7 @@ def ik_configuration(
     target: ArrayLike,
     *,
     seed: ArrayLike | None = None,
-    passive_joints: str | Joint | Sequence[str | Joint] = (),
+    passive_joints: str | Sequence[str] = (),
     equilibrium: bool = True,
     restarts: int | None = None,
     rotation: RotationMatrix | ArrayLike | None = None,
@@ -175,6 +174,8 @@ def ik_configuration(
     upper = np.full(3, np.inf)
     for k, axis in enumerate(end_effector.axes):
         lower[axis] = upper[axis] = target[k]
+    if isinstance(passive_joints, str):  # one joint's name, not its letters
+        passive_joints = (passive_joints,)
     passive_v = _passive_velocity_indices(plant, passive_joints)
     attempts = [True, False] if equilibrium and passive_v and _has_gravity(plant) else [False]
     best_miss = np.inf

@@ -31,6 +31,7 @@ from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError, is_number
 from freeswing.systems.faults import (
@@ -551,6 +552,13 @@ def scenario_controller(**fields) -> ControllerConfig:
 
     What a scenario file's ``controller:`` section starts from (a field it leaves out takes
     this value), and ``Scenario()``'s controller."""
+    known = {f.name for f in dataclasses.fields(ControllerConfig)}
+    for name in fields:
+        if name not in known:
+            raise FreeswingError(
+                f"scenario_controller(): unknown field {name!r}; ControllerConfig's fields are "
+                f"{', '.join(sorted(known))}"
+            )
     return ControllerConfig(**{"posture_frequency": SCENARIO_POSTURE_FREQUENCY, **fields})
 
 
@@ -806,6 +814,7 @@ class FailureSpec:
         _finite("failure.threshold", self.threshold, positive=True)
         _finite("failure.told_delay", self.told_delay, nonnegative=True)
         _finite("failure.check_period", self.check_period, positive=True)
+        _check_period(self.check_period, "failure.check_period")
         _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
         _finite("failure.brake_damping", self.brake_damping, positive=True)
         _one_of("failure.variant", self.variant, VARIANTS)

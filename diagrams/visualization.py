@@ -355,6 +355,10 @@ def diagram_svg(
         (and None, with a RuntimeWarning saying why, when ``dot`` fails or
         times out: a picture of the diagram never fails a run).
     """
+    if not 1 <= max_depth <= 100:
+        raise FreeswingError(f"max_depth must lie within 1..100, got {max_depth!r}")
+    if not 0 < timeout <= 1e9:
+        raise FreeswingError(f"timeout must lie within 0..1e9 s, got {timeout!r}")
     dot = shutil.which("dot")
     if dot is None:
         return None

@@ -42,6 +42,7 @@ from pydrake.systems.framework import (
 )
 
 from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_period as check_period_s
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
     DecouplingEvaluator,
@@ -798,7 +799,7 @@ class FailureSupervisor(LeafSystem):
                 raise FreeswingError("observer detection needs a residual threshold (N m)")
             else:
                 self._threshold = _check_positive("the residual threshold", threshold)
-            period = _check_positive("the check period", check_period)
+            period = check_period_s(check_period, "the check period")
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
         self.DeclareAbstractOutputPort(
             "selector",

@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, check_period
 from freeswing.systems.dynamics import FreeswingError, calc_nonactuation_forces
 from freeswing.systems.faults import (
     ResidualThresholds,
@@ -100,7 +100,7 @@ class DiscreteMomentumObserver(LeafSystem):
     ):
         super().__init__()
         self._gain = _check_positive("the observer gain", gain)
-        self._period = _check_positive("the observer period", period)
+        self._period = check_period(period, "the observer period")
         if self._gain * self._period >= 2.0:
             raise FreeswingError(
                 f"the observer gain times its period must be below 2 (stable), got "

@@ -832,6 +832,28 @@ def _sixth_left_cases():
             ),
             r"pseudoinverse\(\): D must be a 2-D numpy array, got \[\[1.0, 2.0\]\]",
         ),
+        "svg depth -1": (
+            lambda: __import__(
+                "freeswing.diagrams.visualization"
+            ).diagrams.visualization.diagram_svg(plant, max_depth=-1),
+            r"max_depth must lie within 1..100, got -1",
+        ),
+        "IK passive by name": (  # one name, not its letters: the IK runs (and refuses NaN)
+            lambda: ik_configuration(plant, ee, [math.nan, 0.0], passive_joints="joint3"),
+            "target must be finite numbers",
+        ),
+        "controller field": (
+            lambda: __import__("freeswing.diagrams.scenario").diagrams.scenario.scenario_controller(
+                bogus=1
+            ),
+            "unknown field 'bogus'",
+        ),
+        "observer period 1 ps": (
+            lambda: __import__("freeswing.diagrams.scenario").diagrams.scenario.FailureSpec(
+                check_period=1e-12
+            ),
+            r"failure.check_period must lie within 1e-05..1e\+09 s",
+        ),
         "determinant of a row": (
             lambda: __import__("freeswing.systems.dynamics").systems.dynamics.determinant(
                 np.zeros((2, 3))
@@ -845,6 +867,7 @@ SIXTH_LEFT = [
     "IK target NaN", "IK target of one", "chain q short", "chain q text", "elbow 'no'",
     "joint 0", "joint 'x'", "off-region rows", "path m 2.5", "path m 0", "brake 'brake'",
     "legend width -5", "axis label None", "pseudoinverse of a list", "determinant of a row",
+    "svg depth -1", "IK passive by name", "controller field", "observer period 1 ps",
 ]  # fmt: skip
 
 
