@@ -231,5 +231,5 @@ def test_bad_observers_are_one_sentence(plant):
         DiscreteMomentumObserver(plant, 2500.0, 1e-3)
     with pytest.raises(FreeswingError, match="unknown quadrature 'simpson'"):
         DiscreteMomentumObserver(plant, GAIN, PERIOD, quadrature="simpson")
-    with pytest.raises(FreeswingError, match="observer period must be a positive number of seconds"):
+    with pytest.raises(FreeswingError, match="observer period must be a positive number"):
         DiscreteMomentumObserver(plant, GAIN, 0.0)
