@@ -30,10 +30,10 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, conforms
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
-from freeswing.systems.dynamics import FreeswingError, is_number
+from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.faults import (
     DEFAULT_BRAKE_DAMPING,
     DEFAULT_BRAKE_STIFFNESS,
@@ -93,24 +93,17 @@ def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = Fals
 
 
 def _conforms(value, hint) -> bool:
-    """Whether ``value`` has the type a scenario field's annotation ``hint`` names: a
-    bool is not a number, a float is not an int, text is neither; a list field takes a
-    list, a tuple or a 1-D numpy array."""
+    """Whether ``value`` has the type a scenario field's annotation ``hint`` names, by
+    the rules of every public argument (``conforms``: a bool is not a number, a float
+    is not an int, text is neither), with the YAML walk's containers: a list field takes
+    a list, a tuple or a numpy array (its rows as lists), a mapping field a dict; a field
+    of a scenario type (a model, a path, ...) is left to that field's own check, which
+    names it."""
     import numpy as np
 
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         return any(_conforms(value, a) for a in args)
-    if hint is type(None):
-        return value is None
-    if hint is float:
-        return is_number(value)
-    if hint is int:
-        return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
-    if hint is bool:
-        return isinstance(value, bool | np.bool_)
-    if hint is str:
-        return isinstance(value, str)
     if origin is list:
         if isinstance(value, np.ndarray):
             value = value.tolist()
@@ -119,7 +112,7 @@ def _conforms(value, hint) -> bool:
         return isinstance(value, dict) and all(
             _conforms(k, args[0]) and _conforms(v, args[1]) for k, v in value.items()
         )
-    return True  # a scenario type (a model, a path, ...): its field's own check names it
+    return dataclasses.is_dataclass(hint) or conforms(value, hint)
 
 
 def _check_types(obj, prefix: str, *, skip=()) -> None:
