@@ -225,12 +225,10 @@ def add_planar_arm(plant: MultibodyPlant, params: ArmParameters) -> PlanarArm:
     as spheres; the passive link and joint in colours of their own) is
     registered when the plant has a SceneGraph.
     """
-    if not isinstance(plant, MultibodyPlant) or plant.is_finalized():
+    if plant.is_finalized():
         raise FreeswingError(
             f"add_planar_arm needs a MultibodyPlant that is not finalized yet, got {plant!r}"
         )
-    if not isinstance(params, ArmParameters):
-        raise FreeswingError(f"add_planar_arm needs ArmParameters, got {params!r}")
     instance = plant.AddModelInstance("freeswing_arm")
     bodies, joints = [], []
     parent_frame = plant.world_frame()
@@ -311,12 +309,7 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     Closed-form planar kinematics for drawing and for the initial
     configuration; the controller reads kinematics from the plant.
     """
-    if not isinstance(params, ArmParameters):
-        raise FreeswingError(f"forward_kinematics needs ArmParameters, got {params!r}")
-    try:
-        q = number_array(q)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"q must be joint angles (rad), got {q!r}") from None
+    q = np.asarray(q, dtype=float)
     if not np.all(np.isfinite(q)):
         raise FreeswingError(f"q must be finite joint angles (rad), got {q!r}")
     if q.ndim == 0 or q.shape[-1] != params.n:
@@ -350,8 +343,6 @@ def hanging_configuration(
     Raises FreeswingError when the tip cannot be reached this way, or when
     the arm does not leave exactly two links free (give q0 explicitly then).
     """
-    if not isinstance(params, ArmParameters):
-        raise FreeswingError(f"hanging_configuration needs ArmParameters, got {params!r}")
     given = tip
     try:
         tip = number_array(tip).reshape(-1)
@@ -366,7 +357,7 @@ def hanging_configuration(
             f"has {len(free)}; give the initial configuration q0 explicitly"
         )
     L = np.asarray(params.lengths)
-    if not is_number(passive_angle) or not np.isfinite(passive_angle):
+    if not np.isfinite(passive_angle):
         raise FreeswingError(
             f"the passive links' angle must be a finite number (rad), got {passive_angle!r}"
         )

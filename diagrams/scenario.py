@@ -1378,8 +1378,6 @@ _KEY_PART = re.compile(r"^([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 
 def parse_key(key: str) -> list:
     """ "initial.q0[2]" -> ["initial", "q0", 2]."""
-    if not isinstance(key, str):
-        raise FreeswingError(f"a scenario key is text (path.radius), got {key!r}")
     parts = []
     for piece in key.split("."):
         match = _KEY_PART.match(piece)

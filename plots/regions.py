@@ -73,8 +73,6 @@ def draw_regions_figure(
     Returns:
         A matplotlib Figure (not registered with pyplot; no display needed).
     """
-    if not isinstance(region_map, RegionMap):
-        raise FreeswingError(f"draw_regions_figure needs a RegionMap, got {region_map!r}")
     paths = _check_paths(paths)
     figure = Figure(figsize=(13.5, 6.6), layout="constrained")
     cart, joint_ax = figure.subplots(1, 2)

@@ -593,7 +593,7 @@ def draw_failure_figure(runs: dict, title: str) -> Figure:
     the failed joint's angle, (d) det(D D^T) of the law in use; the failure
     and the switch are marked.
     """
-    if not isinstance(runs, dict) or not runs:
+    if not runs:
         raise FreeswingError(
             f"draw_failure_figure needs a mapping of variants to Runs, got {runs!r}"
         )

@@ -342,8 +342,6 @@ def _start_replay(loop: ClosedLoop, meshcat) -> None:
 
 def data_columns(run: Run) -> dict[str, np.ndarray]:
     """The logged signals of a run as named columns with their units."""
-    if not isinstance(run, Run):
-        raise FreeswingError(f"data_columns needs a Run, got {run!r}")
     log, summary = run.log, run.summary
     columns = {"t_s": log.times}
     for j, name in enumerate(summary["joint_names"]):

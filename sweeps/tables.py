@@ -72,20 +72,13 @@ def rows_table(rows: list[dict], variations: list[Variation]) -> pa.Table:
     return pa.table(columns)
 
 
-def _check_table(table, who: str) -> None:
-    if not isinstance(table, pa.Table):
-        raise FreeswingError(f"{who} needs a pyarrow Table (rows_table), got {table!r}")
-
-
 def parquet_bytes(table: pa.Table) -> bytes:
-    _check_table(table, "parquet_bytes")
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink, compression="zstd")
     return sink.getvalue().to_pybytes()
 
 
 def table_csv_bytes(table: pa.Table) -> bytes:
-    _check_table(table, "table_csv_bytes")
     stream = io.BytesIO()
     pa_csv.write_csv(table, stream)
     return stream.getvalue()

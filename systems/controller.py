@@ -405,13 +405,6 @@ class CartesianUnderactuatedController(LeafSystem):
         passive_joints: str | Joint | Sequence[str | Joint] | None = None,
     ):
         super().__init__()
-        if not isinstance(plant, MultibodyPlant):
-            raise FreeswingError(f"plant must be a MultibodyPlant, got {type(plant).__name__}")
-        if not isinstance(end_effector, EndEffector | Frame):
-            raise FreeswingError(
-                "end_effector must be an EndEffector or a Frame of the plant, got "
-                f"{type(end_effector).__name__} {end_effector!r}"
-            )
         if config is not None and not isinstance(config, ControllerConfig):
             # The call form (plant, frame, point[, axes]): shift the positionals.
             if not isinstance(end_effector, Frame) or (point is not None and axes is not None):

@@ -171,8 +171,6 @@ def actuation_partition(
             counts only the live actuators) and their velocities join
             ``passive``.
     """
-    if not isinstance(plant, MultibodyPlant):
-        raise FreeswingError(f"the plant must be a finalized MultibodyPlant, got {plant!r}")
     if not plant.is_finalized():
         raise FreeswingError(
             "the MultibodyPlant must be finalized (call plant.Finalize()) before "
@@ -934,11 +932,7 @@ def calc_decoupling_terms(
         partition: the plant's actuation partition; computed when omitted
             (in hot loops keep a DecouplingEvaluator instead).
     """
-    from pydrake.systems.framework import Context
-
     check_finalized(plant, "calc_decoupling_terms's plant")
-    if not isinstance(context, Context):
-        raise FreeswingError(f"calc_decoupling_terms needs a context of the plant, got {context!r}")
     return DecouplingEvaluator(plant, end_effector, partition).terms(context)
 
 
