@@ -9,10 +9,9 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
 
 from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenario
-from freeswing.sweeps.runner import SweepResult, run_sweep
+from freeswing.sweeps.runner import SweepResult, _DaskClient, run_sweep
 from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.variations import describe, parse_vary, plot_keys
 from freeswing.systems.arguments import check_arguments
@@ -66,21 +65,8 @@ class Study:
         return dump_scenario(self.base)
 
 
-@runtime_checkable
-class _Client(Protocol):
-    """What a study uses of a dask.distributed Client (importing distributed here would
-    cost every command line its import)."""
-
-    def submit(self, *args, **kwargs): ...
-
-    def map(self, *args, **kwargs): ...
-
-
-_Client.__name__ = _Client.__qualname__ = "dask.distributed Client"
-
-
 def run_study(
-    name: str, vary: Sequence[str], metric: str, *, client: _Client | None, timings: bool = True
+    name: str, vary: Sequence[str], metric: str, *, client: _DaskClient | None, timings: bool = True
 ) -> Study:
     """A shipped study scenario's grid on a Dask ``client`` (None: in this process)."""
     started = time.perf_counter()
