@@ -24,11 +24,18 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised like a Ctrl-C so that every ``except KeyboardInterrupt`` cleans up."""
 
 
+def ended_by(signum: int) -> tuple[str, int]:
+    """The one line and the exit code of a command that SIGINT (Ctrl-C) or SIGTERM
+    ended before it wrote anything."""
+    if signum == signal.SIGINT:
+        return "freeswing: interrupted; nothing was written", EXIT_INTERRUPTED
+    return "freeswing: terminated; nothing was written", EXIT_TERMINATED
+
+
 def _quit_now(signum, frame):
-    interrupted = signum == signal.SIGINT
-    word = "interrupted" if interrupted else "terminated"
-    os.write(2, f"freeswing: {word}; nothing was written\n".encode())
-    os._exit(EXIT_INTERRUPTED if interrupted else EXIT_TERMINATED)
+    line, code = ended_by(signum)
+    os.write(2, f"{line}\n".encode())
+    os._exit(code)
 
 
 def _raise_terminated(signum, frame):

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import signal
 import sys
 import types
 import warnings
@@ -18,7 +19,7 @@ from collections.abc import Callable, Sequence
 from typing import Literal
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
-from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+from freeswing.signals import Terminated, ended_by
 from freeswing.systems.arguments import check_arguments, check_number
 from freeswing.systems.dynamics import FreeswingError
 
@@ -65,12 +66,10 @@ def execute(command: Callable[[argparse.Namespace], int], args: argparse.Namespa
     except FreeswingError as error:
         print(f"freeswing: error: {error}", file=sys.stderr)
         return 2
-    except Terminated:
-        print("freeswing: terminated; nothing was written", file=sys.stderr)
-        return EXIT_TERMINATED
-    except KeyboardInterrupt:
-        print("freeswing: interrupted; nothing was written", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM as Terminated
+        line, code = ended_by(signal.SIGTERM if isinstance(error, Terminated) else signal.SIGINT)
+        print(line, file=sys.stderr)
+        return code
     except BrokenPipeError:
         # The reader of stdout went away (e.g. `| head`): nothing more on that stream, the
         # sentence on stderr (a folder the command wrote is whole: it was written first).

@@ -59,7 +59,7 @@ from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
-from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated, held
+from freeswing.signals import Terminated, ended_by, held
 from freeswing.sweeps.runner import (
     DEFAULT_CONNECT_TIMEOUT,
     SweepInterrupted,
@@ -311,12 +311,10 @@ def _exit_code(returncode: int) -> int:
     """
     if returncode >= 0:
         return returncode
-    if -returncode == signal.SIGINT:
-        print("freeswing: interrupted; nothing was written", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    if -returncode == signal.SIGTERM:
-        print("freeswing: terminated; nothing was written", file=sys.stderr)
-        return EXIT_TERMINATED
+    if -returncode in (signal.SIGINT, signal.SIGTERM):
+        line, code = ended_by(-returncode)
+        print(line, file=sys.stderr)
+        return code
     name = signal.Signals(-returncode).name if -returncode in signal.valid_signals() else "?"
     print(f"freeswing: error: the sweep's process was ended by signal {name}", file=sys.stderr)
     return 128 - returncode
