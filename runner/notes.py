@@ -23,10 +23,9 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.systems.arguments import (
     check_arguments,
+    check_array,
     check_finalized,
     check_number,
-    number_array,
-    shown,
 )
 from freeswing.systems.dynamics import FreeswingError
 
@@ -37,33 +36,6 @@ START_FACTOR = 10.0
 # Floors below which a start is not judged (N m, rad/s).
 START_TORQUE_FLOOR_NM = 1.0
 START_RATE_FLOOR_RAD_PER_S = 0.5
-
-
-def _numbers(who: str, name: str, value, ndim: int, rows: int | None = None, columns=None):
-    """``value`` as a float array of ``ndim`` dimensions (``rows`` of them, each of
-    ``columns`` numbers, when given), or one FreeswingError sentence naming it."""
-    try:
-        if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
-            array = value.astype(float, copy=False)
-        else:
-            array = number_array(value)
-    except (ValueError, TypeError, OverflowError):
-        array = None
-    if (
-        array is None
-        or array.ndim != ndim
-        or (rows is not None and len(array) != rows)
-        or (columns is not None and array.shape[1] != columns)
-    ):
-        shape = {1: "(N,)", 2: "(N, k)", 3: "(N, 3, 3)"}.get(ndim, f"{ndim}-D")
-        if columns is not None and ndim == 2:
-            shape = f"(N, {columns})"
-        sizes = f" with N = {rows}" if rows is not None else ""
-        got = shown(value) if array is None else f"shape {array.shape}: {shown(value)}"
-        raise FreeswingError(
-            f"{who}(): {name} must be an array of numbers of shape {shape}{sizes}, got {got}"
-        )
-    return array
 
 
 def _summary_keys(who: str, summary: dict, keys: tuple[str, ...]) -> None:
@@ -127,9 +99,9 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
         rates: (N, nv) joint rates.
         t_final: the path's duration (s); the hold after it is not judged.
     """
-    times = _numbers("judge_start", "times", times, 1)
-    torque = _numbers("judge_start", "torque", torque, 2, len(times))
-    rates = _numbers("judge_start", "rates", rates, 2, len(times))
+    times = check_array("judge_start(): times", times, 1)
+    torque = check_array("judge_start(): torque", torque, 2, len(times))
+    rates = check_array("judge_start(): rates", rates, 2, len(times))
     t_final = check_number("judge_start(): t_final", t_final, nonnegative=True)
     on_path = times <= t_final + 1e-12
     out = {"window_s": START_WINDOW_FRACTION * t_final, "factor": START_FACTOR, "poor": False}
@@ -175,7 +147,7 @@ def joint_limit_margins(plant: MultibodyPlant, q: np.ndarray) -> tuple[dict, lis
     from freeswing.diagrams.models import position_names
 
     check_finalized(plant, "joint_limit_margins(): plant")
-    q = _numbers("joint_limit_margins", "q", q, 2, columns=plant.num_positions())
+    q = check_array("joint_limit_margins(): q", q, 2, columns=plant.num_positions())
     lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
     names = position_names(plant)
     margins, notes = [], []

@@ -16,8 +16,13 @@ from freeswing.diagrams.models import position_names
 from freeswing.diagrams.paths import PATH_KINDS
 from freeswing.diagrams.scenario import FailureSpec, PlanarArmModel, Scenario
 from freeswing.diagrams.stepping import OUTCOMES
-from freeswing.runner.notes import _numbers
-from freeswing.systems.arguments import check_arguments, check_count, check_finalized, check_number
+from freeswing.systems.arguments import (
+    check_arguments,
+    check_array,
+    check_count,
+    check_finalized,
+    check_number,
+)
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -70,14 +75,14 @@ def orientation_errors(
 ) -> np.ndarray:
     """The angle (rad) between each frame R_WF (N, 3, 3) and its desired orientation
     (quaternions (N, 4), w x y z)."""
-    rotations = _numbers("orientation_errors", "rotations", rotations, 3)
+    rotations = check_array("orientation_errors(): rotations", rotations, 3)
     if rotations.shape[1:] != (3, 3):
         raise FreeswingError(
             f"orientation_errors(): rotations must be (N, 3, 3) rotation matrices, got shape "
             f"{rotations.shape}"
         )
-    quaternions = _numbers(
-        "orientation_errors", "quaternions", quaternions, 2, len(rotations), columns=4
+    quaternions = check_array(
+        "orientation_errors(): quaternions", quaternions, 2, len(rotations), columns=4
     )
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RotationMatrix
@@ -95,14 +100,16 @@ def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | Non
     """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error (or the
     tool TRACKING_LOST_RAD beyond its start orientation error)."""
     n = len(log.times)
-    tip = _numbers("lost_tracking", "tip", tip, 2, n)
+    tip = check_array("lost_tracking(): tip", tip, 2, n)
     if not 1 <= tip.shape[1] <= log.desired.shape[1]:
         raise FreeswingError(
             f"lost_tracking(): tip must hold the controlled coordinates (at most "
             f"{log.desired.shape[1]}), got shape {tip.shape}"
         )
     if orientation_error is not None:
-        orientation_error = _numbers("lost_tracking", "orientation_error", orientation_error, 1, n)
+        orientation_error = check_array(
+            "lost_tracking(): orientation_error", orientation_error, 1, n
+        )
     if n == 0:
         return None
     m = tip.shape[1]
@@ -128,8 +135,8 @@ def damped_samples(
     """How many logged states the damped inverse acted at (lambda > 0)."""
     damping = check_number("damped_samples(): damping", damping, nonnegative=True)
     check_finalized(plant, "damped_samples(): plant")
-    q = _numbers("damped_samples", "q", q, 2, columns=plant.num_positions())
-    v = _numbers("damped_samples", "v", v, 2, len(q), columns=plant.num_velocities())
+    q = check_array("damped_samples(): q", q, 2, columns=plant.num_positions())
+    v = check_array("damped_samples(): v", v, 2, len(q), columns=plant.num_velocities())
     if damping <= 0.0:
         return 0
     context = plant.CreateDefaultContext()
@@ -236,7 +243,7 @@ def hold_summary(
                 f"{passive_index!r}"
             )
     if tip is not None:
-        tip = _numbers("hold_summary", "tip", tip, 2, len(log.times))
+        tip = check_array("hold_summary(): tip", tip, 2, len(log.times))
         if end is not None and np.size(end) != tip.shape[1]:
             raise FreeswingError(
                 f"hold_summary(): end must hold the tip's {tip.shape[1]} coordinates, got {end!r}"
@@ -308,8 +315,8 @@ def hold_summary(
 def rating_ratios(peaks: np.ndarray, ratings: np.ndarray) -> dict:
     """``max_torque_to_rating`` (the largest |tau| / rating over the actuators, None when no
     actuator has a rating) and ``torque_to_rating_per_actuator`` (None where unrated)."""
-    peaks = _numbers("rating_ratios", "peaks", peaks, 1)
-    ratings = _numbers("rating_ratios", "ratings", ratings, 1)
+    peaks = check_array("rating_ratios(): peaks", peaks, 1)
+    ratings = check_array("rating_ratios(): ratings", ratings, 1)
     if peaks.shape != ratings.shape:  # no step was monitored
         return {"max_torque_to_rating": None, "torque_to_rating_per_actuator": []}
     rated = np.isfinite(ratings) & (ratings > 0)
@@ -350,7 +357,7 @@ def run_summary(
         )
     wall_seconds = check_number("run_summary(): wall_seconds", wall_seconds, nonnegative=True)
     integrator_steps = check_count("run_summary(): integrator_steps", integrator_steps)
-    tip = _numbers("run_summary", "tip", tip, 2, len(log.times))
+    tip = check_array("run_summary(): tip", tip, 2, len(log.times))
     model = loop.model
     plant = model.plant
     m = tip.shape[1]

@@ -130,6 +130,34 @@ def check_vector(name: str, value, size: int | None = None) -> np.ndarray:
     return array
 
 
+def check_array(name: str, value, ndim: int, rows: int | None = None, columns=None):
+    """``value`` as a float array of ``ndim`` dimensions (``rows`` of them, each of
+    ``columns`` numbers, when given; NaN and inf allowed), or one FreeswingError
+    sentence naming ``name``."""
+    try:
+        if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+            array = value.astype(float, copy=False)
+        else:
+            array = number_array(value)
+    except (ValueError, TypeError, OverflowError):
+        array = None
+    if (
+        array is None
+        or array.ndim != ndim
+        or (rows is not None and len(array) != rows)
+        or (columns is not None and array.shape[1] != columns)
+    ):
+        shape = {1: "(N,)", 2: "(N, k)", 3: "(N, 3, 3)"}.get(ndim, f"{ndim}-D")
+        if columns is not None and ndim == 2:
+            shape = f"(N, {columns})"
+        sizes = f" with N = {rows}" if rows is not None else ""
+        got = shown(value) if array is None else f"shape {array.shape}: {shown(value)}"
+        raise FreeswingError(
+            f"{name} must be an array of numbers of shape {shape}{sizes}, got {got}"
+        )
+    return array
+
+
 def check_finalized(plant, what: str) -> None:
     """Refuses anything but a finalized MultibodyPlant (Drake would raise at its first call)."""
     from pydrake.multibody.plant import MultibodyPlant
