@@ -205,7 +205,9 @@ class Shape:
         )
 
 
-# The array arguments of the paper's matrix functions (``freeswing.systems.dynamics``).
+# The array arguments of the paper's matrix functions (``freeswing.systems.dynamics``)
+# and of the task records (``freeswing.systems.tasks``).
+Vector = typing.Annotated[np.ndarray, Shape("a 1-D numpy array", lambda a: a.ndim == 1)]
 Matrix = typing.Annotated[
     np.ndarray, Shape("a numpy matrix (an array of 2 or more dimensions)", lambda a: a.ndim >= 2)
 ]
@@ -224,9 +226,6 @@ def _members(args: tuple) -> tuple:
     if not _ARRAY_LIKE_MEMBERS <= set(args):
         return args
     return (ArrayLike, *(a for a in args if a not in _ARRAY_LIKE_MEMBERS))
-
-
-Vector = typing.Annotated[np.ndarray, Shape("a 1-D numpy array", lambda a: a.ndim == 1)]
 
 
 def check_fields(obj, label: str | None = None) -> None:
