@@ -1,6 +1,7 @@
 """Arguments checked where they enter: the one layer behind every public function.
 
-Every module of freeswing ends with ``check_arguments(globals())``. It wraps each
+Every module of freeswing's subpackages ends with ``check_arguments(globals())``
+(the root package's few modules load before pydrake and check by hand). It wraps each
 public function and class constructor the module defines, so that a call whose
 argument does not have the type its annotation names is refused, before any work,
 with one ``FreeswingError`` sentence naming the function, the argument and the
@@ -368,24 +369,11 @@ def type_name(hint) -> str:
     return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
 
 
-def _hints(function, namespace) -> dict:
-    """``function``'s annotations resolved in ``namespace``; one that cannot be is left out."""
-    try:
-        return typing.get_type_hints(function, globalns=namespace, include_extras=True)
-    except Exception:  # noqa: BLE001 - a name that is not importable at run time
-        hints = {}
-        for name, text in getattr(function, "__annotations__", {}).items():
-            try:
-                hints[name] = eval(text, namespace) if isinstance(text, str) else text  # noqa: S307
-            except Exception:  # noqa: BLE001
-                continue
-        return hints
-
-
 def _checking(function, label: str, namespace):
     """``function`` with its arguments checked against its annotations first."""
     signature = inspect.signature(function)
-    hints = _hints(function, namespace)
+    # An annotation that does not resolve is the module's mistake: it fails its import.
+    hints = typing.get_type_hints(function, globalns=namespace, include_extras=True)
     checks = []
     for name, parameter in signature.parameters.items():
         hint = hints.get(name, typing.Any)
