@@ -29,6 +29,7 @@ from freeswing.diagrams.arm import PlanarArm, add_planar_arm
 from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
 from freeswing.systems.arguments import check_arguments, check_fields
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
+from freeswing.systems.faults import actuator_joint_name, actuator_names
 
 
 @dataclass(frozen=True)
@@ -674,11 +675,7 @@ def control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
 
 def actuated_joint_names(plant: MultibodyPlant) -> list[str]:
     """The joint each actuator drives, in actuation-port order."""
-    names = [""] * plant.num_actuators()
-    for index in plant.GetJointActuatorIndices():
-        actuator = plant.get_joint_actuator(index)
-        names[actuator.input_start()] = actuator.joint().name()
-    return names
+    return [actuator_joint_name(plant, name) for name in actuator_names(plant)]
 
 
 def _structural_difference(simulated: MultibodyPlant, believed: MultibodyPlant) -> str | None:
