@@ -18,7 +18,8 @@ Only calls from outside the package are checked (a user's program, a notebook, a
 test): inside it, an argument is a value that was checked where it entered (the
 scenario's fields, a constructor's arguments), and the closed loop's per-step math
 calls public functions thousands of times a second. The wrapper tells the two
-apart by its caller's module, for about 0.3 us a call.
+apart by its caller's module, for about 0.3 us a call; the per-step math calls the
+implementations themselves (``unchecked``), which costs nothing.
 """
 
 from __future__ import annotations
@@ -410,6 +411,15 @@ def _checking(function, label: str, namespace):
 
     checked.__freeswing_checked__ = True
     return checked
+
+
+def unchecked(function):
+    """The implementation behind the checked public function ``function``.
+
+    For the closed loop's per-step math, which calls public functions thousands of
+    times a second with the systems' own arrays: even the wrapper's test of its
+    caller (about 0.3 us) adds up there."""
+    return getattr(function, "__wrapped__", function)
 
 
 def is_checked(obj) -> bool:

@@ -15,7 +15,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, Joint
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, unchecked
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     MAX_PERIOD_S,
@@ -600,10 +600,10 @@ class CartesianUnderactuatedController(LeafSystem):
             )
             D = evaluation.D_live
         scratch.q = x
-        measure, factor = pseudoinverse_factors(D)
+        measure, factor = _pseudoinverse_factors(D)
         scratch.measure = measure
         if self._damping > 0.0:
-            lam = damping_schedule(D, self._damping, measure)
+            lam = _damping_schedule(D, self._damping, measure)
         elif measure <= self._threshold and self._config.stop_at_singularity:
             scratch.gain = scratch.measured = None  # the actuation output raises
             return
@@ -611,12 +611,12 @@ class CartesianUnderactuatedController(LeafSystem):
             lam = float(np.sqrt(max(self._threshold, 1e-300)))
         else:
             lam = 0.0
-        P = pseudoinverse(D, lam, factor)
+        P = _pseudoinverse(D, lam, factor)
         scratch.gain = P.dot(self._feedback)
         if not self._fast_path:
             v = x[nq:]
             # The measurement carries b: task_error gives [e; e_dot; a_ff - b].
-            scratch.measured = measure_task(self._end_effector, evaluation, v, with_drift=True)
+            scratch.measured = _measure_task(self._end_effector, evaluation, v, with_drift=True)
         if self._null_gain > 0.0:  # (I - D# D) tau_0, tau_0 = -K_null qdot_live
             tau_0 = -self._null_gain * self._live_rates.dot(v)
             scratch.null = tau_0 - P.dot(D.dot(tau_0))
@@ -630,14 +630,14 @@ class CartesianUnderactuatedController(LeafSystem):
         B = self._live_rates  # B_live^T
         M_inv_B = evaluation.M_inv.dot(B.T)
         W = B.dot(M_inv_B)
-        W_inverse = inverse(W)
+        W_inverse = _inverse(W)
         J_tilde = D.dot(W_inverse)
         gram = J_tilde.dot(J_tilde.T)
         if lam > 0.0:  # near a singularity: damped like D#, scaled to J~
             gram.flat[:: gram.shape[0] + 1] += (
                 lam * lam * np.trace(gram) / max(np.trace(D.dot(D.T)), 1e-300)
             )
-        projector = self._eye_live - J_tilde.T.dot(inverse(gram).dot(J_tilde))
+        projector = self._eye_live - J_tilde.T.dot(_inverse(gram).dot(J_tilde))
         G = W_inverse.dot(projector)
         c = M_inv_B.T.dot(evaluation.F)  # B^T M^-1 F
         nq = self._nq
@@ -674,7 +674,7 @@ class CartesianUnderactuatedController(LeafSystem):
     def _general_torque(self, context, scratch, desired_state, desired_acceleration, posture):
         """tau of any task, with the null-space and posture terms."""
         # [e; e_dot; a_ff - b].
-        stack = task_error(
+        stack = _task_error(
             self._end_effector, scratch.measured, desired_state, desired_acceleration
         )
         tau = scratch.gain.dot(stack)  # u = D# (v_cmd - b)
@@ -761,3 +761,11 @@ def _make_end_effector(end_effector, point, axes) -> EndEffector:
 
 
 check_arguments(globals())
+
+# The per-step math calls the implementations, not the checked wrappers.
+_pseudoinverse_factors, _damping_schedule, _pseudoinverse, _measure_task, _task_error, _inverse = (
+    map(
+        unchecked,
+        (pseudoinverse_factors, damping_schedule, pseudoinverse, measure_task, task_error, inverse),
+    )
+)

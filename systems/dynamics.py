@@ -59,6 +59,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     check_period,
     is_number,
     number_array,
+    unchecked,
 )
 
 # The paper's default singularity criterion |det(D D^T)| <= eps (Section 5.1).
@@ -379,7 +380,7 @@ def decoupling_matrix_and_drift(
     """
     if M.ndim == 2:
         if F is None:
-            return (J @ inverse(M)) @ B, None
+            return (J @ _inverse(M)) @ B, None
         return _decoupling_one_state(M, J, B, F, Jdot_v)
     if F is None:
         return J @ np.linalg.solve(M, B), None
@@ -403,7 +404,7 @@ def decoupling_matrix(M: Matrix, J: Matrix, B: Matrix2D) -> np.ndarray:
 def singularity_measure(D: Matrix) -> np.ndarray:
     """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0."""
     if D.ndim == 2:
-        return determinant(D @ D.T)
+        return _determinant(D @ D.T)
     return np.linalg.det(D @ np.swapaxes(D, -1, -2))
 
 
@@ -481,10 +482,10 @@ def pseudoinverse_factors(D: Matrix2D) -> tuple[float, np.ndarray | None]:
     live columns only).
     """
     if D.shape[0] == D.shape[1]:
-        det, D_inverse = determinant_and_inverse(D)
+        det, D_inverse = _determinant_and_inverse(D)
         return det * det, D_inverse
     gram = D.dot(D.T)
-    measure, gram_inverse = determinant_and_inverse(gram)
+    measure, gram_inverse = _determinant_and_inverse(gram)
     return measure, gram_inverse
 
 
@@ -498,8 +499,8 @@ def determinant_and_inverse(A: SquareMatrix) -> tuple[float, np.ndarray | None]:
     """
     size = A.shape[0]
     if size > 2:
-        det = determinant(A)
-        return det, (inverse(A) if det != 0.0 else None)
+        det = _determinant(A)
+        return det, (_inverse(A) if det != 0.0 else None)
     if size == 1:
         a = A.item(0)
         return a, (np.array([[1.0 / a]]) if a != 0.0 else None)
@@ -524,18 +525,18 @@ def pseudoinverse(
     """
     if damping == 0.0:
         if factor is None:
-            _, factor = pseudoinverse_factors(D)
+            _, factor = _pseudoinverse_factors(D)
             if factor is None:
                 raise FreeswingError("D D^T is singular (det = 0): use a damping > 0")
         return factor if D.shape[0] == D.shape[1] else D.T.dot(factor)
     gram = D @ D.T
     gram.flat[:: gram.shape[0] + 1] += damping * damping
-    return D.T @ inverse(gram)
+    return D.T @ _inverse(gram)
 
 
 def pseudoinverse_solve(D: Matrix2D, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1; see ``pseudoinverse``."""
-    return pseudoinverse(D, damping) @ rhs
+    return _pseudoinverse(D, damping) @ rhs
 
 
 def damping_schedule(D: Matrix2D, damping: float, measure: float | None = None) -> float:
@@ -937,3 +938,8 @@ def calc_decoupling_terms(
 
 
 check_arguments(globals())
+
+# The per-step math of this module calls the implementations, not the checked wrappers.
+_determinant, _inverse, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
+    unchecked, (determinant, inverse, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
+)

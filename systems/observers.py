@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
-from freeswing.systems.arguments import check_arguments, check_period
+from freeswing.systems.arguments import check_arguments, check_period, unchecked
 from freeswing.systems.dynamics import FreeswingError, calc_nonactuation_forces
 from freeswing.systems.faults import (
     ResidualThresholds,
@@ -149,7 +149,7 @@ class DiscreteMomentumObserver(LeafSystem):
         plant, plant_context = self._plant, scratch.plant_context
         plant.SetPositionsAndVelocities(plant_context, self._state_port.Eval(context))
         M = plant.CalcMassMatrix(plant_context)
-        beta = calc_nonactuation_forces(plant, plant_context) - calc_mass_matrix_rate_times_v(
+        beta = _calc_nonactuation_forces(plant, plant_context) - _calc_mass_matrix_rate_times_v(
             plant, plant_context, scratch.shifted_context
         )
         scratch.value = (M, M @ plant.GetVelocities(plant_context), beta)
@@ -218,3 +218,8 @@ __all__ = ["QUADRATURES", "DiscreteMomentumObserver"]
 
 
 check_arguments(globals())
+
+# The per-step math calls the implementations, not the checked wrappers.
+_calc_mass_matrix_rate_times_v, _calc_nonactuation_forces = map(
+    unchecked, (calc_mass_matrix_rate_times_v, calc_nonactuation_forces)
+)

@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freeswing.systems.arguments import Matrix2D, Vector, check_arguments, check_vector
+from freeswing.systems.arguments import Matrix2D, Vector, check_arguments, check_vector, unchecked
 from freeswing.systems.dynamics import EndEffector, FreeswingError, TaskEvaluation
 
 
@@ -158,7 +158,7 @@ class TaskMeasurement:
         if R_WF is None:
             self.position_state = np.concatenate((p, velocity, self.drift))
         elif S is None:
-            self.quaternion = rotation_to_quaternion(R_WF)
+            self.quaternion = _rotation_to_quaternion(R_WF)
         else:
             self.tool_axis_W = R_WF.dot(tool_axis).tolist()
 
@@ -308,3 +308,6 @@ def task_command(
 
 
 check_arguments(globals())
+
+# The per-step math calls the implementations, not the checked wrappers.
+_rotation_to_quaternion = unchecked(rotation_to_quaternion)

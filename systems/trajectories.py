@@ -42,7 +42,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, unchecked
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 
 
@@ -351,7 +351,7 @@ class _SlerpOrientation(LeafSystem):
         )
 
     def _calc(self, context, output):
-        s, sdot, sddot = quintic_blend(float(context.get_time()), self._t_final)
+        s, sdot, sddot = _quintic_blend(float(context.get_time()), self._t_final)
         kx, ky, kz = self._axis
         half = 0.5 * s * self._angle
         c, h = math.cos(half), math.sin(half)
@@ -692,3 +692,6 @@ def paper_circle(t_final: float = 5.0) -> CircleSource:
 
 
 check_arguments(globals())
+
+# The per-step math calls the implementations, not the checked wrappers.
+_quintic_blend = unchecked(quintic_blend)

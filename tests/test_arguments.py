@@ -262,3 +262,41 @@ def test_every_public_callable_refuses_bad_arguments_in_one_sentence(label):
             os.close(copy)
     assert called > 250  # the whole surface was called
     assert leaks == []
+
+
+def test_the_closed_loops_steps_call_no_checked_wrapper():
+    """The per-step math calls the implementations (``unchecked``): what a longer run adds
+    is the task record's constructor once per evaluation (about 6 a step of RK5) and the
+    summary's once per logged sample. The math's own calls were 20-120 a step, and the
+    loop 8 % slower for them."""
+    import sys
+
+    from freeswing.diagrams.scenario import shipped_scenario, with_value
+    from freeswing.runner.run import run
+    from freeswing.systems.dynamics import determinant
+
+    wrapper = determinant.__code__  # every wrapper runs this one code object
+
+    def calls_and_steps(scenario_name, t_final):
+        scenario = with_value(shipped_scenario(scenario_name), "path.t_final", t_final)
+        count = 0
+
+        def profile(frame, event, arg):
+            nonlocal count
+            if event == "call" and frame.f_code is wrapper:
+                count += 1
+
+        sys.setprofile(profile)
+        try:
+            result = run(scenario)
+        finally:
+            sys.setprofile(None)
+        return count, result.summary["integrator_steps"]
+
+    for name in ("figure9", "panda_pose"):
+        (short, short_steps), (long, long_steps) = (
+            calls_and_steps(name, 0.3),
+            calls_and_steps(name, 0.6),
+        )
+        assert long_steps - short_steps > 50, (name, short_steps, long_steps)
+        assert long - short < 8 * (long_steps - short_steps), (name, short, long)
