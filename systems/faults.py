@@ -41,7 +41,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, unchecked
 from freeswing.systems.arguments import check_period as check_period_s
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
@@ -670,7 +670,7 @@ class MomentumObserver(LeafSystem):
         plant.SetPositionsAndVelocities(plant_context, self._state_port.Eval(context))
         scratch.value = (
             plant.CalcMassMatrix(plant_context) @ plant.GetVelocities(plant_context),  # M v
-            calc_nonactuation_forces(plant, plant_context),  # F
+            _calc_nonactuation_forces(plant, plant_context),  # F
             calc_mass_matrix_rate_times_v(plant, plant_context, scratch.shifted_context),
         )
 
@@ -969,19 +969,19 @@ class LockedJointController(LeafSystem):
             scratch.forces = self._evaluator.make_forces()
         evaluation = self._evaluator.evaluate_task(scratch.plant_context, scratch.forces)
         o = self._others
-        D, b = decoupling_matrix_and_drift(
+        D, b = _decoupling_matrix_and_drift(
             evaluation.M[np.ix_(o, o)],
             evaluation.J[:, o],
             self._B_others,
             evaluation.F[o],
             evaluation.Jdot_v,
         )
-        measured = measure_task(self._end_effector, evaluation, x[self._nq :])
-        scratch.value = (measured, D, b, float(singularity_measure(D)))
+        measured = _measure_task(self._end_effector, evaluation, x[self._nq :])
+        scratch.value = (measured, D, b, float(_singularity_measure(D)))
 
     def _calc_actuation(self, context, output):
         measured, D, b, measure = self._terms_cache.Eval(context).value
-        v = task_command(
+        v = _task_command(
             self._end_effector,
             measured,
             self._desired_state_port.Eval(context),
@@ -991,7 +991,7 @@ class LockedJointController(LeafSystem):
         ).acceleration
         damping = 0.0
         if self._damping > 0.0:
-            damping = damping_schedule(D, self._damping)
+            damping = _damping_schedule(D, self._damping)
         elif measure <= self._threshold:
             raise DynamicSingularityError(
                 context.get_time(),
@@ -1000,7 +1000,7 @@ class LockedJointController(LeafSystem):
                 self._threshold,
             )
         tau = np.zeros(self._plant.num_actuators())
-        tau[self._partition.live] = pseudoinverse_solve(D, v - b, damping)
+        tau[self._partition.live] = _pseudoinverse_solve(D, v - b, damping)
         output.SetFromVector(tau)
 
     def _calc_measure(self, context, output):
@@ -1008,3 +1008,25 @@ class LockedJointController(LeafSystem):
 
 
 check_arguments(globals())
+
+# The per-step math calls the implementations, not the checked wrappers.
+(
+    _calc_nonactuation_forces,
+    _decoupling_matrix_and_drift,
+    _measure_task,
+    _singularity_measure,
+    _task_command,
+    _damping_schedule,
+    _pseudoinverse_solve,
+) = map(
+    unchecked,
+    (
+        calc_nonactuation_forces,
+        decoupling_matrix_and_drift,
+        measure_task,
+        singularity_measure,
+        task_command,
+        damping_schedule,
+        pseudoinverse_solve,
+    ),
+)

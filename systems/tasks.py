@@ -302,12 +302,14 @@ def task_command(
             the module docstring says.
         kp, kd: the gains, one value or one per task coordinate (m each).
     """
-    stack = task_error(end_effector, measured, desired_state, desired_acceleration)
+    stack = _task_error(end_effector, measured, desired_state, desired_acceleration)
     m = end_effector.m
-    return TaskCommand(stack[:m], stack[m : 2 * m], commanded_task_acceleration(stack, kp, kd))
+    return TaskCommand(stack[:m], stack[m : 2 * m], _commanded_task_acceleration(stack, kp, kd))
 
 
 check_arguments(globals())
 
 # The per-step math calls the implementations, not the checked wrappers.
-_rotation_to_quaternion = unchecked(rotation_to_quaternion)
+_rotation_to_quaternion, _task_error, _commanded_task_acceleration = map(
+    unchecked, (rotation_to_quaternion, task_error, commanded_task_acceleration)
+)
