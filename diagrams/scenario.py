@@ -30,7 +30,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import ArmParameters
-from freeswing.systems.arguments import check_arguments, conforms
+from freeswing.systems.arguments import check_arguments, conforms, is_number
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
@@ -112,6 +112,8 @@ def _conforms(value, hint) -> bool:
         return isinstance(value, dict) and all(
             _conforms(k, args[0]) and _conforms(v, args[1]) for k, v in value.items()
         )
+    if hint is float:  # a number; a field that must be finite says so, naming itself
+        return is_number(value)
     return dataclasses.is_dataclass(hint) or conforms(value, hint)
 
 

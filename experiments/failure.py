@@ -35,7 +35,7 @@ from freeswing.diagrams.scenario import (
     SensingSettings,
 )
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments, check_count, check_number
+from freeswing.systems.arguments import Positive, check_arguments, check_count, check_number
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -177,7 +177,7 @@ def at_rate(scenario: Scenario, period: float) -> Scenario:
     )
 
 
-def with_mass_error(scenario: Scenario, factor: float) -> Scenario:
+def with_mass_error(scenario: Scenario, factor: Positive) -> Scenario:
     """``scenario`` whose controller (and observer) believes every mass and inertia
     ``factor`` times the true one: its ``controller_model`` is the model so scaled."""
     check_number("with_mass_error(): factor", factor, positive=True)

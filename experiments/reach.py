@@ -26,7 +26,7 @@ from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.experiments.regions import paper_region_study
 from freeswing.runner import run
-from freeswing.systems.arguments import check_arguments, check_count, check_number, shown
+from freeswing.systems.arguments import Positive, check_arguments, check_count, check_number, shown
 from freeswing.systems.dynamics import FreeswingError
 
 FIGURES = (7, 8, 9, 10)
@@ -47,7 +47,7 @@ def approach_factor(times: ArrayLike, kp: float) -> np.ndarray:
 
 
 def predicted_reach(
-    path_points: ArrayLike, factor: ArrayLike, direction: ArrayLike, radius: float
+    path_points: ArrayLike, factor: ArrayLike, direction: ArrayLike, radius: Positive
 ) -> float:
     """The largest |e0| along ``direction`` with |p_d(t) + s(t) e0| <= radius for all t:
     ``path_points`` (N, m) the path, ``factor`` (N,) s(t), ``direction`` (m,)."""

@@ -22,6 +22,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.systems.arguments import (
+    NonNegative,
     check_arguments,
     check_array,
     check_finalized,
@@ -89,7 +90,7 @@ def rating_notes(summary: dict) -> list[str]:
     return notes
 
 
-def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_final: float):
+def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_final: NonNegative):
     """How the start compares with the path: a dict of the numbers and a sentence (None
     for a fair start).
 

@@ -207,6 +207,162 @@ class Shape:
         )
 
 
+class Range:
+    """``Annotated`` metadata for a number: it lies within ``low``..``high``.
+
+    ``Annotated[float, Range(0.0, 1e9, low_open=True)]`` takes a finite number
+    in (0, 1e9]; ``Annotated[int, Range(1, 10**6)]`` a whole number in 1..10^6.
+    A plain ``float`` is already finite (NaN and the infinities are not numbers
+    of anything); ``infinite=True`` lets the upper bound be infinity itself (a
+    limit that is no limit)."""
+
+    def __init__(
+        self, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, infinite=False
+    ):
+        self.low, self.high = low, high
+        self.low_open, self.high_open = low_open, high_open
+        self.infinite = infinite
+
+    def __call__(self, value) -> bool:
+        try:
+            x = float(value)
+        except OverflowError:  # an int past the float range
+            return False
+        if math.isnan(x) or (math.isinf(x) and not (self.infinite and x == self.high)):
+            return False
+        above = x > self.low if self.low_open else x >= self.low
+        below = x < self.high if self.high_open else x <= self.high
+        return above and below
+
+    def words(self, base: str) -> str:
+        low = None if self.low == -math.inf else self.low
+        high = None if self.high == math.inf else self.high
+        if self.infinite:
+            base += " (or inf)"
+        if low is not None and high is not None and not (self.low_open or self.high_open):
+            return f"{base} within {low:g}..{high:g}"
+        parts = []
+        if low is not None:
+            parts.append(f"{'>' if self.low_open else '>='} {low:g}")
+        if high is not None:
+            parts.append(f"{'<' if self.high_open else '<='} {high:g}")
+        return f"{base} {' and '.join(parts)}" if parts else base
+
+
+class Dims:
+    """``Annotated`` metadata for an array of finite numbers: its axes by name.
+
+    ``Annotated[np.ndarray, Dims("n", "n")]`` is an n x n matrix, ``Dims("...", "m")``
+    an array whose last axis has m entries (``...``: any leading axes), ``Dims(3)``
+    three numbers. A name is one size across all the arguments of one call, so
+    ``F: Dims("n")`` beside ``M: Dims("n", "n")`` must have as many entries as M has
+    rows: the layer refuses the call naming both. A list of numbers is taken as
+    well as a numpy array."""
+
+    def __init__(self, *axes: str | int):
+        self.axes = axes
+        self.batched = bool(axes) and axes[0] == "..."
+        self.named = axes[1:] if self.batched else axes
+
+    def __call__(self, value) -> bool:
+        array = _array_of(value)
+        if array is None or not np.isfinite(array).all():
+            return False
+        rank = len(self.named)
+        if array.ndim < rank or (array.ndim > rank and not self.batched):
+            return False
+        return all(size > 0 for size in array.shape[array.ndim - rank :])  # no empty axis
+
+    def shape_words(self) -> str:
+        inner = ", ".join(str(a) for a in self.axes)
+        return f"({inner},)" if len(self.axes) == 1 else f"({inner})"
+
+    def words(self) -> str:
+        if self.named == (None,) or not self.named:
+            return "finite numbers"
+        return f"an array of finite numbers of shape {self.shape_words()}"
+
+    def sizes(self, value) -> list[tuple[str | int, int | tuple]]:
+        """The (axis name or fixed size, actual size) pairs of ``value``'s axes; its
+        leading axes as ("...", their shape) when it has any."""
+        shape = np.shape(_array_of(value))
+        split = len(shape) - len(self.named)
+        pairs = list(zip(self.named, shape[split:], strict=True))
+        return pairs + ([("...", shape[:split])] if split > 0 else [])
+
+
+def _array_of(value):
+    """``value`` as a float array when it is an array or list of numbers (not text, not
+    bools, not a lone number wrapped in nothing); else None."""
+    if isinstance(value, np.ndarray):
+        return value if value.dtype.kind in "iuf" else None
+    if not isinstance(value, list | tuple) and not is_number(value):
+        return None
+    try:
+        array = number_array(value)
+    except (ValueError, TypeError, OverflowError):
+        return None
+    return array if array.dtype.kind == "f" else None
+
+
+class Of:
+    """``Annotated`` metadata: the value belongs to the call's argument ``owner``, a
+    MultibodyPlant: a Context it made, an EndEffector on one of its frames, an
+    ActuationPartition of its actuators, a Joint or a Frame of it. Drake would
+    otherwise fail deep inside with a message about another system."""
+
+    def __init__(self, owner: str = "plant"):
+        self.owner = owner
+
+
+def _belongs(value, plant) -> bool:
+    """Whether ``value`` (see ``Of``) belongs to the MultibodyPlant ``plant``."""
+    from pydrake.systems.framework import Context
+
+    if value is None or plant is None:
+        return True  # None means "not given" (a default); other checks refuse it
+    if isinstance(value, Context):
+        try:
+            plant.ValidateContext(value)
+        except RuntimeError:
+            return False
+        return True
+    frame = getattr(value, "frame", None)
+    if frame is not None and hasattr(frame, "GetParentPlant"):  # an EndEffector
+        return frame.GetParentPlant() is plant
+    if hasattr(value, "GetParentPlant"):  # a Joint, a Frame, a Body
+        return value.GetParentPlant() is plant
+    B = getattr(value, "B", None)
+    if isinstance(B, np.ndarray):  # an ActuationPartition
+        return B.shape == (plant.num_velocities(), plant.num_actuators())
+    return True
+
+
+def _what(value) -> str:
+    """``value``'s kind in words, for a sentence about whose it is."""
+    from pydrake.systems.framework import Context
+
+    if isinstance(value, Context):
+        return "a Context"
+    name = type(value).__name__.split("_[")[0]
+    return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
+
+
+# Numbers of a sign (``x: Positive``): "a finite number > 0", "... >= 0".
+Positive = typing.Annotated[float, Range(0.0, low_open=True)]
+NonNegative = typing.Annotated[float, Range(0.0)]
+# A count of things a computer makes (points, samples, seeds): at most 10^7.
+MAX_COUNT = 10**7
+Count = typing.Annotated[int, Range(0, MAX_COUNT)]
+PositiveCount = typing.Annotated[int, Range(1, MAX_COUNT)]
+
+
+def Array(*axes: str | int):  # noqa: N802 (an annotation, like a type)
+    """``Annotated[np.ndarray, Dims(*axes)]``: an array of finite numbers whose axes
+    are named (see ``Dims``), for an annotation: ``M: Array("n", "n")``."""
+    return typing.Annotated[np.ndarray, Dims(*axes)]
+
+
 # The array arguments of the paper's matrix functions (``freeswing.systems.dynamics``)
 # and of the task records (``freeswing.systems.tasks``).
 Vector = typing.Annotated[np.ndarray, Shape("a 1-D numpy array", lambda a: a.ndim == 1)]
@@ -266,7 +422,7 @@ def conforms(value, hint) -> bool:
     if hint is None or hint is type(None):
         return value is None
     if hint is float:
-        return is_number(value)
+        return is_number(value) and Range()(value)
     if hint is int:
         return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
     if hint is bool:
@@ -276,8 +432,18 @@ def conforms(value, hint) -> bool:
     if origin is typing.Literal:
         return any(type(value) is type(a) and value == a for a in args)
     if origin is typing.Annotated:
-        shapes = [m for m in hint.__metadata__ if isinstance(m, Shape)]
-        return all(m(value) for m in shapes) if shapes else conforms(value, args[0])
+        tests = [m for m in hint.__metadata__ if isinstance(m, Shape | Dims)]
+        if tests:
+            return all(m(value) for m in tests)
+        ranges = [m for m in hint.__metadata__ if isinstance(m, Range)]
+        if ranges and is_number(value):  # the range decides finiteness (``infinite``)
+            fits = (
+                conforms(value, args[0])
+                if conforms(1, args[0]) and not conforms(1.5, args[0])
+                else conforms(1.5, args[0])
+            )  # a whole number's range, or a number's
+            return fits and all(m(value) for m in ranges)
+        return conforms(value, args[0])
     if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
         if isinstance(value, np.ndarray):
             if value.ndim != 1:
@@ -307,7 +473,7 @@ def conforms(value, hint) -> bool:
 
 
 _NAMES = {
-    float: "a number",
+    float: "a finite number",
     int: "a whole number",
     str: "a string",
     bool: "true or false",
@@ -348,8 +514,19 @@ def type_name(hint) -> str:
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in args)
     if origin is typing.Annotated:
-        shapes = [m.words for m in hint.__metadata__ if isinstance(m, Shape)]
-        return " and ".join(shapes) if shapes else type_name(args[0])
+        metas = hint.__metadata__
+        shapes = [
+            m.words if isinstance(m, Shape) else m.words()
+            for m in metas
+            if isinstance(m, Shape | Dims)
+        ]
+        if shapes:
+            return " and ".join(shapes)
+        name = type_name(args[0])
+        for m in metas:
+            if isinstance(m, Range):
+                name = m.words(name)
+        return name
     if origin in (list, tuple, collections.abc.Sequence, collections.abc.Iterable):
         if origin is tuple and args and args[-1] is not Ellipsis:
             return f"a tuple of {len(args)} ({', '.join(type_name(a) for a in args)})"
@@ -388,6 +565,11 @@ def _checking(function, label: str, namespace):
         else:
             checks.append((name, hint, None))
 
+    dims = [(name, m) for name, hint, many in checks if many is None for m in _metadata(hint, Dims)]
+    owners = [
+        (name, m.owner) for name, hint, many in checks if many is None for m in _metadata(hint, Of)
+    ]
+
     @functools.wraps(function)
     def checked(*args, **kwargs):
         if _getframe(1).f_globals.get("__name__", "").startswith("freeswing."):
@@ -407,10 +589,64 @@ def _checking(function, label: str, namespace):
                     raise FreeswingError(
                         f"{label}(): {name} must be {type_name(hint)}, got {shown(item)}"
                     )
+        if dims:
+            _check_sizes(label, dims, arguments)
+            if any(not isinstance(arguments.get(name), np.ndarray | None) for name, _ in dims):
+                for name, _ in dims:  # a list of numbers is taken as its array
+                    if isinstance(arguments.get(name), list | tuple):
+                        arguments[name] = np.asarray(arguments[name], dtype=float)
+                args, kwargs = bound.args, bound.kwargs
+        for name, owner in owners:
+            value, plant = arguments.get(name), arguments.get(owner)
+            if not _belongs(value, plant):
+                raise FreeswingError(
+                    f"{label}(): {name} is {_what(value)} of another plant or system, "
+                    f"not of the {owner} given"
+                )
         return function(*args, **kwargs)
 
     checked.__freeswing_checked__ = True
     return checked
+
+
+def _metadata(hint, kind) -> list:
+    """The ``kind`` metadata of ``hint`` (an ``Annotated``, or a union holding one)."""
+    if typing.get_origin(hint) is typing.Annotated:
+        return [m for m in hint.__metadata__ if isinstance(m, kind)]
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return [m for a in typing.get_args(hint) for m in _metadata(a, kind)]
+    return []
+
+
+def _check_sizes(label: str, dims: list, arguments: dict) -> None:
+    """One call's named array sizes (``Dims``) agree: a FreeswingError naming both
+    arguments when they do not."""
+    bound: dict[str, tuple[int, str]] = {}
+    for name, meta in dims:
+        value = arguments.get(name)
+        if value is None or name not in arguments:
+            continue
+        for axis, size in meta.sizes(value):
+            if isinstance(axis, int):
+                if size != axis:
+                    raise FreeswingError(
+                        f"{label}(): {name} must be of shape {meta.shape_words()}, got "
+                        f"shape {np.shape(value)}: {shown(value)}"
+                    )
+            elif axis in bound and bound[axis][0] != size:
+                first_size, first = bound[axis]
+                if first == name:
+                    what = ""
+                elif axis == "...":
+                    what = f" with the leading axes {first_size} of {first}"
+                else:
+                    what = f" with {axis} = {first_size} as in {first}"
+                raise FreeswingError(
+                    f"{label}(): {name} must be of shape {meta.shape_words()}{what}, got "
+                    f"shape {np.shape(value)}"
+                )
+            else:
+                bound.setdefault(axis, (size, name))
 
 
 def unchecked(function):

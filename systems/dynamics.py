@@ -48,9 +48,12 @@ from pydrake.systems.framework import Context
 from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported from here)
     MAX_PERIOD_S,
     MIN_PERIOD_S,
+    Array,
     FreeswingError,
     Matrix,
     Matrix2D,
+    NonNegative,
+    Of,
     SquareMatrix,
     check_arguments,
     check_count,
@@ -59,6 +62,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     check_period,
     is_number,
     number_array,
+    shown,
     unchecked,
 )
 
@@ -368,7 +372,11 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
 
 
 def decoupling_matrix_and_drift(
-    M: Matrix, J: Matrix, B: Matrix2D, F: np.ndarray | None = None, Jdot_v: np.ndarray | None = None
+    M: Array("...", "n", "n"),
+    J: Array("...", "m", "n"),
+    B: Array("n", "r"),
+    F: Array("...", "n") | None = None,
+    Jdot_v: Array("...", "m") | None = None,
 ):
     """D = J M^-1 B (eq. 10) and, given F and Jdot_v, b = Jdot v - J M^-1 F (eq. 11).
 
@@ -378,6 +386,12 @@ def decoupling_matrix_and_drift(
     numpy calls: J M^-1 is formed once (Eigen's LU through pydrake) and
     multiplies B and F.
     """
+    if (F is None) != (Jdot_v is None):
+        raise FreeswingError(
+            "decoupling_matrix_and_drift(): F and Jdot_v go together (b = Jdot v - J M^-1 F); "
+            f"got F {'None' if F is None else 'given'} and Jdot_v "
+            f"{'None' if Jdot_v is None else 'given'}"
+        )
     if M.ndim == 2:
         if F is None:
             return (J @ _inverse(M)) @ B, None
@@ -385,7 +399,7 @@ def decoupling_matrix_and_drift(
     if F is None:
         return J @ np.linalg.solve(M, B), None
     B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
-    rhs = np.concatenate([B_stack, F[..., None]], axis=-1)
+    rhs = np.concatenate([B_stack, np.broadcast_to(F, M.shape[:-1])[..., None]], axis=-1)
     X = J @ np.linalg.solve(M, rhs)
     return X[..., :-1], Jdot_v - X[..., -1]
 
@@ -396,19 +410,21 @@ def _decoupling_one_state(M, J, B, F, Jdot_v):
     return J_Minv.dot(B), Jdot_v - J_Minv.dot(F)
 
 
-def decoupling_matrix(M: Matrix, J: Matrix, B: Matrix2D) -> np.ndarray:
+def decoupling_matrix(
+    M: Array("...", "n", "n"), J: Array("...", "m", "n"), B: Array("n", "r")
+) -> np.ndarray:
     """D = J M^-1 B (eq. 10); M (..., n, n), J (..., m, n), B (n, r)."""
     return decoupling_matrix_and_drift(M, J, B)[0]
 
 
-def singularity_measure(D: Matrix) -> np.ndarray:
+def singularity_measure(D: Array("...", "m", "r")) -> np.ndarray:
     """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0."""
     if D.ndim == 2:
         return _determinant(D @ D.T)
     return np.linalg.det(D @ np.swapaxes(D, -1, -2))
 
 
-def determinant(A: SquareMatrix) -> float:
+def determinant(A: Array("n", "n")) -> float:
     """det(A) of one square matrix; the expansion by minors up to 3 x 3.
 
     np.linalg.det costs several microseconds of call overhead on a tiny
@@ -430,7 +446,7 @@ def determinant(A: SquareMatrix) -> float:
     )
 
 
-def signed_singularity_measure(D: Matrix) -> np.ndarray:
+def signed_singularity_measure(D: Array("...", "m", "r")) -> np.ndarray:
     """A measure whose sign changes across the singular set where it can.
 
     With r = m, det(D D^T) = det(D)^2 touches zero without changing sign, so a
@@ -443,13 +459,14 @@ def signed_singularity_measure(D: Matrix) -> np.ndarray:
     return singularity_measure(D)
 
 
-def effective_inertia(M: Matrix, partition: ActuationPartition) -> np.ndarray:
+def effective_inertia(M: Array("...", "n", "n"), partition: ActuationPartition) -> np.ndarray:
     """M~_aa = M_aa - M_ap M_pp^-1 M_pa (eq. 8), in the active-coordinate order.
 
     The order is that of v (``partition.active``), while D's columns follow the
     actuation port: D = J~_a M~_aa^-1 B_a with B_a = B[active, :] (the paper
     numbers actuators like joints, so there B_a = I).
     """
+    _check_partition_size("effective_inertia", M, partition)
     a, p = partition.active, partition.passive
     M_aa = M[..., a[:, None], a]
     if p.size == 0:
@@ -460,8 +477,11 @@ def effective_inertia(M: Matrix, partition: ActuationPartition) -> np.ndarray:
     return M_aa - M_ap @ np.linalg.solve(M_pp, M_pa)
 
 
-def effective_jacobian(M: Matrix, J: Matrix, partition: ActuationPartition) -> np.ndarray:
+def effective_jacobian(
+    M: Array("...", "n", "n"), J: Array("...", "m", "n"), partition: ActuationPartition
+) -> np.ndarray:
     """J~_a = J_a - J_p M_pp^-1 M_pa (eq. 9), in the active-coordinate order."""
+    _check_partition_size("effective_jacobian", M, partition)
     a, p = partition.active, partition.passive
     J_a = J[..., :, a]
     if p.size == 0:
@@ -472,7 +492,7 @@ def effective_jacobian(M: Matrix, J: Matrix, partition: ActuationPartition) -> n
     return J_a - J_p @ np.linalg.solve(M_pp, M_pa)
 
 
-def pseudoinverse_factors(D: Matrix2D) -> tuple[float, np.ndarray | None]:
+def pseudoinverse_factors(D: Array("m", "r")) -> tuple[float, np.ndarray | None]:
     """(det(D D^T), the inverse D# applies) for one D of full-rank rows.
 
     The inverse is D^-1 when D is square (r = m, Property 1 case 3: D# =
@@ -489,7 +509,7 @@ def pseudoinverse_factors(D: Matrix2D) -> tuple[float, np.ndarray | None]:
     return measure, gram_inverse
 
 
-def determinant_and_inverse(A: SquareMatrix) -> tuple[float, np.ndarray | None]:
+def determinant_and_inverse(A: Array("n", "n")) -> tuple[float, np.ndarray | None]:
     """(det(A), A^-1) of one square matrix; the inverse None when det(A) is exactly 0.
 
     Up to 2 x 2 both come from one list of A's entries (the inverse is the
@@ -512,7 +532,7 @@ def determinant_and_inverse(A: SquareMatrix) -> tuple[float, np.ndarray | None]:
 
 
 def pseudoinverse(
-    D: Matrix2D, damping: float = 0.0, factor: SquareMatrix | None = None
+    D: Array("m", "r"), damping: NonNegative = 0.0, factor: Array("m", "m") | None = None
 ) -> np.ndarray:
     """D# = D^T (D D^T + damping^2 I)^-1 (r x m; Property 1, r >= m).
 
@@ -534,12 +554,16 @@ def pseudoinverse(
     return D.T @ _inverse(gram)
 
 
-def pseudoinverse_solve(D: Matrix2D, rhs: np.ndarray, damping: float = 0.0) -> np.ndarray:
+def pseudoinverse_solve(
+    D: Array("m", "r"), rhs: Array("m"), damping: NonNegative = 0.0
+) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1; see ``pseudoinverse``."""
     return _pseudoinverse(D, damping) @ rhs
 
 
-def damping_schedule(D: Matrix2D, damping: float, measure: float | None = None) -> float:
+def damping_schedule(
+    D: Array("m", "r"), damping: NonNegative, measure: NonNegative | None = None
+) -> float:
     """The damping lambda of the damped least-squares inverse at D.
 
     Zero while the smallest singular value sigma of D is at least
@@ -567,18 +591,31 @@ def damping_schedule(D: Matrix2D, damping: float, measure: float | None = None) 
     return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
-def inverse(A: SquareMatrix) -> np.ndarray:
+def inverse(A: Array("n", "n")) -> np.ndarray:
     """A^-1 of one square matrix, by Eigen's partial-pivoting LU (pydrake.math.inv).
 
     About 1 us against 4-5 us for np.linalg.inv or solve on a 3 x 3 matrix,
-    whose call overhead exceeds the arithmetic.
+    whose call overhead exceeds the arithmetic. A singular A (its LU meets a zero
+    pivot, the inverse not finite) is a FreeswingError; the per-step math takes Eigen's
+    inverse itself.
     """
-    return drake_inverse(A)
+    A_inverse = drake_inverse(A)
+    if not np.isfinite(A_inverse).all():
+        raise FreeswingError(f"inverse(): A is singular, got {shown(A)}")
+    return A_inverse
 
 
 # ---------------------------------------------------------------------------
 # Plant evaluation.
 # ---------------------------------------------------------------------------
+
+
+def _check_partition_size(label: str, M, partition) -> None:
+    if M.shape[-1] != partition.n:
+        raise FreeswingError(
+            f"{label}(): M is {M.shape[-2]} x {M.shape[-1]} but the partition is of a plant "
+            f"of {partition.n} velocities"
+        )
 
 
 def _axis_rows(end_effector: EndEffector):
@@ -940,6 +977,7 @@ def calc_decoupling_terms(
 check_arguments(globals())
 
 # The per-step math of this module calls the implementations, not the checked wrappers.
-_determinant, _inverse, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
-    unchecked, (determinant, inverse, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
+_determinant, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
+    unchecked, (determinant, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
 )
+_inverse = drake_inverse  # inverse() without its test for singular A

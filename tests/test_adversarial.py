@@ -527,7 +527,7 @@ def _fifth_api_cases():
         ),
         "a passive angle 'up'": (
             lambda: hanging_configuration(params, tip=(0.5, 0.0), passive_angle="up"),
-            "passive_angle must be a number, got 'up'",
+            "passive_angle must be a finite number, got 'up'",
         ),
         "five angles for three links": (
             lambda: forward_kinematics(params, [0.0] * 5),
@@ -637,11 +637,11 @@ def _sixth_api_cases():
     return {
         "a radius of text": (
             lambda: CircleSource((0, 0), "a", 5.0),
-            "radius must be a number, got 'a",
+            "radius must be a finite number, got 'a",
         ),
         "a radius True": (
             lambda: CircleSource((0, 0), True, 5.0),
-            "radius must be a number, got T",
+            "radius must be a finite number, got T",
         ),
         "a center True": (
             lambda: CircleSource((True, 0), 1.0, 5.0),
@@ -828,9 +828,9 @@ def _sixth_left_cases():
         "axis label None": (lambda: axis_label(None), "must be a string, got None"),
         "pseudoinverse of a list": (
             lambda: __import__("freeswing.systems.dynamics").systems.dynamics.pseudoinverse(
-                [[1.0, 2.0]]
+                [["1.0", 2.0]]
             ),
-            r"pseudoinverse\(\): D must be a 2-D numpy array, got \[\[1.0, 2.0\]\]",
+            r"pseudoinverse\(\): D must be an array of finite numbers of shape \(m, r\), got",
         ),
         "svg depth -1": (
             lambda: __import__(
@@ -858,7 +858,7 @@ def _sixth_left_cases():
             lambda: __import__("freeswing.systems.dynamics").systems.dynamics.determinant(
                 np.zeros((2, 3))
             ),
-            "A must be a square 2-D numpy array",
+            r"A must be of shape \(n, n\), got shape \(2, 3\)",
         ),
     }
 

@@ -22,8 +22,14 @@ import pytest
 from numpy.typing import ArrayLike
 
 from freeswing.systems.arguments import (
+    Array,
+    Count,
     FreeswingError,
     Matrix2D,
+    NonNegative,
+    Of,
+    Positive,
+    Range,
     SquareMatrix,
     check_arguments,
     conforms,
@@ -135,6 +141,34 @@ class _Thing:
         ("len", Callable, False),
         (_Thing(), _Thing, True),
         (None, _Thing, False),
+        (math.nan, float, False),  # a float is finite
+        (math.inf, float, False),
+        (10**400, float, False),  # past the float range
+        (1e-300, Positive, True),
+        (0.0, Positive, False),
+        (0.0, NonNegative, True),
+        (-1e-300, NonNegative, False),
+        (True, Positive, False),  # a bool is not a number, in a range or not
+        (0, Count, True),
+        (-1, Count, False),
+        (10**7, Count, True),
+        (10**7 + 1, Count, False),
+        (2.0, Count, False),
+        (None, typing.Annotated[float, Range(0.0)] | None, True),
+        (math.inf, typing.Annotated[float, Range(0.0, math.inf, infinite=True)], True),
+        (-math.inf, typing.Annotated[float, Range(0.0, math.inf, infinite=True)], False),
+        (1.0, typing.Annotated[float, Range(0.0, 1.0, high_open=True)], False),
+        (np.eye(3), Array("n", "n"), True),
+        ([[1.0, 0.0], [0.0, 1.0]], Array("n", "n"), True),  # a list of numbers is an array
+        (np.zeros((2, 3)), Array("n", "n"), True),  # the names agree in the call (below)
+        (np.zeros(3), Array("n", "n"), False),  # the rank is part of the shape
+        (np.zeros((0, 0)), Array("n", "n"), False),  # no empty axis
+        (np.array([[np.nan]]), Array("n", "n"), False),  # finite numbers
+        ([["a"]], Array("n", "n"), False),
+        (np.zeros((5, 2, 2)), Array("...", "n", "n"), True),
+        (np.zeros((2, 2)), Array("...", "n", "n"), True),
+        (np.zeros(2), Array("...", "n", "n"), False),
+        (np.zeros(3), Array(3), True),
     ],
 )
 def test_conforms_follows_the_rules(value, hint, expected):
@@ -144,14 +178,20 @@ def test_conforms_follows_the_rules(value, hint, expected):
 @pytest.mark.parametrize(
     "hint, words",
     [
-        (float, "a number"),
+        (float, "a finite number"),
         (int | None, "a whole number or None"),
-        (list[float], "a list of numbers"),
+        (list[float], "a list of finite numbers"),
         (dict[str, int], "a mapping of strings to whole numbers"),
         (tuple[int, str], "a tuple of 2 (a whole number, a string)"),
         (typing.Literal["a", "b"], "one of 'a', 'b'"),
         (ArrayLike | None, "finite numbers (a number, a list or an array) or None"),
         (SquareMatrix, "a square 2-D numpy array"),
+        (Positive, "a finite number > 0"),
+        (NonNegative | None, "a finite number >= 0 or None"),
+        (Count, "a whole number within 0..1e+07"),
+        (typing.Annotated[float, Range(1e-6, 1e12)], "a finite number within 1e-06..1e+12"),
+        (Array("...", "m", "n"), "an array of finite numbers of shape (..., m, n)"),
+        (Array("m"), "an array of finite numbers of shape (m,)"),
         (_Thing, "a _Thing"),
     ],
 )
@@ -181,7 +221,7 @@ def test_a_wrapped_call_names_the_function_the_argument_and_the_value():
     scale, Box = example["scale"], example["Box"]
     assert scale(1.5, 3) == 4.5 and Box([1.0, 2.0]).size == [1.0, 2.0]
     cases = [
-        (lambda: scale("1.5"), r"^scale\(\): x must be a number, got '1.5'$"),
+        (lambda: scale("1.5"), r"^scale\(\): x must be a finite number, got '1.5'$"),
         (lambda: scale(1.0, 2.0), r"^scale\(\): times must be a whole number, got 2.0$"),
         (lambda: scale(1.0, 2, "a", 5), r"^scale\(\): rest must be a string, got 5$"),
         (lambda: scale(1.0, flag="yes"), r"^scale\(\): extra must be true or false, got 'yes'$"),
@@ -190,6 +230,68 @@ def test_a_wrapped_call_names_the_function_the_argument_and_the_value():
         (lambda: Box([1.0], label=3), r"^Box\(\): label must be a string or None, got 3$"),
         (lambda: Box([1.0], colour="red"), r"^Box\(\): got an unexpected keyword argument"),
     ]
+    for call, message in cases:
+        with pytest.raises(FreeswingError, match=message):
+            call()
+
+
+def _related_module():
+    """A namespace with functions whose arguments are related: sizes, a plant's parts."""
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.systems.framework import Context
+
+    namespace = {"__name__": "tests.related", "MultibodyPlant": MultibodyPlant}
+    namespace["Context"] = Context
+
+    def solve(M: Array("...", "n", "n"), b: Array("...", "n"), k: Array(2) | None = None):
+        return type(M).__name__, np.linalg.solve(M, b[..., None])[..., 0]
+
+    def evaluate(plant: MultibodyPlant, context: typing.Annotated[Context, Of("plant")]):
+        return plant.num_positions()
+
+    solve.__module__ = evaluate.__module__ = "tests.related"
+    namespace.update(solve=solve, evaluate=evaluate)
+    check_arguments(namespace)
+    return namespace
+
+
+def test_related_arguments_are_checked_together():
+    from pydrake.multibody.plant import MultibodyPlant
+
+    related = _related_module()
+    solve, evaluate = related["solve"], related["evaluate"]
+    # Lists become arrays; the solution is the hand-computed one.
+    kind, x = solve([[2.0, 0.0], [0.0, 4.0]], [2.0, 2.0])
+    assert kind == "ndarray" and np.allclose(x, [1.0, 0.5])
+    assert solve(np.stack([np.eye(2)] * 3), np.ones((3, 2)))[1].shape == (3, 2)
+    cases = [
+        (
+            lambda: solve(np.eye(2), np.ones(3)),
+            r"^solve\(\): b must be of shape \(\.\.\., n\) with n = 2 as in M, got shape \(3,\)$",
+        ),
+        (
+            lambda: solve(np.zeros((2, 3)), np.ones(3)),
+            r"^solve\(\): M must be of shape \(\.\.\., n, n\), got shape \(2, 3\)$",
+        ),
+        (
+            lambda: solve(np.stack([np.eye(2)] * 3), np.ones((4, 2))),
+            r"^solve\(\): b must be of shape \(\.\.\., n\) with the leading axes \(3,\) of M",
+        ),
+        (
+            lambda: solve(np.eye(2), np.ones(2), k=np.ones(3)),
+            r"^solve\(\): k must be of shape \(2,\), got shape \(3,\)",
+        ),
+    ]
+    plant, other = MultibodyPlant(0.0), MultibodyPlant(0.0)
+    plant.Finalize()
+    other.Finalize()
+    assert evaluate(plant, plant.CreateDefaultContext()) == 0
+    cases.append(
+        (
+            lambda: evaluate(plant, other.CreateDefaultContext()),
+            r"^evaluate\(\): context is a Context of another plant or system, not of the plant",
+        )
+    )
     for call, message in cases:
         with pytest.raises(FreeswingError, match=message):
             call()

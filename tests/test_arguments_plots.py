@@ -75,7 +75,7 @@ FINDINGS = {
     ),
     "intervals of text": (
         lambda: regions.intervals_text("abc"),
-        r"intervals_text\(\): intervals must be a list of lists of numbers, got 'abc'",
+        r"intervals_text\(\): intervals must be a list of lists of finite numbers, got 'abc'",
     ),
     "compare None": (
         lambda: failure.compare(None),
@@ -313,7 +313,9 @@ def test_a_title_without_dollars_is_unchanged(short_run):
 def test_bad_torque_ranges_are_refused(short_run):
     with pytest.raises(FreeswingError, match=r"torque_range must be \(low, high\) with low < high"):
         tracking.draw_tracking_figure(short_run, "t", torque_range=(5.0, -5.0))
-    with pytest.raises(FreeswingError, match="torque_range must be a list of numbers or None"):
+    with pytest.raises(
+        FreeswingError, match="torque_range must be a list of finite numbers"
+    ):
         tracking.draw_tracking_figure(short_run, "t", torque_range="wide")
     figure = tracking.draw_tracking_figure(short_run, "t", torque_range=[-5, 5])
     (torques,) = [a for a in figure.axes if a.get_title().startswith("(d)")]

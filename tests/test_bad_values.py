@@ -231,7 +231,7 @@ CASES = {
     ),
     "line t_final text": (
         lambda: StraightLineSource(start=[1.5, 0.5], end=[0.5, 1.5], t_final="5"),
-        "t_final must be a number, got '5'",
+        "t_final must be a finite number, got '5'",
     ),
 }
 
@@ -360,11 +360,11 @@ def _systems_cases():
     return {
         "failure time True": (
             lambda: ActuatorFault(plant, "motor1", True),
-            "t_fail must be a number, got True",
+            "t_fail must be a finite number, got True",
         ),
         "failure time text": (
             lambda: ActuatorFault(plant, "motor1", "1.0"),
-            "t_fail must be a number, got '1.0'",
+            "t_fail must be a finite number, got '1.0'",
         ),
         "brake stiffness text": (
             lambda: BrakeGains(stiffness="1e4"),
@@ -372,11 +372,11 @@ def _systems_cases():
         ),
         "observer gain True": (
             lambda: MomentumObserver(plant, True),
-            "gain must be a number, got True",
+            "gain must be a finite number, got True",
         ),
         "hold period True": (
             lambda: SampleAndHold(True, {"a": 1}),
-            "period must be a number, got True",
+            "period must be a finite number, got True",
         ),
         "hold size 0": (lambda: SampleAndHold(1e-3, {"a": 0}), "must be at least 1, got 0"),
         "hold size -1": (lambda: SampleAndHold(1e-3, {"a": -1}), "must be at least 1, got -1"),
@@ -398,7 +398,7 @@ def _systems_cases():
         ),
         "sensor period True": (
             lambda: JointStateSensor(plant, True),
-            "period must be a number, got True",
+            "period must be a finite number, got True",
         ),
     }
 

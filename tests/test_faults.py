@@ -127,7 +127,9 @@ def test_bad_faults_fail_in_one_sentence(full_arm):
     with pytest.raises(FreeswingError, match=valid):
         ActuatorFault(plant, "motor4", 1.0)
     for bad in (-1.0, float("nan"), float("inf")):
-        with pytest.raises(FreeswingError, match="failure time must be a finite number"):
+        with pytest.raises(
+            FreeswingError, match="(t_fail|the failure time) must be a finite number"
+        ):
             ActuatorFault(plant, "motor3", bad)
     with pytest.raises(FreeswingError, match="unknown fault mode 'jammed'"):
         ActuatorFault(plant, "motor3", 1.0, "jammed")
