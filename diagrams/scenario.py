@@ -42,6 +42,7 @@ from freeswing.systems.faults import (
     FAULT_MODES,
 )
 from freeswing.systems.rest import HoldSettings
+from freeswing.systems.trajectories import MAX_PATH_COORDINATE_M, MAX_SWEEP_RAD
 
 INITIAL_RULES = ("auto", "hanging", "ik")
 CERTIFY_POLICIES = ("refuse", "record", "skip")
@@ -142,11 +143,8 @@ def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> li
     return out
 
 
-# The largest path coordinate or radius (m): a manipulator's workspace is metres; past
-# 1e6 m a path's length and its certification's samples lose their precision.
-MAX_PATH_COORDINATE_M = 1e6
-# The most a circle may turn: 1,000 turns.
-MAX_SWEEP_RAD = 2000 * math.pi
+# The largest path coordinate or radius (m) and the most a circle may turn: the path
+# sources' bounds (freeswing.systems.trajectories).
 
 
 # The largest angle a field takes: 1,000 turns (beyond, an angle's sine and cosine

@@ -649,29 +649,67 @@ def _check_sizes(label: str, dims: list, arguments: dict) -> None:
                 bound.setdefault(axis, (size, name))
 
 
+def per_step(implementation):
+    """Decorator of a public function that checks what its annotations cannot say (a
+    size tied to the task, a rotation) and then calls ``implementation``: the
+    per-step math calls ``implementation`` itself (``unchecked(function)``)."""
+
+    def declare(function):
+        function.__freeswing_implementation__ = implementation
+        return function
+
+    return declare
+
+
 def unchecked(function):
     """The implementation behind the checked public function ``function``.
 
     For the closed loop's per-step math, which calls public functions thousands of
     times a second with the systems' own arrays: even the wrapper's test of its
-    caller (about 0.3 us) adds up there."""
-    return getattr(function, "__wrapped__", function)
+    caller (about 0.3 us) adds up there. A function declared ``per_step(impl)``
+    gives ``impl``, without the checks of its values."""
+    inner = getattr(function, "__wrapped__", function)
+    return getattr(inner, "__freeswing_implementation__", inner)
 
 
 def is_checked(obj) -> bool:
     """Whether the public function (or class constructor) ``obj`` checks its arguments."""
-    target = obj.__dict__.get("__init__") if isinstance(obj, type) else obj
+    target = _constructor(obj) if isinstance(obj, type) else obj
     return bool(getattr(target, "__freeswing_checked__", False))
 
 
+def _is_record(cls) -> bool:
+    return issubclass(cls, tuple) and hasattr(cls, "_fields")
+
+
+def _constructor(cls):
+    """What makes an instance of ``cls``: a record's ``__new__``, else its ``__init__``."""
+    return cls.__dict__.get("__new__" if _is_record(cls) else "__init__")
+
+
 def _checks_itself(cls) -> bool:
-    """An exception without a constructor of its own, a NamedTuple (a record) and a
-    dataclass with a ``__post_init__`` (which checks, and may convert, its fields)."""
+    """An exception without a constructor of its own and a dataclass with a
+    ``__post_init__`` (which checks, and may convert, its fields)."""
     return (
-        (issubclass(cls, BaseException) and "__init__" not in cls.__dict__)
-        or (issubclass(cls, tuple) and hasattr(cls, "_fields"))
-        or "__post_init__" in cls.__dict__
-    )
+        issubclass(cls, BaseException) and "__init__" not in cls.__dict__
+    ) or "__post_init__" in cls.__dict__
+
+
+def _checking_record(cls, namespace):
+    """A NamedTuple's ``__new__`` with its fields checked against their annotations.
+
+    The package's per-step code makes its records with ``cls._make``, which is not
+    checked (and costs nothing)."""
+    original = cls.__new__
+    hints = typing.get_type_hints(cls, globalns=namespace, include_extras=True)
+
+    def new(_cls, *args, **kwargs):
+        return original(_cls, *args, **kwargs)
+
+    new.__signature__ = inspect.signature(original)
+    new.__annotations__ = {name: hints[name] for name in cls._fields if name in hints}
+    new.__name__ = new.__qualname__ = "__new__"
+    return staticmethod(_checking(new, cls.__name__, namespace))
 
 
 def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] = ()) -> None:
@@ -683,10 +721,13 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
         if name.startswith("_") or getattr(obj, "__module__", None) != module:
             continue
         if name in skip:  # its body checks its arguments, in sentences of its own
-            target = obj.__dict__.get("__init__") if isinstance(obj, type) else obj
+            target = _constructor(obj) if isinstance(obj, type) else obj
             target.__freeswing_checked__ = "by itself"
         elif inspect.isfunction(obj) and not is_checked(obj):
             namespace[name] = _checking(obj, name, namespace)
+        elif inspect.isclass(obj) and _is_record(obj):
+            if not is_checked(obj):
+                obj.__new__ = _checking_record(obj, namespace)
         elif inspect.isclass(obj) and not _checks_itself(obj):
             init = obj.__dict__.get("__init__")
             if inspect.isfunction(init) and not is_checked(obj):

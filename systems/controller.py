@@ -11,7 +11,6 @@ from dataclasses import field
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
-from pydrake.math import inv as drake_inverse
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, Joint
 from pydrake.systems.framework import LeafSystem, ValueProducer
@@ -29,6 +28,7 @@ from freeswing.systems.dynamics import (
     check_assumption_1,
     check_number,
     damping_schedule,
+    inverse,
     is_number,
     pseudoinverse,
     pseudoinverse_factors,
@@ -763,7 +763,9 @@ def _make_end_effector(end_effector, point, axes) -> EndEffector:
 check_arguments(globals())
 
 # The per-step math calls the implementations, not the checked wrappers.
-_pseudoinverse_factors, _damping_schedule, _pseudoinverse, _measure_task, _task_error = map(
-    unchecked, (pseudoinverse_factors, damping_schedule, pseudoinverse, measure_task, task_error)
+_pseudoinverse_factors, _damping_schedule, _pseudoinverse, _measure_task, _task_error, _inverse = (
+    map(
+        unchecked,
+        (pseudoinverse_factors, damping_schedule, pseudoinverse, measure_task, task_error, inverse),
+    )
 )
-_inverse = drake_inverse  # inverse() without its test for a singular matrix

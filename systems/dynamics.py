@@ -37,9 +37,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 from pydrake.math import inv as drake_inverse
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, JacobianWrtVariable, Joint, MultibodyForces
@@ -62,6 +63,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     check_period,
     is_number,
     number_array,
+    per_step,
     shown,
     unchecked,
 )
@@ -75,7 +77,7 @@ _AXIS_NAMES = "xyz"
 class DynamicSingularityError(RuntimeError):
     """The decoupling matrix D lost rank during a simulation (Assumption 2)."""
 
-    def __init__(self, time: float, q: np.ndarray, measure: float, threshold: float):
+    def __init__(self, time: float, q: ArrayLike, measure: float, threshold: NonNegative):
         self.time = float(time)
         self.q = np.array(q, dtype=float)
         self.measure = float(measure)
@@ -108,8 +110,31 @@ class ActuationPartition:
     live: np.ndarray | None = None
 
     def __post_init__(self):
+        B = self.B
+        if not (isinstance(B, np.ndarray) and B.ndim == 2 and B.dtype.kind == "f"):
+            raise FreeswingError(
+                f"ActuationPartition(): B must be a 2-D float array (nv x nu), got {shown(B)}"
+            )
         if self.live is None:
-            object.__setattr__(self, "live", np.flatnonzero(np.any(self.B != 0.0, axis=0)))
+            object.__setattr__(self, "live", np.flatnonzero(np.any(B != 0.0, axis=0)))
+        n, nu = B.shape
+        for name, size in (("active", n), ("passive", n), ("live", nu)):
+            index = getattr(self, name)
+            if not (
+                isinstance(index, np.ndarray)
+                and index.ndim == 1
+                and index.dtype.kind in "iu"
+                and np.all((0 <= index) & (index < size))
+            ):
+                raise FreeswingError(
+                    f"ActuationPartition(): {name} must be a 1-D integer array of indices "
+                    f"below {size}, got {shown(index)}"
+                )
+        if sorted([*self.active.tolist(), *self.passive.tolist()]) != list(range(n)):
+            raise FreeswingError(
+                f"ActuationPartition(): active and passive must split the {n} velocities, got "
+                f"{self.active.tolist()} and {self.passive.tolist()}"
+            )
 
     @property
     def r(self) -> int:
@@ -591,6 +616,7 @@ def damping_schedule(
     return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
+@per_step(drake_inverse)
 def inverse(A: Array("n", "n")) -> np.ndarray:
     """A^-1 of one square matrix, by Eigen's partial-pivoting LU (pydrake.math.inv).
 
@@ -628,7 +654,11 @@ def _axis_rows(end_effector: EndEffector):
     return np.array(axes)
 
 
-def calc_task_jacobian(plant: MultibodyPlant, context: Context, end_effector: EndEffector):
+def calc_task_jacobian(
+    plant: MultibodyPlant,
+    context: Annotated[Context, Of("plant")],
+    end_effector: Annotated[EndEffector, Of("plant")],
+):
     """J (m x nv) of the task rows (position rows, then orientation rows) with respect to v."""
     if end_effector.kind == "position":
         Jv = plant.CalcJacobianTranslationalVelocity(
@@ -643,7 +673,11 @@ def calc_task_jacobian(plant: MultibodyPlant, context: Context, end_effector: En
     return _SpatialRows(plant, end_effector).evaluate(context, with_bias=False)[1]
 
 
-def calc_task_position(plant: MultibodyPlant, context: Context, end_effector: EndEffector):
+def calc_task_position(
+    plant: MultibodyPlant,
+    context: Annotated[Context, Of("plant")],
+    end_effector: Annotated[EndEffector, Of("plant")],
+):
     """The controlled position coordinates p_e (k,) of the end-effector point in world."""
     p_WE = plant.CalcPointsPositions(
         context, end_effector.frame, end_effector.p_FE, plant.world_frame()
@@ -652,7 +686,9 @@ def calc_task_position(plant: MultibodyPlant, context: Context, end_effector: En
 
 
 def calc_nonactuation_forces(
-    plant: MultibodyPlant, context: Context, forces: MultibodyForces | None = None
+    plant: MultibodyPlant,
+    context: Annotated[Context, Of("plant")],
+    forces: MultibodyForces | None = None,
 ) -> np.ndarray:
     """F = C(q, v) v + G(q) + (damping and other force elements), eq. (4).
 
@@ -773,8 +809,8 @@ class DecouplingEvaluator:
     def __init__(
         self,
         plant: MultibodyPlant,
-        end_effector: EndEffector,
-        partition: ActuationPartition | None = None,
+        end_effector: Annotated[EndEffector, Of("plant")],
+        partition: Annotated[ActuationPartition, Of("plant")] | None = None,
     ):
         self.plant = plant
         self.end_effector = end_effector
@@ -869,7 +905,7 @@ class DecouplingEvaluator:
         else:
             M_inv = None
             D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
-        return TaskEvaluation(p, J, M, F, Jdot_v, D_live, b, R, J_w, S, M_inv)
+        return TaskEvaluation._make((p, J, M, F, Jdot_v, D_live, b, R, J_w, S, M_inv))
 
     def full_columns(self, D_live: np.ndarray) -> np.ndarray:
         """D (m x nu) from its live columns: zero columns for the dead actuators."""
@@ -881,6 +917,12 @@ class DecouplingEvaluator:
 
     def terms(self, context, forces: MultibodyForces | None = None) -> DecouplingTerms:
         """The DecouplingTerms at the state in the plant ``context``."""
+        try:
+            self.plant.ValidateContext(context)
+        except (RuntimeError, TypeError):
+            raise FreeswingError(
+                f"terms(): context must be a Context of the evaluator's plant, got {shown(context)}"
+            ) from None
         if forces is None:
             forces = self.make_forces()
         evaluation = self.evaluate_task(context, forces)
@@ -957,9 +999,9 @@ class DecouplingTerms:
 
 def calc_decoupling_terms(
     plant: MultibodyPlant,
-    context: Context,
-    end_effector: EndEffector,
-    partition: ActuationPartition | None = None,
+    context: Annotated[Context, Of("plant")],
+    end_effector: Annotated[EndEffector, Of("plant")],
+    partition: Annotated[ActuationPartition, Of("plant")] | None = None,
 ) -> DecouplingTerms:
     """Evaluates eqs. (4)-(11) at the state held in the plant ``context``.
 
@@ -977,7 +1019,6 @@ def calc_decoupling_terms(
 check_arguments(globals())
 
 # The per-step math of this module calls the implementations, not the checked wrappers.
-_determinant, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
-    unchecked, (determinant, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
+_determinant, _inverse, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
+    unchecked, (determinant, inverse, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
 )
-_inverse = drake_inverse  # inverse() without its test for singular A

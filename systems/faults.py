@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -41,7 +42,15 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from freeswing.systems.arguments import check_arguments, unchecked
+from freeswing.systems.arguments import (
+    Array,
+    NonNegative,
+    Of,
+    check_arguments,
+    number_array,
+    shown,
+    unchecked,
+)
 from freeswing.systems.arguments import check_period as check_period_s
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import (
@@ -434,7 +443,7 @@ class ActuatorSaturation(LeafSystem):
         output.SetFromVector((np.abs(self._input.Eval(context)) > self._limits).astype(float))
 
 
-def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
+def saturation_counts(saturated_log: Array("N", "nu")) -> np.ndarray:
     """Saturated samples per actuator from a logged ``saturated`` output (N x nu)."""
     return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
 
@@ -475,7 +484,7 @@ class ResidualThresholds:
 
     def __post_init__(self):
         try:
-            fixed = np.asarray(self.fixed, dtype=float).reshape(-1)
+            fixed = number_array(self.fixed).reshape(-1)
         except (TypeError, ValueError):
             raise FreeswingError(
                 f"the residual thresholds' fixed parts must be numbers (N m), got {self.fixed!r}"
@@ -491,7 +500,7 @@ class ResidualThresholds:
                 raise FreeswingError(f"the residual thresholds' {name} must be >= 0, got {value!r}")
             object.__setattr__(self, name, value)
         if self.velocity_std is not None:
-            std = np.asarray(self.velocity_std, dtype=float).reshape(-1)
+            std = number_array(self.velocity_std, "velocity_std").reshape(-1)
             if not np.all(np.isfinite(std)) or np.any(std < 0.0):
                 raise FreeswingError(f"velocity_std must be >= 0, got {std.tolist()!r}")
             object.__setattr__(self, "velocity_std", std if np.any(std > 0.0) else None)
@@ -518,10 +527,17 @@ def check_thresholds(thresholds):
 
 
 def threshold_floors(
-    ratings: np.ndarray | Sequence[float], rating_fraction: float, absolute: float
+    ratings: np.ndarray | Sequence[float],
+    rating_fraction: NonNegative,
+    absolute: NonNegative,
 ) -> np.ndarray:
-    """Per actuator: ``rating_fraction`` of its rating, or ``absolute`` (N m) without one."""
+    """Per actuator: ``rating_fraction`` of its rating, or ``absolute`` (N m) without one.
+    A rating that is not a positive finite number (inf, NaN, 0) is no rating."""
     ratings = np.asarray(ratings, dtype=float)
+    if ratings.ndim != 1:
+        raise FreeswingError(
+            f"threshold_floors(): ratings must be one number per actuator, got {shown(ratings)}"
+        )
     rated = np.isfinite(ratings) & (ratings > 0.0) & (rating_fraction > 0.0)
     return np.where(rated, rating_fraction * np.where(rated, ratings, 0.0), float(absolute))
 
@@ -558,7 +574,9 @@ _MDOT_STEP = np.cbrt(np.finfo(float).eps)
 
 
 def calc_mass_matrix_rate_times_v(
-    plant: MultibodyPlant, context: Context, shifted_context: Context
+    plant: MultibodyPlant,
+    context: Annotated[Context, Of("plant")],
+    shifted_context: Annotated[Context, Of("plant")],
 ) -> np.ndarray:
     """Mdot(q, v) v by a central difference of M(q) along qdot.
 

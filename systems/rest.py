@@ -51,6 +51,7 @@ hold: the link still, the tip back at the path's end.
 
 import dataclasses
 import math
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -59,9 +60,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable, Joint
 from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem, ValueProducer
 
-from freeswing.systems.arguments import check_arguments, check_vector
+from freeswing.systems.arguments import Array, Of, Range, check_arguments, check_vector
 from freeswing.systems.dynamics import EndEffector, FreeswingError, check_number
-from freeswing.systems.trajectories import CartesianPathSource
+from freeswing.systems.trajectories import MAX_T_FINAL_S, CartesianPathSource
 
 HOLD_MODES = ("hold", "rest")
 
@@ -165,7 +166,9 @@ class PassiveLink:
         return float(math.sqrt(abs(self.kappa) * float(np.linalg.norm(self.gravity))))
 
 
-def passive_link(plant: MultibodyPlant, end_effector: EndEffector, joint_name: str) -> PassiveLink:
+def passive_link(
+    plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")], joint_name: str
+) -> PassiveLink:
     """The rigid-body constants of the passive link ``joint_name`` that carries the tip.
 
     Raises:
@@ -235,7 +238,10 @@ def passive_link(plant: MultibodyPlant, end_effector: EndEffector, joint_name: s
 
 
 def link_angle_and_rate(
-    plant: MultibodyPlant, context: Context, link: PassiveLink, end_effector: EndEffector
+    plant: MultibodyPlant,
+    context: Annotated[Context, Of("plant")],
+    link: PassiveLink,
+    end_effector: Annotated[EndEffector, Of("plant")],
 ):
     """(theta, theta', v_T) at the plant ``context``: the link's absolute angle and rate in
     the plane (rad, rad/s) and the tip's velocity in it (m/s, 2)."""
@@ -254,9 +260,19 @@ def link_angle_and_rate(
 
 
 def link_motion(
-    plant: MultibodyPlant, link: PassiveLink, end_effector: EndEffector, q: ArrayLike, v: ArrayLike
+    plant: MultibodyPlant,
+    link: PassiveLink,
+    end_effector: Annotated[EndEffector, Of("plant")],
+    q: Array("N", "nq"),
+    v: Array("N", "nv"),
 ):
     """The link's absolute angle (unwrapped) and rate at each logged state, (N,) each."""
+    if q.shape[1] != plant.num_positions() or v.shape[1] != plant.num_velocities():
+        raise FreeswingError(
+            f"link_motion(): q and v must be rows of the plant's {plant.num_positions()} "
+            f"positions and {plant.num_velocities()} velocities, got shapes {q.shape} and "
+            f"{v.shape}"
+        )
     context = plant.CreateDefaultContext()
     angle, rate = np.empty(len(q)), np.empty(len(q))
     for k, (q_k, v_k) in enumerate(zip(q, v)):
@@ -395,9 +411,9 @@ class RestShaper(LeafSystem):
     def __init__(
         self,
         plant: MultibodyPlant,
-        end_effector: EndEffector,
+        end_effector: Annotated[EndEffector, Of("plant")],
         passive_joint: str,
-        t_start: float,
+        t_start: Annotated[float, Range(0.0, MAX_T_FINAL_S)],
         settings: HoldSettings | None = None,
     ):
         super().__init__()
@@ -542,7 +558,7 @@ class RestPathSource(CartesianPathSource):
         self,
         path: CartesianPathSource,
         plant: MultibodyPlant,
-        end_effector: EndEffector,
+        end_effector: Annotated[EndEffector, Of("plant")],
         passive_joint: str | Joint,
         settings: HoldSettings,
     ):

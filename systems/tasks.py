@@ -43,7 +43,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from freeswing.systems.arguments import Matrix2D, Vector, check_arguments, check_vector, unchecked
+from freeswing.systems.arguments import (
+    Array,
+    Vector,
+    check_arguments,
+    check_vector,
+    per_step,
+    shown,
+    unchecked,
+)
 from freeswing.systems.dynamics import EndEffector, FreeswingError, TaskEvaluation
 
 
@@ -60,11 +68,29 @@ def quaternion_to_rotation(quaternion: ArrayLike) -> np.ndarray:
     )
 
 
-def rotation_to_quaternion(R: ArrayLike) -> tuple[float, float, float, float]:
-    """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
-    if np.shape(R) != (3, 3):
-        raise FreeswingError(f"R must be a 3 x 3 rotation matrix, got shape {np.shape(R)}")
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = np.asarray(R, dtype=float).tolist()
+# How far from orthonormal (|R^T R - I|, entrywise) a rotation matrix given by a user
+# may be: rounding, and a few digits printed.
+ROTATION_TOLERANCE = 1e-6
+
+
+def _rotation_matrix(name: str, R) -> np.ndarray:
+    """``R`` as a 3 x 3 rotation matrix (orthonormal to ROTATION_TOLERANCE, det +1), or
+    one FreeswingError sentence naming ``name``."""
+    array = np.asarray(R, dtype=float)
+    if (
+        array.shape != (3, 3)
+        or not np.isfinite(array).all()
+        or np.abs(array.T @ array - np.eye(3)).max() > ROTATION_TOLERANCE
+        or np.linalg.det(array) <= 0.0
+    ):
+        raise FreeswingError(
+            f"{name} must be a rotation matrix (orthonormal 3 x 3, det +1), got {shown(R)}"
+        )
+    return array
+
+
+def _quaternion_of(R) -> tuple[float, float, float, float]:
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
     trace = r00 + r11 + r22
     if trace >= max(r00, r11, r22):
         s = 2.0 * math.sqrt(1.0 + trace)
@@ -79,6 +105,12 @@ def rotation_to_quaternion(R: ArrayLike) -> tuple[float, float, float, float]:
         s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
         q = ((r10 - r01) / s, (r02 + r20) / s, (r12 + r21) / s, 0.25 * s)
     return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
+
+
+@per_step(_quaternion_of)
+def rotation_to_quaternion(R: Array(3, 3)) -> tuple[float, float, float, float]:
+    """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
+    return _quaternion_of(_rotation_matrix("rotation_to_quaternion(): R", R))
 
 
 def rotation_vector(quaternion: ArrayLike) -> np.ndarray:
@@ -141,12 +173,12 @@ class TaskMeasurement:
     def __init__(
         self,
         p: Vector,
-        velocity: Vector,
-        R_WF: Matrix2D | None = None,
-        w_WF: Vector | None = None,
-        S: Matrix2D | None = None,
-        tool_axis: Vector | None = None,
-        drift: Vector | None = None,
+        velocity: Array("m"),
+        R_WF: Array(3, 3) | None = None,
+        w_WF: Array(3) | None = None,
+        S: Array(2, 3) | None = None,
+        tool_axis: Array(3) | None = None,
+        drift: Array("m") | None = None,
     ):
         self.p = p
         self.velocity = velocity
@@ -163,14 +195,21 @@ class TaskMeasurement:
             self.tool_axis_W = R_WF.dot(tool_axis).tolist()
 
 
-def measure_task(
-    end_effector: EndEffector, evaluation: TaskEvaluation, v: ArrayLike, with_drift: bool = False
-) -> TaskMeasurement:
-    """The TaskMeasurement from a DecouplingEvaluator's TaskEvaluation and the velocities v.
+def _check_evaluation(label: str, end_effector: EndEffector, evaluation) -> None:
+    """The evaluation is of ``end_effector``'s task: its rows and its orientation."""
+    if evaluation.J.ndim != 2 or evaluation.J.shape[0] != end_effector.m:
+        raise FreeswingError(
+            f"{label}(): the evaluation's J must have the task's {end_effector.m} rows "
+            f"({end_effector.task_names}), got shape {np.shape(evaluation.J)}"
+        )
+    if (evaluation.R_WF is None) != (end_effector.kind == "position"):
+        raise FreeswingError(
+            f"{label}(): the evaluation is not of a {end_effector.kind} task (its R_WF is "
+            f"{'None' if evaluation.R_WF is None else 'given'})"
+        )
 
-    ``with_drift``: carry the evaluation's b, so that ``task_error`` returns
-    [e; e_dot; a_ff - b] (what the controller multiplies by D# [Kp Kd I]).
-    """
+
+def _measure_task(end_effector, evaluation, v, with_drift=False):
     velocity = evaluation.J.dot(v)
     drift = evaluation.b if with_drift else None
     if evaluation.R_WF is None:
@@ -186,20 +225,25 @@ def measure_task(
     )
 
 
-def task_error(
-    end_effector: EndEffector,
-    measured: TaskMeasurement,
-    desired_state: ArrayLike,
-    desired_acceleration: ArrayLike,
-) -> np.ndarray:
-    """[e; e_dot; a_ff - drift] (3m, each block in task rows), measured against desired.
+@per_step(_measure_task)
+def measure_task(
+    end_effector: EndEffector, evaluation: TaskEvaluation, v: Array("n"), with_drift: bool = False
+) -> TaskMeasurement:
+    """The TaskMeasurement from a DecouplingEvaluator's TaskEvaluation and the velocities v.
 
-    e = desired - measured (position rows: p_d - p; orientation rows: see
-    the module docstring), e_dot likewise for the rates, a_ff the desired
-    acceleration in task rows, less the measurement's drift (zero unless
-    it carries b). A new array; for a position task it is [p_d; pdot_d;
-    pddot_d] - [p; pdot; drift], element for element.
+    ``with_drift``: carry the evaluation's b, so that ``task_error`` returns
+    [e; e_dot; a_ff - b] (what the controller multiplies by D# [Kp Kd I]).
     """
+    _check_evaluation("measure_task", end_effector, evaluation)
+    if v.size != evaluation.J.shape[1]:
+        raise FreeswingError(
+            f"measure_task(): v must hold the plant's {evaluation.J.shape[1]} velocities "
+            f"(the evaluation's J columns), got {v.size}: {shown(v)}"
+        )
+    return _measure_task(end_effector, evaluation, v, with_drift)
+
+
+def _task_error(end_effector, measured, desired_state, desired_acceleration):
     if measured.position_state is not None:
         return np.concatenate((desired_state, desired_acceleration)) - measured.position_state
     k = end_effector.position_size
@@ -236,6 +280,53 @@ def task_error(
     )
     stack[2 * (k + 2) :] -= measured.drift
     return stack
+
+
+def _check_task_inputs(label, end_effector, measured, desired_state, desired_acceleration):
+    """The measurement and the desired motion are of ``end_effector``'s task."""
+    k, m = end_effector.position_size, end_effector.m
+    if measured.velocity.size != m or measured.p.size != k:
+        raise FreeswingError(
+            f"{label}(): measured must be of the task's {k} positions and {m} rates "
+            f"({end_effector.task_names}), got {measured.p.size} and {measured.velocity.size}"
+        )
+    if (measured.position_state is None) != (end_effector.kind != "position") or (
+        end_effector.kind == "pointing" and measured.S is None
+    ):
+        raise FreeswingError(f"{label}(): measured is not of a {end_effector.kind} task")
+    for name, value, size in (
+        ("desired_state", desired_state, end_effector.desired_state_size),
+        ("desired_acceleration", desired_acceleration, end_effector.desired_acceleration_size),
+    ):
+        if np.ndim(value) != 1 or np.size(value) != size:
+            raise FreeswingError(
+                f"{label}(): {name} must hold {size} numbers for this task "
+                f"({end_effector.task_names}), got shape {np.shape(value)}: {shown(value)}"
+            )
+
+
+@per_step(_task_error)
+def task_error(
+    end_effector: EndEffector,
+    measured: TaskMeasurement,
+    desired_state: ArrayLike,
+    desired_acceleration: ArrayLike,
+) -> np.ndarray:
+    """[e; e_dot; a_ff - drift] (3m, each block in task rows), measured against desired.
+
+    e = desired - measured (position rows: p_d - p; orientation rows: see
+    the module docstring), e_dot likewise for the rates, a_ff the desired
+    acceleration in task rows, less the measurement's drift (zero unless
+    it carries b). A new array; for a position task it is [p_d; pdot_d;
+    pddot_d] - [p; pdot; drift], element for element.
+    """
+    _check_task_inputs("task_error", end_effector, measured, desired_state, desired_acceleration)
+    return _task_error(
+        end_effector,
+        measured,
+        np.asarray(desired_state, dtype=float),
+        np.asarray(desired_acceleration, dtype=float),
+    )
 
 
 def _rotate(q, u) -> list[float]:
@@ -276,15 +367,43 @@ class TaskCommand(NamedTuple):
     acceleration: np.ndarray
 
 
-def commanded_task_acceleration(stack: np.ndarray, kp: ArrayLike, kd: ArrayLike) -> np.ndarray:
-    """v_cmd = a_ff + Kd e_dot + Kp e from the stack [e; e_dot; a_ff] of ``task_error``.
-
-    (v_cmd - b when the measurement carried the drift b.)
-    """
+def _commanded_task_acceleration(stack, kp, kd):
     m = stack.size // 3
     return stack[2 * m :] + kd * stack[m : 2 * m] + kp * stack[:m]
 
 
+def _check_gains(label: str, m: int, kp, kd) -> None:
+    for name, gain in (("kp", kp), ("kd", kd)):
+        if np.ndim(gain) > 1 or np.size(gain) not in (1, m):
+            raise FreeswingError(
+                f"{label}(): {name} must be one gain or {m} (one per task row), got {shown(gain)}"
+            )
+
+
+@per_step(_commanded_task_acceleration)
+def commanded_task_acceleration(stack: Array("s"), kp: ArrayLike, kd: ArrayLike) -> np.ndarray:
+    """v_cmd = a_ff + Kd e_dot + Kp e from the stack [e; e_dot; a_ff] of ``task_error``.
+
+    (v_cmd - b when the measurement carried the drift b.)
+    """
+    if stack.size % 3:
+        raise FreeswingError(
+            "commanded_task_acceleration(): stack must be [e; e_dot; a_ff], 3m numbers, "
+            f"got {stack.size}"
+        )
+    _check_gains("commanded_task_acceleration", stack.size // 3, kp, kd)
+    return _commanded_task_acceleration(stack, np.asarray(kp, float), np.asarray(kd, float))
+
+
+def _task_command(end_effector, measured, desired_state, desired_acceleration, kp, kd):
+    stack = _task_error(end_effector, measured, desired_state, desired_acceleration)
+    m = end_effector.m
+    return TaskCommand._make(
+        (stack[:m], stack[m : 2 * m], _commanded_task_acceleration(stack, kp, kd))
+    )
+
+
+@per_step(_task_command)
 def task_command(
     end_effector: EndEffector,
     measured: TaskMeasurement,
@@ -302,14 +421,19 @@ def task_command(
             the module docstring says.
         kp, kd: the gains, one value or one per task coordinate (m each).
     """
-    stack = _task_error(end_effector, measured, desired_state, desired_acceleration)
-    m = end_effector.m
-    return TaskCommand(stack[:m], stack[m : 2 * m], _commanded_task_acceleration(stack, kp, kd))
+    _check_task_inputs("task_command", end_effector, measured, desired_state, desired_acceleration)
+    _check_gains("task_command", end_effector.m, kp, kd)
+    return _task_command(
+        end_effector,
+        measured,
+        np.asarray(desired_state, dtype=float),
+        np.asarray(desired_acceleration, dtype=float),
+        np.asarray(kp, dtype=float),
+        np.asarray(kd, dtype=float),
+    )
 
 
 check_arguments(globals())
 
 # The per-step math calls the implementations, not the checked wrappers.
-_rotation_to_quaternion, _task_error, _commanded_task_acceleration = map(
-    unchecked, (rotation_to_quaternion, task_error, commanded_task_acceleration)
-)
+_rotation_to_quaternion = unchecked(rotation_to_quaternion)

@@ -31,7 +31,7 @@ w_d (3)], ``desired_acceleration`` = [pddot_d (k); alpha_d (3)].
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -42,11 +42,25 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from freeswing.systems.arguments import check_arguments, unchecked
+from freeswing.systems.arguments import Range, check_arguments, shown, unchecked
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 
+# The range of a path's duration (s) in which its quintic's coefficients (d / t_final^5)
+# are ordinary floats.
+MIN_T_FINAL_S = 1e-6
+MAX_T_FINAL_S = 1e12
+Duration = Annotated[float, Range(MIN_T_FINAL_S, MAX_T_FINAL_S)]
 
-def quintic_coefficients(start: ArrayLike, end: ArrayLike, t_final: float) -> np.ndarray:
+# The largest path coordinate or radius (m): a manipulator's workspace is metres; past
+# 1e6 m a path's length and its certification's samples lose their precision.
+MAX_PATH_COORDINATE_M = 1e6
+# The most a circle may turn: 1,000 turns.
+MAX_SWEEP_RAD = 2000 * math.pi
+# The most waypoints a path takes: a path is a few to a few thousand points.
+MAX_WAYPOINTS = 100_000
+
+
+def quintic_coefficients(start: ArrayLike, end: ArrayLike, t_final: Duration) -> np.ndarray:
     """Coefficients c0..c5 of the rest-to-rest quintic from start to end.
 
     For each component, c(t) = c0 + c1 t + ... + c5 t^5 with c(0) = start,
@@ -54,6 +68,11 @@ def quintic_coefficients(start: ArrayLike, end: ArrayLike, t_final: float) -> np
     c3 = 10 d / tf^3, c4 = -15 d / tf^4, c5 = 6 d / tf^5, d = end - start.
     Returns shape (..., 6) for array-valued start and end.
     """
+    if np.shape(start) != np.shape(end):
+        raise FreeswingError(
+            f"quintic_coefficients(): start and end must be of one shape, got {np.shape(start)} "
+            f"and {np.shape(end)}"
+        )
     start = np.asarray(start, dtype=float)
     delta = np.asarray(end, dtype=float) - start
     tf = float(t_final)
@@ -71,7 +90,7 @@ def quintic_coefficients(start: ArrayLike, end: ArrayLike, t_final: float) -> np
     )
 
 
-def quintic_blend(times: ArrayLike, t_final: float):
+def quintic_blend(times: ArrayLike, t_final: Duration):
     """s(t), sdot(t), sddot(t) of the 0 -> 1 rest-to-rest quintic, held after t_final.
 
     ``times`` may be a float or an array; the results have its shape.
@@ -85,12 +104,6 @@ def quintic_blend(times: ArrayLike, t_final: float):
     sdot = 30 * tau**2 * (1 - tau) ** 2 / t_final
     sddot = 60 * tau * (1 - tau) * (1 - 2 * tau) / t_final**2
     return s, sdot, sddot
-
-
-# The range of a path's duration (s) in which its quintic's coefficients (d / t_final^5)
-# are ordinary floats.
-MIN_T_FINAL_S = 1e-6
-MAX_T_FINAL_S = 1e12
 
 
 def _check_t_final(t_final) -> float:
@@ -119,6 +132,10 @@ def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np
     if not np.all(np.isfinite(point)) or (sizes is not None and point.size not in sizes):
         size = " or ".join(str(s) for s in sizes) + " " if sizes is not None else ""
         raise FreeswingError(f"{name} must be {size}finite coordinates, got {value!r}")
+    if np.abs(point).max(initial=0.0) > MAX_PATH_COORDINATE_M:
+        raise FreeswingError(
+            f"{name} must lie within +-{MAX_PATH_COORDINATE_M:g} m, got {shown(value)}"
+        )
     return point
 
 
@@ -490,6 +507,11 @@ class WaypointsSource(_PiecewiseQuinticSource):
             )
         if not np.all(np.isfinite(points)):
             raise FreeswingError("waypoints must be finite coordinates")
+        if np.abs(points).max() > MAX_PATH_COORDINATE_M or len(points) > MAX_WAYPOINTS:
+            raise FreeswingError(
+                f"waypoints must be at most {MAX_WAYPOINTS} points within "
+                f"+-{MAX_PATH_COORDINATE_M:g} m, got {len(points)}: {shown(points)}"
+            )
         t_final = _check_t_final(t_final)
         lengths = np.linalg.norm(np.diff(points, axis=0), axis=1)
         if np.any(lengths == 0.0):
@@ -551,10 +573,10 @@ class CircleSource(CartesianPathSource):
     def __init__(
         self,
         center: ArrayLike,
-        radius: float,
+        radius: Annotated[float, Range(0.0, MAX_PATH_COORDINATE_M, low_open=True)],
         t_final: float,
-        theta_start: float = 0.0,
-        theta_end: float = 2 * np.pi,
+        theta_start: Annotated[float, Range(-MAX_SWEEP_RAD, MAX_SWEEP_RAD)] = 0.0,
+        theta_end: Annotated[float, Range(-MAX_SWEEP_RAD, MAX_SWEEP_RAD)] = 2 * np.pi,
         normal: ArrayLike | None = None,
         reference: ArrayLike | None = None,
         *,
@@ -681,12 +703,12 @@ def _circle_axes(normal, reference):
     )
 
 
-def paper_line(t_final: float = 5.0) -> StraightLineSource:
+def paper_line(t_final: Duration = 5.0) -> StraightLineSource:
     """The paper's straight line (0.5, -0.5) -> (-0.5, 0.5) in 5 s."""
     return StraightLineSource(start=(0.5, -0.5), end=(-0.5, 0.5), t_final=t_final)
 
 
-def paper_circle(t_final: float = 5.0) -> CircleSource:
+def paper_circle(t_final: Duration = 5.0) -> CircleSource:
     """The paper's circle, R = 0.5 about (0, 0), one turn from (0.5, 0) in 5 s."""
     return CircleSource(center=(0.0, 0.0), radius=0.5, t_final=t_final)
 

@@ -84,7 +84,7 @@ def test_generic_quintic():
     [
         (lambda: StraightLineSource((0, 0), (1, 1), 0.0), "t_final must be a positive"),
         (lambda: StraightLineSource((0, 0), (1, 1, 1), 1.0), "end must be 2 finite"),
-        (lambda: CircleSource((0, 0), -0.5, 5.0), "radius must be a positive"),
+        (lambda: CircleSource((0, 0), -0.5, 5.0), "radius must be a finite number > 0"),
         (lambda: CircleSource((0, 0, 0, 0), 0.5, 5.0), "center must be 2 or 3 finite"),
     ],
 )
