@@ -11,8 +11,8 @@ its closest point to its farther end point).
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,13 +28,30 @@ from freeswing.analysis.regions import (
     region_map_for_arm,
     region_map_for_plant,
 )
-from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, joints_to_sample
+from freeswing.analysis.singularity import (
+    DEFAULT_RESOLUTION_DEG,
+    check_resolution,
+    joints_to_sample,
+)
 from freeswing.diagrams.arm import ArmParameters
-from freeswing.diagrams.initial import ik_configuration
+from freeswing.diagrams.initial import ik_configuration, rotation_array
 from freeswing.diagrams.models import make_model_plant, task_positions
 from freeswing.diagrams.paths import make_source
-from freeswing.diagrams.scenario import PlanarArmModel, Scenario, check_scenario_argument
-from freeswing.systems.arguments import check_arguments, check_vector
+from freeswing.diagrams.scenario import (
+    MAX_DURATION_S,
+    PlanarArmModel,
+    Scenario,
+    check_scenario_argument,
+)
+from freeswing.systems.arguments import (
+    MAX_COUNT,
+    Array,
+    Of,
+    Range,
+    check_arguments,
+    check_vector,
+    shown,
+)
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -203,6 +220,10 @@ def _checked_path(points, times, tolerance):
         )
     if not np.all(np.isfinite(points)):
         raise FreeswingError("the path has points that are not finite numbers")
+    if points.shape[0] > MAX_PATH_SAMPLES:
+        raise FreeswingError(
+            f"the path must be at most {MAX_PATH_SAMPLES:,} points, got {points.shape[0]:,}"
+        )
     tolerance = float(tolerance)
     if not np.isfinite(tolerance) or tolerance < 0.0:
         raise FreeswingError(f"tolerance must be a length >= 0, got {tolerance!r}")
@@ -218,6 +239,11 @@ def _checked_path(points, times, tolerance):
             raise FreeswingError(
                 f"the path has {points.shape[0]} points but {times.shape[0]} times "
                 "(or times that are not finite)"
+            )
+        if np.any(np.diff(times) < 0.0):
+            k = int(np.flatnonzero(np.diff(times) < 0.0)[0])
+            raise FreeswingError(
+                f"the path's times must not decrease, got t = {times[k]:g} then {times[k + 1]:g} s"
             )
 
     return points, times, tolerance, unit, time_name
@@ -284,7 +310,7 @@ def certify_source(
     region_map: RegionMap | ArmParameters,
     source: CartesianPathSource,
     *,
-    num_samples: int = DEFAULT_PATH_SAMPLES,
+    num_samples: Annotated[int, Range(2, MAX_PATH_SAMPLES)] = DEFAULT_PATH_SAMPLES,
 ) -> PathCertificate:
     """certify_path on a path source (``CartesianPathSource.sample``) over [0, t_final].
 
@@ -320,6 +346,10 @@ DEFAULT_EVIDENCE_SEEDS = 24
 # Wall-clock seconds sampled certification may take (21 points x 24 seeds take about
 # 1 s for a 20-link arm, 2 s for the UR5).
 DEFAULT_EVIDENCE_SECONDS = 120.0
+# The most path points and seeds sampled evidence takes, and the longest budget (an hour).
+MAX_EVIDENCE_POINTS = 10_000
+MAX_EVIDENCE_SEEDS = 10_000
+MAX_EVIDENCE_SECONDS = 3600.0
 
 
 @dataclass(frozen=True)
@@ -383,18 +413,22 @@ class ScenarioCertificate:
 
 def sample_path_evidence(
     plant: MultibodyPlant,
-    end_effector: EndEffector,
-    points: ArrayLike,
+    end_effector: Annotated[EndEffector, Of("plant")],
+    points: Array("k", "m"),
     *,
-    seeds: int = DEFAULT_EVIDENCE_SEEDS,
+    seeds: Annotated[int, Range(1, MAX_EVIDENCE_SEEDS)] = DEFAULT_EVIDENCE_SEEDS,
     rng: np.random.Generator | None = None,
-    max_seconds: float = DEFAULT_EVIDENCE_SECONDS,
-    rotations: Sequence[RotationMatrix] | None = None,
+    max_seconds: Annotated[
+        float, Range(0.0, MAX_EVIDENCE_SECONDS, low_open=True)
+    ] = DEFAULT_EVIDENCE_SECONDS,
+    rotations: Array("k", 3, 3) | None = None,
 ) -> SamplingEvidence:
     """Samples configurations reaching each point (IK from random seeds) and their measure.
 
-    For a pointing or pose task, ``rotations`` (N, 3, 3) are the frame's
-    orientations at the points, which each configuration meets too.
+    ``points`` (K, m): path points, m the end effector's controlled coordinates
+    (the time is bounded by ``max_seconds``). For a pointing or pose task,
+    ``rotations`` (K, 3, 3) are the frame's orientations at the points, which
+    each configuration meets too.
 
     D comes from ``freeswing.systems.dynamics.calc_decoupling_terms``, the one
     implementation. Seeds are uniform over each joint's limits (a full turn
@@ -407,6 +441,18 @@ def sample_path_evidence(
 
     rng = np.random.default_rng(0) if rng is None else rng
     points = np.atleast_2d(np.asarray(points, dtype=float))
+    m = len(end_effector.axes)
+    if points.ndim != 2 or points.shape[1] != m:
+        raise FreeswingError(
+            f"points must be path points of {m} coordinates (the end effector's axes "
+            f"{end_effector.axis_names}), one row each, got shape {points.shape}"
+        )
+    if rotations is not None:
+        if len(rotations) != len(points):
+            raise FreeswingError(
+                f"rotations must be one per path point ({len(points)}), got {len(rotations)}"
+            )
+        rotations = [rotation_array(f"rotations[{k}]", R) for k, R in enumerate(rotations)]
     lower = np.nan_to_num(np.asarray(plant.GetPositionLowerLimits()), neginf=-np.pi)
     upper = np.nan_to_num(np.asarray(plant.GetPositionUpperLimits()), posinf=np.pi)
     lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)
@@ -463,17 +509,31 @@ def error_response(
     """The exact solution of e'' + kd e' + kp e = 0 per axis (Theorem 1), (N, m).
 
     The tip of an exactly linearized arm is at p_d(t) + e(t): from an error
-    e0 at the start it approaches the path along this response.
+    e0 at the start it approaches the path along this response. ``times`` (s)
+    lie within +-1e9 s; the gains kp, kd are > 0 (Theorem 1's); at most 10^7
+    values (times x axes) are computed.
     """
     t = check_vector("times", np.atleast_1d(times))[:, None]
     e0 = check_vector("e0", np.atleast_1d(e0))
     e0_dot = check_vector("e0_dot", np.atleast_1d(e0_dot), e0.size)
+    if t.size and np.abs(t).max() > MAX_DURATION_S:
+        raise FreeswingError(
+            f"times must lie within -{MAX_DURATION_S:g}..{MAX_DURATION_S:g} s, got {shown(times)}"
+        )
+    if t.shape[0] * e0.size > MAX_COUNT:
+        raise FreeswingError(
+            f"the response has {t.shape[0]:,} times x {e0.size:,} axes, more than "
+            f"{MAX_COUNT:,} values"
+        )
     try:
         kp, kd = np.broadcast_to(kp, e0.shape), np.broadcast_to(kd, e0.shape)
     except ValueError:
         raise FreeswingError(
             f"kp and kd must be one number or {e0.size} (one per axis), got {kp!r} and {kd!r}"
         ) from None
+    for name, gains in (("kp", kp), ("kd", kd)):
+        if not np.all(np.asarray(gains, dtype=float) > 0.0):
+            raise FreeswingError(f"{name} must be gains > 0, got {shown(gains.tolist())}")
     out = np.empty((t.shape[0], e0.size))
     for k in range(e0.size):
         disc = kd[k] ** 2 - 4 * kp[k]
@@ -490,6 +550,11 @@ def error_response(
             r1, r2 = (-kd[k] + np.sqrt(disc)) / 2, (-kd[k] - np.sqrt(disc)) / 2
             c2 = (e0_dot[k] - r1 * e0[k]) / (r2 - r1)
             out[:, k] = (e0[k] - c2) * np.exp(r1 * tk) + c2 * np.exp(r2 * tk)
+    if not np.all(np.isfinite(out)):
+        raise FreeswingError(
+            "the error response overflows double precision for these gains, errors and times "
+            f"(kp = {shown(kp.tolist())}, kd = {shown(kd.tolist())})"
+        )
     return out
 
 
@@ -518,8 +583,8 @@ def certify_scenario(
     *,
     cache: RegionCache | None = None,
     resolution_deg: float | None = None,
-    evidence_points: int = DEFAULT_EVIDENCE_POINTS,
-    evidence_seeds: int = DEFAULT_EVIDENCE_SEEDS,
+    evidence_points: Annotated[int, Range(1, MAX_EVIDENCE_POINTS)] = DEFAULT_EVIDENCE_POINTS,
+    evidence_seeds: Annotated[int, Range(1, MAX_EVIDENCE_SEEDS)] = DEFAULT_EVIDENCE_SEEDS,
 ) -> ScenarioCertificate:
     """Certifies a scenario's path, and its explicit start, at its threshold (Section 4).
 
@@ -531,6 +596,7 @@ def certify_scenario(
     """
     check_scenario_argument(scenario, "certify_scenario")
     resolution = DEFAULT_RESOLUTION_DEG if resolution_deg is None else resolution_deg
+    check_resolution(resolution)  # also where the path is sampled (and the map not drawn)
     eps = scenario.controller.singularity_threshold
     handles = make_model_plant(scenario.model)
     plant, ee = handles.plant, handles.end_effector
@@ -653,19 +719,31 @@ class CertificationRefused(FreeswingError):
 
 
 def check_scenario(
-    scenario: Scenario, *, cache: RegionCache | None = None, **kwargs
+    scenario: Scenario,
+    *,
+    cache: RegionCache | None = None,
+    resolution_deg: float | None = None,
+    evidence_points: Annotated[int, Range(1, MAX_EVIDENCE_POINTS)] = DEFAULT_EVIDENCE_POINTS,
+    evidence_seeds: Annotated[int, Range(1, MAX_EVIDENCE_SEEDS)] = DEFAULT_EVIDENCE_SEEDS,
 ) -> ScenarioCertificate | None:
     """Applies the scenario's ``certify`` policy before a run.
 
     "skip": returns None. "record": certifies and returns the certificate;
     only an unreachable point is refused. "refuse": also refuses a path that
     is not certified. A refusal is a ``CertificationRefused`` (a
-    FreeswingError) naming the first offending point.
+    FreeswingError) naming the first offending point. ``resolution_deg``,
+    ``evidence_points`` and ``evidence_seeds`` are ``certify_scenario``'s.
     """
     check_scenario_argument(scenario, "check_scenario")
     if scenario.certify == "skip":
         return None
-    certificate = certify_scenario(scenario, cache=cache, **kwargs)
+    certificate = certify_scenario(
+        scenario,
+        cache=cache,
+        resolution_deg=resolution_deg,
+        evidence_points=evidence_points,
+        evidence_seeds=evidence_seeds,
+    )
     if certificate.refused and (scenario.certify == "refuse" or certificate.unreachable):
         raise CertificationRefused(certificate)
     return certificate

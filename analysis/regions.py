@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -30,6 +31,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.analysis.singularity import (
     DEFAULT_RESOLUTION_DEG,
+    MaxSamples,
     SingularityMap,
     cell_reduce,
     check_eps,
@@ -37,7 +39,15 @@ from freeswing.analysis.singularity import (
     singularity_map,
 )
 from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import (
+    NonNegative,
+    Of,
+    Positive,
+    Range,
+    check_arguments,
+    check_vector,
+    shown,
+)
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     EndEffector,
@@ -100,11 +110,25 @@ class RegionMap:
 
 
 def merge_intervals(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
-    """The union of the closed intervals [lo_i, hi_i], as sorted disjoint intervals."""
-    lo = np.asarray(lo, dtype=float).reshape(-1)
-    hi = np.asarray(hi, dtype=float).reshape(-1)
+    """The union of the closed intervals [lo_i, hi_i], as sorted disjoint intervals.
+
+    ``lo`` and ``hi`` are as many finite numbers each (none: no interval), lo_i <= hi_i.
+    """
+    lo = check_vector("lo", np.ravel(lo) if isinstance(lo, np.ndarray) else lo)
+    hi = check_vector("hi", np.ravel(hi) if isinstance(hi, np.ndarray) else hi)
+    if hi.size != lo.size:
+        raise FreeswingError(
+            f"lo and hi must hold as many numbers (one interval each), got {lo.size} and {hi.size}"
+        )
     if lo.size == 0:
         return []
+    reversed_ = np.flatnonzero(lo > hi)
+    if reversed_.size:
+        k = int(reversed_[0])
+        raise FreeswingError(
+            f"interval {k} is reversed: lo must be <= hi, got lo = {float(lo[k])!r} > "
+            f"hi = {float(hi[k])!r}"
+        )
     order = np.argsort(lo, kind="stable")
     lo, hi = lo[order], hi[order]
     reach = np.maximum.accumulate(hi)
@@ -116,7 +140,21 @@ def merge_intervals(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]
 def complement_intervals(
     outer: tuple[float, float], intervals: Sequence[tuple[float, float]]
 ) -> list[tuple[float, float]]:
-    """[outer] minus the union of sorted disjoint ``intervals`` (closures kept)."""
+    """[outer] minus the union of sorted disjoint ``intervals`` (closures kept).
+
+    ``outer`` is (lo, hi) with lo <= hi; each interval is (lo, hi) with lo <= hi, in
+    increasing order of lo (as ``merge_intervals`` returns them).
+    """
+    _check_interval("outer", outer)
+    previous = -np.inf
+    for k, interval in enumerate(intervals):
+        _check_interval(f"intervals[{k}]", interval)
+        if interval[0] < previous:
+            raise FreeswingError(
+                f"intervals must be sorted by their lower ends, got {interval!r} after one "
+                f"starting at {previous!r}"
+            )
+        previous = interval[0]
     out = []
     cursor = outer[0]
     for lo, hi in intervals:
@@ -130,10 +168,17 @@ def complement_intervals(
     return [(a, b) for a, b in out if b > a]
 
 
+def _check_interval(name: str, interval) -> None:
+    """An interval (lo, hi) of finite numbers with lo <= hi, or one sentence naming it."""
+    lo, hi = interval
+    if not lo <= hi:
+        raise FreeswingError(f"{name} must be an interval (lo, hi) with lo <= hi, got {interval!r}")
+
+
 def cartesian_regions(
     smap: SingularityMap,
     *,
-    workspace_radius: tuple[float, float] | None = None,
+    workspace_radius: tuple[NonNegative, NonNegative] | None = None,
     workspace_method: str | None = None,
     params: ArmParameters | None = None,
 ) -> RegionMap:
@@ -142,9 +187,11 @@ def cartesian_regions(
     Args:
         smap: a map of a plant with two controlled axes whose base joint was
             found invariant (normal to the controlled plane).
-        workspace_radius: the reachable (r_min, r_max); by default the range
-            of tip radii over the map's cells (corners +- radius_padding).
-        workspace_method: a sentence on where ``workspace_radius`` comes from.
+        workspace_radius: the reachable (r_min, r_max), 0 <= r_min <= r_max;
+            by default the range of tip radii over the map's cells (corners
+            +- radius_padding).
+        workspace_method: a sentence on where a given ``workspace_radius``
+            comes from (only with one: the default says its own).
         params: the arm's parameters, kept in the result.
 
     Raises:
@@ -158,6 +205,15 @@ def cartesian_regions(
             f"this map controls axes {smap.axes} and has "
             f"{len(smap.invariant_joints)} such joints"
         )
+    if workspace_radius is not None:
+        _check_interval("workspace_radius", workspace_radius)
+    elif workspace_method is not None:
+        raise FreeswingError(
+            f"workspace_method says where a given workspace_radius comes from; got "
+            f"{shown(workspace_method)} without a workspace_radius"
+        )
+    if workspace_method is not None and not workspace_method.strip():
+        raise FreeswingError("workspace_method must be a sentence, got an empty one")
     base = smap.invariant_joints[0]
     axes = list(smap.axes)
     center = np.asarray(base.origin_W, dtype=float)[axes]
@@ -196,10 +252,17 @@ def cartesian_regions(
 def planar_chain_workspace(lengths: ArrayLike) -> tuple[float, float]:
     """Exact reachable radii of a planar revolute chain without joint limits.
 
-    r_max = sum L, r_min = max(0, 2 max L - sum L).
+    r_max = sum L, r_min = max(0, 2 max L - sum L); ``lengths`` are one or more
+    positive numbers (m).
     """
-    if isinstance(lengths, str | bytes) or not hasattr(lengths, "__len__") or not lengths:
-        raise FreeswingError(f"lengths must be the links' lengths (m), got {lengths!r}")
+    try:
+        one_axis = np.ndim(lengths) == 1 and np.size(lengths) > 0
+    except ValueError:  # a ragged list
+        one_axis = False
+    if isinstance(lengths, str | bytes) or not one_axis:
+        raise FreeswingError(f"lengths must be the links' lengths (m), got {shown(lengths)}")
+    if isinstance(lengths, np.ndarray):
+        lengths = lengths.tolist()
     lengths = np.array([check_number("a link's length", x, positive=True) for x in lengths])
     total = float(lengths.sum())
     return (max(0.0, 2.0 * float(lengths.max()) - total), total)
@@ -210,6 +273,10 @@ def _normalized(params: ArmParameters) -> ArmParameters:
     return dataclasses.replace(params, plane="horizontal", damping=0.0, gravity=GRAVITY)
 
 
+# The most maps a RegionCache keeps (each may hold up to DEFAULT_MAX_SAMPLES samples).
+MAX_KEPT = 1000
+
+
 class RegionCache:
     """Region maps already computed, per (arm, resolution, eps); an explicit object.
 
@@ -218,7 +285,7 @@ class RegionCache:
     reproduce``; nothing is cached between calls without one.
     """
 
-    def __init__(self, kept: int = 32):
+    def __init__(self, kept: Annotated[int, Range(1, MAX_KEPT)] = 32):
         self._maps: dict = {}
         self._kept = int(kept)
 
@@ -234,7 +301,7 @@ def region_map_for_arm(
     params: ArmParameters,
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
-    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    eps: Positive = DEFAULT_SINGULARITY_THRESHOLD,
     progress: Callable | None = None,
     cache: RegionCache | None = None,
 ) -> RegionMap:
@@ -266,12 +333,12 @@ def region_map_for_arm(
 
 def region_map_for_plant(
     plant: MultibodyPlant,
-    end_effector: EndEffector,
+    end_effector: Annotated[EndEffector, Of("plant")],
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
-    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
+    eps: Positive = DEFAULT_SINGULARITY_THRESHOLD,
     progress: Callable | None = None,
-    max_samples: int | None = None,
+    max_samples: MaxSamples | None = None,
 ) -> RegionMap:
     """The Cartesian regions of any planar-task plant (e.g. a URDF arm).
 

@@ -41,12 +41,20 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Annotated, Literal
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import (
+    Of,
+    Positive,
+    PositiveCount,
+    Range,
+    check_arguments,
+    is_number,
+)
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     EndEffector,
@@ -62,6 +70,8 @@ from freeswing.systems.dynamics import (
 DEFAULT_RESOLUTION_DEG = 0.5
 DEFAULT_PRISMATIC_STEP = 0.01  # m
 DEFAULT_MAX_SAMPLES = 20_000_000
+# A map's samples: at most DEFAULT_MAX_SAMPLES (about 0.9 GB); a caller may only lower it.
+MaxSamples = Annotated[int, Range(1, DEFAULT_MAX_SAMPLES)]
 # Memory the map keeps per sample: measure, signed measure, p_WE (3), flags.
 _BYTES_PER_SAMPLE = 8 + 8 + 24 + 4
 DEFAULT_CHUNK_SAMPLES = 1 << 17
@@ -206,16 +216,18 @@ class SingularityMap:
 
 
 def _check_positive(name: str, value, unit: str) -> float:
+    if not is_number(value):  # a bool is not a number (True is not 1 deg), nor is text
+        raise FreeswingError(f"{name} must be a positive number{unit}, got {value!r}")
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise FreeswingError(f"{name} must be a positive number{unit}, got {value!r}") from None
+    except OverflowError:  # an int past the float range
+        number = math.inf
     if not np.isfinite(number) or number <= 0.0:
         raise FreeswingError(f"{name} must be a positive finite number{unit}, got {value!r}")
     return number
 
 
-def check_resolution(resolution_deg) -> float:
+def check_resolution(resolution_deg: float) -> float:
     """Returns the resolution as a float, or raises FreeswingError."""
     resolution = _check_positive("the map resolution", resolution_deg, " of degrees")
     if resolution > 90.0:
@@ -226,7 +238,7 @@ def check_resolution(resolution_deg) -> float:
     return resolution
 
 
-def check_eps(eps) -> float:
+def check_eps(eps: float) -> float:
     """Returns the singularity threshold as a float, or raises FreeswingError."""
     return _check_positive("the singularity threshold eps", eps, "")
 
@@ -294,7 +306,9 @@ def _invariance_reason(plant: MultibodyPlant, joint, axes) -> InvariantJoint | N
     )
 
 
-def joints_to_sample(plant: MultibodyPlant, end_effector: EndEffector) -> list[str]:
+def joints_to_sample(
+    plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")]
+) -> list[str]:
     """Names of the joints a map would sample (those the measure may depend on)."""
     return [
         joint.name()
@@ -395,16 +409,37 @@ def cell_reduce(
     sample_values: np.ndarray,
     periodic: Sequence[bool],
     op: Callable = np.logical_or,
-    skip: Sequence[int] | None = None,
+    skip: int | None = None,
 ):
     """Reduces sample values over the 2^d corners of every cell with ``op``.
 
     Args:
-        sample_values: an array on the samples, or on edges along ``skip``.
+        sample_values: an array on the samples, or on edges along ``skip``;
+            one axis per entry of ``periodic``.
         periodic: per axis, whether it wraps around.
         op: a binary ufunc (np.logical_or, np.minimum, np.maximum).
         skip: an axis already reduced (edge arrays); it is left as is.
     """
+    array = np.asarray(sample_values)
+    if array.ndim != len(periodic) or array.size == 0:
+        raise FreeswingError(
+            f"sample_values must have one axis per entry of periodic ({len(periodic)}), "
+            f"none empty, got shape {array.shape}"
+        )
+    if skip is not None and not 0 <= skip < array.ndim:
+        raise FreeswingError(
+            f"skip must be an axis of sample_values (0..{array.ndim - 1}), got {skip!r}"
+        )
+    short = [
+        axis
+        for axis, wrap in enumerate(periodic)
+        if axis != skip and array.shape[axis] < (1 if wrap else 2)
+    ]
+    if short:
+        raise FreeswingError(
+            f"sample_values has too few samples along axis {short[0]} for a cell "
+            f"(2 on an axis that does not wrap), got shape {array.shape}"
+        )
     out = sample_values
     for axis, wrap in enumerate(periodic):
         if axis != skip:
@@ -532,16 +567,16 @@ def _measures(M, J, B):
 
 def singularity_map(
     plant: MultibodyPlant,
-    end_effector: EndEffector,
+    end_effector: Annotated[EndEffector, Of("plant")],
     *,
     resolution_deg: float = DEFAULT_RESOLUTION_DEG,
-    eps: float = DEFAULT_SINGULARITY_THRESHOLD,
-    method: str = "auto",
+    eps: Positive = DEFAULT_SINGULARITY_THRESHOLD,
+    method: Literal["auto", "trig", "loop"] = "auto",
     ranges: Mapping[str, tuple[float, float]] | None = None,
-    prismatic_step: float = DEFAULT_PRISMATIC_STEP,
+    prismatic_step: Positive = DEFAULT_PRISMATIC_STEP,
     sample_invariant_joints: bool = False,
-    max_samples: int = DEFAULT_MAX_SAMPLES,
-    chunk_samples: int = DEFAULT_CHUNK_SAMPLES,
+    max_samples: MaxSamples = DEFAULT_MAX_SAMPLES,
+    chunk_samples: PositiveCount = DEFAULT_CHUNK_SAMPLES,
     progress: Callable[[int, int], None] | None = None,
 ) -> SingularityMap:
     """Samples det(D D^T) over joint space and flags the singular cells.
@@ -562,8 +597,9 @@ def singularity_map(
         prismatic_step: spacing of the samples of prismatic joints (m).
         sample_invariant_joints: sample every joint, even those the measure
             provably does not depend on.
-        max_samples: refuse grids with more samples than this.
-        chunk_samples: samples evaluated at once (bounds memory).
+        max_samples: refuse grids with more samples than this (at most
+            DEFAULT_MAX_SAMPLES, about 0.9 GB of map).
+        chunk_samples: samples evaluated at once (bounds memory), 1..10^7.
         progress: called as progress(rows_done, rows_total) after each chunk
             of the first sampled joint's values.
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -20,7 +21,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import NonNegative, Range, check_arguments, shown
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -50,7 +51,7 @@ PASSIVE_JOINT_RGBA = (0.85, 0.10, 0.15, 1.0)
 LINK_WIDTH = 0.05
 
 
-def joint_name(number: int) -> str:
+def joint_name(number: Annotated[int, Range(1, MAX_LINKS)]) -> str:
     """The name of joint ``number`` (1-based, from the base)."""
     if number < 1:
         raise FreeswingError(f"joints are numbered from 1 (the base), got {number!r}")
@@ -58,8 +59,14 @@ def joint_name(number: int) -> str:
 
 
 def _parse_passive(passive, n: int) -> tuple[int, ...]:
-    if isinstance(passive, int | str):
+    if isinstance(passive, int | np.integer | str) and not isinstance(passive, bool):
         passive = (passive,)
+    elif isinstance(passive, np.ndarray) and passive.ndim == 1:
+        passive = passive.tolist()
+    if not isinstance(passive, list | tuple):
+        raise FreeswingError(
+            f"passive must be joint numbers or names (joint1..joint{n}), got {shown(passive)}"
+        )
     numbers = []
     for item in passive:
         text = item[len("joint") :] if isinstance(item, str) and item.startswith("joint") else item
@@ -82,6 +89,12 @@ def _parse_passive(passive, n: int) -> tuple[int, ...]:
 # Physically meaningful link values: outside these the dynamics under- or
 # overflow in double precision (a mass of 1e-300 kg makes det(D D^T) NaN).
 LINK_RANGES = {"length": (1e-4, 1e4), "mass": (1e-6, 1e6)}
+# The most configurations one call's kinematics evaluates (of the plant: one evaluation
+# each, about 10 us; 10 s).
+MAX_CONFIGURATIONS = 1_000_000
+# The largest joint damping (N m s / rad) and gravity (m/s^2, a thousand g) an arm takes.
+MAX_DAMPING = 1e6
+MAX_GRAVITY = 1e4
 # The most links the planar preset builds: a run of 300 links spends minutes in
 # inverse kinematics and the summary before its first step.
 MAX_LINKS = 100
@@ -139,26 +152,32 @@ class ArmParameters:
         masses = _positive_tuple("mass", self.masses, "kg")
         if len(masses) != len(lengths):
             raise FreeswingError(f"got {len(lengths)} link lengths but {len(masses)} masses")
-        if self.plane not in PLANES:
+        if not isinstance(self.plane, str) or self.plane not in PLANES:
             raise FreeswingError(f"unknown plane {self.plane!r}: use 'horizontal' or 'vertical'")
         per_joint = isinstance(self.damping, list | tuple | np.ndarray)
         for d in np.ravel(self.damping).tolist() if per_joint else [self.damping]:
             check_number("joint damping", d, nonnegative=True)
-        try:
-            damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
-        except (TypeError, ValueError):
+        if per_joint and (np.ndim(self.damping) != 1 or len(self.damping) != len(lengths)):
             raise FreeswingError(
                 f"joint damping must be one number or {len(lengths)} (one per joint), got "
-                f"{self.damping!r}"
-            ) from None
-        if not np.all(np.isfinite(damping)) or np.any(damping < 0):
-            raise FreeswingError(f"joint damping must be >= 0, got {self.damping!r}")
-        if not np.isfinite(self.gravity) or self.gravity < 0:
-            raise FreeswingError(f"gravity must be >= 0, got {self.gravity!r}")
+                f"{shown(self.damping)}"
+            )
+        damping = np.broadcast_to(np.asarray(self.damping, dtype=float), len(lengths))
+        if np.any(damping > MAX_DAMPING):
+            raise FreeswingError(
+                f"joint damping must lie within 0..{MAX_DAMPING:g} N m s/rad, got "
+                f"{shown(self.damping)}"
+            )
+        gravity = check_number("gravity", self.gravity, nonnegative=True)
+        if gravity > MAX_GRAVITY:
+            raise FreeswingError(
+                f"gravity must lie within 0..{MAX_GRAVITY:g} m/s^2, got {self.gravity!r}"
+            )
         object.__setattr__(self, "lengths", lengths)
         object.__setattr__(self, "masses", masses)
         object.__setattr__(self, "passive", _parse_passive(self.passive, len(lengths)))
         object.__setattr__(self, "damping", tuple(float(d) for d in damping))
+        object.__setattr__(self, "gravity", gravity)
 
     @property
     def n(self) -> int:
@@ -183,7 +202,7 @@ def preset(
     *,
     lengths: Sequence[float] | None = None,
     masses: Sequence[float] | None = None,
-    damping: float = 0.0,
+    damping: NonNegative = 0.0,
 ) -> ArmParameters:
     """The paper's arm from a table name, with optional overrides."""
     key = str(table).upper()
@@ -228,6 +247,11 @@ def add_planar_arm(plant: MultibodyPlant, params: ArmParameters) -> PlanarArm:
     if plant.is_finalized():
         raise FreeswingError(
             f"add_planar_arm needs a MultibodyPlant that is not finalized yet, got {plant!r}"
+        )
+    if plant.HasModelInstanceNamed("freeswing_arm"):
+        raise FreeswingError(
+            "add_planar_arm: the plant holds a planar arm already (model instance "
+            "'freeswing_arm'); add each arm to a plant of its own"
         )
     instance = plant.AddModelInstance("freeswing_arm")
     bodies, joints = [], []
@@ -317,6 +341,10 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
             f"q must hold {params.n} joint angles (one per link) in its last axis, got shape "
             f"{q.shape}"
         )
+    if q.size // params.n > MAX_CONFIGURATIONS:
+        raise FreeswingError(
+            f"q must be at most {MAX_CONFIGURATIONS:,} configurations, got {q.size // params.n:,}"
+        )
     phi = np.cumsum(q, axis=-1)
     L = np.asarray(params.lengths)
     steps = L * np.stack([np.cos(phi), np.sin(phi)], axis=-1).swapaxes(-1, -2)
@@ -367,7 +395,7 @@ def hanging_configuration(
     w = tip - hanging
     L1, L2 = L[free[0]], L[free[1]]
     r = float(np.hypot(*w))
-    cos_delta = (r**2 - L1**2 - L2**2) / (2 * L1 * L2)
+    cos_delta = (r * r - L1**2 - L2**2) / (2 * L1 * L2)  # r * r: inf past 1e154, no error
     if not -1.0 - 1e-12 <= cos_delta <= 1.0 + 1e-12:
         pose = "hanging" if down == -np.pi / 2 else f"at {np.degrees(down):g} deg"
         raise FreeswingError(

@@ -33,18 +33,19 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Joint
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 
 from freeswing.diagrams.models import ModelHandles, add_model, control_model
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
-from freeswing.systems.arguments import check_arguments, check_fields
+from freeswing.systems.arguments import Of, check_arguments, check_fields
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import EndEffector, FreeswingError
 from freeswing.systems.faults import (
@@ -76,15 +77,15 @@ def _check_builder(builder, who: str) -> None:
 def add_cartesian_controller(
     builder: DiagramBuilder,
     plant: MultibodyPlant,
-    end_effector: EndEffector,
+    end_effector: Annotated[EndEffector, Of("plant")],
     source: CartesianPathSource,
     *,
     config: ControllerConfig | None = None,
     control_plant: MultibodyPlant | None = None,
-    control_end_effector: EndEffector | None = None,
+    control_end_effector: Annotated[EndEffector, Of("control_plant")] | None = None,
     passive_joints: str | Joint | Sequence[str | Joint] | None = None,
     name: str = "cartesian_controller",
-    state_port=None,
+    state_port: OutputPort | None = None,
 ) -> CartesianUnderactuatedController:
     """Adds the paper's controller to ``builder`` and feeds it from a plant and a path.
 
@@ -121,8 +122,41 @@ def add_cartesian_controller(
             + ("with" if end_effector.kind != "position" else "without")
             + " an orientation"
         )
+    systems = builder.GetSystems()
+    if any(system.get_name() == name for system in systems):
+        raise FreeswingError(
+            f"add_cartesian_controller: the builder holds a system named {name!r} already"
+        )
+    top_level = f"::{source.get_name() or '_'}"  # the path of a system in no diagram
+    if source not in systems and source.GetSystemPathname() != top_level:
+        raise FreeswingError(
+            "add_cartesian_controller: source is part of another diagram already; make a new "
+            "path source"
+        )
+    if plant not in systems:
+        raise FreeswingError(
+            "add_cartesian_controller: plant must be a system of the builder (its state feeds "
+            "the controller)"
+        )
+    if state_port is not None and state_port.get_system() not in systems:
+        raise FreeswingError(
+            "add_cartesian_controller: state_port must be an output of a system of the builder"
+        )
+    if (control_plant is None) != (control_end_effector is None):
+        raise FreeswingError(
+            "add_cartesian_controller: give control_plant and control_end_effector together "
+            "(or neither, to control the simulated plant)"
+        )
     if control_plant is None:
         control_plant, control_end_effector = plant, end_effector
+    states = control_plant.num_multibody_states()
+    feed = plant.get_state_output_port() if state_port is None else state_port
+    if feed.size() != states or control_plant.num_actuators() != plant.num_actuators():
+        raise FreeswingError(
+            f"add_cartesian_controller: the controller's model has {states} states and "
+            f"{control_plant.num_actuators()} actuators, but it would read {feed.size()} states "
+            f"and drive {plant.num_actuators()} actuators"
+        )
     controller = builder.AddNamedSystem(
         name,
         CartesianUnderactuatedController(
@@ -146,7 +180,9 @@ def _connect_law(builder, law, plant, source, state_port=None):
     )
 
 
-def check_failure(failure: FailureSpec, plant: MultibodyPlant, end_effector: EndEffector):
+def check_failure(
+    failure: FailureSpec, plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")]
+):
     """Raises FreeswingError (one sentence) unless ``failure`` can be run on ``plant``.
 
     An unknown actuator is named with the plant's actuators and the joints that

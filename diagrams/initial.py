@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 from collections.abc import Sequence
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -26,16 +27,40 @@ from freeswing.diagrams.arm import hanging_configuration
 from freeswing.diagrams.models import ModelHandles
 from freeswing.diagrams.scenario import PlanarArmModel, Scenario
 from freeswing.signals import reraise_interrupt
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import Of, Range, check_arguments, check_vector, shown
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
     calc_task_position,
     check_count,
 )
+from freeswing.systems.tasks import ROTATION_TOLERANCE
 
 # How close (m, and rad for an orientation) the solved tip must be to the target.
 IK_TOLERANCE = 1e-6
+
+
+def rotation_array(name: str, R) -> np.ndarray:
+    """``R`` (a RotationMatrix, or a 3 x 3 matrix orthonormal to ROTATION_TOLERANCE with
+    det +1) as a 3 x 3 array, or one FreeswingError sentence naming ``name``."""
+    if isinstance(R, RotationMatrix):
+        return R.matrix()
+    try:
+        array = None if isinstance(R, str | bytes) else np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if (
+        array is None
+        or array.shape != (3, 3)
+        or not np.isfinite(array).all()
+        or np.abs(array.T @ array - np.eye(3)).max() > ROTATION_TOLERANCE
+        or np.linalg.det(array) <= 0.0
+    ):
+        raise FreeswingError(
+            f"{name} must be a rotation (a RotationMatrix, or an orthonormal 3 x 3 matrix with "
+            f"det +1), got {shown(R)}"
+        )
+    return array
 
 
 def orientation_miss(
@@ -44,10 +69,14 @@ def orientation_miss(
     R_target: RotationMatrix | ArrayLike,
 ) -> float:
     """The angle (rad) between the frame and the target: the whole rotation for a pose,
-    the tool axis's direction for pointing, 0 for a position task."""
-    if end_effector.kind == "position" or R_target is None:
+    the tool axis's direction for pointing, 0 for a position task. ``R_WF`` and
+    ``R_target`` are rotations (RotationMatrix or 3 x 3), whatever the task."""
+    R_WF = rotation_array("R_WF", R_WF)
+    if R_target is None:
         return 0.0
-    R_WF, R_target = np.asarray(R_WF), np.asarray(R_target)
+    R_target = rotation_array("R_target", R_target)
+    if end_effector.kind == "position":
+        return 0.0
     if end_effector.kind == "pointing":
         a, a_d = R_WF @ end_effector.tool_axis, R_target @ end_effector.tool_axis
         return float(np.arctan2(np.linalg.norm(np.cross(a, a_d)), a @ a_d))
@@ -136,13 +165,13 @@ def _add_orientation_constraint(ik, plant, end_effector: EndEffector, rotation, 
 
 def ik_configuration(
     plant: MultibodyPlant,
-    end_effector: EndEffector,
+    end_effector: Annotated[EndEffector, Of("plant")],
     target: ArrayLike,
     *,
     seed: ArrayLike | None = None,
     passive_joints: str | Sequence[str] = (),
     equilibrium: bool = True,
-    restarts: int | None = None,
+    restarts: Annotated[int, Range(0, MAX_IK_RESTARTS)] | None = None,
     rotation: RotationMatrix | ArrayLike | None = None,
 ) -> np.ndarray:
     """A configuration whose controlled coordinates equal ``target``.
@@ -167,15 +196,22 @@ def ik_configuration(
             f"axes), got {target.size}: {target.tolist()!r}"
         )
     nq = plant.num_positions()
-    seed = np.zeros(nq) if seed is None or len(seed) == 0 else np.asarray(seed, dtype=float)
+    seed = np.zeros(nq) if seed is None or np.size(seed) == 0 else np.asarray(seed, dtype=float)
     if seed.shape != (nq,):
-        raise FreeswingError(f"initial.seed needs {nq} joint positions, got {seed.size}")
+        raise FreeswingError(
+            f"initial.seed needs {nq} joint positions, got {seed.size}: {shown(seed.tolist())}"
+        )
+    if rotation is not None:
+        rotation = rotation_array("rotation", rotation)
     lower = np.full(3, -np.inf)
     upper = np.full(3, np.inf)
     for k, axis in enumerate(end_effector.axes):
         lower[axis] = upper[axis] = target[k]
     if isinstance(passive_joints, str):  # one joint's name, not its letters
         passive_joints = (passive_joints,)
+    unknown = [name for name in passive_joints if not plant.HasJointNamed(name)]
+    if unknown:
+        raise FreeswingError(f"passive_joints names no joint of the plant: {unknown[0]!r}")
     passive_v = _passive_velocity_indices(plant, passive_joints)
     attempts = [True, False] if equilibrium and passive_v and _has_gravity(plant) else [False]
     best_miss = np.inf
@@ -291,9 +327,22 @@ def initial_state(
         return q0, v0, "given"
     rule = initial.rule
     planar = isinstance(scenario.model, PlanarArmModel)
-    start_point = np.asarray(start_point, dtype=float)
+    if planar != (model.arm is not None) or (
+        planar and model.arm.params != scenario.model.arm_parameters()
+    ):
+        raise FreeswingError(
+            "model must be built from the scenario's model (make_model_plant(scenario.model)): "
+            f"the scenario has a {type(scenario.model).__name__}, the model is "
+            + (f"the planar arm {model.arm.params}" if model.arm is not None else "a model file")
+        )
+    m = len(model.end_effector.axes)
+    start_point = check_vector("start_point", start_point, m)
     if initial.tip_offset:
-        start_point = start_point + np.asarray(initial.tip_offset, dtype=float)
+        start_point = start_point + check_vector("initial.tip_offset", initial.tip_offset, m)
+    if scenario.failure is not None and not plant.HasJointActuatorNamed(scenario.failure.actuator):
+        raise FreeswingError(
+            f"failure.actuator {scenario.failure.actuator!r} is not an actuator of the model"
+        )
     if rule == "hanging" and not planar:
         raise FreeswingError(
             "initial.rule 'hanging' applies to the planar preset only; use 'ik' or give q0"

@@ -37,6 +37,7 @@ import shutil
 import tempfile
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
+from typing import Literal
 from urllib.parse import unquote, urlparse
 
 from pydrake.multibody.parsing import PackageMap
@@ -112,14 +113,28 @@ def _export(source: Path, target: str, folder: Path) -> None:
             (folder / extra_name).write_bytes(data)
 
 
-def convert(source: str | os.PathLike, target: str) -> tuple[Path, bool]:
+def _check_file(what: str, path) -> Path:
+    """``path`` as a Path when it is a regular file, else one sentence: it does not exist,
+    or it is a folder (or something else)."""
+    path = Path(path)
+    try:
+        exists, is_file = path.exists(), path.is_file()
+    except (OSError, RuntimeError, ValueError):  # a link loop, a NUL in the name
+        exists, is_file = True, False
+    if not exists:
+        raise FreeswingError(f"the {what} {str(path)!r} does not exist")
+    if not is_file:
+        kind = "a folder" if path.is_dir() else "not a regular file"
+        raise FreeswingError(f"the {what} {str(path)!r} is {kind}, not a file")
+    return path
+
+
+def convert(source: str | os.PathLike, target: Literal[".gltf", ".obj"]) -> tuple[Path, bool]:
     """The cached conversion of mesh file ``source`` to ``target`` (".gltf" or ".obj").
 
     Returns (the converted file, whether it came from the cache).
     """
-    if not Path(source).is_file():
-        raise FreeswingError(f"the mesh file {str(source)!r} does not exist")
-    source = Path(source)
+    source = _check_file("mesh file", source)
     key = f"{_sha256(source)[:32]}-{target.lstrip('.')}-v{CONVERTER_VERSION}"
     root = cache_root()
     folder = root / key
@@ -177,8 +192,13 @@ def drake_ready_urdf(urdf_file: str | os.PathLike, package_map: PackageMap) -> t
     Raises:
         FreeswingError: a mesh file is missing, or cannot be converted.
     """
-    urdf_file = Path(urdf_file)
-    tree = ElementTree.parse(urdf_file)
+    urdf_file = _check_file("URDF file", urdf_file)
+    try:
+        tree = ElementTree.parse(urdf_file)
+    except (OSError, ElementTree.ParseError) as error:
+        raise FreeswingError(
+            f"the URDF file {str(urdf_file)!r} is not readable XML: {error}"
+        ) from None
     counts = {"converted": 0, "cached": 0, "kept": 0}
     for role, target in TARGET_FORMAT.items():
         for element in tree.getroot().iter(role):
@@ -201,7 +221,9 @@ def drake_ready_urdf(urdf_file: str | os.PathLike, package_map: PackageMap) -> t
 
 
 def needs_conversion(urdf_file: str | os.PathLike) -> bool:
-    """Whether a URDF names any mesh in a format a Drake SceneGraph does not read."""
+    """Whether a URDF names any mesh in a format a Drake SceneGraph does not read (False
+    for a file that is not a URDF); a file that is missing, or a folder, is refused."""
+    urdf_file = _check_file("URDF file", urdf_file)
     try:
         root = ElementTree.parse(urdf_file).getroot()
     except (OSError, ElementTree.ParseError):

@@ -12,11 +12,13 @@ run: the plant is built without a SceneGraph and the note says so.
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import logging
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,9 +27,9 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder
 
-from freeswing.diagrams.arm import PlanarArm, add_planar_arm
+from freeswing.diagrams.arm import MAX_CONFIGURATIONS, PlanarArm, add_planar_arm
 from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
-from freeswing.systems.arguments import check_arguments, check_fields
+from freeswing.systems.arguments import Of, check_arguments, check_fields, implementation
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 from freeswing.systems.faults import actuator_joint_name, actuator_names
 
@@ -71,6 +73,10 @@ def resolve_package_folder(name: str, folder: str) -> str:
             raise FreeswingError(f"model.package_map.{name}: {folder!r} is not a folder")
         return str(path.resolve())
     distribution = folder[len("pip:") :]
+    if not distribution.strip():
+        raise FreeswingError(
+            f"model.package_map.{name}: 'pip:' must name a Python distribution (pip:NAME)"
+        )
     try:
         dist = importlib.metadata.distribution(distribution)
     except importlib.metadata.PackageNotFoundError:
@@ -526,8 +532,8 @@ def _drake_ready_text(model: ModelFile, notes: list) -> str | None:
     from freeswing.diagrams import meshes
 
     path, package_map = _model_path(model)
-    if not meshes.needs_conversion(path):
-        return None
+    if not _is_file(str(path)) or not meshes.needs_conversion(path):
+        return None  # a missing file is the parser's to name
     text, counts = meshes.drake_ready_urdf(path, package_map)
     notes.append(
         f"{counts['converted'] + counts['cached']} meshes of {path.name} in formats Drake does "
@@ -706,7 +712,28 @@ def configurations(plant: MultibodyPlant, q: ArrayLike) -> np.ndarray:
     return rows
 
 
-def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
+def _bounded(function):
+    """``function(plant, end_effector, q)`` refusing more than MAX_CONFIGURATIONS rows of
+    q from a user (a call that would run for minutes); the package's own calls (a run's
+    whole log, however long) take ``function`` itself (``unchecked``)."""
+
+    @functools.wraps(function)
+    def public(plant, end_effector, q):
+        rows = len(np.atleast_2d(np.asarray(q, dtype=object)))
+        if rows > MAX_CONFIGURATIONS:
+            raise FreeswingError(
+                f"{function.__name__}(): q must be at most {MAX_CONFIGURATIONS:,} "
+                f"configurations, got {rows:,}"
+            )
+        return function(plant, end_effector, q)
+
+    return implementation(function)(public)
+
+
+@_bounded
+def task_positions(
+    plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")], q: ArrayLike
+) -> np.ndarray:
     """The controlled position coordinates of the end-effector at each row of ``q`` (N, k)."""
     q = configurations(plant, q)
     context = plant.CreateDefaultContext()
@@ -717,7 +744,10 @@ def task_positions(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLik
     return tip
 
 
-def frame_rotations(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
+@_bounded
+def frame_rotations(
+    plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")], q: ArrayLike
+) -> np.ndarray:
     """R_WF of the end-effector frame at each row of ``q`` (N, 3, 3)."""
     q = configurations(plant, q)
     context = plant.CreateDefaultContext()
@@ -737,7 +767,7 @@ def position_names(plant: MultibodyPlant) -> list[str]:
     return names
 
 
-def chain_joints(plant: MultibodyPlant, end_effector: EndEffector) -> list:
+def chain_joints(plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")]) -> list:
     """The joints with coordinates between the world and the end-effector, base first."""
     body = end_effector.frame.body()
     ancestors = []
@@ -752,7 +782,10 @@ def chain_joints(plant: MultibodyPlant, end_effector: EndEffector) -> list:
     )
 
 
-def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike) -> np.ndarray:
+@_bounded
+def chain_points(
+    plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")], q: ArrayLike
+) -> np.ndarray:
     """World positions of the chain's joints and the end-effector, (N, k + 2, 3).
 
     For each configuration in ``q`` (N, nq): the first joint's parent frame
@@ -761,6 +794,11 @@ def chain_points(plant: MultibodyPlant, end_effector: EndEffector, q: ArrayLike)
     """
     q = configurations(plant, q)
     joints = chain_joints(plant, end_effector)
+    if not joints:
+        raise FreeswingError(
+            f"the end effector's frame {end_effector.frame.name()!r} moves with no joint: "
+            "there is no chain to draw"
+        )
     context = plant.CreateDefaultContext()
     world = plant.world_frame()
     frames = [joints[0].frame_on_parent()] + [j.frame_on_child() for j in joints]

@@ -357,7 +357,11 @@ Model = PlanarArmModel | ModelFile
 
 
 def axis_indices(axes: str) -> tuple[int, ...]:
-    """ "xz" -> (0, 2)."""
+    """ "xz" -> (0, 2): one to three of the letters x, y, z, each at most once."""
+    if not axes or any(a not in _AXIS_LETTERS for a in axes) or len(set(axes)) != len(axes):
+        raise FreeswingError(
+            f"axes must be one to three of the letters x, y, z, each at most once, got {axes!r}"
+        )
     return tuple(_AXIS_LETTERS.index(a) for a in axes)
 
 
@@ -1258,11 +1262,16 @@ def _build(value, schema, key: str, default=None):
 
 def load_typed(schema: type, text: str):
     """Any of the scenario's dataclasses (``schema``) from YAML text, every value checked."""
+    if not dataclasses.is_dataclass(schema):
+        raise FreeswingError(
+            f"load_typed(): schema must be one of the scenario's dataclasses (Scenario, "
+            f"LinePath, ...), got {schema!r}"
+        )
     data = parse_yaml(text)
     return _build({} if data is None else data, schema, "")
 
 
-def scenario_from_yaml(text: str, *, base_dir: Path | None = None) -> Scenario:
+def scenario_from_yaml(text: str, *, base_dir: str | os.PathLike | None = None) -> Scenario:
     """Parses and checks a scenario from YAML text.
 
     Relative model file names are resolved against ``base_dir``.
@@ -1306,6 +1315,8 @@ def load_scenario(filename: str | os.PathLike) -> Scenario:
     if not isinstance(filename, str | Path):
         raise FreeswingError(f"a scenario file is a path, got {filename!r}")
     path = Path(filename)
+    if "\0" in str(path):
+        raise FreeswingError(f"the scenario file name {str(path)!r} holds a NUL character")
     try:
         if path.exists() and not path.is_file():  # a folder, a FIFO, /dev/zero
             raise FreeswingError(f"the scenario file {str(path)!r} is not a regular file")
@@ -1330,7 +1341,12 @@ def load_scenario(filename: str | os.PathLike) -> Scenario:
 
 def read_scenario(name: str | os.PathLike) -> Scenario:
     """A scenario file, or (when no such file exists) a shipped scenario of that name."""
-    if isinstance(name, str) and not Path(name).exists() and name in shipped_scenario_names():
+    if (
+        isinstance(name, str)
+        and "\0" not in name
+        and not Path(name).exists()
+        and (name in shipped_scenario_names())
+    ):
         return shipped_scenario(name)
     return load_scenario(name)
 

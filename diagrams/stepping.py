@@ -19,16 +19,32 @@ state the simulation reached.
 
 from __future__ import annotations
 
+import math
 import re
 import time
+from collections.abc import Callable
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.analysis import (
+    ApplySimulatorConfig,
+    GetIntegrationSchemes,
+    Simulator,
+    SimulatorConfig,
+)
 from pydrake.systems.framework import Context, Diagram, EventStatus
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.diagrams.closed_loop import ClosedLoop
+from freeswing.diagrams.scenario import MAX_DURATION_S, GuardSettings
+from freeswing.systems.arguments import (
+    NonNegative,
+    Of,
+    Range,
+    check_arguments,
+    check_array,
+)
 from freeswing.systems.dynamics import DynamicSingularityError, FreeswingError
 
 OUTCOMES = (
@@ -41,10 +57,17 @@ OUTCOMES = (
 )
 # Simulated seconds per wall-clock second below which a run has stalled.
 STALL_REALTIME_RATE = 1e-4
+# A run's simulated seconds (and a wall-clock budget): 0..MAX_DURATION_S.
+Seconds = Annotated[float, Range(0.0, MAX_DURATION_S)]
+# The slowest pace a SimulatorConfig may ask for (0: as fast as it goes).
+MIN_REALTIME_RATE = 1e-2
 
 
 def set_initial_state(
-    plant: MultibodyPlant, plant_context: Context, q0: ArrayLike, v0: ArrayLike | None = None
+    plant: MultibodyPlant,
+    plant_context: Annotated[Context, Of("plant")],
+    q0: ArrayLike,
+    v0: ArrayLike | None = None,
 ) -> None:
     """Sets (q0, v0) (v0 None: at rest), refusing a misshapen or non-finite one in one sentence."""
     try:
@@ -69,12 +92,50 @@ def new_simulator(
     v0: ArrayLike | None,
     config: SimulatorConfig,
 ) -> Simulator:
-    """A Simulator of ``diagram`` configured by ``config``, with ``plant`` at (q0, v0)."""
+    """A Simulator of ``diagram`` configured by ``config``, with ``plant`` (a system of
+    ``diagram``) at (q0, v0)."""
+    _check_config(config)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(config, simulator)
-    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    try:
+        context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    except RuntimeError:
+        raise FreeswingError(
+            f"new_simulator(): plant must be a system of the diagram {diagram.get_name()!r}"
+        ) from None
     set_initial_state(plant, context, q0, v0)
     return simulator
+
+
+def _check_config(config: SimulatorConfig) -> None:
+    """The SimulatorConfig's values Drake would assert on (ending the process), loop on
+    for ever, or take silently (an accuracy of NaN): one sentence naming the field."""
+    if config.integration_scheme not in GetIntegrationSchemes():
+        raise FreeswingError(
+            f"config.integration_scheme must be one of {', '.join(GetIntegrationSchemes())}, "
+            f"got {config.integration_scheme!r}"
+        )
+    # A tiny step is not refused: it crawls, and a StepMonitor's stall and wall-clock
+    # guards end such a run (a scenario's max_step_size is at least MIN_PERIOD_S).
+    step = config.max_step_size
+    if not (math.isfinite(step) and 0.0 < step <= MAX_DURATION_S):
+        raise FreeswingError(
+            f"config.max_step_size must be a finite number of seconds > 0 and <= "
+            f"{MAX_DURATION_S:g}, got {step!r}"
+        )
+    if not (math.isfinite(config.start_time) and abs(config.start_time) <= MAX_DURATION_S):
+        raise FreeswingError(
+            f"config.start_time must lie within -{MAX_DURATION_S:g}..{MAX_DURATION_S:g} s, got "
+            f"{config.start_time!r}"
+        )
+    if not (math.isfinite(config.accuracy) and 0.0 < config.accuracy < 1.0):
+        raise FreeswingError(f"config.accuracy must lie within 0..1, got {config.accuracy!r}")
+    rate = config.target_realtime_rate
+    if not (rate == 0.0 or (math.isfinite(rate) and MIN_REALTIME_RATE <= rate <= 1e9)):
+        raise FreeswingError(
+            f"config.target_realtime_rate must be 0 (as fast as it goes) or lie within "
+            f"{MIN_REALTIME_RATE:g}..1e9, got {rate!r}"
+        )
 
 
 class StepMonitor:
@@ -90,16 +151,16 @@ class StepMonitor:
 
     def __init__(
         self,
-        loop,
-        plant,
+        loop: ClosedLoop,
+        plant: MultibodyPlant,
         *,
-        threshold: float,
+        threshold: NonNegative,
         exact: bool,
-        guard,
-        max_wall_seconds: float,
-        stall_seconds: float,
-        duration: float,
-        progress=None,
+        guard: GuardSettings,
+        max_wall_seconds: Seconds,
+        stall_seconds: Seconds,
+        duration: Seconds,
+        progress: Callable | None = None,
     ):
         """
         Args:
@@ -115,6 +176,8 @@ class StepMonitor:
             duration: the simulated seconds the run is for (for progress).
             progress: called as progress(t, duration) about once a second.
         """
+        if plant is not loop.plant:
+            raise FreeswingError("StepMonitor(): plant must be the loop's plant (loop.plant)")
         self._actuation = loop.applied_actuation_port
         self._measure = loop.measure_port
         self.plant = self._plant = plant
@@ -278,6 +341,7 @@ def failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
     step smaller than minimum allowed (1e-14). This is typically an
     indication that ..."); the first one says what happened.
     """
+    q = check_array("q", q, 1)  # NaN and inf allowed: the state a failure reached
     text = " ".join(str(error).split()) or type(error).__name__
     if isinstance(error, FreeswingError) and " at t = " in text:  # it names t itself
         return f"the simulation broke down: {text}"
@@ -286,17 +350,31 @@ def failure_sentence(error: Exception, t: float, q: np.ndarray) -> str:
     return f"the integrator failed at t = {t:.4f} s: {first}, at q = [{q_text}] rad"
 
 
-def advance(simulator: Simulator, monitor: StepMonitor, duration: float):
+def advance(simulator: Simulator, monitor: StepMonitor, duration: Seconds):
     """Initializes ``simulator`` and advances it to ``duration`` under ``monitor``.
+
+    ``duration`` (s) is no earlier than the simulator's time; the monitor's plant
+    and ports are systems of the simulator's diagram.
 
     Returns (outcome, message, stop): ("completed", "", None), or the
     monitor's stop, or the singularity or failure that ended the run, each
     with t and q. Nothing is raised for how a run ends.
     """
-    simulator.set_monitor(monitor)
     context = simulator.get_mutable_context()
+    if duration < context.get_time():  # Drake asserts, ending the process
+        raise FreeswingError(
+            f"advance(): duration must not be before the simulator's time "
+            f"{context.get_time():g} s, got {duration!r}"
+        )
     plant = monitor.plant
-    plant_context = plant.GetMyContextFromRoot(context)
+    try:
+        plant_context = plant.GetMyContextFromRoot(context)
+        monitor._subcontexts(context)
+    except RuntimeError:
+        raise FreeswingError(
+            "advance(): the monitor's plant and ports must be systems of the simulator's diagram"
+        ) from None
+    simulator.set_monitor(monitor)
     try:
         simulator.Initialize()  # the loggers take their first sample
         monitor(context)  # the start itself may be singular: judged before the first step

@@ -32,6 +32,7 @@ import re
 import shutil
 import subprocess
 import warnings
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -39,7 +40,7 @@ from pydrake.geometry import Meshcat, MeshcatVisualizer, Rgba
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import System
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import Array, Range, check_arguments
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.trajectories import CartesianPathSource
 
@@ -92,19 +93,38 @@ def make_recording_meshcat():
         logger.setLevel(level)
 
 
-def path_points_xy(source: CartesianPathSource, count: int = 200) -> np.ndarray:
+# The largest reach (m) a view frames and height (m) a path is drawn at: a planar arm's
+# most links (100) of its longest length (1e4 m).
+MAX_REACH_M = 1e6
+Reach = Annotated[float, Range(0.0, MAX_REACH_M, low_open=True)]
+# The most points a drawn path (or a replay's frames) takes.
+MAX_PATH_POINTS = 1_000_000
+MAX_REPLAY_FRAMES = 1_000_000
+
+
+def path_points_xy(
+    source: CartesianPathSource, count: Annotated[int, Range(1, MAX_PATH_POINTS)] = 200
+) -> np.ndarray:
     """(count, 2) points of a path source's desired position, from t = 0 to t_final.
 
     Args:
         source: a CartesianPathSource with 2 coordinates (world x, y).
-        count: number of points.
+        count: number of points, 1..MAX_PATH_POINTS.
     """
+    if source.m != 2:
+        raise FreeswingError(
+            f"path_points_xy(): source must be a path of 2 coordinates (world x, y), got one "
+            f"of {source.m}"
+        )
     times = np.linspace(0.0, source.t_final, count)
     return source.sample(times)[0]
 
 
 def draw_desired_path(
-    meshcat: Meshcat, points_xy: ArrayLike, *, height: float = PATH_HEIGHT
+    meshcat: Meshcat,
+    points_xy: ArrayLike,
+    *,
+    height: Annotated[float, Range(-MAX_REACH_M, MAX_REACH_M)] = PATH_HEIGHT,
 ) -> None:
     """Draws the desired path as a line in the plane of the arm.
 
@@ -127,6 +147,10 @@ def draw_desired_path(
         )
     if not np.all(np.isfinite(points)):
         raise FreeswingError("the path to draw has a non-finite point")
+    if len(points) > MAX_PATH_POINTS:
+        raise FreeswingError(
+            f"the path to draw must be at most {MAX_PATH_POINTS:,} points, got {len(points):,}"
+        )
     vertices = np.vstack([points.T, np.full(len(points), height)])
     meshcat.SetLine(
         PATH_MESHCAT_PATH,
@@ -136,7 +160,7 @@ def draw_desired_path(
     )
 
 
-def set_top_down_view(meshcat: Meshcat, reach: float) -> None:
+def set_top_down_view(meshcat: Meshcat, reach: Reach) -> None:
     """A view of the world x-y plane from above (+z): x to the right, y up.
 
     Hides the background, grid and axes (as Meshcat.Set2dRenderMode does)
@@ -166,7 +190,7 @@ def set_top_down_view(meshcat: Meshcat, reach: float) -> None:
 
 
 def start_replay(
-    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xy: ArrayLike, *, reach: float
+    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xy: ArrayLike, *, reach: Reach
 ) -> None:
     """Draws the path, sets the top-down view and starts recording.
 
@@ -195,7 +219,7 @@ SPATIAL_VIEW_DISTANCE = 2.2
 
 
 def start_spatial_replay(
-    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xyz: ArrayLike
+    meshcat: Meshcat, visualizer: MeshcatVisualizer, points_xyz: Array("k", 3)
 ) -> None:
     """Draws a spatial path (N, 3; world, m), points the camera at it and starts recording.
 
@@ -208,6 +232,11 @@ def start_spatial_replay(
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 2:
         raise FreeswingError(
             f"a spatial path to draw is N >= 2 points (x, y, z), got an array of {points.shape}"
+        )
+    if not np.all(np.isfinite(points)) or len(points) > MAX_PATH_POINTS:
+        raise FreeswingError(
+            f"the spatial path to draw must be at most {MAX_PATH_POINTS:,} finite points, got "
+            f"{len(points):,} (or a non-finite one)"
         )
     meshcat.SetLine(
         PATH_MESHCAT_PATH,
@@ -243,17 +272,24 @@ def finish_replay(meshcat: Meshcat, visualizer: MeshcatVisualizer) -> str:
     return html
 
 
-_SCRIPT = re.compile(r"(<script\b[^>]*>)(.*?)(</script\s*>)", re.IGNORECASE | re.DOTALL)
-_STYLE = re.compile(r"<style\b[^>]*>(.*?)</style\s*>", re.IGNORECASE | re.DOTALL)
-_COMMENT = re.compile(r"<!--.*?-->", re.DOTALL)
-_TAG = re.compile(r"<[a-zA-Z][^>]*>", re.DOTALL)
+# Every pattern below runs in time linear in the page: no quantifier that can scan to
+# the end of the page from each of many starts (an unclosed "<script" repeated 30,000
+# times took 40 s with ``<script\b[^>]*>(.*?)</script>``). Elements and comments are
+# found by ``_elements``; an unclosed tag runs to the end of the page.
+_SCRIPT = (re.compile(r"<script\b", re.IGNORECASE), re.compile(r"</script\s*>", re.IGNORECASE))
+_STYLE = (re.compile(r"<style\b", re.IGNORECASE), re.compile(r"</style\s*>", re.IGNORECASE))
+_TAG = re.compile(r"<[a-zA-Z][^>]*+(?:>|\Z)")
 # Attributes whose value a browser fetches (src, href of <link>/<a> alike).
 _URL_ATTRIBUTE = re.compile(
     r"""\s(?:src|href|data|poster|background|action|formaction|srcset)\s*=\s*"""
     r"""(?:"([^"]*)"|'([^']*)'|([^\s>]+))""",
     re.IGNORECASE,
 )
-_CSS_URL = re.compile(r"""url\(\s*["']?([^"')\s]+)["']?\s*\)|@import\s+["']([^"']+)["']""")
+# A CSS URL: quoted (anything but its quote), or bare (no quote, parenthesis or space).
+_CSS_URL = re.compile(
+    r"""url\(\s*+"([^"]++)"\s*\)|url\(\s*+'([^']++)'\s*\)|url\(\s*+([^"'()\s]++)\s*\)"""
+    r"""|@import\s+["']([^"']+)["']"""
+)
 # In script text: calls that load a literal URL at run time.
 _SCRIPT_LOAD = re.compile(
     r"""(?:\bfetch|\bimportScripts|\bimport|new\s+(?:WebSocket|EventSource|Worker))"""
@@ -283,24 +319,19 @@ def external_resources(html: str) -> list[str]:
     Returns:
         The URLs, without duplicates.
     """
-    found = []
+    found, seen = [], set()
 
     def add(url):
-        if url and not url.strip().lower().startswith(_INLINE_SCHEMES) and url not in found:
+        if url and not url.strip().lower().startswith(_INLINE_SCHEMES) and url not in seen:
+            seen.add(url)
             found.append(url)
 
-    without_comments = _COMMENT.sub("", html)
-    scripts = []
-
-    def keep_tag(match):
-        scripts.append(match.group(2))
-        return match.group(1) + match.group(3)
-
-    markup = _SCRIPT.sub(keep_tag, without_comments)
+    without_comments = _without_comments(html)
+    markup, scripts = _elements(without_comments, *_SCRIPT)
     for tag in _TAG.findall(markup):
         for groups in _URL_ATTRIBUTE.findall(tag):
             add(next(g for g in groups if g) if any(groups) else "")
-    for css in _STYLE.findall(markup):
+    for css in _elements(markup, *_STYLE)[1]:
         for groups in _CSS_URL.findall(css):
             add(next((g for g in groups if g), ""))
     for match in _TAG.finditer(markup):
@@ -312,6 +343,40 @@ def external_resources(html: str) -> list[str]:
         for groups in _SCRIPT_LOAD.findall(script):
             add(next((g for g in groups if g), ""))
     return found
+
+
+def _without_comments(html: str) -> str:
+    """``html`` without its comments (an unclosed one runs to the end), in linear time."""
+    kept, position = [], 0
+    while (start := html.find("<!--", position)) >= 0:
+        kept.append(html[position:start])
+        end = html.find("-->", start + 4)
+        if end < 0:
+            return "".join(kept)
+        position = end + 3
+    kept.append(html[position:])
+    return "".join(kept)
+
+
+def _elements(html: str, opening, closing) -> tuple[str, list[str]]:
+    """(``html`` with the contents of the elements ``opening`` ... ``closing`` taken out,
+    their tags kept; the contents), in linear time. An element left open runs to the end
+    of the page; an opening tag without its ``>`` ends the search."""
+    kept, contents, position = [], [], 0
+    while (start := opening.search(html, position)) is not None:
+        tag_end = html.find(">", start.end())
+        if tag_end < 0:
+            break
+        kept.append(html[position : tag_end + 1])
+        close = closing.search(html, tag_end + 1)
+        if close is None:
+            contents.append(html[tag_end + 1 :])
+            return "".join(kept), contents
+        contents.append(html[tag_end + 1 : close.start()])
+        kept.append(close.group(0))
+        position = close.end()
+    kept.append(html[position:])
+    return "".join(kept), contents
 
 
 def _sorted_edges(dot_source: str) -> str:
@@ -336,8 +401,8 @@ def _sorted_edges(dot_source: str) -> str:
 def diagram_svg(
     diagram: System,
     *,
-    max_depth: int = DIAGRAM_MAX_DEPTH,
-    timeout: float = DOT_TIMEOUT_SECONDS,
+    max_depth: Annotated[int, Range(1, 100)] = DIAGRAM_MAX_DEPTH,
+    timeout: Annotated[float, Range(0.0, 1e9, low_open=True)] = DOT_TIMEOUT_SECONDS,
 ) -> bytes | None:
     """The diagram drawn by Graphviz as SVG, with its named ports.
 
@@ -398,8 +463,8 @@ def mark_failed_joint(
     visualizer: MeshcatVisualizer,
     plant: MultibodyPlant,
     joint_name: str,
-    times: ArrayLike,
-    q: ArrayLike,
+    times: Array("k"),
+    q: Array("k", "n"),
     t_fail: float,
 ):
     """Marks the failed joint in a recorded replay: a red sphere on it from ``t_fail`` on.
@@ -422,8 +487,17 @@ def mark_failed_joint(
     from pydrake.geometry import Sphere
     from pydrake.math import RigidTransform
 
+    if not plant.HasJointNamed(joint_name):
+        raise FreeswingError(f"mark_failed_joint(): the plant has no joint {joint_name!r}")
     joint = plant.GetJointByName(joint_name)
     times, q = np.asarray(times, dtype=float), np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape != (len(times), plant.num_positions()):
+        raise FreeswingError(
+            f"mark_failed_joint(): q must be one row of {plant.num_positions()} joint positions "
+            f"per time ({len(times)}), got shape {q.shape}"
+        )
+    if np.any(np.diff(times) < 0.0):
+        raise FreeswingError("mark_failed_joint(): times must not decrease")
     if len(times) < 2:
         return
     context = plant.CreateDefaultContext()
@@ -440,6 +514,11 @@ def mark_failed_joint(
     animation = visualizer.get_mutable_recording()
     frames_per_second = animation.frames_per_second()
     start = animation.start_time()  # frame k shows the time start + k / frames_per_second
+    if (float(times[-1]) - start) * frames_per_second > MAX_REPLAY_FRAMES:
+        raise FreeswingError(
+            f"mark_failed_joint(): times up to {float(times[-1]):g} s make more than "
+            f"{MAX_REPLAY_FRAMES:,} frames at {frames_per_second:g} per second"
+        )
     for frame in range(animation.frame(max(start, float(times[-1]))) + 1):
         t = start + frame / frames_per_second
         row = np.array([np.interp(t, times, q[:, j]) for j in range(q.shape[1])])

@@ -4,23 +4,52 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments, check_number, check_vector
+from freeswing.systems.arguments import (
+    MAX_COUNT,
+    Positive,
+    Range,
+    check_arguments,
+    check_number,
+    check_vector,
+)
+from freeswing.systems.dynamics import FreeswingError
 
 INITIAL_OFFSET_M = (0.06, -0.04)
+# The latest time the exact solution is evaluated at (s): a run's longest duration.
+MAX_TIME_S = 1e9
 
 
-def exact_error(times: ArrayLike, e0: ArrayLike, kp: float) -> np.ndarray:
+def check_times(who: str, times) -> np.ndarray:
+    """``times`` (s) as a 1-D array of numbers within 0..MAX_TIME_S (the error's clock
+    starts at 0)."""
+    times = check_vector(f"{who}(): times", times)
+    if times.size and not (0.0 <= times.min() and times.max() <= MAX_TIME_S):
+        raise FreeswingError(
+            f"{who}(): times must lie within 0..{MAX_TIME_S:g} s, got values from "
+            f"{times.min():g} to {times.max():g}"
+        )
+    return times
+
+
+def exact_error(times: ArrayLike, e0: ArrayLike, kp: Positive) -> np.ndarray:
     """The critically damped solution (1 + w t) e^(-w t) e0, w = sqrt(kp), e_dot(0) = 0:
-    (N, m) at the N ``times`` (s) for the m-vector ``e0``."""
-    times = check_vector("exact_error(): times", times)
+    (N, m) at the N ``times`` (s, 0..MAX_TIME_S) for the m-vector ``e0`` (at most
+    MAX_COUNT numbers in all)."""
+    times = check_times("exact_error", times)
     e0 = check_vector("exact_error(): e0", e0)
     kp = check_number("exact_error(): kp", kp, positive=True)
+    if times.size * e0.size > MAX_COUNT:
+        raise FreeswingError(
+            f"exact_error(): {times.size:,} times of {e0.size:,} coordinates are more than "
+            f"{MAX_COUNT:,} numbers"
+        )
     w = np.sqrt(kp)
     return ((1.0 + w * times) * np.exp(-w * times))[:, None] * np.asarray(e0)[None, :]
 
@@ -35,11 +64,17 @@ class ErrorDynamicsStudy:
     arrays: dict
 
 
+# The integrator accuracies the study takes: finer would take hours of wall time.
+ACCURACY_RANGE = (1e-12, 1e-2)
+
+
 def error_dynamics(
-    offset: ArrayLike = INITIAL_OFFSET_M, accuracy: float = 1e-8
+    offset: ArrayLike = INITIAL_OFFSET_M,
+    accuracy: Annotated[float, Range(*ACCURACY_RANGE)] = 1e-8,
 ) -> ErrorDynamicsStudy:
     """Figure 9's arm and line started with the tip ``offset`` (m, 2 numbers) off the
-    path, simulated at ``accuracy``."""
+    path, simulated at ``accuracy`` (1e-12..1e-2). ``error_at_0_5_s_m`` is None when
+    the run stopped before 0.5 s."""
     offset = check_vector("error_dynamics(): offset", offset, 2).tolist()
     check_number("error_dynamics(): accuracy", accuracy, positive=True)
     base = shipped_scenario("figure9")
@@ -59,7 +94,11 @@ def error_dynamics(
         "initial_error_m": list(offset),
         "kp": kp,
         "max_deviation_from_exact_m": float(np.abs(e - exact).max()),
-        "error_at_0_5_s_m": float(np.linalg.norm(e[np.searchsorted(result.log.times, 0.5)])),
+        "error_at_0_5_s_m": (
+            float(np.linalg.norm(e[np.searchsorted(result.log.times, 0.5)]))
+            if result.log.times[-1] >= 0.5
+            else None
+        ),
         "max_abs_torque_Nm": result.summary["max_abs_torque_Nm"],
         "outcome": result.outcome,
     }

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -25,6 +25,7 @@ from freeswing.diagrams.scenario import (
     DEFAULT_ACCURACY,
     DEFAULT_INTEGRATOR,
     DEFAULT_MAX_STEP_SIZE,
+    MAX_DURATION_S,
     VARIANTS,
     CirclePath,
     FailureSpec,
@@ -35,7 +36,16 @@ from freeswing.diagrams.scenario import (
     SensingSettings,
 )
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import Positive, check_arguments, check_count, check_number
+from freeswing.systems.arguments import (
+    NonNegative,
+    PositiveCount,
+    Range,
+    check_arguments,
+    check_count,
+    check_number,
+    check_period,
+    shown,
+)
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -55,17 +65,17 @@ DETECTION_KEYS = ("detection_time_s", "detected_actuator", "false_alarm", "switc
 def planar_failure_scenario(
     path: Literal["line", "circle"],
     plane: Literal["horizontal", "vertical"],
-    joint: int,
-    at: float,
+    joint: PositiveCount,
+    at: Annotated[float, Range(0.0, MAX_DURATION_S)],
     detect: Literal["told", "observer"],
-    null_space_damping: float = PLANAR_NULL_SPACE_DAMPING,
+    null_space_damping: NonNegative = PLANAR_NULL_SPACE_DAMPING,
 ) -> Scenario:
     """The paper's arm (Table I), fully actuated, whose joint ``joint`` (1 = base) fails
-    at ``at`` s."""
+    at ``at`` s (``compare`` refuses a time outside the run)."""
     # No upper bound: --set may give the arm more links (a joint it lacks: "no motorN").
     check_count("planar_failure_scenario(): joint", joint, minimum=1)
     # ``at`` and ``null_space_damping``: the scenario's fields check their range.
-    return Scenario(
+    scenario = Scenario(
         name=f"failure_{path}_{plane}_joint{joint}",
         model=PlanarArmModel(passive_joints=[], plane=plane),
         path=LinePath() if path == "line" else CirclePath(),
@@ -80,6 +90,7 @@ def planar_failure_scenario(
         ),
         certify="skip",
     )
+    return scenario
 
 
 def failed_arm(scenario: Scenario) -> Scenario:
@@ -154,14 +165,16 @@ RATES = {"continuous": 0.0, "1 kHz": 0.001, "500 Hz": 0.002}
 MASS_ERRORS = (0.95, 1.05)
 
 
-def at_rate(scenario: Scenario, period: float) -> Scenario:
+def at_rate(scenario: Scenario, period: NonNegative) -> Scenario:
     """``scenario`` with its controller sampled every ``period`` s.
 
     0 is the continuous law, which reads the exact state (no sensing) and is
-    integrated with the default integrator; a period keeps the scenario's
-    sensing (its noise and delay) and simulator.
+    integrated with the default integrator; a period (MIN_PERIOD_S..MAX_PERIOD_S)
+    keeps the scenario's sensing (its noise and delay) and simulator.
     """
     check_number("at_rate(): period", period, nonnegative=True)
+    if period != 0.0:
+        check_period(period, "at_rate(): period")
     controller = dataclasses.replace(scenario.controller, period=float(period))
     if period > 0.0:
         return dataclasses.replace(scenario, controller=controller)
@@ -177,9 +190,18 @@ def at_rate(scenario: Scenario, period: float) -> Scenario:
     )
 
 
-def with_mass_error(scenario: Scenario, factor: Positive) -> Scenario:
+# The mass errors a comparison takes: a model a thousand times off is no model.
+MASS_FACTOR_RANGE = (1e-3, 1e3)
+# The most runs ``compare`` adds to its four (or five): rates and mass errors together.
+MAX_EXTRA_RUNS = 16
+
+
+def with_mass_error(
+    scenario: Scenario, factor: Annotated[float, Range(*MASS_FACTOR_RANGE)]
+) -> Scenario:
     """``scenario`` whose controller (and observer) believes every mass and inertia
-    ``factor`` times the true one: its ``controller_model`` is the model so scaled."""
+    ``factor`` times the true one (1e-3..1e3): its ``controller_model`` is the model so
+    scaled."""
     check_number("with_mass_error(): factor", factor, positive=True)
     model = scenario.model
     if isinstance(model, PlanarArmModel):
@@ -207,10 +229,28 @@ def compare(
     the switch variant's replay (its ``pictures``), the failed joint marked.
     """
     check_comparable(scenario)
+    if len(rates or {}) + len(mass_errors) > MAX_EXTRA_RUNS:
+        raise FreeswingError(
+            f"compare(): rates and mass_errors must add at most {MAX_EXTRA_RUNS} runs, got "
+            f"{len(rates or {})} rates and {len(mass_errors)} mass errors"
+        )
     for label, period in (rates or {}).items():
         check_number(f"compare(): rates[{label!r}]", period, nonnegative=True)
+        if period != 0.0:
+            check_period(period, f"compare(): rates[{label!r}]")
+    low, high = MASS_FACTOR_RANGE
     for factor in mass_errors:
         check_number("compare(): each of mass_errors", factor, positive=True)
+        if not low <= factor <= high:
+            raise FreeswingError(
+                f"compare(): each of mass_errors must lie within {low:g}..{high:g}, got {factor!r}"
+            )
+        with_mass_error(scenario, factor)  # the model so scaled must be one (before any run)
+    labels = [f"{factor:g}" for factor in mass_errors]
+    if len(set(labels)) != len(labels):
+        raise FreeswingError(
+            f"compare(): mass_errors must differ (to 6 digits), got {shown(list(mass_errors))}"
+        )
     failure = scenario.failure
     runs = {}
     for variant in VARIANTS:

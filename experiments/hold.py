@@ -6,16 +6,26 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 
 from freeswing.diagrams.scenario import Scenario, shipped_scenario, with_value
 from freeswing.runner import Run, data_columns, run
-from freeswing.systems.arguments import check_arguments, check_count, check_number
+from freeswing.systems.arguments import (
+    PositiveCount,
+    Range,
+    check_arguments,
+    check_count,
+    check_number,
+    shown,
+)
 from freeswing.systems.dynamics import FreeswingError
 
 HOLD_SECONDS = 20.0
+# The longest hold a study simulates (s): ten minutes of an arm swinging is ample.
+MAX_HOLD_SECONDS = 600.0
+HoldSeconds = Annotated[float, Range(0.0, MAX_HOLD_SECONDS, low_open=True)]
 FIGURES = (7, 8, 9, 10)
 MODES = ("hold", "rest")
 
@@ -47,7 +57,7 @@ TABLE_STRIDE = 2
 _TABLE_PREFIXES = ("t_", "q_", "v_", "tau_", "tip_", "tracking_error", "link_")
 
 
-def hold_columns(result: Run, stride: int = TABLE_STRIDE) -> dict:
+def hold_columns(result: Run, stride: PositiveCount = TABLE_STRIDE) -> dict:
     """A run's logged columns (time, joints, torques, tip, error), with the passive link's
     absolute angle and rate after the path, every ``stride``-th sample."""
     stride = check_count("hold_columns(): stride", stride, minimum=1)
@@ -73,7 +83,7 @@ def _check_hold(who: str, number: int, hold_seconds: float) -> None:
 
 
 def hold_scenario(
-    number: int, hold_seconds: float = HOLD_SECONDS, mode: Literal["hold", "rest"] = "hold"
+    number: int, hold_seconds: HoldSeconds = HOLD_SECONDS, mode: Literal["hold", "rest"] = "hold"
 ) -> Scenario:
     """Figure ``number``'s shipped scenario with ``hold_seconds`` of ``mode`` after the path."""
     _check_hold("hold_scenario", number, hold_seconds)
@@ -83,13 +93,18 @@ def hold_scenario(
 
 
 def hold_after_paths(
-    hold_seconds: float = HOLD_SECONDS,
+    hold_seconds: HoldSeconds = HOLD_SECONDS,
     figures: Sequence[int] = FIGURES,
     mode: Literal["hold", "rest"] = "hold",
 ) -> HoldStudy:
-    """The shipped scenarios of ``figures``, each with ``hold_seconds`` of ``mode`` after it."""
+    """The shipped scenarios of ``figures`` (each once), each with ``hold_seconds`` of
+    ``mode`` after it."""
     if not figures:
         raise FreeswingError("hold_after_paths(): figures must hold at least one figure, got []")
+    if len(set(figures)) != len(figures):
+        raise FreeswingError(
+            f"hold_after_paths(): figures must name each figure once, got {shown(figures)}"
+        )
     for number in figures:
         _check_hold("hold_after_paths", number, hold_seconds)
     runs, scenarios = {}, {}

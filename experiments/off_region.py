@@ -16,7 +16,7 @@ from freeswing.diagrams.scenario import (
     Scenario,
 )
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments, check_number
+from freeswing.systems.arguments import NonNegative, check_arguments, check_number, shown
 from freeswing.systems.controller import ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
 
@@ -28,7 +28,11 @@ DAMPING = 0.1
 TORQUE_LIMIT_NM = 50.0
 
 
-def saturated_share(result: Run, limit: float) -> float:
+# The most circles one study runs (two runs each).
+MAX_RADII = 16
+
+
+def saturated_share(result: Run, limit: NonNegative) -> float:
     """The share of logged samples at which some actuator's command exceeded ``limit``."""
     limit = check_number("saturated_share(): limit", limit, nonnegative=True)
     commanded = np.abs(result.log.commanded)
@@ -45,11 +49,26 @@ class OffRegionStudy:
 
 
 def off_region(radii: Sequence[float] = RADII_M) -> OffRegionStudy:
-    """The Table I arm (Case 1) on horizontal circles of ``radii`` (m) about the base."""
+    """The Table I arm (Case 1) on horizontal circles of ``radii`` (m) about the base: 1 to
+    MAX_RADII of them, each within the arm's reach and named once (to 6 digits)."""
     if not radii:
         raise FreeswingError("off_region(): radii must hold at least one radius, got []")
+    if len(radii) > MAX_RADII:
+        raise FreeswingError(
+            f"off_region(): radii must hold at most {MAX_RADII} radii (two runs each), got "
+            f"{len(radii)}"
+        )
+    reach = sum(PlanarArmModel().lengths)
     for radius in radii:
         check_number("off_region(): each radius", radius, positive=True)
+        if radius > reach:
+            raise FreeswingError(
+                f"off_region(): each radius must be at most {reach:g} m (the arm's reach), got "
+                f"{radius!r}"
+            )
+    labels = [f"{radius:g}" for radius in radii]
+    if len(set(labels)) != len(labels):
+        raise FreeswingError(f"off_region(): radii must differ (to 6 digits), got {shown(radii)}")
     rows, arrays = [], {}
     summary = {"damping": DAMPING, "torque_limit_Nm": TORQUE_LIMIT_NM, "radii": {}}
     for radius in radii:

@@ -14,7 +14,7 @@ from freeswing.diagrams.models import chain_joints, chain_points, make_model_pla
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run
-from freeswing.systems.arguments import check_arguments, check_vector
+from freeswing.systems.arguments import Array, check_arguments, check_fields, check_vector
 from freeswing.systems.dynamics import FreeswingError
 
 
@@ -33,12 +33,25 @@ class ArmDrawing:
     """
 
     scenario: Scenario
-    points: np.ndarray
-    joints: list
-    passive: list
-    q: np.ndarray
-    gravity: np.ndarray
-    path: np.ndarray
+    points: Array("p", 3)
+    joints: list[str]
+    passive: list[bool]
+    q: Array("k")
+    gravity: Array(3)
+    path: Array("N", "m")
+
+    def __post_init__(self):
+        check_fields(self)
+        for name in ("points", "q", "gravity", "path"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float))
+        k = len(self.joints)
+        if not len(self.points) == k + 1 == len(self.passive) + 1 or len(self.q) < k:
+            raise FreeswingError(
+                f"ArmDrawing(): points must be (k + 1, 3), a point per joint and the tip, passive "
+                f"a flag per joint and q at least a position per joint, for the k = {k} joints; "
+                f"got {len(self.points)} points, {len(self.passive)} flags and {len(self.q)} "
+                "positions"
+            )
 
     def table(self) -> dict:
         """The drawn points as columns (the folder's data.csv): one row per chain point."""

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -24,9 +25,17 @@ from numpy.typing import ArrayLike
 from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import shipped_scenario
+from freeswing.experiments.error_dynamics import check_times
 from freeswing.experiments.regions import paper_region_study
 from freeswing.runner import run
-from freeswing.systems.arguments import Positive, check_arguments, check_count, check_number, shown
+from freeswing.systems.arguments import (
+    Positive,
+    Range,
+    check_arguments,
+    check_count,
+    check_number,
+    shown,
+)
 from freeswing.systems.dynamics import FreeswingError
 
 FIGURES = (7, 8, 9, 10)
@@ -38,19 +47,28 @@ INSIDE, BEYOND = 0.97, 1.25
 CONVERGED_M = 1e-4
 
 
-def approach_factor(times: ArrayLike, kp: float) -> np.ndarray:
-    """s(t) = (1 + w t) e^(-w t), w = sqrt(Kp): the error's shrinking factor (Theorem 1)."""
-    times = np.asarray(times, dtype=float)
+def approach_factor(times: ArrayLike, kp: Positive) -> np.ndarray:
+    """s(t) = (1 + w t) e^(-w t), w = sqrt(Kp): the error's shrinking factor (Theorem 1), at
+    ``times`` (s, 0..1e9: the error's clock starts at 0)."""
+    times = check_times("approach_factor", times)
     kp = check_number("approach_factor(): kp", kp, positive=True)
     w = np.sqrt(kp)
     return (1.0 + w * times) * np.exp(-w * times)
 
 
+# The largest disc radius (m) a reach is computed for.
+MAX_RADIUS_M = 1e6
+
+
 def predicted_reach(
-    path_points: ArrayLike, factor: ArrayLike, direction: ArrayLike, radius: Positive
+    path_points: ArrayLike,
+    factor: ArrayLike,
+    direction: ArrayLike,
+    radius: Annotated[float, Range(0.0, MAX_RADIUS_M, low_open=True)],
 ) -> float:
     """The largest |e0| along ``direction`` with |p_d(t) + s(t) e0| <= radius for all t:
-    ``path_points`` (N, m) the path, ``factor`` (N,) s(t), ``direction`` (m,)."""
+    ``path_points`` (N, m) the path, inside the disc; ``factor`` (N,) s(t), not all 0;
+    ``direction`` (m,) any nonzero vector (its length does not matter)."""
     path_points = np.asarray(path_points, dtype=float)
     factor = np.asarray(factor, dtype=float)
     direction = np.asarray(direction, dtype=float)
@@ -65,11 +83,41 @@ def predicted_reach(
             f"got shapes {path_points.shape}, {factor.shape} and {direction.shape}"
         )
     radius = check_number("predicted_reach(): radius", radius, positive=True)
+    length = float(np.linalg.norm(direction))
+    if not length > 0.0:
+        raise FreeswingError(
+            "predicted_reach(): direction must be a nonzero vector, got "
+            f"{shown(direction.tolist())}"
+        )
+    direction = direction / length
+    farthest = float(np.linalg.norm(path_points, axis=1).max())
+    if not farthest <= radius:
+        raise FreeswingError(
+            f"predicted_reach(): path_points must lie in the disc of radius {radius:g}, got a "
+            f"point {farthest:.6g} from its center"
+        )
+    largest = float(np.abs(factor).max())
+    if not largest > 0.0:
+        raise FreeswingError(
+            "predicted_reach(): factor must not be all 0 (s(t) = 1 at the start), got "
+            f"{shown(factor.tolist())}"
+        )
+
+    def inside(scale):
+        tips = path_points + scale * factor[:, None] * direction[None, :]
+        return np.linalg.norm(tips, axis=1).max() <= radius
+
     lo, hi = 0.0, 2.0 * radius + float(np.linalg.norm(path_points[0]))
+    if inside(hi):  # s(t) below 1 throughout: past the largest |s| e0 the tip leaves
+        hi = 2.0 * (radius + farthest) / largest
+        if not np.isfinite(hi):
+            raise FreeswingError(
+                f"predicted_reach(): factor's largest value {largest:g} is too small for a "
+                "reach (s(0) = 1)"
+            )
     for _ in range(50):
         mid = 0.5 * (lo + hi)
-        tips = path_points + mid * factor[:, None] * direction[None, :]
-        if np.linalg.norm(tips, axis=1).max() <= radius:
+        if inside(mid):
             lo = mid
         else:
             hi = mid
@@ -91,7 +139,7 @@ class ReachStudy:
         scenarios: figure -> the base scenario.
     """
 
-    radius: float
+    radius: Positive
     rows: list
     summary: dict
     tips: dict
@@ -110,15 +158,19 @@ class ReachStudy:
 
 def reach_study(
     figures: Sequence[int] = FIGURES,
-    directions: int = DIRECTIONS,
+    directions: Annotated[int, Range(1, MAX_DIRECTIONS)] = DIRECTIONS,
     cache: RegionCache | None = None,
 ) -> ReachStudy:
-    """The paper's scenarios (``figures``, of 7-10) from initial errors around Theorem 1's
-    predicted reach, in ``directions`` directions (1-360)."""
+    """The paper's scenarios (``figures``, of 7-10, each once) from initial errors around
+    Theorem 1's predicted reach, in ``directions`` directions (1-360)."""
     if not figures or any(number not in FIGURES for number in figures):
         raise FreeswingError(
             f"reach_study(): figures must be some of {', '.join(map(str, FIGURES))}, "
             f"got {shown(figures)}"
+        )
+    if len(set(figures)) != len(figures):
+        raise FreeswingError(
+            f"reach_study(): figures must name each figure once, got {shown(figures)}"
         )
     directions = check_count("reach_study(): directions", directions, minimum=1)
     if directions > MAX_DIRECTIONS:

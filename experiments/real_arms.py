@@ -26,7 +26,7 @@ import numpy as np
 from freeswing.analysis.regions import RegionCache
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run, run
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 
 # The candidates of each shipped real-arm task: the Panda's seven joints, the UR5's wrists.
@@ -49,6 +49,10 @@ ROW_KEYS = (
     "min_joint_limit_margin_rad",
     "message",
 )
+
+
+# The most candidate joints one study runs (one run each): a humanoid has fewer.
+MAX_CANDIDATES = 64
 
 
 @dataclass(frozen=True)
@@ -122,6 +126,11 @@ def passive_joint_study(
     """
     if not joints:
         raise FreeswingError("passive_joint_study(): joints must name at least one joint, got []")
+    if len(joints) > MAX_CANDIDATES or len(set(joints)) != len(joints):
+        raise FreeswingError(
+            f"passive_joint_study(): joints must name 1 to {MAX_CANDIDATES} joints, each once, "
+            f"got {shown(list(joints))}"
+        )
     rows, runs, scenarios = [], {}, {}
     for joint in joints:
         if progress is not None:

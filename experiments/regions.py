@@ -14,12 +14,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from freeswing.analysis.certify import certify_source
+from freeswing.analysis.certify import PathCertificate, certify_source
 from freeswing.analysis.regions import RegionCache, RegionMap, region_map_for_arm
 from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, check_eps, check_resolution
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.experiments.paper import REGION_CAPTIONS, REGION_FIGURES
-from freeswing.systems.arguments import check_arguments, check_number, shown
+from freeswing.systems.arguments import NonNegative, check_arguments, check_number, shown
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
@@ -88,18 +88,28 @@ def arm_title(params: ArmParameters) -> str:
 
 
 def intervals_text(intervals: Sequence[Sequence[float]], unit: str = "") -> str:
-    """Radius intervals ``[[lo, hi], ...]`` as text: "[0.000, 0.531] m", or "none"."""
+    """Radius intervals ``[[lo, hi], ...]`` (0 <= lo <= hi) as text: "[0.000, 0.531] m",
+    or "none"."""
     for interval in intervals:
         if len(interval) != 2:
             raise FreeswingError(
                 f"intervals_text(): each interval must be [low, high], got {shown(interval)}"
+            )
+        if not 0.0 <= interval[0] <= interval[1]:
+            raise FreeswingError(
+                f"intervals_text(): each interval must be radii [low, high] with 0 <= low <= "
+                f"high, got {shown(interval)}"
             )
     if not intervals:
         return "none"
     return ", ".join(f"[{lo:.3f}, {hi:.3f}]" for lo, hi in intervals) + unit
 
 
-def summarize(region_map: RegionMap, wall_seconds: float, certificates: dict | None = None) -> dict:
+def summarize(
+    region_map: RegionMap,
+    wall_seconds: NonNegative,
+    certificates: dict[str, PathCertificate] | None = None,
+) -> dict:
     """The headline numbers of a region map, JSON-ready (``certificates``: name ->
     PathCertificate)."""
     check_number("summarize(): wall_seconds", wall_seconds, nonnegative=True)

@@ -14,7 +14,7 @@ from freeswing.diagrams.scenario import Scenario, dump_scenario, shipped_scenari
 from freeswing.sweeps.runner import SweepResult, _DaskClient, run_sweep
 from freeswing.sweeps.tasks import metric_list
 from freeswing.sweeps.variations import describe, parse_vary, plot_keys
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, is_number, shown
 from freeswing.systems.dynamics import FreeswingError
 
 # (shipped scenario and folder, --vary lists, --metric).
@@ -90,6 +90,35 @@ def run_study(
 ROW_KEYS = ("study", "tasks", "outcomes", "completed_ranges")
 
 
+def _check_row(row: dict) -> None:
+    """A Study's row: its name, its task count, outcome -> count, column -> [low, high] or
+    None (and wall_seconds, when there, a number)."""
+    outcomes, ranges = row["outcomes"], row["completed_ranges"]
+    good = (
+        isinstance(row["study"], str)
+        and isinstance(row["tasks"], int)
+        and not isinstance(row["tasks"], bool)
+        and isinstance(outcomes, dict)
+        and all(isinstance(k, str) and isinstance(n, int) for k, n in outcomes.items())
+        and isinstance(ranges, dict)
+        and all(
+            isinstance(k, str)
+            and (
+                v is None
+                or (isinstance(v, list | tuple) and len(v) == 2 and all(map(is_number, v)))
+            )
+            for k, v in ranges.items()
+        )
+        and ("wall_seconds" not in row or is_number(row["wall_seconds"]))
+    )
+    if not good:
+        raise FreeswingError(
+            "format_studies(): each row must be a Study's row (study a name, tasks a count, "
+            "outcomes a mapping of outcomes to counts, completed_ranges of columns to [low, "
+            f"high] or None), got {shown(row)}"
+        )
+
+
 def format_studies(rows: list[dict]) -> str:
     """The studies' headline numbers, one line each (over the completed rows)."""
     for row in rows:
@@ -99,6 +128,8 @@ def format_studies(rows: list[dict]) -> str:
                 f"format_studies(): each row must be a Study's row (with {', '.join(ROW_KEYS)}), "
                 f"got one without {', '.join(missing)}"
             )
+    for row in rows:
+        _check_row(row)
     lines = []
     for row in rows:
         counts = ", ".join(f"{n} {k}" for k, n in row["outcomes"].items())

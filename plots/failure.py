@@ -124,7 +124,8 @@ def draw_real_failure_figure(comparison: FailureComparison, title: str) -> Figur
             lw=0.9,
             label=f"no failure (exact model), peak {healthy.max():.2f}",
         )
-        for (label, run), color in zip(comparison.model_errors.items(), ERROR_STYLES, strict=False):
+        for k, (label, run) in enumerate(comparison.model_errors.items()):
+            color = ERROR_STYLES[k % len(ERROR_STYLES)]
             error_ratio = _residual_ratio(run)
             ax.semilogy(
                 run.log.times,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from freeswing.plots.tracking import plain_text
+from freeswing.plots.tracking import MAX_ROWS, plain_text
 from freeswing.runner.run import Run
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
@@ -32,6 +32,10 @@ def _check_after(who: str, runs: dict, name: str, mode: str | None = None) -> No
     in which the passive link's motion was read."""
     if not runs:
         raise FreeswingError(f"{who}(): {name} must hold at least one run, got {{}}")
+    if len(runs) > MAX_ROWS:
+        raise FreeswingError(
+            f"{who}(): {name} must hold at most {MAX_ROWS} runs (a row each), got {len(runs)}"
+        )
     for label, run in runs.items():
         hold = run.hold
         if "link_angle_rad" not in hold or (mode is not None and hold.get("mode") != mode):

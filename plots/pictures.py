@@ -11,7 +11,7 @@ from matplotlib.patches import Arc, Circle, Rectangle
 from freeswing.analysis.regions import RegionMap
 from freeswing.diagrams.scenario import PlanarArmModel
 from freeswing.experiments.pictures import ArmDrawing
-from freeswing.plots.tracking import plain_text
+from freeswing.plots.tracking import MAX_ROWS, plain_text
 from freeswing.runner.run import Run
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
@@ -142,6 +142,11 @@ def draw_arm_figure(drawings: dict[str, ArmDrawing], title: str) -> Figure:
     drawing is of a planar arm (``arm_drawing``)."""
     if not drawings:
         raise FreeswingError("draw_arm_figure(): drawings must hold at least one drawing, got {}")
+    if len(drawings) > MAX_ROWS:
+        raise FreeswingError(
+            f"draw_arm_figure(): drawings must hold at most {MAX_ROWS} drawings (a panel each), "
+            f"got {len(drawings)}"
+        )
     for label, drawing in drawings.items():
         if not isinstance(drawing.scenario.model, PlanarArmModel):
             raise FreeswingError(

@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from freeswing.experiments.real_arms import PassiveJointStudy, PostureComparison
-from freeswing.plots.tracking import plain_text
+from freeswing.plots.tracking import MAX_ROWS, plain_text
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
@@ -23,6 +23,8 @@ OUTCOME_COLOURS = {
 TINY = 1e-30
 # A value's label on a white box, so that a reference line passing behind it leaves it legible.
 ON_WHITE = {"facecolor": "w", "edgecolor": "none", "pad": 0.5}
+# The most bars (candidate joints) the figure draws, over all its studies.
+MAX_BARS = 128
 
 
 def _label(joint: str, chosen: bool) -> str:
@@ -43,6 +45,12 @@ def draw_passive_joint_studies(studies: dict[str, PassiveJointStudy], title: str
             "draw_passive_joint_studies(): studies must hold at least one study, each of at "
             f"least one joint, got {len(studies)} studies"
             + (f" ({', '.join(map(repr, empty))} without a row)" if empty else "")
+        )
+    if len(studies) > MAX_ROWS or sum(len(s.rows) for s in studies.values()) > MAX_BARS:
+        raise FreeswingError(
+            f"draw_passive_joint_studies(): studies must hold at most {MAX_ROWS} studies (a row "
+            f"each) of {MAX_BARS} joints in all, got {len(studies)} of "
+            f"{sum(len(s.rows) for s in studies.values())}"
         )
     figure = Figure(figsize=(15, 2.2 + 0.55 * sum(len(s.rows) for s in studies.values())))
     heights = [len(s.rows) + 1.5 for s in studies.values()]

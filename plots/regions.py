@@ -10,7 +10,7 @@ from matplotlib.patches import Circle, Patch, Wedge
 from freeswing.analysis.regions import RegionMap
 from freeswing.experiments.regions import exact_case1_bands, intervals_text
 from freeswing.plots.tracking import plain_text
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import Array, check_arguments
 from freeswing.systems.dynamics import FreeswingError
 
 SEMI_SINGULAR_COLOR = "#e8a33d"
@@ -60,15 +60,20 @@ def _draw_annuli(ax, region_map: RegionMap, *, exact=None):
     ax.plot(*center, "k+", ms=10, mew=1.5)
 
 
+# The paths a region figure draws, each in its own style.
+PATH_STYLES = ("b-", "m--")
+
+
 def draw_regions_figure(
-    region_map: RegionMap, title: str, paths: dict[str, np.ndarray] | None = None
+    region_map: RegionMap, title: str, paths: dict[str, Array("N", "k")] | None = None
 ) -> Figure:
     """The figure: Cartesian regions (left) beside the joint-space map (right).
 
     Args:
         region_map: the regions to draw.
         title: the figure's title.
-        paths: optional {label: (N, 2) points} drawn on the Cartesian plot.
+        paths: optional {label: (N, 2) points} drawn on the Cartesian plot (at most
+            two: ``PATH_STYLES``).
 
     Returns:
         A matplotlib Figure (not registered with pyplot; no display needed).
@@ -83,7 +88,12 @@ def draw_regions_figure(
 
 
 def _check_paths(paths) -> dict:
-    """Each path (N, 2) numbers (a column beyond the second is not drawn)."""
+    """Each path (N, 2) numbers (a column beyond the second is not drawn); at most two."""
+    if paths and len(paths) > len(PATH_STYLES):
+        raise FreeswingError(
+            f"draw_regions_figure(): paths must hold at most {len(PATH_STYLES)} paths, got "
+            f"{len(paths)}"
+        )
     checked = {}
     for label, points in (paths or {}).items():
         array = np.asarray(points, dtype=float)
@@ -117,7 +127,7 @@ def _draw_cartesian(cart, region_map: RegionMap, paths) -> None:
         handles.append(
             Line2D([], [], color="k", lw=1.0, ls="--", label=r"exact boundaries ($\sin q_2 = 0$)")
         )
-    for (label, points), style in zip((paths or {}).items(), ("b-", "m--"), strict=False):
+    for (label, points), style in zip((paths or {}).items(), PATH_STYLES, strict=False):
         (line,) = cart.plot(points[:, 0], points[:, 1], style, lw=2, label=plain_text(label))
         handles.append(line)
     r_max = region_map.workspace_radius[1]

@@ -22,7 +22,7 @@ from matplotlib.patches import Patch, Rectangle
 
 from freeswing.plots.tracking import plain_text
 from freeswing.sweeps.tasks import DEFAULT_METRIC, ROW_OUTCOMES, metric_list
-from freeswing.sweeps.variations import check_variations, plot_keys
+from freeswing.sweeps.variations import check_variations, combinations, plot_keys
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.arguments import shown as shown_value
 from freeswing.systems.dynamics import FreeswingError
@@ -157,6 +157,7 @@ def draw_sweep_figure(
             )
     metrics = metric_list(metric)
     variations = list(variations)
+    combinations(variations, zip=zip)  # a sweep's grid: at least a key, at most MAX_TASKS cells
     keys = plot_keys(variations, zip=zip, keys=keys)
     by_key = {v.key: v for v in variations}
     axes_vars = [by_key[k] for k in keys]

@@ -24,7 +24,7 @@ from matplotlib.transforms import ScaledTranslation
 from numpy.typing import ArrayLike
 
 from freeswing.runner.run import Run
-from freeswing.systems.arguments import check_arguments, check_number, check_vector, shown
+from freeswing.systems.arguments import Array, check_arguments, check_number, check_vector, shown
 from freeswing.systems.dynamics import FreeswingError
 
 AXIS_NAMES = "xyz"
@@ -69,6 +69,12 @@ def _check_size(name: str, value, upper: float) -> float:
 # The largest legend width and font size taken (points): a wall, not a figure.
 MAX_WIDTH_PT = 1e5
 MAX_FONTSIZE_PT = 1e3
+# The most entries a legend measures (a 7-joint arm's legends have about 10).
+MAX_LEGEND_ENTRIES = 1000
+# The longest legend entry measured (characters): 10^6 of them take seconds to measure.
+MAX_LABEL_CHARS = 10_000
+# The most rows of runs a figure of rows draws (each a few inches tall).
+MAX_ROWS = 16
 
 
 def _text_width(measure, text: str, font) -> float:
@@ -93,6 +99,17 @@ def legend_columns(labels: Sequence[str], width_pt: float, fontsize: float = 7.0
     labels = list(labels)
     if not labels:
         return 1
+    if len(labels) > MAX_LEGEND_ENTRIES:
+        raise FreeswingError(
+            f"legend_columns(): labels must be at most {MAX_LEGEND_ENTRIES} entries, got "
+            f"{len(labels)}"
+        )
+    longest = max(len(text) for text in labels)
+    if longest > MAX_LABEL_CHARS:
+        raise FreeswingError(
+            f"legend_columns(): labels must be at most {MAX_LABEL_CHARS:,} characters each, got "
+            f"one of {longest:,}"
+        )
     measure = TextToPath()
     font = FontProperties(size=fontsize)
     widest = max(_text_width(measure, text, font) for text in labels)
@@ -123,18 +140,35 @@ def legend_below(
         handles, labels = ax.get_legend_handles_labels()
     else:
         labels = [h.get_label() for h in handles]
+    ours = {"loc", "bbox_to_anchor", "bbox_transform", "ncol", "ncols", "fontsize"}
+    taken = sorted(ours & set(kwargs))
+    if taken:
+        raise FreeswingError(
+            f"legend_below(): kwargs must not set {', '.join(taken)} (the legend's place and "
+            "columns are its own)"
+        )
+    if ax.figure is None:
+        raise FreeswingError(f"legend_below(): ax must be an axes of a figure, got {shown(ax)}")
     below = 14.0 if hasattr(ax, "zaxis") else BELOW_X_LABEL_PT
     anchor = ax.transAxes + ScaledTranslation(0.0, -below / 72.0, ax.figure.dpi_scale_trans)
-    return ax.legend(
-        handles,
-        labels,
-        loc="upper center",
-        bbox_to_anchor=(0.5, 0.0),
-        bbox_transform=anchor,
-        ncol=legend_columns(labels, width_pt, fontsize),
-        fontsize=fontsize,
-        **kwargs,
-    )
+    ncol = legend_columns(labels, width_pt, fontsize)
+    try:
+        return ax.legend(
+            handles,
+            labels,
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.0),
+            bbox_transform=anchor,
+            ncol=ncol,
+            fontsize=fontsize,
+            **kwargs,
+        )
+    except (TypeError, ValueError, AttributeError) as error:
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else ""
+        raise FreeswingError(
+            f"legend_below(): kwargs must be keywords and values of matplotlib's Axes.legend, "
+            f"got {shown(kwargs)} ({type(error).__name__}: {reason})"
+        ) from None
 
 
 def _tau_label(name: str) -> str:
@@ -419,7 +453,7 @@ def _mark_failure(figure, failure: dict) -> None:
 
 
 def draw_error_dynamics_figure(
-    run: Run, exact: tuple[np.ndarray, np.ndarray], title: str
+    run: Run, exact: tuple[Array("N"), Array("N", "m")], title: str
 ) -> Figure:
     """Theorem 1 from an initial error: the simulated e(t) against the exact solution.
 
@@ -484,6 +518,10 @@ def draw_off_region_figure(rows: list[tuple[str, Run, Run]], title: str) -> Figu
     """
     if not rows:
         raise FreeswingError("draw_off_region_figure(): rows must hold at least one row, got []")
+    if len(rows) > MAX_ROWS:
+        raise FreeswingError(
+            f"draw_off_region_figure(): rows must hold at most {MAX_ROWS} rows, got {len(rows)}"
+        )
     figure = Figure(figsize=(16, 4.2 * len(rows) + 0.6), layout="constrained")
     axes = figure.subplots(len(rows), 3, squeeze=False)
     for row, (label, stopped, damped) in zip(axes, rows, strict=True):

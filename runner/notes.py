@@ -22,11 +22,14 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from freeswing.systems.arguments import (
+    Array,
     NonNegative,
     check_arguments,
     check_array,
     check_finalized,
     check_number,
+    is_number,
+    shown,
 )
 from freeswing.systems.dynamics import FreeswingError
 
@@ -47,9 +50,56 @@ def _summary_keys(who: str, summary: dict, keys: tuple[str, ...]) -> None:
         )
 
 
+def _number_or_none(value) -> bool:
+    return value is None or is_number(value)
+
+
+# What each summary key the notes read holds: its words, and the test of one entry.
+_LISTS = {
+    "actuator_names": ("names (strings)", lambda x: isinstance(x, str)),
+    "saturated_log_samples_per_actuator": (
+        "counts (whole numbers >= 0)",
+        lambda x: is_number(x) and float(x).is_integer() and x >= 0,
+    ),
+    "torque_limits_Nm": ("numbers or None", _number_or_none),
+    "torque_to_rating_per_actuator": ("numbers or None", _number_or_none),
+    "torque_ratings_Nm": ("numbers or None", _number_or_none),
+    "max_abs_torque_per_actuator_Nm": ("numbers", is_number),
+}
+
+
+# Lists that are empty when no integration step was monitored.
+_EMPTY = {"torque_to_rating_per_actuator": (0,), "max_abs_torque_per_actuator_Nm": (0,)}
+
+
+def _summary_lists(who: str, summary: dict, keys: tuple[str, ...]) -> None:
+    """Each of ``keys`` that ``summary`` holds is a list of what ``_LISTS`` says (None for
+    the optional ones), one entry per actuator."""
+    count = len(summary["actuator_names"]) if isinstance(summary["actuator_names"], list) else 0
+    for key in keys:
+        value = summary.get(key)
+        if value is None and key != "actuator_names":
+            continue
+        words, test = _LISTS[key]
+        if (
+            not isinstance(value, list | tuple)
+            or (key != "actuator_names" and len(value) not in (count, *_EMPTY.get(key, ())))
+            or not all(test(x) for x in value)
+        ):
+            raise FreeswingError(
+                f"{who}(): summary[{key!r}] must be a list of {words}, one per actuator, got "
+                f"{shown(value)}"
+            )
+
+
 def saturation_notes(summary: dict) -> list[str]:
     """One sentence per actuator whose command passed its limit in the log."""
     _summary_keys("saturation_notes", summary, ("actuator_names",))
+    _summary_lists(
+        "saturation_notes",
+        summary,
+        ("actuator_names", "saturated_log_samples_per_actuator", "torque_limits_Nm"),
+    )
     notes = []
     limits = summary.get("torque_limits_Nm")
     samples = summary.get("logged_samples", 0)
@@ -60,7 +110,7 @@ def saturation_notes(summary: dict) -> list[str]:
         limits or [],
         strict=False,
     ):
-        if count:
+        if count and limit is not None:
             notes.append(
                 f"{name} saturated at {source}, {limit:g} N m, in {count} of {samples} log samples"
             )
@@ -74,6 +124,16 @@ def rating_notes(summary: dict) -> list[str]:
         summary,
         ("actuator_names", "torque_ratings_Nm", "max_abs_torque_per_actuator_Nm"),
     )
+    _summary_lists(
+        "rating_notes",
+        summary,
+        (
+            "actuator_names",
+            "torque_ratings_Nm",
+            "max_abs_torque_per_actuator_Nm",
+            "torque_to_rating_per_actuator",
+        ),
+    )
     notes = []
     ratios = summary.get("torque_to_rating_per_actuator") or []
     for name, ratio, rating, peak in zip(
@@ -83,19 +143,21 @@ def rating_notes(summary: dict) -> list[str]:
         summary["max_abs_torque_per_actuator_Nm"],
         strict=False,
     ):
-        if ratio is not None and ratio > 1.0 + 1e-9:
+        if ratio is not None and rating is not None and ratio > 1.0 + 1e-9:
             notes.append(
                 f"{name} peaked at {peak:.4g} N m, {ratio:.3g} times its rating of {rating:g} N m"
             )
     return notes
 
 
-def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_final: NonNegative):
+def judge_start(
+    times: Array("N"), torque: Array("N", "nu"), rates: Array("N", "nv"), t_final: NonNegative
+):
     """How the start compares with the path: a dict of the numbers and a sentence (None
     for a fair start).
 
     Args:
-        times: (N,) log times (s).
+        times: (N,) log times (s), in increasing order.
         torque: (N, nu) commanded torques.
         rates: (N, nv) joint rates.
         t_final: the path's duration (s); the hold after it is not judged.
@@ -104,6 +166,10 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
     torque = check_array("judge_start(): torque", torque, 2, len(times))
     rates = check_array("judge_start(): rates", rates, 2, len(times))
     t_final = check_number("judge_start(): t_final", t_final, nonnegative=True)
+    if (np.diff(times) < 0.0).any():
+        raise FreeswingError(
+            f"judge_start(): times must be log times in increasing order, got {shown(times)}"
+        )
     on_path = times <= t_final + 1e-12
     out = {"window_s": START_WINDOW_FRACTION * t_final, "factor": START_FACTOR, "poor": False}
     if np.count_nonzero(on_path) < 4 or torque.size == 0:
@@ -137,7 +203,7 @@ def judge_start(times: np.ndarray, torque: np.ndarray, rates: np.ndarray, t_fina
     return out, sentence
 
 
-def joint_limit_margins(plant: MultibodyPlant, q: np.ndarray) -> tuple[dict, list[str]]:
+def joint_limit_margins(plant: MultibodyPlant, q: Array("N", "nq")) -> tuple[dict, list[str]]:
     """How close each joint came to its position limits over the log, and a sentence per
     joint that left them (a continuous plant applies no limit force).
 

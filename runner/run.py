@@ -37,7 +37,7 @@ from freeswing.diagrams.models import (
     task_positions,
 )
 from freeswing.diagrams.scenario import Scenario
-from freeswing.diagrams.stepping import StepMonitor, advance, new_simulator
+from freeswing.diagrams.stepping import OUTCOMES, StepMonitor, advance, new_simulator
 from freeswing.runner.notes import (
     joint_limit_margins,
     judge_start,
@@ -53,7 +53,7 @@ from freeswing.runner.summary import (
     orientation_errors,
     run_summary,
 )
-from freeswing.systems.arguments import check_arguments, shown
+from freeswing.systems.arguments import check_arguments, check_fields, is_number, shown, unchecked
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.faults import actuator_joint_name
 
@@ -108,6 +108,90 @@ class Run:
     orientation_error: np.ndarray | None = None
     pictures: dict = field(default_factory=dict)
     diagram: object = field(default=None, repr=False)
+
+    def __post_init__(self):
+        check_fields(self)
+        if self.outcome not in OUTCOMES:
+            raise FreeswingError(
+                f"Run(): outcome must be one of {', '.join(OUTCOMES)}, got {shown(self.outcome)}"
+            )
+        for name in ("tip", "snapshot_indices", "chain", "orientation_error"):
+            value = getattr(self, name)
+            if value is not None:
+                value = np.asarray(value)
+                if value.dtype.kind not in "iuf":
+                    raise FreeswingError(f"Run(): {name} must be numbers, got {shown(value)}")
+                object.__setattr__(self, name, value)
+        n = len(self.log.times)
+        tip, chain, indices = self.tip, self.chain, self.snapshot_indices
+        if tip.ndim != 2 or len(tip) != n or not 1 <= tip.shape[1] <= self.log.desired.shape[1]:
+            raise FreeswingError(
+                f"Run(): tip must be (N, m) with N = {n} (the log's samples) and m at most "
+                f"{self.log.desired.shape[1]}, got shape {tip.shape}"
+            )
+        if len(self.axes) != tip.shape[1] or not all(a in (0, 1, 2) for a in self.axes):
+            raise FreeswingError(
+                f"Run(): axes must be the tip's {tip.shape[1]} world axes (0, 1, 2), got "
+                f"{shown(self.axes)}"
+            )
+        if (
+            indices.ndim != 1
+            or indices.dtype.kind not in "iu"
+            or not ((indices >= 0) & (indices < n)).all()
+        ):
+            raise FreeswingError(
+                f"Run(): snapshot_indices must be log sample indices 0..{n - 1}, got "
+                f"{shown(indices)}"
+            )
+        if chain.ndim != 3 or len(chain) != len(indices) or chain.shape[1:2] == (0,):
+            raise FreeswingError(
+                f"Run(): chain must be (S, k + 2, 3) with S = {len(indices)} (a snapshot each), "
+                f"got shape {chain.shape}"
+            )
+        if chain.shape[2] != 3 or len(self.chain_passive) != chain.shape[1] - 1:
+            raise FreeswingError(
+                f"Run(): chain must be (S, k + 2, 3) world points and chain_passive one flag per "
+                f"segment (k + 1), got shape {chain.shape} and {len(self.chain_passive)} flags"
+            )
+        error = self.orientation_error
+        if error is not None and error.shape != (n,):
+            raise FreeswingError(
+                f"Run(): orientation_error must be (N,) with N = {n}, got shape {error.shape}"
+            )
+        self._check_summary()
+
+    def _check_summary(self) -> None:
+        """The summary's names match the log's columns (what the tables and figures read)."""
+        s, log = self.summary, self.log
+        names = {
+            "joint_names": log.q.shape[1],
+            "actuator_names": log.actuation.shape[1],
+            "controlled_axes": self.tip.shape[1],
+        }
+        for key, size in names.items():
+            value = s.get(key)
+            if not (
+                isinstance(value, list | tuple | str)
+                and len(value) == size
+                and all(isinstance(x, str) for x in value)
+            ):
+                raise FreeswingError(
+                    f"Run(): summary must be the run's (run_summary): its {key} must be {size} "
+                    f"names, one per column of the log (the axes as letters), got {shown(value)}"
+                )
+        numbers = ("max_abs_torque_Nm", "singularity_threshold")
+        for key in ("max_tracking_error_m", *numbers):
+            value = s.get(key)
+            if not (is_number(value) or (value is None and key not in numbers)):
+                raise FreeswingError(
+                    f"Run(): summary must be the run's (run_summary): its {key} must be a "
+                    f"number, got {shown(value)}"
+                )
+        if not isinstance(s.get("passive_joints"), list | tuple):
+            raise FreeswingError(
+                "Run(): summary must be the run's (run_summary): its passive_joints must be a "
+                f"list of names, got {shown(s.get('passive_joints'))}"
+            )
 
     @property
     def tracking_error(self) -> np.ndarray:
@@ -204,11 +288,12 @@ def run(
 
     if len(log.times) == 0:  # the first sample itself failed: nothing was simulated
         raise FreeswingError(f"the run cannot start: {message}")
-    tip = task_positions(plant, model.end_effector, log.q)
+    # The whole log, however long (the public functions bound a user's request).
+    tip = unchecked(task_positions)(plant, model.end_effector, log.q)
     orientation_error = None
     if model.end_effector.kind != "position":
         orientation_error = orientation_errors(
-            frame_rotations(plant, model.end_effector, log.q),
+            unchecked(frame_rotations)(plant, model.end_effector, log.q),
             desired_parts(log, "pose", model.end_effector.position_size)["quaternion"],
             model.end_effector,
         )

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Sequence
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Context
 
@@ -17,11 +16,17 @@ from freeswing.diagrams.paths import PATH_KINDS
 from freeswing.diagrams.scenario import FailureSpec, PlanarArmModel, Scenario
 from freeswing.diagrams.stepping import OUTCOMES
 from freeswing.systems.arguments import (
+    Array,
+    Count,
+    NonNegative,
+    Of,
+    Range,
     check_arguments,
     check_array,
     check_count,
     check_finalized,
     check_number,
+    shown,
 )
 from freeswing.systems.dynamics import (
     EndEffector,
@@ -43,7 +48,7 @@ TRACKING_LOST_RAD = 1e-2
 
 
 def desired_parts(
-    log: Log, kind: Literal["position", "pointing", "pose"], k: int
+    log: Log, kind: Literal["position", "pointing", "pose"], k: Annotated[int, Range(1, 3)]
 ) -> dict[str, np.ndarray | None]:
     """The logged desired state split by the task's layout (``kind``, k position
     coordinates): p (N, k), pdot (N, k), and for a pointing or pose task quaternion
@@ -71,10 +76,10 @@ def desired_parts(
 
 
 def orientation_errors(
-    rotations: np.ndarray, quaternions: np.ndarray, end_effector: EndEffector
+    rotations: Array("N", 3, 3), quaternions: Array("N", 4), end_effector: EndEffector
 ) -> np.ndarray:
     """The angle (rad) between each frame R_WF (N, 3, 3) and its desired orientation
-    (quaternions (N, 4), w x y z)."""
+    (quaternions (N, 4), w x y z; any length but 0)."""
     rotations = check_array("orientation_errors(): rotations", rotations, 3)
     if rotations.shape[1:] != (3, 3):
         raise FreeswingError(
@@ -84,6 +89,15 @@ def orientation_errors(
     quaternions = check_array(
         "orientation_errors(): quaternions", quaternions, 2, len(rotations), columns=4
     )
+    if len(rotations):
+        _check_rotations("orientation_errors(): rotations", rotations)
+        norms = np.linalg.norm(quaternions, axis=1)
+        if not (norms > 1e-12).all():
+            k = int(np.argmin(norms))
+            raise FreeswingError(
+                f"orientation_errors(): quaternions must be nonzero (w x y z, any length), got "
+                f"{shown(quaternions[k].tolist())} at row {k}"
+            )
     from pydrake.common.eigen_geometry import Quaternion
     from pydrake.math import RotationMatrix
 
@@ -96,7 +110,38 @@ def orientation_errors(
     return out
 
 
-def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | None = None):
+def _check_rotations(name: str, rotations: np.ndarray) -> None:
+    """Each (3, 3) of ``rotations`` a rotation matrix (orthonormal, det +1, within 1e-6)."""
+    gram = np.einsum("nji,njk->nik", rotations, rotations)
+    off = np.abs(gram - np.eye(3)).max(axis=(1, 2))
+    det = np.linalg.det(rotations)
+    bad = np.flatnonzero((off > 1e-6) | (det < 0.0))
+    if bad.size:
+        k = int(bad[0])
+        raise FreeswingError(
+            f"{name} must be rotation matrices (R^T R = I, det R = 1), got "
+            f"{shown(rotations[k].tolist())} at {k}"
+        )
+
+
+def _check_log(who: str, log: Log, plant: MultibodyPlant) -> None:
+    """``log`` a log of ``plant``: its q, v and torques one column per position, rate and
+    actuator."""
+    sizes = {
+        "q": plant.num_positions(),
+        "v": plant.num_velocities(),
+        "actuation": plant.num_actuators(),
+    }
+    for name, size in sizes.items():
+        array = getattr(log, name)
+        if array.ndim != 2 or array.shape[1] != size:
+            raise FreeswingError(
+                f"{who}(): log must be a log of the plant given ({size} columns of {name}), got "
+                f"{name} of shape {array.shape}"
+            )
+
+
+def lost_tracking(log: Log, tip: Array("N", "m"), orientation_error: Array("N") | None = None):
     """(sentence, time) when the tip strayed TRACKING_LOST_M beyond its start error (or the
     tool TRACKING_LOST_RAD beyond its start orientation error)."""
     n = len(log.times)
@@ -130,9 +175,14 @@ def lost_tracking(log: Log, tip: np.ndarray, orientation_error: np.ndarray | Non
 
 
 def damped_samples(
-    plant: MultibodyPlant, end_effector: EndEffector, q: np.ndarray, v: np.ndarray, damping: float
+    plant: MultibodyPlant,
+    end_effector: Annotated[EndEffector, Of("plant")],
+    q: Array("N", "nq"),
+    v: Array("N", "nv"),
+    damping: Annotated[float, Range(0.0, 1e150)],
 ) -> int:
-    """How many logged states the damped inverse acted at (lambda > 0)."""
+    """How many logged states the damped inverse acted at (lambda > 0; ``damping`` is the
+    largest lambda, at most 1e150, so that lambda^2 is a number)."""
     damping = check_number("damped_samples(): damping", damping, nonnegative=True)
     check_finalized(plant, "damped_samples(): plant")
     q = check_array("damped_samples(): q", q, 2, columns=plant.num_positions())
@@ -151,8 +201,26 @@ def damped_samples(
 def failure_summary(
     failure: FailureSpec, loop: ClosedLoop, root_context: Context, log: Log
 ) -> dict:
-    """When the failure happened, was detected and the law switched; the residual's peaks."""
-    supervisor_context = loop.supervisor.GetMyContextFromRoot(root_context)
+    """When the failure happened, was detected and the law switched; the residual's peaks.
+
+    ``loop`` is the closed loop of a scenario with ``failure``, ``root_context`` the
+    root context of its diagram and ``log`` what it logged."""
+    if loop.supervisor is None or log.mode is None:
+        raise FreeswingError(
+            "failure_summary(): loop must be the closed loop of a scenario with a failure: "
+            "section (it has no failure supervisor)"
+        )
+    try:
+        supervisor_context = loop.supervisor.GetMyContextFromRoot(root_context)
+    except (RuntimeError, ValueError):
+        raise FreeswingError(
+            "failure_summary(): root_context must be the root context of the loop's diagram"
+        ) from None
+    if failure.actuator not in actuator_names(loop.plant):
+        raise FreeswingError(
+            f"failure_summary(): failure must be the loop's failure: {failure.actuator!r} is "
+            f"not an actuator of its plant ({', '.join(actuator_names(loop.plant))})"
+        )
     detected = loop.supervisor.detection_time(supervisor_context)
     injected = failure.variant != "no_failure"
     out = {
@@ -210,13 +278,13 @@ def _rms(times: np.ndarray, values: np.ndarray) -> np.ndarray:
 def hold_summary(
     plant: MultibodyPlant,
     log: Log,
-    t_final: float,
+    t_final: NonNegative,
     passive_index: list[int],
     *,
-    end_effector: EndEffector | None = None,
+    end_effector: Annotated[EndEffector, Of("plant")] | None = None,
     passive_joints: Sequence[str] = (),
-    tip: np.ndarray | None = None,
-    end: ArrayLike | None = None,
+    tip: Array("N", "m") | None = None,
+    end: Array("m") | None = None,
     settings: HoldSettings | None = None,
 ) -> dict:
     """What the arm does after the path (t > t_final): held, or brought to rest.
@@ -235,6 +303,7 @@ def hold_summary(
     """
     check_finalized(plant, "hold_summary(): plant")
     t_final = check_number("hold_summary(): t_final", t_final, nonnegative=True)
+    _check_log("hold_summary", log, plant)
     nq = plant.num_positions()
     for index in passive_index:
         if not 0 <= index < nq:
@@ -244,7 +313,7 @@ def hold_summary(
             )
     if tip is not None:
         tip = check_array("hold_summary(): tip", tip, 2, len(log.times))
-        if end is not None and np.size(end) != tip.shape[1]:
+        if end is not None and (np.ndim(end) != 1 or np.size(end) != tip.shape[1]):
             raise FreeswingError(
                 f"hold_summary(): end must hold the tip's {tip.shape[1]} coordinates, got {end!r}"
             )
@@ -314,11 +383,29 @@ def hold_summary(
 
 def rating_ratios(peaks: np.ndarray, ratings: np.ndarray) -> dict:
     """``max_torque_to_rating`` (the largest |tau| / rating over the actuators, None when no
-    actuator has a rating) and ``torque_to_rating_per_actuator`` (None where unrated)."""
+    actuator has a rating) and ``torque_to_rating_per_actuator`` (None where unrated).
+
+    ``peaks`` are the largest |tau| per actuator (finite, >= 0), or none at all (no step
+    was monitored); ``ratings`` one per actuator, > 0, or inf (or 0) where unrated."""
     peaks = check_array("rating_ratios(): peaks", peaks, 1)
     ratings = check_array("rating_ratios(): ratings", ratings, 1)
-    if peaks.shape != ratings.shape:  # no step was monitored
+    if not (np.isfinite(peaks) & (peaks >= 0.0)).all():
+        raise FreeswingError(
+            f"rating_ratios(): peaks must be finite numbers >= 0 (the largest |tau| of each "
+            f"actuator), got {shown(peaks.tolist())}"
+        )
+    if (np.isnan(ratings) | (ratings < 0.0)).any():
+        raise FreeswingError(
+            f"rating_ratios(): ratings must be numbers >= 0 (inf or 0 where unrated), got "
+            f"{shown(ratings.tolist())}"
+        )
+    if peaks.size == 0:  # no step was monitored
         return {"max_torque_to_rating": None, "torque_to_rating_per_actuator": []}
+    if peaks.shape != ratings.shape:
+        raise FreeswingError(
+            f"rating_ratios(): peaks and ratings must hold one number per actuator each, got "
+            f"{peaks.size} peaks and {ratings.size} ratings"
+        )
     rated = np.isfinite(ratings) & (ratings > 0)
     ratios = [float(p / r) if ok else None for p, r, ok in zip(peaks, ratings, rated)]
     known = [x for x in ratios if x is not None]
@@ -339,12 +426,12 @@ def run_summary(
     log: Log,
     tip: np.ndarray,
     *,
-    wall_seconds: float,
-    outcome: str,
+    wall_seconds: NonNegative,
+    outcome: Literal[OUTCOMES],
     message: str,
     q0_rule: str,
-    integrator_steps: int,
-    peak_torques: np.ndarray | None,
+    integrator_steps: Count,
+    peak_torques: Array("nu") | None,
 ) -> dict:
     """The headline numbers of a run; the same keys for every model.
 
@@ -358,6 +445,12 @@ def run_summary(
     wall_seconds = check_number("run_summary(): wall_seconds", wall_seconds, nonnegative=True)
     integrator_steps = check_count("run_summary(): integrator_steps", integrator_steps)
     tip = check_array("run_summary(): tip", tip, 2, len(log.times))
+    _check_log("run_summary", log, loop.plant)
+    if peak_torques is not None and np.size(peak_torques) not in (0, loop.plant.num_actuators()):
+        raise FreeswingError(
+            f"run_summary(): peak_torques must hold one number per actuator "
+            f"({loop.plant.num_actuators()}), got {np.size(peak_torques)}"
+        )
     model = loop.model
     plant = model.plant
     m = tip.shape[1]

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 from freeswing.scenarios import failure, regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
-from freeswing.scenarios.common import Parser, add_command, execute
+from freeswing.scenarios.common import Parser, add_command, command_text, execute, parse
 from freeswing.systems.arguments import check_arguments
 
 COMMANDS = (run_command, track, regions, failure, sweep, reproduce)
@@ -55,8 +55,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str | os.PathLike | float] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else [str(a) for a in argv]
-    args = build_parser().parse_args(argv)
+    """``freeswing COMMAND ...`` in this process; returns the exit code (see above).
+
+    ``argv`` (default: ``sys.argv[1:]``) are the words of the command line: strings,
+    paths, or numbers, each given as its text (``0.5`` is ``"0.5"``). Nothing raises
+    SystemExit: --help and --version return 0, a usage error prints its one line and
+    returns 2."""
+    argv = sys.argv[1:] if argv is None else [command_text(a) for a in argv]
+    args = parse(build_parser(), argv)
+    if isinstance(args, int):  # --help, --version, or a usage error (its line said)
+        return args
     args.argv = argv  # the command line itself, for a command that runs itself again
     return execute(args.run, args)
 

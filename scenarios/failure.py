@@ -46,7 +46,7 @@ from freeswing.experiments.failure import (
     compare,
     planar_failure_scenario,
 )
-from freeswing.scenarios.common import progress, progress_bar
+from freeswing.scenarios.common import adds_options, check_parsed, progress, progress_bar
 from freeswing.scenarios.files import comparison_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
@@ -57,6 +57,7 @@ COMMAND = "failure"
 HELP = "a joint fails mid-task: no failure, no switch, brake, switch (four-way comparison)"
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
@@ -144,6 +145,8 @@ def _planar_scenario(args):
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing failure``: ``args`` its parsed command line; returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     out = OutputFolder(args.out, COMMAND)
     scenario, title = _scenario(args)
     check_comparable(scenario)  # before the progress bar: a refusal is its one line

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping, Sequence
 
+import numpy as np
 from matplotlib.figure import Figure
 
 from freeswing.diagrams import visualization
@@ -26,7 +27,8 @@ from freeswing.scenarios.output import MARKER_KEY
 from freeswing.sweeps.runner import SweepResult
 from freeswing.sweeps.tables import parquet_bytes, table_csv_bytes
 from freeswing.sweeps.tasks import TIMING_COLUMNS
-from freeswing.systems.arguments import check_arguments, check_number
+from freeswing.systems.arguments import check_arguments, check_number, shown
+from freeswing.systems.dynamics import FreeswingError
 
 # The sweep folder's table.
 SWEEP_TABLE = "results.parquet"
@@ -42,14 +44,50 @@ def figure_files(
     """A figure (PNG, SVG), its data (one CSV, a ``run`` column naming each run), its summary
     (with an outcome) and the scenarios it ran (``scenario.yaml`` for one, else
     ``scenario_<name>.yaml`` each)."""
+    _check_tables(tables)
     files = {
         "figure.png": figure_writer(figure, "png"),
         "figure.svg": figure_writer(figure, "svg"),
         "data.csv": runs_csv_bytes(tables),
-        "summary.json": json_bytes({MARKER_KEY: command, "outcome": "completed", **summary}),
+        "summary.json": _json(
+            "figure_files", {MARKER_KEY: command, "outcome": "completed", **summary}
+        ),
     }
     files.update(scenario_files(scenarios or {}))
     return files
+
+
+def _check_tables(tables: dict) -> None:
+    """Each table (a run's columns) named columns of numbers, 1-D and of one length."""
+    for label, columns in tables.items():
+        lengths = set()
+        for name, values in columns.items():
+            try:
+                array = np.asarray(values, dtype=float)
+            except (TypeError, ValueError):
+                array = None
+            if not isinstance(name, str) or array is None or array.ndim != 1:
+                raise FreeswingError(
+                    f"figure_files(): tables[{label!r}] must map column names to 1-D numbers, "
+                    f"got {shown(name)}: {shown(values)}"
+                )
+            lengths.add(len(array))
+        if len(lengths) != 1:
+            raise FreeswingError(
+                f"figure_files(): tables[{label!r}] must hold one or more columns of one length, "
+                f"got lengths {sorted(lengths)}"
+            )
+
+
+def _json(who: str, summary: dict) -> bytes:
+    """``json_bytes(summary)``, or one sentence when it is not JSON data."""
+    try:
+        return json_bytes(summary)
+    except (TypeError, ValueError) as error:
+        raise FreeswingError(
+            f"{who}(): summary must be JSON data (numbers, strings, lists, mappings), got "
+            f"{shown(summary)} ({error})"
+        ) from None
 
 
 def scenario_files(scenarios: dict[str, Scenario]) -> dict:
@@ -159,6 +197,12 @@ def sweep_files(
     ``time.perf_counter()`` the sweep began at.
     """
     check_number("sweep_files(): started", started)
+    missing = [key for key in ("base_scenario",) if key not in description]
+    if missing:
+        raise FreeswingError(
+            f"sweep_files(): description must be the sweep's (variations.describe), got one "
+            f"without {', '.join(missing)}"
+        )
     table = result.table()
     if not timings:
         table = table.drop_columns(list(TIMING_COLUMNS))

@@ -110,6 +110,8 @@ class OutputFolder:
     def __init__(self, path: str | os.PathLike, command: str):
         if not str(path).strip():
             raise FreeswingError("--out must name a folder, got ''")
+        if "\x00" in os.fsdecode(path):
+            raise FreeswingError(f"--out must be a path without NUL characters, got {str(path)!r}")
         name = os.fsencode(Path(path).name)
         if len(name) > MAX_NAME_BYTES:  # its hidden staging sibling adds ~15 bytes
             raise FreeswingError(

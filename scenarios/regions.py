@@ -14,13 +14,16 @@ Example:
 from __future__ import annotations
 
 import argparse
+import sys
 
 from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG
 from freeswing.experiments.regions import intervals_text, region_study
 from freeswing.scenarios.common import (
     add_arm_arguments,
     add_output_arguments,
+    adds_options,
     arm_from_arguments,
+    check_parsed,
     progress,
     progress_bar,
 )
@@ -56,6 +59,7 @@ class MapProgress:
             self._bar.close()
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     add_arm_arguments(parser)
     parser.add_argument(
@@ -81,6 +85,8 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing regions``: ``args`` its parsed command line; returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     out = OutputFolder(args.out, COMMAND)
     with MapProgress(quiet=args.quiet) as map_progress:
         study = region_study(
@@ -112,8 +118,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 import typing
 from pathlib import Path
@@ -40,7 +41,7 @@ from freeswing.experiments.failure import (
     motor_choice,
     planar_failure_scenario,
 )
-from freeswing.experiments.hold import HOLD_SECONDS, hold_after_paths
+from freeswing.experiments.hold import HOLD_SECONDS, HoldStudy, hold_after_paths
 from freeswing.experiments.off_region import DAMPING, TORQUE_LIMIT_NM, off_region
 from freeswing.experiments.paper import REGION_FIGURES, TRACKING_FIGURES
 from freeswing.experiments.pictures import FIGURE1_Q_DEG, joint_path_table, paper_arm_drawings
@@ -52,9 +53,9 @@ from freeswing.plots.pictures import draw_arm_figure, draw_joint_paths_figure
 from freeswing.plots.reach import draw_reach_figure
 from freeswing.plots.tracking import draw_error_dynamics_figure, draw_off_region_figure
 from freeswing.records import json_bytes
-from freeswing.runner import data_columns
+from freeswing.runner import Run, data_columns
 from freeswing.runner import run as run_scenario
-from freeswing.scenarios.common import progress_bar
+from freeswing.scenarios.common import adds_options, check_parsed, progress_bar
 from freeswing.scenarios.files import (
     comparison_files,
     figure_files,
@@ -65,7 +66,7 @@ from freeswing.scenarios.files import (
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, is_number, shown
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "reproduce"
@@ -76,6 +77,7 @@ COMMITTED_FIGURES = "figures"
 TIMING_KEYS = ("wall_seconds", "realtime_ratio", "map_seconds", "timings")
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "--animate",
@@ -99,6 +101,11 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 def _tracking_run(args, number: int, cache, shared: dict):
     """The run of Figure ``number`` (7-10), computed once per reproduce."""
+    if number in shared and not isinstance(shared[number], Run):
+        raise FreeswingError(
+            f"shared must hold what reproduce's jobs computed (Figure {number}'s Run), got "
+            f"{shown(shared[number])}"
+        )
     if number not in shared:
         meshcat = None
         if args.animate:
@@ -120,6 +127,7 @@ def tracking_figure(
     shared: dict,
 ) -> tuple[dict, dict]:
     """Figure 7-10: one shipped tracking scenario, certified first."""
+    check_parsed(args, "tracking_figure", sys.modules[__name__], ("animate",))
     numbers = sorted(n for n, _ in TRACKING_FIGURES.values())
     if number not in numbers:
         raise FreeswingError(
@@ -177,6 +185,11 @@ def region_figure(
 def _hold_study(shared: dict, mode: str):
     """The hold (or rest) after Figs. 7-10's paths, computed once per reproduce."""
     key = f"hold_{mode}"
+    if key in shared and not isinstance(shared[key], HoldStudy):
+        raise FreeswingError(
+            f"shared must hold what reproduce's jobs computed (the {mode} study), got "
+            f"{shown(shared[key])}"
+        )
     if key not in shared:
         shared[key] = hold_after_paths(mode=mode)
     return shared[key]
@@ -297,6 +310,7 @@ def joint_paths_figure(
     args: argparse.Namespace, cache: RegionCache | None, shared: dict
 ) -> tuple[dict, dict]:
     """Each tracking run's (q2, q3) path on the singularity map of its arm (Figure 2's)."""
+    check_parsed(args, "joint_paths_figure", sys.modules[__name__], ("animate",))
     region_map = paper_region_study(2, cache=cache).region_map
     runs = {}
     for (path, plane), (number, _) in TRACKING_FIGURES.items():
@@ -443,6 +457,34 @@ def figure_jobs():
     return jobs
 
 
+# The numbers of a tracking figure's row in the table.
+_TRACKING_KEYS = ("max_tracking_error_m", "max_abs_torque_Nm", "q1_max_travel_turns")
+
+
+def _check_table_row(row: dict) -> None:
+    """A figure's row (an int figure) is a tracking row (its numbers) or a region row (its
+    radius intervals): one FreeswingError sentence when it is neither."""
+    if not isinstance(row["figure"], int):
+        return
+    if "max_tracking_error_m" in row:
+        good = all(is_number(row.get(key)) for key in _TRACKING_KEYS) and (
+            row.get("realtime_ratio") is None or is_number(row["realtime_ratio"])
+        )
+        what = f"numbers {', '.join(_TRACKING_KEYS)} (and realtime_ratio or None)"
+    else:
+        intervals = row.get("nonsingular_radius_intervals")
+        good = isinstance(intervals, list | tuple) and all(
+            isinstance(pair, list | tuple) and len(pair) == 2 and all(map(is_number, pair))
+            for pair in intervals
+        )
+        what = "nonsingular_radius_intervals, a list of [low, high]"
+    if not good or not isinstance(row["scenario"], str):
+        raise FreeswingError(
+            f"format_table(): the row of figure {row['figure']} must hold a scenario name and "
+            f"its {what}, got {shown(row)}"
+        )
+
+
 def format_table(rows: list[dict]) -> str:
     """The figures' headline numbers as a text table (the rows of the jobs)."""
     for row in rows:
@@ -451,6 +493,8 @@ def format_table(rows: list[dict]) -> str:
                 f"format_table(): rows must be the jobs' rows (with figure and scenario), got "
                 f"{row!r}"
             )
+    for row in rows:
+        _check_table_row(row)
     lines = [
         f"{'fig':>3}  {'scenario':<38} {'max err (m)':>11} {'max|tau| (Nm)':>13} "
         f"{'q1 turns':>8} {'x realtime':>10}  nonsingular radii (m)"
@@ -499,6 +543,7 @@ def run_studies(
     args: argparse.Namespace, folders: dict[str, OutputFolder], bar: _Bar
 ) -> list[dict]:
     """The studies' small grids, each a sweep folder, on one LocalCluster."""
+    check_parsed(args, "run_studies", sys.modules[__name__], ("update_figures",))
     missing = [name for name, *_ in STUDIES if name not in folders]
     if missing:
         raise FreeswingError(
@@ -535,6 +580,8 @@ def run_studies(
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing reproduce``: ``args`` its parsed command line; returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     start = time.perf_counter()
     check_robots()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
@@ -574,8 +621,6 @@ def run(args: argparse.Namespace) -> int:
 def _interrupted(interrupt, out: Path, folders, began: float) -> int:
     """The one line of an interrupted reproduce: the figure folders it finished (each
     whole), or that it wrote nothing; its exit code."""
-    import sys
-
     terminated = isinstance(interrupt, Terminated)
     written = [
         name
@@ -594,8 +639,6 @@ def _interrupted(interrupt, out: Path, folders, began: float) -> int:
 
 
 if __name__ == "__main__":
-    import sys
-
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))

@@ -29,7 +29,7 @@ from freeswing.diagrams import visualization
 from freeswing.diagrams.scenario import Scenario, dump_scenario, read_scenario, with_values
 from freeswing.experiments.paper import scenario_title
 from freeswing.runner import run as run_scenario
-from freeswing.scenarios.common import progress, progress_bar
+from freeswing.scenarios.common import adds_options, check_parsed, progress, progress_bar
 from freeswing.scenarios.files import run_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.systems.arguments import check_arguments
@@ -49,6 +49,7 @@ EXIT_CODES = {
 }
 
 
+@adds_options
 def add_run_arguments(parser: argparse.ArgumentParser, default_out: str):
     """--set, --out, --quiet, --animate, --dump-scenario (run and track)."""
     parser.add_argument(
@@ -78,6 +79,7 @@ def add_run_arguments(parser: argparse.ArgumentParser, default_out: str):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
@@ -101,7 +103,12 @@ def apply_overrides(scenario: Scenario, settings: Sequence[str]) -> Scenario:
 def execute(
     args: argparse.Namespace, scenario: Scenario, *, command: str, title: str | None = None
 ) -> int:
-    """Runs and writes one scenario (certified per its policy); returns its outcome's exit code."""
+    """Runs and writes one scenario (certified per its policy); returns its outcome's exit code.
+
+    ``args`` holds the options of ``add_run_arguments`` (run's and track's)."""
+    check_parsed(
+        args, "execute", sys.modules[__name__], ("dump_scenario", "out", "animate", "quiet")
+    )
     if args.dump_scenario:
         print(dump_scenario(scenario), end="")
         return 0
@@ -156,6 +163,8 @@ def execute(
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing run``: ``args`` its parsed command line; returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     scenario = apply_overrides(read_scenario(args.scenario), args.set)
     return execute(args, scenario, command=COMMAND)
 

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from freeswing.diagrams.scenario import dump_scenario, read_scenario
-from freeswing.scenarios.common import progress, progress_bar
+from freeswing.scenarios.common import adds_options, check_parsed, progress, progress_bar
 from freeswing.scenarios.files import SWEEP_TABLE as TABLE
 from freeswing.scenarios.files import sweep_files
 from freeswing.scenarios.output import OutputFolder
@@ -82,6 +82,7 @@ DEFAULT_OUT = "out/sweep"
 IDENTITY = ("mode", "keys", "values")
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument(
         "scenario",
@@ -258,9 +259,19 @@ SESSION_ENV = "FREESWING_SWEEP_SESSION"
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing sweep``: ``args`` its parsed command line (and ``argv``, the words it
+    was parsed from, when it runs in a session of its own); returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     started = time.perf_counter()
     if args.scheduler is None and args.workers != 0 and os.environ.get(SESSION_ENV) != "1":
         _plan(args, tasks=False)  # the input refused here, before a second process starts
+        argv = getattr(args, "argv", None)
+        if not (isinstance(argv, list) and all(isinstance(word, str) for word in argv)):
+            raise FreeswingError(
+                "run(): args must hold argv, the words of the command line it was parsed "
+                f"from (cli.main sets it), to run the sweep in a session of its own; got "
+                f"{argv!r}"
+            )
         return _in_own_session(args)
     plan = _plan(args)
     client = None

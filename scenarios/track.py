@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 
 from freeswing.diagrams.arm import ArmParameters
 from freeswing.diagrams.scenario import (
@@ -30,7 +31,12 @@ from freeswing.diagrams.scenario import (
     scenario_controller,
 )
 from freeswing.experiments.paper import paper_figure_number, scenario_title
-from freeswing.scenarios.common import add_arm_arguments, arm_from_arguments
+from freeswing.scenarios.common import (
+    add_arm_arguments,
+    adds_options,
+    arm_from_arguments,
+    check_parsed,
+)
 from freeswing.scenarios.run import add_run_arguments, apply_overrides, execute
 from freeswing.systems.arguments import check_arguments
 from freeswing.systems.controller import DEFAULT_KD, DEFAULT_KP
@@ -52,6 +58,7 @@ def planar_model(params: ArmParameters) -> PlanarArmModel:
     )
 
 
+@adds_options
 def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--path", choices=sorted(PATHS), default="line")
     parser.add_argument(
@@ -102,7 +109,9 @@ def add_arguments(parser: argparse.ArgumentParser):
 
 
 def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
-    """The scenario the flags describe (then --set overrides)."""
+    """The scenario the flags describe (then --set overrides): ``args`` the parsed
+    command line of freeswing track."""
+    check_parsed(args, "scenario_from_arguments", sys.modules[__name__])
     params = arm_from_arguments(args, plane=args.plane)
     if args.q0 is not None and len(args.q0) != params.n:
         raise FreeswingError(
@@ -131,13 +140,13 @@ def scenario_from_arguments(args: argparse.Namespace) -> Scenario:
 
 
 def run(args: argparse.Namespace) -> int:
+    """``freeswing track``: ``args`` its parsed command line; returns the exit code."""
+    check_parsed(args, "run", sys.modules[__name__])
     scenario = scenario_from_arguments(args)
     return execute(args, scenario, command=COMMAND, title=scenario_title(scenario))
 
 
 if __name__ == "__main__":
-    import sys
-
     from freeswing.scenarios.common import script_main
 
     sys.exit(script_main(sys.modules[__name__]))

@@ -28,7 +28,7 @@ from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, check_variations, expand
-from freeswing.systems.arguments import check_arguments, check_count
+from freeswing.systems.arguments import Count, Range, check_arguments, check_count
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
@@ -76,8 +76,8 @@ class SweepResult:
     variations: list[Variation]
     tasks: list[Task]
     finished: dict = field(default_factory=dict)
-    submitted: int = 0
-    skipped: int = 0
+    submitted: Count = 0
+    skipped: Count = 0
     interrupted: bool = False
 
     @property
@@ -128,7 +128,13 @@ def _quiet_dask(level=logging.ERROR):
             logger.setLevel(old)
 
 
-def connect(scheduler: str, *, timeout: float = DEFAULT_CONNECT_TIMEOUT):
+def connect(
+    scheduler: str,
+    *,
+    timeout: typing.Annotated[
+        float, Range(0.0, MAX_CONNECT_TIMEOUT, low_open=True)
+    ] = DEFAULT_CONNECT_TIMEOUT,
+):
     """A dask.distributed Client of a running scheduler that has at least one worker.
 
     Raises:

@@ -169,6 +169,9 @@ def metric_list(metric: str | Sequence[str]) -> list[str]:
     names = [check_metric(name.strip()) for name in names]
     if not names:
         raise FreeswingError("--metric needs at least one column name")
+    for name in names:
+        if names.count(name) > 1:
+            raise FreeswingError(f"--metric {name} is given twice; name each column once")
     return names
 
 

@@ -44,7 +44,7 @@ from freeswing.diagrams.scenario import (
     with_value,
 )
 from freeswing.sweeps.tasks import yaml_key
-from freeswing.systems.arguments import check_arguments, shown
+from freeswing.systems.arguments import Count, check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -88,7 +88,13 @@ class Variation:
             raise FreeswingError(f"--vary {self.key}: one label per value is needed")
         seen = set()
         for value, label in zip(self.values, self.labels):
-            canonical = json.dumps(value, sort_keys=True)
+            try:
+                canonical = json.dumps(value, sort_keys=True)
+            except (TypeError, ValueError):
+                raise FreeswingError(
+                    f"Variation(): values must be YAML data (numbers, strings, booleans, lists, "
+                    f"mappings), got {shown(value)}"
+                ) from None
             if canonical in seen:
                 raise FreeswingError(f"--vary {self.key} lists the value {label} twice")
             seen.add(canonical)
@@ -247,7 +253,7 @@ class Task:
         key: ``task_key`` of the scenario (the hash of ``yaml``).
     """
 
-    index: int
+    index: Count
     values: tuple
     scenario: Scenario
     yaml: str
@@ -264,10 +270,7 @@ def combinations(variations: list[Variation], *, zip: bool = False) -> list[tupl
     variations = list(variations)
     if not variations:
         raise FreeswingError("a sweep needs at least one --vary KEY=VALUES")
-    keys = [v.key for v in variations]
-    for key in keys:
-        if keys.count(key) > 1:
-            raise FreeswingError(f"--vary {key} is given twice; list all its values in one --vary")
+    _distinct(variations)
     columns = [v.values for v in variations]
     total = math.prod(len(c) for c in columns)  # a Python int: no overflow
     if not zip and total > MAX_TASKS:
@@ -281,12 +284,26 @@ def combinations(variations: list[Variation], *, zip: bool = False) -> list[tupl
         if len(set(sizes.values())) > 1:
             counts = ", ".join(f"{k} has {n}" for k, n in sizes.items())
             raise FreeswingError(f"--zip needs the same number of values for every key: {counts}")
+        if len(columns[0]) > MAX_TASKS:
+            raise FreeswingError(
+                f"the sweep has {len(columns[0]):,} tasks, more than {MAX_TASKS:,}; "
+                "split it, or vary fewer values"
+            )
         return list(builtins.zip(*columns))
     return list(itertools.product(*columns))
 
 
+def _distinct(variations: list) -> None:
+    """Refuses a key varied twice."""
+    keys = [v.key for v in variations]
+    for key in keys:
+        if keys.count(key) > 1:
+            raise FreeswingError(f"--vary {key} is given twice; list all its values in one --vary")
+
+
 def check_variations(variations: list[Variation], who: str) -> list:
-    """``variations`` as a list of Variation objects, or one FreeswingError sentence."""
+    """``variations`` as a list of Variation objects (each key once), or one
+    FreeswingError sentence."""
     if isinstance(variations, str | bytes) or not hasattr(variations, "__iter__"):
         raise FreeswingError(f"{who} needs a list of variations (parse_vary), got {variations!r}")
     variations = list(variations)
@@ -294,6 +311,7 @@ def check_variations(variations: list[Variation], who: str) -> list:
         raise FreeswingError(
             f'{who} needs Variation objects (parse_vary("key=values")), got {variations!r}'
         )
+    _distinct(variations)
     return variations
 
 
@@ -367,6 +385,7 @@ def plot_keys(
     map), else over the first such key, else the first key (lines); with
     ``zip`` always lines over the first key.
     """
+    variations = check_variations(variations, "plot_keys")
     names = [v.key for v in variations]
     if keys:
         keys = list(keys)

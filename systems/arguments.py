@@ -50,9 +50,13 @@ def number_array(value, name: str = "the value") -> np.ndarray:
     """``value`` as a float array; a FreeswingError (a ValueError) naming ``name``
     when it holds text or a bool (True is not 1) or is not numbers at all."""
     try:
-        if isinstance(value, str | bytes) or any(
-            isinstance(x, bool | np.bool_ | str | bytes)
-            for x in np.asarray(value, dtype=object).flat
+        if (
+            value is None
+            or isinstance(value, str | bytes)
+            or any(
+                isinstance(x, bool | np.bool_ | str | bytes)
+                for x in np.asarray(value, dtype=object).flat
+            )
         ):
             raise ValueError
         return np.asarray(value, dtype=float)
@@ -122,7 +126,7 @@ def check_count(name: str, value, *, minimum: int = 0) -> int:
     return int(value)
 
 
-def check_vector(name: str, value, size: int | None = None) -> np.ndarray:
+def check_vector(name: str, value, size: Count | None = None) -> np.ndarray:
     """``value`` as a 1-D float array of finite numbers (of ``size`` of them if given)."""
     if not _finite_numbers(value) or np.ndim(value) != 1:
         raise FreeswingError(f"{name} must be a list of finite numbers, got {shown(value)}")
@@ -132,7 +136,13 @@ def check_vector(name: str, value, size: int | None = None) -> np.ndarray:
     return array
 
 
-def check_array(name: str, value, ndim: int, rows: int | None = None, columns=None):
+def check_array(
+    name: str,
+    value,
+    ndim: typing.Annotated[int, Range(1, 32)],
+    rows: Count | None = None,
+    columns: Count | None = None,
+):
     """``value`` as a float array of ``ndim`` dimensions (``rows`` of them, each of
     ``columns`` numbers, when given; NaN and inf allowed), or one FreeswingError
     sentence naming ``name``."""
@@ -168,7 +178,7 @@ def check_finalized(plant, what: str) -> None:
         raise FreeswingError(f"{what} must be a finalized MultibodyPlant, got {shown(plant)}")
 
 
-def shown(value, limit: int = 120) -> str:
+def shown(value, limit: typing.Annotated[int, Range(8, 10**6)] = 120) -> str:
     """``repr(value)`` on one line, cut at ``limit`` characters."""
     text = " ".join(repr(value).split())
     return text if len(text) <= limit else text[: limit - 3] + "..."
@@ -197,7 +207,7 @@ class Shape:
     ``Annotated[np.ndarray, Shape("a square matrix", test)]`` takes a numpy array
     of numbers for which ``test(array)`` holds."""
 
-    def __init__(self, words: str, test):
+    def __init__(self, words: str, test: collections.abc.Callable):
         self.words = words
         self.test = test
 
@@ -217,8 +227,19 @@ class Range:
     limit that is no limit)."""
 
     def __init__(
-        self, low=-math.inf, high=math.inf, *, low_open=False, high_open=False, infinite=False
+        self,
+        low=-math.inf,
+        high=math.inf,
+        *,
+        low_open: bool = False,
+        high_open: bool = False,
+        infinite: bool = False,
     ):
+        if not (is_number(low) and is_number(high) and float(low) <= float(high)):
+            raise FreeswingError(
+                f"Range(): low and high must be numbers (or infinities) with low <= high, got "
+                f"{shown(low)} and {shown(high)}"
+            )
         self.low, self.high = low, high
         self.low_open, self.high_open = low_open, high_open
         self.infinite = infinite
@@ -260,6 +281,14 @@ class Dims:
     well as a numpy array."""
 
     def __init__(self, *axes: str | int):
+        for i, axis in enumerate(axes):
+            if (isinstance(axis, int) and axis < 1) or (
+                isinstance(axis, str) and not (axis.isidentifier() or (axis == "..." and i == 0))
+            ):
+                raise FreeswingError(
+                    f"Dims(): each axis must be a name, a size >= 1 or a leading '...', got "
+                    f"{shown(axes)}"
+                )
         self.axes = axes
         self.batched = bool(axes) and axes[0] == "..."
         self.named = axes[1:] if self.batched else axes
@@ -485,9 +514,14 @@ _NAMES = {
 
 
 def _plural(name: str) -> str:
-    """'a whole number' -> 'whole numbers', 'an array of numbers' -> 'arrays of numbers'."""
+    """'a whole number' -> 'whole numbers', 'an array of numbers' -> 'arrays of numbers',
+    'a number >= 0' -> 'numbers >= 0'."""
     if not name.startswith(("a ", "an ")):
         return name
+    for bound in (" within ", " > ", " >= ", " < ", " <= ", " (or inf)"):
+        head, found, tail = name.partition(bound)
+        if found:
+            return _plural(head) + found + tail
     parts = []
     for part in name.split(" or "):
         head, _, tail = part.split(" ", 1)[1].partition(" of ")
@@ -624,7 +658,7 @@ def _check_sizes(label: str, dims: list, arguments: dict) -> None:
     bound: dict[str, tuple[int, str]] = {}
     for name, meta in dims:
         value = arguments.get(name)
-        if value is None or name not in arguments:
+        if value is None or not meta(value):  # another member of a union: not an array
             continue
         for axis, size in meta.sizes(value):
             if isinstance(axis, int):
@@ -649,24 +683,29 @@ def _check_sizes(label: str, dims: list, arguments: dict) -> None:
                 bound.setdefault(axis, (size, name))
 
 
-def per_step(implementation):
+def implementation(body: collections.abc.Callable):
     """Decorator of a public function that checks what its annotations cannot say (a
-    size tied to the task, a rotation) and then calls ``implementation``: the
-    per-step math calls ``implementation`` itself (``unchecked(function)``)."""
+    size tied to the task, a rotation, a bound on a user's request) and then calls
+    ``body``: the package's own calls (the per-step math, a run's whole log) take
+    ``body`` itself (``unchecked(function)``)."""
 
     def declare(function):
-        function.__freeswing_implementation__ = implementation
+        if not inspect.isfunction(function):
+            raise FreeswingError(
+                f"implementation(): it decorates a function, got {shown(function)}"
+            )
+        function.__freeswing_implementation__ = body
         return function
 
     return declare
 
 
-def unchecked(function):
+def unchecked(function: collections.abc.Callable):
     """The implementation behind the checked public function ``function``.
 
     For the closed loop's per-step math, which calls public functions thousands of
     times a second with the systems' own arrays: even the wrapper's test of its
-    caller (about 0.3 us) adds up there. A function declared ``per_step(impl)``
+    caller (about 0.3 us) adds up there. A function declared ``implementation(impl)``
     gives ``impl``, without the checks of its values."""
     inner = getattr(function, "__wrapped__", function)
     return getattr(inner, "__freeswing_implementation__", inner)
@@ -716,6 +755,8 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
     """Wraps each public function and class constructor defined in the module whose
     ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in
     ``skip``, which check their own) so that its arguments are checked first."""
+    if "__name__" not in namespace:
+        raise FreeswingError("check_arguments(): namespace must be a module's globals()")
     module = namespace["__name__"]
     for name, obj in list(namespace.items()):
         if name.startswith("_") or getattr(obj, "__module__", None) != module:

@@ -61,9 +61,9 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     check_finalized,
     check_number,
     check_period,
+    implementation,
     is_number,
     number_array,
-    per_step,
     shown,
     unchecked,
 )
@@ -616,7 +616,7 @@ def damping_schedule(
     return damping * float(np.sqrt(1.0 - (sigma / damping) ** 2))
 
 
-@per_step(drake_inverse)
+@implementation(drake_inverse)
 def inverse(A: Array("n", "n")) -> np.ndarray:
     """A^-1 of one square matrix, by Eigen's partial-pivoting LU (pydrake.math.inv).
 

@@ -48,7 +48,7 @@ from freeswing.systems.arguments import (
     Vector,
     check_arguments,
     check_vector,
-    per_step,
+    implementation,
     shown,
     unchecked,
 )
@@ -107,7 +107,7 @@ def _quaternion_of(R) -> tuple[float, float, float, float]:
     return q if q[0] >= 0.0 else (-q[0], -q[1], -q[2], -q[3])
 
 
-@per_step(_quaternion_of)
+@implementation(_quaternion_of)
 def rotation_to_quaternion(R: Array(3, 3)) -> tuple[float, float, float, float]:
     """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
     return _quaternion_of(_rotation_matrix("rotation_to_quaternion(): R", R))
@@ -225,7 +225,7 @@ def _measure_task(end_effector, evaluation, v, with_drift=False):
     )
 
 
-@per_step(_measure_task)
+@implementation(_measure_task)
 def measure_task(
     end_effector: EndEffector, evaluation: TaskEvaluation, v: Array("n"), with_drift: bool = False
 ) -> TaskMeasurement:
@@ -305,7 +305,7 @@ def _check_task_inputs(label, end_effector, measured, desired_state, desired_acc
             )
 
 
-@per_step(_task_error)
+@implementation(_task_error)
 def task_error(
     end_effector: EndEffector,
     measured: TaskMeasurement,
@@ -380,7 +380,7 @@ def _check_gains(label: str, m: int, kp, kd) -> None:
             )
 
 
-@per_step(_commanded_task_acceleration)
+@implementation(_commanded_task_acceleration)
 def commanded_task_acceleration(stack: Array("s"), kp: ArrayLike, kd: ArrayLike) -> np.ndarray:
     """v_cmd = a_ff + Kd e_dot + Kp e from the stack [e; e_dot; a_ff] of ``task_error``.
 
@@ -403,7 +403,7 @@ def _task_command(end_effector, measured, desired_state, desired_acceleration, k
     )
 
 
-@per_step(_task_command)
+@implementation(_task_command)
 def task_command(
     end_effector: EndEffector,
     measured: TaskMeasurement,

@@ -200,7 +200,7 @@ SECOND_PASS = {
     "10**400": (lambda: _with("path.t_final", 10**400), "must be a finite number, got inf"),
     "base_dir 5": (
         lambda: scenario_from_yaml("path: {t_final: 1}\n", base_dir=5),
-        "base_dir must be a Path or None, got 5",
+        "base_dir must be a string or a path or None, got 5",
     ),
     "a sweep of 1e300 rad": (
         lambda: _with("path", "!CirclePath {radius: 0.5, sweep: 1e300}"),
@@ -637,11 +637,11 @@ def _sixth_api_cases():
     return {
         "a radius of text": (
             lambda: CircleSource((0, 0), "a", 5.0),
-            "radius must be a finite number, got 'a",
+            "radius must be a finite number > 0 and <= 1e.06, got .a",
         ),
         "a radius True": (
             lambda: CircleSource((0, 0), True, 5.0),
-            "radius must be a finite number, got T",
+            "radius must be a finite number > 0 and <= 1e.06, got T",
         ),
         "a center True": (
             lambda: CircleSource((True, 0), 1.0, 5.0),
@@ -766,10 +766,16 @@ def test_the_starts_ik_and_a_certificate_bound_their_counts():
     from freeswing.systems.trajectories import paper_line
 
     model = make_model_plant(shipped_scenario("figure9").model)
-    for restarts, message in [(10**9, "at most 1000"), (True, "a whole number"), (1.5, "a whole")]:
+    for restarts, message in [
+        (10**9, r"a whole number within 0\.\.1000 or None"),
+        (True, "a whole number"),
+        (1.5, "a whole"),
+    ]:
         with pytest.raises(FreeswingError, match=f"restarts must be {message}"):
             ik_configuration(model.plant, model.end_effector, [0.5, -0.5], restarts=restarts)
-    with pytest.raises(FreeswingError, match="num_samples must be at most 1,000,000"):
+    with pytest.raises(
+        FreeswingError, match=r"num_samples must be a whole number within 2\.\.1e\+06"
+    ):
         certify_source(
             ArmParameters((1.0, 1.0, 1.0), (1.0, 1.0, 1.0)), paper_line(), num_samples=10**9
         )
@@ -809,8 +815,11 @@ def _sixth_left_cases():
             lambda: hanging_configuration(params, [0.5, 0.1], elbow_up="no"),
             "elbow_up must be true or false, got 'no'",
         ),
-        "joint 0": (lambda: joint_name(0), "joints are numbered from 1"),
-        "joint 'x'": (lambda: joint_name("x"), "number must be a whole number, got 'x'"),
+        "joint 0": (lambda: joint_name(0), r"number must be a whole number within 1\.\.100, got 0"),
+        "joint 'x'": (
+            lambda: joint_name("x"),
+            r"number must be a whole number within 1\.\.100, got 'x'",
+        ),
         "off-region rows": (
             lambda: draw_off_region_figure("rows", "t"),
             r"draw_off_region_figure\(\): ",
@@ -836,7 +845,7 @@ def _sixth_left_cases():
             lambda: __import__(
                 "freeswing.diagrams.visualization"
             ).diagrams.visualization.diagram_svg(plant, max_depth=-1),
-            r"max_depth must lie within 1..100, got -1",
+            r"max_depth must be a whole number within 1\.\.100, got -1",
         ),
         "IK passive by name": (  # one name, not its letters: the IK runs (and refuses NaN)
             lambda: ik_configuration(plant, ee, [math.nan, 0.0], passive_joints="joint3"),

@@ -199,7 +199,7 @@ CHECKS = {
     ),
     "a failing joint 0": (
         lambda: failure.planar_failure_scenario("line", "vertical", 0, 1.0, "observer"),
-        r"planar_failure_scenario\(\): joint must be at least 1, got 0",
+        r"planar_failure_scenario\(\): joint must be a whole number within 1\.\.1e\+07, got 0",
     ),
     "a detection 'soon'": (
         lambda: failure.planar_failure_scenario("line", "vertical", 3, 1.0, "soon"),
@@ -211,7 +211,7 @@ CHECKS = {
     ),
     "a mass factor NaN": (
         lambda: failure.with_mass_error(Scenario(), NAN),
-        r"with_mass_error\(\): factor must be a finite number > 0, got nan",
+        r"with_mass_error\(\): factor must be a finite number within 0.001\.\.1000, got nan",
     ),
     "a progress that is text": (
         lambda: failure.compare(Scenario(), progress="x"),
@@ -247,7 +247,7 @@ CHECKS = {
     ),
     "a reach of a billion directions": (
         lambda: reach.reach_study(directions=10**9),
-        r"reach_study\(\): directions must be at most 360, got 1000000000",
+        r"reach_study\(\): directions must be a whole number within 1\.\.360, got 1000000000",
     ),
     "a reach of figure 2": (
         lambda: reach.reach_study(figures=[2]),
@@ -259,7 +259,7 @@ CHECKS = {
     ),
     "a reach radius NaN": (
         lambda: reach.predicted_reach([[0.0, 0.0]], [1.0], [1.0, 0.0], NAN),
-        r"predicted_reach\(\): radius must be a finite number > 0, got nan",
+        r"predicted_reach\(\): radius must be a finite number > 0 and <= 1e\+06, got nan",
     ),
     "a study of no joints": (
         lambda: real_arms.passive_joint_study(Scenario(), []),
@@ -313,9 +313,7 @@ def test_a_title_without_dollars_is_unchanged(short_run):
 def test_bad_torque_ranges_are_refused(short_run):
     with pytest.raises(FreeswingError, match=r"torque_range must be \(low, high\) with low < high"):
         tracking.draw_tracking_figure(short_run, "t", torque_range=(5.0, -5.0))
-    with pytest.raises(
-        FreeswingError, match="torque_range must be a list of finite numbers"
-    ):
+    with pytest.raises(FreeswingError, match="torque_range must be a list of finite numbers"):
         tracking.draw_tracking_figure(short_run, "t", torque_range="wide")
     figure = tracking.draw_tracking_figure(short_run, "t", torque_range=[-5, 5])
     (torques,) = [a for a in figure.axes if a.get_title().startswith("(d)")]

@@ -54,7 +54,8 @@ ARGS = argparse.Namespace(quiet=True, animate=False, update_figures=False)
         ),
         (
             lambda: summary.orientation_errors(NAN, NAN, None),
-            r"orientation_errors\(\): rotations must be an array of numbers, got nan",
+            r"orientation_errors\(\): rotations must be an array of finite numbers of shape "
+            r"\(N, 3, 3\), got nan",
         ),
         (
             lambda: summary.rating_ratios(NAN, NAN),
@@ -75,7 +76,7 @@ ARGS = argparse.Namespace(quiet=True, animate=False, update_figures=False)
         ),
         (
             lambda: notes.judge_start(np.zeros(3), np.zeros((2, 1)), np.zeros((3, 1)), 1.0),
-            r"judge_start\(\): torque must be an array of numbers of shape \(N, k\) with N = 3",
+            r"judge_start\(\): torque must be of shape \(N, nu\) with N = 3 as in times",
         ),
         (lambda: notes.saturation_notes({}), r"saturation_notes\(\): summary must be a run's"),
         (lambda: notes.rating_notes({"actuator_names": []}), r"rating_notes\(\): summary .*lacks"),
