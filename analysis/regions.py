@@ -40,6 +40,7 @@ from freeswing.analysis.singularity import (
 )
 from freeswing.diagrams.arm import GRAVITY, ArmParameters, make_arm_plant
 from freeswing.systems.arguments import (
+    Array,
     NonNegative,
     Of,
     Positive,
@@ -86,7 +87,7 @@ class RegionMap:
     radius_padding: float
     params: ArmParameters | None = None
 
-    def classify_radius(self, radius) -> np.ndarray:
+    def classify_radius(self, radius: ArrayLike) -> np.ndarray:
         """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius."""
         r = np.asarray(radius, dtype=float)
         out = np.full(r.shape, UNREACHABLE, dtype=int)
@@ -96,12 +97,12 @@ class RegionMap:
             out[(r >= lo) & (r <= hi)] = NONSINGULAR
         return out
 
-    def radius_of(self, points) -> np.ndarray:
+    def radius_of(self, points: Array("...", 2)) -> np.ndarray:
         """Distance of plane points (..., 2) from the base axis."""
         points = np.asarray(points, dtype=float)
         return np.linalg.norm(points - self.center, axis=-1)
 
-    def nonsingular_interval_of(self, radius: float) -> tuple[float, float] | None:
+    def nonsingular_interval_of(self, radius: NonNegative) -> tuple[float, float] | None:
         """The nonsingular interval holding ``radius``, or None."""
         for lo, hi in self.nonsingular:
             if lo <= radius <= hi:

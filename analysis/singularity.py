@@ -54,6 +54,7 @@ from freeswing.systems.arguments import (
     Range,
     check_arguments,
     is_number,
+    shown,
 )
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
@@ -202,8 +203,15 @@ class SingularityMap:
             flags |= _edge_to_samples(crossing, axis, joint.periodic)
         return flags
 
-    def sample_q(self, index) -> np.ndarray:
-        """The full configuration q of the sample at grid ``index``."""
+    def sample_q(self, index: Sequence[int]) -> np.ndarray:
+        """The full configuration q of the sample at grid ``index`` (one index per
+        sampled joint)."""
+        shape = tuple(len(joint.values) for joint in self.joints)
+        if len(index) != len(shape) or not all(-n <= i < n for i, n in zip(index, shape)):
+            raise FreeswingError(
+                f"sample_q(): index must be {len(shape)} grid indices within the map's "
+                f"shape {shape}, got {shown(index)}"
+            )
         q = self.q_nominal.copy()
         for joint, i in zip(self.joints, index, strict=True):
             q[joint.position_index] = joint.values[i]

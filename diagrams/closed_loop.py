@@ -39,13 +39,13 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Joint
-from pydrake.systems.framework import DiagramBuilder, OutputPort
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 
 from freeswing.diagrams.models import ModelHandles, add_model, control_model
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
-from freeswing.systems.arguments import Of, check_arguments, check_fields
+from freeswing.systems.arguments import Of, check_arguments, check_fields, shown
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import EndEffector, FreeswingError
 from freeswing.systems.faults import (
@@ -310,8 +310,16 @@ class ClosedLoop:
     def plant(self) -> MultibodyPlant:
         return self.model.plant
 
-    def read_log(self, root_context) -> Log:
-        """The logged signals as arrays, one row per sample."""
+    def read_log(self, root_context: Context) -> Log:
+        """The logged signals as arrays, one row per sample, from the root Context of the
+        diagram the loop was built in."""
+        try:
+            self.loggers["state"].FindLog(root_context)
+        except RuntimeError:
+            raise FreeswingError(
+                "read_log(): root_context must be the root Context of the diagram the loop "
+                f"was built in, got {shown(root_context)}"
+            ) from None
 
         def data(name):
             logger = self.loggers.get(name)

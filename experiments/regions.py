@@ -19,7 +19,13 @@ from freeswing.analysis.regions import RegionCache, RegionMap, region_map_for_ar
 from freeswing.analysis.singularity import DEFAULT_RESOLUTION_DEG, check_eps, check_resolution
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
 from freeswing.experiments.paper import REGION_CAPTIONS, REGION_FIGURES
-from freeswing.systems.arguments import NonNegative, check_arguments, check_number, shown
+from freeswing.systems.arguments import (
+    NonNegative,
+    PositiveCount,
+    check_arguments,
+    check_number,
+    shown,
+)
 from freeswing.systems.dynamics import DEFAULT_SINGULARITY_THRESHOLD, FreeswingError
 from freeswing.systems.trajectories import paper_circle, paper_line
 
@@ -52,7 +58,7 @@ class RegionStudy:
         """The map and the regions as arrays (the figure folder's data.npz)."""
         return map_arrays(self.region_map)
 
-    def table(self, stride: int = MAP_TABLE_STRIDE) -> dict:
+    def table(self, stride: PositiveCount = MAP_TABLE_STRIDE) -> dict:
         """The joint-space map every ``stride``-th sample (4 deg at the default 0.5), as
         columns: the two sampled joints (deg), log10 det(D D^T) (the minimum over any
         further joints) and whether the sample's cell is singular (the figure folder's

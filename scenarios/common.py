@@ -91,7 +91,7 @@ class Parser(argparse.ArgumentParser):
             **newer,
         )
 
-    def error(self, message):
+    def error(self, message: str):
         self.exit(2, f"freeswing: error: {message} (see {self.prog} --help)\n")
 
     def _print_message(self, message, file=None):

@@ -11,8 +11,14 @@ the same ``conforms``): a bool is not a number, a float is not a whole number,
 text is neither, ``'no'`` is not ``True``; an ``ArrayLike`` is finite numbers (a
 number, a list, a tuple or a numpy array of them); a ``Literal`` is one of its
 values. A call with an argument too many or a keyword that does not exist is the
-same kind of sentence. What an annotation cannot say (a size that depends on the
-plant, a range) each function checks after this, with the helpers below.
+same kind of sentence. Annotations say more than types: ``Range`` a number's
+bounds (``Positive``, ``NonNegative``, ``Count``; a plain ``float`` is finite),
+``Array``/``Dims`` an array's axes by name, one size across a call's arguments, and
+``Of`` whose a Context, end effector or partition is. The records (NamedTuples)
+are checked when a user makes one, and so are the public methods of the public
+classes (not Drake's ``Do...`` overrides). What an annotation cannot say (a
+rotation, a size tied to the task) each function checks after this, with the
+helpers below; ``implementation`` lets the package's own calls skip those checks.
 
 Only calls from outside the package are checked (a user's program, a notebook, a
 test): inside it, an argument is a value that was checked where it entered (the
@@ -344,12 +350,28 @@ class Of:
         self.owner = owner
 
 
+def _owner(arguments: dict, owner: str):
+    """The call's argument ``owner``, or an attribute of one ("self.plant")."""
+    name, *attributes = owner.split(".")
+    value = arguments.get(name)
+    for attribute in attributes:
+        value = getattr(value, attribute, None)
+    return value
+
+
 def _belongs(value, plant) -> bool:
-    """Whether ``value`` (see ``Of``) belongs to the MultibodyPlant ``plant``."""
+    """Whether ``value`` (see ``Of``) belongs to the MultibodyPlant (or the System, for a
+    Context) ``plant``."""
+    from pydrake.multibody.tree import MultibodyForces
     from pydrake.systems.framework import Context
 
     if value is None or plant is None:
         return True  # None means "not given" (a default); other checks refuse it
+    if isinstance(value, MultibodyForces):
+        return (value.num_velocities(), value.num_bodies()) == (
+            plant.num_velocities(),
+            plant.num_bodies(),
+        )
     if isinstance(value, Context):
         try:
             plant.ValidateContext(value)
@@ -631,11 +653,17 @@ def _checking(function, label: str, namespace):
                         arguments[name] = np.asarray(arguments[name], dtype=float)
                 args, kwargs = bound.args, bound.kwargs
         for name, owner in owners:
-            value, plant = arguments.get(name), arguments.get(owner)
+            value, plant = arguments.get(name), _owner(arguments, owner)
             if not _belongs(value, plant):
+                if owner == "self":
+                    whose = "this system"
+                elif owner.startswith("self."):
+                    whose = f"its {owner[5:]}"
+                else:
+                    whose = f"the {owner} given"
                 raise FreeswingError(
                     f"{label}(): {name} is {_what(value)} of another plant or system, "
-                    f"not of the {owner} given"
+                    f"not of {whose}"
                 )
         return function(*args, **kwargs)
 
@@ -751,6 +779,21 @@ def _checking_record(cls, namespace):
     return staticmethod(_checking(new, cls.__name__, namespace))
 
 
+def _check_methods(cls, namespace) -> None:
+    """Wraps the public methods ``cls`` defines (not Drake's ``Do...`` overrides, which
+    Drake calls) so that their arguments are checked as a function's are."""
+    for name, member in list(cls.__dict__.items()):
+        if name.startswith(("_", "Do")):
+            continue
+        label = f"{cls.__name__}.{name}"
+        if isinstance(member, staticmethod | classmethod):
+            inner = member.__func__
+            if inspect.isfunction(inner) and not is_checked(inner):
+                setattr(cls, name, type(member)(_checking(inner, label, namespace)))
+        elif inspect.isfunction(member) and not is_checked(member):
+            setattr(cls, name, _checking(member, label, namespace))
+
+
 def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] = ()) -> None:
     """Wraps each public function and class constructor defined in the module whose
     ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in
@@ -773,6 +816,8 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
             init = obj.__dict__.get("__init__")
             if inspect.isfunction(init) and not is_checked(obj):
                 obj.__init__ = _checking(init, name, namespace)
+        if inspect.isclass(obj) and not issubclass(obj, BaseException) and name not in skip:
+            _check_methods(obj, namespace)
 
 
 check_arguments(globals())

@@ -7,15 +7,16 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import field
+from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import Frame, Joint
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
-from freeswing.systems.arguments import check_arguments, unchecked
+from freeswing.systems.arguments import Of, Range, check_arguments, unchecked
 from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     MAX_PERIOD_S,
@@ -171,11 +172,13 @@ class ControllerConfig:
             )
         object.__setattr__(self, "period", period)
 
-    def gains(self, m: int) -> tuple[np.ndarray, np.ndarray]:
+    def gains(self, m: Annotated[int, Range(1, 6)]) -> tuple[np.ndarray, np.ndarray]:
         """(kp, kd) as arrays of the m task coordinates."""
         return _per_axis(self.kp, "kp", m), _per_axis(self.kd, "kd", m)
 
-    def torque_limit_vector(self, num_actuators: int) -> np.ndarray | None:
+    def torque_limit_vector(
+        self, num_actuators: Annotated[int, Range(0, 10_000)]
+    ) -> np.ndarray | None:
         """The limits as one value per actuator, or None when there are none."""
         if not self.torque_limits:
             return None
@@ -563,7 +566,7 @@ class CartesianUnderactuatedController(LeafSystem):
         """The sampling period (s); 0 for the continuous law."""
         return self._period
 
-    def posture(self, context) -> np.ndarray | None:
+    def posture(self, context: Annotated[Context, Of("self")]) -> np.ndarray | None:
         """The posture q* held in this system's ``context``; None without the posture term."""
         if self._posture_state is None:
             return None
@@ -591,12 +594,12 @@ class CartesianUnderactuatedController(LeafSystem):
         posture = self._posture_gains is not None
         if self._fast_path:  # a position task without posture: the fewest calls
             v = x[nq:]
-            D, scratch.position_state = self._evaluator.evaluate_position(
-                scratch.plant_context, scratch.forces, v
+            D, scratch.position_state = _evaluate_position(
+                self._evaluator, scratch.plant_context, scratch.forces, v
             )
         else:
-            evaluation = self._evaluator.evaluate_task(
-                scratch.plant_context, scratch.forces, keep_inverse=posture
+            evaluation = _evaluate_task(
+                self._evaluator, scratch.plant_context, scratch.forces, keep_inverse=posture
             )
             D = evaluation.D_live
         scratch.q = x
@@ -768,4 +771,7 @@ _pseudoinverse_factors, _damping_schedule, _pseudoinverse, _measure_task, _task_
         unchecked,
         (pseudoinverse_factors, damping_schedule, pseudoinverse, measure_task, task_error, inverse),
     )
+)
+_evaluate_position, _evaluate_task = map(
+    unchecked, (DecouplingEvaluator.evaluate_position, DecouplingEvaluator.evaluate_task)
 )

@@ -834,7 +834,11 @@ class DecouplingEvaluator:
         """A MultibodyForces work space for ``evaluate``."""
         return MultibodyForces(self.plant)
 
-    def evaluate(self, context, forces: MultibodyForces):
+    def evaluate(
+        self,
+        context: Annotated[Context, Of("self.plant")],
+        forces: Annotated[MultibodyForces, Of("self.plant")],
+    ):
         """(p, J, M, F, Jdot_v, D_live, b) at the state in the plant ``context``.
 
         D_live = J M^-1 B_live holds the live actuators' columns of D only
@@ -843,7 +847,7 @@ class DecouplingEvaluator:
         gives the frame's rotation.
         """
         if not self._position_task:
-            return self.evaluate_task(context, forces)[:7]
+            return _evaluate_task(self, context, forces)[:7]
         plant, rows, frame, p_FE, world, kV = self._call_arguments
         M = plant.CalcMassMatrix(context)
         plant.CalcForceElementsContribution(context, forces)
@@ -856,7 +860,12 @@ class DecouplingEvaluator:
         D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return p, J, M, F, Jdot_v, D_live, b
 
-    def evaluate_position(self, context, forces: MultibodyForces, v):
+    def evaluate_position(
+        self,
+        context: Annotated[Context, Of("self.plant")],
+        forces: Annotated[MultibodyForces, Of("self.plant")],
+        v: Array("n"),
+    ):
         """(D_live, [p; J v; b]) of a position task at the state in ``context``, velocities v.
 
         The controller's hot path: the numbers ``evaluate`` gives (p, J v and
@@ -875,7 +884,10 @@ class DecouplingEvaluator:
         return J_Minv.dot(self._B_live), state
 
     def evaluate_task(
-        self, context, forces: MultibodyForces, keep_inverse: bool = False
+        self,
+        context: Annotated[Context, Of("self.plant")],
+        forces: Annotated[MultibodyForces, Of("self.plant")],
+        keep_inverse: bool = False,
     ) -> TaskEvaluation:
         """The TaskEvaluation at the state in the plant ``context``.
 
@@ -907,22 +919,25 @@ class DecouplingEvaluator:
             D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return TaskEvaluation._make((p, J, M, F, Jdot_v, D_live, b, R, J_w, S, M_inv))
 
-    def full_columns(self, D_live: np.ndarray) -> np.ndarray:
+    def full_columns(self, D_live: Array("m", "r")) -> np.ndarray:
         """D (m x nu) from its live columns: zero columns for the dead actuators."""
+        if D_live.shape[1] != self.partition.r:
+            raise FreeswingError(
+                f"full_columns(): D_live must have the {self.partition.r} live actuators' "
+                f"columns, got shape {D_live.shape}"
+            )
         if self._all_live:
             return D_live
         D = np.zeros((D_live.shape[0], self.partition.nu))
         D[:, self._live] = D_live
         return D
 
-    def terms(self, context, forces: MultibodyForces | None = None) -> DecouplingTerms:
+    def terms(
+        self,
+        context: Annotated[Context, Of("self.plant")],
+        forces: Annotated[MultibodyForces, Of("self.plant")] | None = None,
+    ) -> DecouplingTerms:
         """The DecouplingTerms at the state in the plant ``context``."""
-        try:
-            self.plant.ValidateContext(context)
-        except (RuntimeError, TypeError):
-            raise FreeswingError(
-                f"terms(): context must be a Context of the evaluator's plant, got {shown(context)}"
-            ) from None
         if forces is None:
             forces = self.make_forces()
         evaluation = self.evaluate_task(context, forces)
@@ -1022,3 +1037,4 @@ check_arguments(globals())
 _determinant, _inverse, _determinant_and_inverse, _pseudoinverse_factors, _pseudoinverse = map(
     unchecked, (determinant, inverse, determinant_and_inverse, pseudoinverse_factors, pseudoinverse)
 )
+_evaluate_task = unchecked(DecouplingEvaluator.evaluate_task)

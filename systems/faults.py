@@ -46,6 +46,8 @@ from freeswing.systems.arguments import (
     Array,
     NonNegative,
     Of,
+    Positive,
+    Range,
     check_arguments,
     number_array,
     shown,
@@ -165,7 +167,7 @@ class BrakeGains:
         _check_positive("the brake stiffness", self.stiffness)
         _check_positive("the brake damping", self.damping)
 
-    def torque(self, deflection, rate):
+    def torque(self, deflection: float, rate: float) -> float:
         return -self.stiffness * deflection - self.damping * rate
 
 
@@ -288,7 +290,7 @@ class ActuatorFault(LeafSystem):
                 tau[self._index] = context.get_discrete_state(self._latch).GetAtIndex(1)
             else:
                 deflection = context.get_continuous_state_vector().GetAtIndex(0)
-                tau[self._index] = self._brake.torque(deflection, self._joint_rate(context))
+                tau[self._index] = _torque(self._brake, deflection, self._joint_rate(context))
         output.SetFromVector(tau)
 
 
@@ -364,7 +366,7 @@ class JointBrake(LeafSystem):
         if k is not None:
             deflection = context.get_continuous_state_vector().GetAtIndex(k)
             rate = self._state_port.Eval(context)[self._nq + self._coordinates[k]]
-            tau[k] = self._brake.torque(deflection, rate)
+            tau[k] = _torque(self._brake, deflection, rate)
         output.SetFromVector(tau)
 
 
@@ -505,13 +507,19 @@ class ResidualThresholds:
                 raise FreeswingError(f"velocity_std must be >= 0, got {std.tolist()!r}")
             object.__setattr__(self, "velocity_std", std if np.any(std > 0.0) else None)
 
-    def noise_sigma(self, gain: float, M: np.ndarray) -> np.ndarray:
+    def noise_sigma(self, gain: Positive, M: Array("n", "n")) -> np.ndarray:
         """sigma (nv): the residual's noise standard deviation at the mass matrix M."""
         if self.velocity_std is None or self.noise_sigmas == 0.0:
             return np.zeros(M.shape[0])
         return gain * np.linalg.norm(M * self.velocity_std[None, :], axis=1)
 
-    def evaluate(self, coordinates, tau_bar, sigma, nv: int) -> np.ndarray:
+    def evaluate(
+        self,
+        coordinates: Array("nu"),
+        tau_bar: Array("nu"),
+        sigma: Array("nv"),
+        nv: Annotated[int, Range(1, 10_000)],
+    ) -> np.ndarray:
         """The thresholds (nv) from tau_bar (nu) and sigma (nv); inf off the actuators."""
         out = np.full(nv, np.inf)
         load = self.load_fraction * np.abs(tau_bar)
@@ -720,7 +728,9 @@ class MomentumObserver(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         tau_bar = x[self._nv :] if self._filtered else np.zeros(len(self._coordinates))
         output.SetFromVector(
-            self._thresholds.evaluate(self._coordinates, tau_bar, np.zeros(self._nv), self._nv)
+            _thresholds_now(
+                self._thresholds, self._coordinates, tau_bar, np.zeros(self._nv), self._nv
+            )
         )
 
 
@@ -837,17 +847,17 @@ class FailureSupervisor(LeafSystem):
     def threshold(self) -> float | None:
         return self._threshold
 
-    def mode(self, context) -> int:
+    def mode(self, context: Annotated[Context, Of("self")]) -> int:
         """The current mode (0 healthy, k + 1 actuator k failed) in this system's context."""
         return int(round(context.get_discrete_state(self._state).GetAtIndex(0)))
 
-    def detection_time(self, context) -> float:
+    def detection_time(self, context: Annotated[Context, Of("self")]) -> float:
         """When the failure became known (s), nan if it has not."""
         return float(context.get_discrete_state(self._state).GetAtIndex(1))
 
-    def failed_actuator(self, context) -> str | None:
+    def failed_actuator(self, context: Annotated[Context, Of("self")]) -> str | None:
         """The name of the actuator the supervisor declared failed, None before."""
-        mode = self.mode(context)
+        mode = _mode(self, context)
         return self._names[mode - 1] if mode > 0 else None
 
     def _declare(self, context, discrete_state, index: int):
@@ -856,13 +866,13 @@ class FailureSupervisor(LeafSystem):
         )
 
     def _told(self, context, discrete_state):
-        if self.mode(context) != 0:
+        if _mode(self, context) != 0:
             return EventStatus.DidNothing()
         self._declare(context, discrete_state, self._told_index)
         return EventStatus.Succeeded()
 
     def _check(self, context, discrete_state):
-        if self.mode(context) != 0:
+        if _mode(self, context) != 0:
             return EventStatus.DidNothing()
         levels = np.abs(self._residual_port.Eval(context)[self._coordinates])
         if levels.size == 0:
@@ -877,10 +887,10 @@ class FailureSupervisor(LeafSystem):
         return EventStatus.Succeeded()
 
     def _calc_selector(self, context, output):
-        output.set_value(InputPortIndex(1 + self.mode(context)))
+        output.set_value(InputPortIndex(1 + _mode(self, context)))
 
     def _calc_mode(self, context, output):
-        output.SetAtIndex(0, float(self.mode(context)))
+        output.SetAtIndex(0, float(_mode(self, context)))
 
 
 class LockedJointController(LeafSystem):
@@ -985,7 +995,7 @@ class LockedJointController(LeafSystem):
         self._plant.SetPositionsAndVelocities(scratch.plant_context, x)
         if scratch.forces is None:
             scratch.forces = self._evaluator.make_forces()
-        evaluation = self._evaluator.evaluate_task(scratch.plant_context, scratch.forces)
+        evaluation = _evaluate_task(self._evaluator, scratch.plant_context, scratch.forces)
         o = self._others
         D, b = _decoupling_matrix_and_drift(
             evaluation.M[np.ix_(o, o)],
@@ -1046,5 +1056,15 @@ check_arguments(globals())
         task_command,
         damping_schedule,
         pseudoinverse_solve,
+    ),
+)
+_evaluate_task, _mode, _torque, _thresholds_now, _noise_sigma = map(
+    unchecked,
+    (
+        DecouplingEvaluator.evaluate_task,
+        FailureSupervisor.mode,
+        BrakeGains.torque,
+        ResidualThresholds.evaluate,
+        ResidualThresholds.noise_sigma,
     ),
 )

@@ -35,6 +35,8 @@ from freeswing.systems.faults import (
     ResidualThresholds,
     _check_positive,
     _declare_terms_cache,
+    _noise_sigma,
+    _thresholds_now,
     actuator_coordinates,
     calc_mass_matrix_rate_times_v,
     check_thresholds,
@@ -169,8 +171,8 @@ class DiscreteMomentumObserver(LeafSystem):
     def _threshold_now(self, M, tau_bar) -> np.ndarray:
         if self._thresholds is None:
             return np.full(self._nv, np.inf)
-        sigma = self._thresholds.noise_sigma(self._gain, M)
-        return self._thresholds.evaluate(self._coordinates, tau_bar, sigma, self._nv)
+        sigma = _noise_sigma(self._thresholds, self._gain, M)
+        return _thresholds_now(self._thresholds, self._coordinates, tau_bar, sigma, self._nv)
 
     def _initialize(self, context, discrete_state):
         M, p, beta = self._terms_cache.Eval(context).value

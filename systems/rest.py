@@ -591,7 +591,7 @@ class RestPathSource(CartesianPathSource):
     def shaper(self) -> RestShaper:
         return self._shaper
 
-    def sample(self, times):
+    def sample(self, times: ArrayLike):
         """The path's p, pdot, pddot (without the rest phase's offset)."""
         return self._path.sample(times)
 

@@ -56,6 +56,8 @@ Duration = Annotated[float, Range(MIN_T_FINAL_S, MAX_T_FINAL_S)]
 MAX_PATH_COORDINATE_M = 1e6
 # The most a circle may turn: 1,000 turns.
 MAX_SWEEP_RAD = 2000 * math.pi
+# The most times a path is sampled at in one call (a figure's curve is a few thousand).
+MAX_SAMPLES = 10**6
 # The most waypoints a path takes: a path is a few to a few thousand points.
 MAX_WAYPOINTS = 100_000
 
@@ -241,14 +243,18 @@ class CartesianPathSource(Diagram):
         _, axis, angle = self._orientation
         return np.array(axis), angle
 
-    def sample(self, times):
-        """The path at ``times``, from the ports.
+    def sample(self, times: ArrayLike):
+        """The path at ``times`` (at most MAX_SAMPLES of them), from the ports.
 
         Returns p, pdot, pddot, each of shape (len(times), m); with an
         orientation a PathSample, which adds quaternion (N, 4), w and alpha
         (N, 3) in world.
         """
         t = np.asarray(times, dtype=float).reshape(-1)
+        if t.size > MAX_SAMPLES:
+            raise FreeswingError(
+                f"sample(): times must be at most {MAX_SAMPLES:,} times, got {t.size:,}"
+            )
         context = self.CreateDefaultContext()
         state_port = self.GetOutputPort("desired_state")
         acceleration_port = self.GetOutputPort("desired_acceleration")

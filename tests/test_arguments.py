@@ -86,6 +86,24 @@ def test_every_public_function_and_constructor_checks_its_arguments():
     assert missing == []
 
 
+def test_every_public_method_checks_its_arguments():
+    """The public methods of the public classes (not Drake's Do... overrides) are wrapped
+    as functions are."""
+    methods = [
+        (f"{module}.{name}.{attribute}", member)
+        for module, name, obj in PUBLIC
+        if inspect.isclass(obj) and not issubclass(obj, BaseException)
+        for attribute, member in vars(obj).items()
+        if not attribute.startswith(("_", "Do"))
+        and (inspect.isfunction(member) or isinstance(member, staticmethod | classmethod))
+    ]
+    assert len(methods) > 40
+    missing = [
+        label for label, member in methods if not is_checked(getattr(member, "__func__", member))
+    ]
+    assert missing == []
+
+
 class _Thing:
     pass
 

@@ -47,7 +47,7 @@ def _cases(plant, ee, other, other_ee):
         ),
         "evaluator terms of another context": (
             lambda: dynamics.DecouplingEvaluator(plant, ee).terms(foreign),
-            r"terms\(\): context must be a Context of the evaluator's plant",
+            r"terms\(\): context is a Context of another plant or system, not of its plant",
         ),
         "observer context of another plant": (
             lambda: faults.calc_mass_matrix_rate_times_v(plant, foreign, foreign),
@@ -234,3 +234,74 @@ def test_valid_values_give_the_hand_derived_answers():
     # A partition of two velocities, the second passive.
     partition = dynamics.ActuationPartition(np.array([[1.0], [0.0]]), np.array([0]), np.array([1]))
     assert partition.r == 1 and partition.live.tolist() == [0]
+
+
+def test_public_methods_check_their_arguments(arm):
+    from freeswing.analysis.regions import region_map_for_arm
+    from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
+
+    plant, ee, other, _ = arm
+    context, foreign = plant.CreateDefaultContext(), other.CreateDefaultContext()
+    evaluator = dynamics.DecouplingEvaluator(plant, ee)
+    controller = CartesianUnderactuatedController(plant, ee)
+    supervisor = faults.FailureSupervisor(plant, detection="told", actuator="motor1", time=1.0)
+    regions = region_map_for_arm(preset(), resolution_deg=10.0)
+    cases = {
+        "evaluator, another plant's context": (
+            lambda: evaluator.evaluate_task(foreign, evaluator.make_forces()),
+            r"evaluate_task\(\): context is a Context of another plant or system, not of its plant",
+        ),
+        "evaluator, forces of nothing": (
+            lambda: evaluator.evaluate(context, 5),
+            r"forces must be a MultibodyForces, got 5",
+        ),
+        "evaluator, columns of another partition": (
+            lambda: evaluator.full_columns(np.zeros((2, 7))),
+            r"D_live must have the 2 live actuators' columns",
+        ),
+        "controller posture, the plant's context": (
+            lambda: controller.posture(context),
+            r"posture\(\): context is a Context of another plant or system, not of this system",
+        ),
+        "supervisor mode, None": (
+            lambda: supervisor.detection_time(None),
+            r"detection_time\(\): context must be a Context, got None",
+        ),
+        "gains of no rows": (lambda: ControllerConfig().gains(0), r"m must be a whole number"),
+        "a brake at NaN": (
+            lambda: faults.BrakeGains().torque(math.nan, 0.0),
+            r"deflection must be a finite number, got nan",
+        ),
+        "a path at NaN": (
+            lambda: trajectories.paper_line().sample([math.nan]),
+            r"sample\(\): times must be finite numbers",
+        ),
+        "a path at 1e7 times": (
+            lambda: trajectories.paper_line().sample(np.zeros(10**7)),
+            r"times must be at most 1,000,000 times",
+        ),
+        "a region radius NaN": (
+            lambda: regions.classify_radius(math.nan),
+            r"classify_radius\(\): radius must be finite numbers",
+        ),
+        "a sample off the grid": (
+            lambda: regions.singularity_map.sample_q((10**6, 0)),
+            r"sample_q\(\): index must be 2 grid indices within the map's shape \(36, 36\)",
+        ),
+    }
+    failures = []
+    for label, (call, message) in cases.items():
+        try:
+            call()
+        except FreeswingError as error:
+            if not re.search(message, str(error)):
+                failures.append(f"{label}: {error}")
+        except Exception as error:  # noqa: BLE001 - the point of the test
+            failures.append(f"{label}: {type(error).__name__}: {error}")
+        else:
+            failures.append(f"{label}: accepted")
+    assert failures == []
+    # What is valid still works: the supervisor's own context, the map's own sample.
+    supervisor_context = supervisor.CreateDefaultContext()
+    assert supervisor.mode(supervisor_context) == 0
+    assert regions.singularity_map.sample_q((0, 0)).shape == (3,)
