@@ -34,32 +34,18 @@ from freeswing.systems.dynamics import (
     calc_task_position,
     check_count,
 )
-from freeswing.systems.tasks import ROTATION_TOLERANCE
+from freeswing.systems.tasks import check_rotation
 
 # How close (m, and rad for an orientation) the solved tip must be to the target.
 IK_TOLERANCE = 1e-6
 
 
 def rotation_array(name: str, R) -> np.ndarray:
-    """``R`` (a RotationMatrix, or a 3 x 3 matrix orthonormal to ROTATION_TOLERANCE with
-    det +1) as a 3 x 3 array, or one FreeswingError sentence naming ``name``."""
-    if isinstance(R, RotationMatrix):
-        return R.matrix()
-    try:
-        array = None if isinstance(R, str | bytes) else np.asarray(R, dtype=float)
-    except (TypeError, ValueError):
-        array = None
-    if (
-        array is None
-        or array.shape != (3, 3)
-        or not np.isfinite(array).all()
-        or np.abs(array.T @ array - np.eye(3)).max() > ROTATION_TOLERANCE
-        or np.linalg.det(array) <= 0.0
-    ):
-        raise FreeswingError(
-            f"{name} must be a rotation (a RotationMatrix, or an orthonormal 3 x 3 matrix with "
-            f"det +1), got {shown(R)}"
-        )
+    """``R`` (a RotationMatrix or a 3 x 3 rotation matrix) as a 3 x 3 array, or one
+    FreeswingError sentence naming ``name`` (``tasks.check_rotation``)."""
+    array = check_rotation(name, R)
+    if array.shape != (3, 3):
+        raise FreeswingError(f"{name} must be one rotation, got {array.shape[0]}")
     return array
 
 

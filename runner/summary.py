@@ -36,6 +36,7 @@ from freeswing.systems.dynamics import (
 )
 from freeswing.systems.faults import actuator_names
 from freeswing.systems.rest import HoldSettings, link_motion, passive_link, swing_period
+from freeswing.systems.tasks import check_rotation
 
 # A completed run whose tip strays this far (m) beyond its initial error has lost
 # the path: the paper's premise (exact decoupling) is gone.
@@ -90,7 +91,7 @@ def orientation_errors(
         "orientation_errors(): quaternions", quaternions, 2, len(rotations), columns=4
     )
     if len(rotations):
-        _check_rotations("orientation_errors(): rotations", rotations)
+        check_rotation("orientation_errors(): rotations", rotations)
         norms = np.linalg.norm(quaternions, axis=1)
         if not (norms > 1e-12).all():
             k = int(np.argmin(norms))
@@ -108,20 +109,6 @@ def orientation_errors(
         R_d = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
         out[i] = orientation_miss(end_effector, R, R_d)
     return out
-
-
-def _check_rotations(name: str, rotations: np.ndarray) -> None:
-    """Each (3, 3) of ``rotations`` a rotation matrix (orthonormal, det +1, within 1e-6)."""
-    gram = np.einsum("nji,njk->nik", rotations, rotations)
-    off = np.abs(gram - np.eye(3)).max(axis=(1, 2))
-    det = np.linalg.det(rotations)
-    bad = np.flatnonzero((off > 1e-6) | (det < 0.0))
-    if bad.size:
-        k = int(bad[0])
-        raise FreeswingError(
-            f"{name} must be rotation matrices (R^T R = I, det R = 1), got "
-            f"{shown(rotations[k].tolist())} at {k}"
-        )
 
 
 def _check_log(who: str, log: Log, plant: MultibodyPlant) -> None:

@@ -42,6 +42,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pydrake.math import RotationMatrix
 
 from freeswing.systems.arguments import (
     Array,
@@ -73,19 +74,30 @@ def quaternion_to_rotation(quaternion: ArrayLike) -> np.ndarray:
 ROTATION_TOLERANCE = 1e-6
 
 
-def _rotation_matrix(name: str, R) -> np.ndarray:
-    """``R`` as a 3 x 3 rotation matrix (orthonormal to ROTATION_TOLERANCE, det +1), or
-    one FreeswingError sentence naming ``name``."""
-    array = np.asarray(R, dtype=float)
-    if (
-        array.shape != (3, 3)
-        or not np.isfinite(array).all()
-        or np.abs(array.T @ array - np.eye(3)).max() > ROTATION_TOLERANCE
-        or np.linalg.det(array) <= 0.0
-    ):
-        raise FreeswingError(
-            f"{name} must be a rotation matrix (orthonormal 3 x 3, det +1), got {shown(R)}"
-        )
+def check_rotation(name: str, R) -> np.ndarray:
+    """``R`` (a RotationMatrix, a 3 x 3 matrix, or a stack (N, 3, 3) of them) as an array
+    of rotation matrices, each orthonormal to ROTATION_TOLERANCE with det +1; else one
+    FreeswingError sentence naming ``name`` (and, in a stack, the first bad one). The one
+    test of a rotation a user gives, wherever it is given."""
+    if isinstance(R, RotationMatrix):
+        return R.matrix()
+    try:
+        array = None if isinstance(R, str | bytes) else np.asarray(R, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    words = "a rotation (a RotationMatrix, or an orthonormal 3 x 3 matrix with det +1)"
+    if array is None or array.ndim not in (2, 3) or array.shape[-2:] != (3, 3):
+        raise FreeswingError(f"{name} must be {words}, got {shown(R)}")
+    stack = array.reshape(-1, 3, 3)
+    gram = np.einsum("nji,njk->nik", stack, stack)
+    with np.errstate(invalid="ignore", over="ignore"):
+        off = np.abs(gram - np.eye(3)).max(axis=(1, 2), initial=0.0)
+        bad = ~np.isfinite(stack).all(axis=(1, 2)) | ~(off <= ROTATION_TOLERANCE)
+        bad[~bad] = np.linalg.det(stack[~bad]) <= 0.0
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        where = f" at {k}" if array.ndim == 3 else ""
+        raise FreeswingError(f"{name} must be {words}, got {shown(stack[k].tolist())}{where}")
     return array
 
 
@@ -110,7 +122,7 @@ def _quaternion_of(R) -> tuple[float, float, float, float]:
 @implementation(_quaternion_of)
 def rotation_to_quaternion(R: Array(3, 3)) -> tuple[float, float, float, float]:
     """The unit quaternion (w, x, y, z), w >= 0, of a rotation matrix (Shepperd's method)."""
-    return _quaternion_of(_rotation_matrix("rotation_to_quaternion(): R", R))
+    return _quaternion_of(check_rotation("rotation_to_quaternion(): R", R))
 
 
 def rotation_vector(quaternion: ArrayLike) -> np.ndarray:

@@ -44,6 +44,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from freeswing.systems.arguments import Range, check_arguments, shown, unchecked
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
+from freeswing.systems.tasks import check_rotation
 
 # The range of a path's duration (s) in which its quintic's coefficients (d / t_final^5)
 # are ordinary floats.
@@ -304,12 +305,8 @@ def _check_rotation(name: str, value) -> np.ndarray:
         ) from None
     if array.shape == (4,) and np.all(np.isfinite(array)) and np.linalg.norm(array) > 0.0:
         return array / np.linalg.norm(array)
-    if (
-        array.shape == (3, 3)
-        and np.all(np.isfinite(array))
-        and np.allclose(array.T @ array, np.eye(3), atol=1e-9)
-        and np.linalg.det(array) > 0.0
-    ):
+    if array.shape == (3, 3):
+        array = check_rotation(name, array)
         return RotationMatrix(array).ToQuaternion().wxyz()
     raise FreeswingError(
         f"{name} must be a rotation (an orthonormal 3 x 3 matrix with det +1, or a nonzero "

@@ -130,7 +130,7 @@ CASES = {
         lambda t: summary.orientation_errors(
             np.ones((1, 3, 3)), [[1.0, 0, 0, 0]], t.model.end_effector
         ),
-        r"^orientation_errors\(\): rotations must be rotation matrices",
+        r"^orientation_errors\(\): rotations must be a rotation \(a RotationMatrix",
     ),
     "a quaternion of zeros": (
         lambda t: summary.orientation_errors(np.eye(3)[None], [[0.0] * 4], t.model.end_effector),

@@ -129,11 +129,11 @@ def _cases(plant, ee, other, other_ee):
         ),
         "rotation of ones": (
             lambda: tasks.rotation_to_quaternion(np.ones((3, 3))),
-            r"R must be a rotation matrix \(orthonormal 3 x 3, det \+1\)",
+            r"R must be a rotation \(a RotationMatrix, or an orthonormal 3 x 3 matrix",
         ),
         "reflection": (
             lambda: tasks.rotation_to_quaternion(-np.eye(3)),
-            r"R must be a rotation matrix",
+            r"R must be a rotation \(a RotationMatrix",
         ),
         "stack not of three blocks": (
             lambda: tasks.commanded_task_acceleration(np.zeros(4), 1.0, 1.0),
@@ -198,9 +198,11 @@ def _cases(plant, ee, other, other_ee):
     }
 
 
-def test_bad_values_and_sizes_are_one_sentence(arm):
+def _not_refused(cases: dict) -> list[str]:
+    """The cases (label -> (call, message regex)) not refused in one FreeswingError
+    sentence matching their message."""
     failures = []
-    for label, (call, message) in _cases(*arm).items():
+    for label, (call, message) in cases.items():
         try:
             call()
         except FreeswingError as error:
@@ -210,7 +212,11 @@ def test_bad_values_and_sizes_are_one_sentence(arm):
             failures.append(f"{label}: {type(error).__name__}: {error}")
         else:
             failures.append(f"{label}: accepted")
-    assert failures == []
+    return failures
+
+
+def test_bad_values_and_sizes_are_one_sentence(arm):
+    assert _not_refused(_cases(*arm)) == []
 
 
 def test_valid_values_give_the_hand_derived_answers():
@@ -289,18 +295,7 @@ def test_public_methods_check_their_arguments(arm):
             r"sample_q\(\): index must be 2 grid indices within the map's shape \(36, 36\)",
         ),
     }
-    failures = []
-    for label, (call, message) in cases.items():
-        try:
-            call()
-        except FreeswingError as error:
-            if not re.search(message, str(error)):
-                failures.append(f"{label}: {error}")
-        except Exception as error:  # noqa: BLE001 - the point of the test
-            failures.append(f"{label}: {type(error).__name__}: {error}")
-        else:
-            failures.append(f"{label}: accepted")
-    assert failures == []
+    assert _not_refused(cases) == []
     # What is valid still works: the supervisor's own context, the map's own sample.
     supervisor_context = supervisor.CreateDefaultContext()
     assert supervisor.mode(supervisor_context) == 0
