@@ -198,7 +198,7 @@ def _numeric_array(value) -> bool:
     """Whether ``value`` is a numpy array, or a (nested) list or tuple of numbers
     (infinities and NaN included: an array may mean them); a lone number is not."""
     if isinstance(value, np.ndarray):
-        return True
+        return value.dtype.kind in "biuf"  # numbers (and masks), not text or objects
     if not isinstance(value, list | tuple):
         return False
     try:
@@ -384,8 +384,10 @@ def _belongs(value, plant) -> bool:
     if hasattr(value, "GetParentPlant"):  # a Joint, a Frame, a Body
         return value.GetParentPlant() is plant
     B = getattr(value, "B", None)
-    if isinstance(B, np.ndarray):  # an ActuationPartition
-        return B.shape == (plant.num_velocities(), plant.num_actuators())
+    if isinstance(B, np.ndarray):  # an ActuationPartition: the plant's B, columns zeroed
+        if B.shape != (plant.num_velocities(), plant.num_actuators()):
+            return False
+        return bool(np.all((B == 0.0) | (B == plant.MakeActuationMatrix())))
     return True
 
 
@@ -483,6 +485,8 @@ def conforms(value, hint) -> bool:
     if origin is typing.Literal:
         return any(type(value) is type(a) and value == a for a in args)
     if origin is typing.Annotated:
+        if any(isinstance(m, Building) for m in hint.__metadata__):
+            return isinstance(value, args[0])  # a plant being built: not yet finalized
         tests = [m for m in hint.__metadata__ if isinstance(m, Shape | Dims)]
         if tests:
             return all(m(value) for m in tests)
@@ -517,10 +521,24 @@ def conforms(value, hint) -> bool:
         hint = origin
     if isinstance(hint, type):
         try:
-            return isinstance(value, hint)
+            fits = isinstance(value, hint)
         except TypeError:  # a protocol that is not runtime-checkable
             return True
+        return fits and (not _is_plant_type(hint) or value.is_finalized())
     return True
+
+
+def _is_plant_type(hint) -> bool:
+    """pydrake's MultibodyPlant (MultibodyPlant_[float]): as an annotation, a finalized
+    one (Drake refuses most calls before Finalize); ``Annotated[MultibodyPlant,
+    Building()]`` takes one still being built."""
+    name = getattr(hint, "__name__", "")
+    return name == "MultibodyPlant" or name.startswith("MultibodyPlant_")
+
+
+class Building:
+    """``Annotated`` metadata of a MultibodyPlant argument that is still being built (not
+    finalized): ``add_planar_arm(plant: Annotated[MultibodyPlant, Building()], ...)``."""
 
 
 _NAMES = {
@@ -571,6 +589,8 @@ def type_name(hint) -> str:
         return "one of " + ", ".join(repr(a) for a in args)
     if origin is typing.Annotated:
         metas = hint.__metadata__
+        if any(isinstance(m, Building) for m in metas):
+            return "a MultibodyPlant"
         shapes = [
             m.words if isinstance(m, Shape) else m.words()
             for m in metas
@@ -600,14 +620,22 @@ def type_name(hint) -> str:
         hint = origin
     name = getattr(hint, "__name__", str(hint))
     name = name.split("_[")[0].rstrip("_")  # pydrake's MultibodyPlant_[float]
+    if _is_plant_type(hint):
+        return "a finalized MultibodyPlant"
     return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
 
 
-def _checking(function, label: str, namespace):
-    """``function`` with its arguments checked against its annotations first."""
+def _checking(function, label: str, namespace, *, bind_only: bool = False):
+    """``function`` with its arguments checked against its annotations first (with
+    ``bind_only``, only against its signature: a function or a dataclass whose body
+    checks its values in sentences of its own)."""
     signature = inspect.signature(function)
     # An annotation that does not resolve is the module's mistake: it fails its import.
-    hints = typing.get_type_hints(function, globalns=namespace, include_extras=True)
+    hints = (
+        {}
+        if bind_only
+        else typing.get_type_hints(function, globalns=namespace, include_extras=True)
+    )
     checks = []
     for name, parameter in signature.parameters.items():
         hint = hints.get(name, typing.Any)
@@ -804,9 +832,17 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
     for name, obj in list(namespace.items()):
         if name.startswith("_") or getattr(obj, "__module__", None) != module:
             continue
-        if name in skip:  # its body checks its arguments, in sentences of its own
+        if name in skip or (inspect.isclass(obj) and "__post_init__" in obj.__dict__):
+            # Its body checks its values, in sentences of its own; the layer checks the
+            # call against the signature (a keyword that does not exist, one missing).
+            if inspect.isfunction(obj) and not is_checked(obj):
+                obj = namespace[name] = _checking(obj, name, namespace, bind_only=True)
+            elif inspect.isclass(obj) and inspect.isfunction(obj.__dict__.get("__init__")):
+                if not is_checked(obj):
+                    obj.__init__ = _checking(obj.__init__, name, namespace, bind_only=True)
             target = _constructor(obj) if isinstance(obj, type) else obj
-            target.__freeswing_checked__ = "by itself"
+            if target is not None:
+                target.__freeswing_checked__ = "by itself"
         elif inspect.isfunction(obj) and not is_checked(obj):
             namespace[name] = _checking(obj, name, namespace)
         elif inspect.isclass(obj) and _is_record(obj):

@@ -37,6 +37,10 @@ from freeswing.systems.dynamics import (
 from freeswing.systems.tasks import measure_task, task_error
 
 DEFAULT_KP = 1000.0
+# The largest gain (kp in 1/s^2, kd in 1/s) and posture frequency (rad/s): a bandwidth of
+# 1e6 rad/s is far past any robot's; beyond, the law's products leave the floats.
+MAX_GAIN = 1e12
+MAX_POSTURE_FREQUENCY = 1e6
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
@@ -131,6 +135,11 @@ class ControllerConfig:
                 raise FreeswingError(
                     f"{name} must be positive and finite, got {getattr(self, name)!r}"
                 )
+            if max(gains) > MAX_GAIN:
+                raise FreeswingError(
+                    f"{name} must be at most {MAX_GAIN:g} (a bandwidth of 1e6 rad/s), got "
+                    f"{getattr(self, name)!r}"
+                )
             object.__setattr__(self, name, gains)
         threshold = _finite_number("singularity_threshold", self.singularity_threshold)
         object.__setattr__(self, "singularity_threshold", threshold)
@@ -153,6 +162,11 @@ class ControllerConfig:
         null = _finite_number("null_space_damping", self.null_space_damping)
         object.__setattr__(self, "null_space_damping", null)
         frequency = _finite_number("posture_frequency", self.posture_frequency)
+        if not 0.0 <= frequency <= MAX_POSTURE_FREQUENCY:
+            raise FreeswingError(
+                f"posture_frequency must lie within 0..{MAX_POSTURE_FREQUENCY:g} rad/s, got "
+                f"{self.posture_frequency!r}"
+            )
         object.__setattr__(self, "posture_frequency", frequency)
         ratio = _finite_number("posture_damping_ratio", self.posture_damping_ratio)
         if ratio <= 0.0:

@@ -34,6 +34,7 @@ evaluate many configurations with the same code the controller runs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -55,6 +56,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     Matrix2D,
     NonNegative,
     Of,
+    Range,
     SquareMatrix,
     check_arguments,
     check_count,
@@ -67,6 +69,12 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     shown,
     unchecked,
 )
+
+# The largest offset (m) of a controlled point from its frame: an arm is metres.
+MAX_POINT_OFFSET_M = 1e6
+# The largest damping of the damped least-squares inverse: D's singular values are of the
+# order of 1 (inverse kilograms and metres); past 1e100 its square leaves the floats.
+MAX_DAMPING = 1e100
 
 # The paper's default singularity criterion |det(D D^T)| <= eps (Section 5.1).
 DEFAULT_SINGULARITY_THRESHOLD = 1e-7
@@ -111,7 +119,12 @@ class ActuationPartition:
 
     def __post_init__(self):
         B = self.B
-        if not (isinstance(B, np.ndarray) and B.ndim == 2 and B.dtype.kind == "f"):
+        if not (
+            isinstance(B, np.ndarray)
+            and B.ndim == 2
+            and B.dtype.kind == "f"
+            and np.isfinite(B).all()
+        ):
             raise FreeswingError(
                 f"ActuationPartition(): B must be a 2-D float array (nv x nu), got {shown(B)}"
             )
@@ -134,6 +147,12 @@ class ActuationPartition:
             raise FreeswingError(
                 f"ActuationPartition(): active and passive must split the {n} velocities, got "
                 f"{self.active.tolist()} and {self.passive.tolist()}"
+            )
+        actuated = np.flatnonzero(np.any(B != 0.0, axis=1)).tolist()
+        if sorted(self.active.tolist()) != actuated:
+            raise FreeswingError(
+                f"ActuationPartition(): active must be the velocities B actuates, {actuated}, "
+                f"got {self.active.tolist()}"
             )
 
     @property
@@ -164,6 +183,10 @@ def _resolve_joints(plant: MultibodyPlant, joints) -> list:
     all_joints = [plant.get_joint(index) for index in plant.GetJointIndices()]
     names = [joint.name() for joint in all_joints]
     resolved = []
+    given = [item.name() if isinstance(item, Joint) else item for item in joints]
+    twice = sorted({name for name in given if given.count(name) > 1})
+    if twice:
+        raise FreeswingError(f"the joint {twice[0]!r} is named twice in {given!r}")
     for item in joints:
         if isinstance(item, Joint):
             if item.GetParentPlant() is not plant:
@@ -292,9 +315,10 @@ class EndEffector:
             p = number_array(self.p_FE).reshape(-1)
         except (TypeError, ValueError):
             p = np.full(1, np.nan)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or np.abs(p).max() > MAX_POINT_OFFSET_M:
             raise FreeswingError(
-                f"the end-effector point must be 3 finite numbers, got {self.p_FE!r}"
+                f"the end-effector point must be 3 finite numbers within +-{MAX_POINT_OFFSET_M:g} "
+                f"m, got {self.p_FE!r}"
             )
         if not isinstance(self.kind, str) or self.kind not in TASK_KINDS:
             raise FreeswingError(
@@ -396,6 +420,20 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
 # ---------------------------------------------------------------------------
 
 
+def _decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
+    if M.ndim == 2:
+        if F is None:
+            return (J @ _inverse(M)) @ B, None
+        return _decoupling_one_state(M, J, B, F, Jdot_v)
+    if F is None:
+        return J @ np.linalg.solve(M, B), None
+    B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
+    rhs = np.concatenate([B_stack, np.broadcast_to(F, M.shape[:-1])[..., None]], axis=-1)
+    X = J @ np.linalg.solve(M, rhs)
+    return X[..., :-1], Jdot_v - X[..., -1]
+
+
+@implementation(_decoupling_matrix_and_drift)
 def decoupling_matrix_and_drift(
     M: Array("...", "n", "n"),
     J: Array("...", "m", "n"),
@@ -417,16 +455,17 @@ def decoupling_matrix_and_drift(
             f"got F {'None' if F is None else 'given'} and Jdot_v "
             f"{'None' if Jdot_v is None else 'given'}"
         )
-    if M.ndim == 2:
-        if F is None:
-            return (J @ _inverse(M)) @ B, None
-        return _decoupling_one_state(M, J, B, F, Jdot_v)
-    if F is None:
-        return J @ np.linalg.solve(M, B), None
-    B_stack = np.broadcast_to(B, M.shape[:-1] + B.shape[-1:])
-    rhs = np.concatenate([B_stack, np.broadcast_to(F, M.shape[:-1])[..., None]], axis=-1)
-    X = J @ np.linalg.solve(M, rhs)
-    return X[..., :-1], Jdot_v - X[..., -1]
+    try:
+        with np.errstate(all="ignore"):
+            D, b = _decoupling_matrix_and_drift(M, J, B, F, Jdot_v)
+    except np.linalg.LinAlgError:
+        D = None
+    if D is None or not np.isfinite(D).all() or (b is not None and not np.isfinite(b).all()):
+        raise FreeswingError(
+            "decoupling_matrix_and_drift(): M must be invertible (a mass matrix is positive "
+            f"definite), got {shown(M)}"
+        )
+    return D, b
 
 
 def _decoupling_one_state(M, J, B, F, Jdot_v):
@@ -449,13 +488,7 @@ def singularity_measure(D: Array("...", "m", "r")) -> np.ndarray:
     return np.linalg.det(D @ np.swapaxes(D, -1, -2))
 
 
-def determinant(A: Array("n", "n")) -> float:
-    """det(A) of one square matrix; the expansion by minors up to 3 x 3.
-
-    np.linalg.det costs several microseconds of call overhead on a tiny
-    matrix, more than the arithmetic; the controller evaluates this at every
-    step.
-    """
+def _determinant_of(A) -> float:
     size = A.shape[0]
     if size > 3:
         return float(np.linalg.det(A))
@@ -469,6 +502,21 @@ def determinant(A: Array("n", "n")) -> float:
         - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
         + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
     )
+
+
+@implementation(_determinant_of)
+def determinant(A: Array("n", "n")) -> float:
+    """det(A) of one square matrix; the expansion by minors up to 3 x 3.
+
+    np.linalg.det costs several microseconds of call overhead on a tiny
+    matrix, more than the arithmetic; the controller evaluates this at every
+    step (its implementation). A determinant past the float range is refused.
+    """
+    with np.errstate(all="ignore"):
+        det = _determinant_of(A)
+    if not math.isfinite(det):
+        raise FreeswingError(f"determinant(): det(A) leaves the float range, got {shown(A)}")
+    return det
 
 
 def signed_singularity_measure(D: Array("...", "m", "r")) -> np.ndarray:
@@ -557,7 +605,7 @@ def determinant_and_inverse(A: Array("n", "n")) -> tuple[float, np.ndarray | Non
 
 
 def pseudoinverse(
-    D: Array("m", "r"), damping: NonNegative = 0.0, factor: Array("m", "m") | None = None
+    D: Array("m", "r"), damping: Damping = 0.0, factor: Array("m", "m") | None = None
 ) -> np.ndarray:
     """D# = D^T (D D^T + damping^2 I)^-1 (r x m; Property 1, r >= m).
 
@@ -579,15 +627,13 @@ def pseudoinverse(
     return D.T @ _inverse(gram)
 
 
-def pseudoinverse_solve(
-    D: Array("m", "r"), rhs: Array("m"), damping: NonNegative = 0.0
-) -> np.ndarray:
+def pseudoinverse_solve(D: Array("m", "r"), rhs: Array("m"), damping: Damping = 0.0) -> np.ndarray:
     """D# rhs with D# = D^T (D D^T + damping^2 I)^-1; see ``pseudoinverse``."""
     return _pseudoinverse(D, damping) @ rhs
 
 
 def damping_schedule(
-    D: Array("m", "r"), damping: NonNegative, measure: NonNegative | None = None
+    D: Array("m", "r"), damping: Damping, measure: NonNegative | None = None
 ) -> float:
     """The damping lambda of the damped least-squares inverse at D.
 
@@ -634,6 +680,9 @@ def inverse(A: Array("n", "n")) -> np.ndarray:
 # ---------------------------------------------------------------------------
 # Plant evaluation.
 # ---------------------------------------------------------------------------
+
+
+Damping = Annotated[float, Range(0.0, MAX_DAMPING)]
 
 
 def _check_partition_size(label: str, M, partition) -> None:
@@ -688,7 +737,7 @@ def calc_task_position(
 def calc_nonactuation_forces(
     plant: MultibodyPlant,
     context: Annotated[Context, Of("plant")],
-    forces: MultibodyForces | None = None,
+    forces: Annotated[MultibodyForces, Of("plant")] | None = None,
 ) -> np.ndarray:
     """F = C(q, v) v + G(q) + (damping and other force elements), eq. (4).
 
@@ -860,18 +909,7 @@ class DecouplingEvaluator:
         D_live, b = _decoupling_one_state(M, J, self._B_live, F, Jdot_v)
         return p, J, M, F, Jdot_v, D_live, b
 
-    def evaluate_position(
-        self,
-        context: Annotated[Context, Of("self.plant")],
-        forces: Annotated[MultibodyForces, Of("self.plant")],
-        v: Array("n"),
-    ):
-        """(D_live, [p; J v; b]) of a position task at the state in ``context``, velocities v.
-
-        The controller's hot path: the numbers ``evaluate`` gives (p, J v and
-        b = Jdot v - J M^-1 F, element for element) stacked in one array, with
-        the fewest numpy calls.
-        """
+    def _position_terms(self, context, forces, v):
         plant, rows, frame, p_FE, world, kV = self._call_arguments
         M = plant.CalcMassMatrix(context)
         plant.CalcForceElementsContribution(context, forces)
@@ -882,6 +920,26 @@ class DecouplingEvaluator:
         J_Minv = J.dot(drake_inverse(M))
         state = np.concatenate((p[rows, 0], J.dot(v), Jdot_v[rows, 0] - J_Minv.dot(F)))
         return J_Minv.dot(self._B_live), state
+
+    @implementation(_position_terms)
+    def evaluate_position(
+        self,
+        context: Annotated[Context, Of("self.plant")],
+        forces: Annotated[MultibodyForces, Of("self.plant")],
+        v: Array("n"),
+    ):
+        """(D_live, [p; J v; b]) of a position task at the state in ``context``, velocities v.
+
+        The controller's hot path: the numbers ``evaluate`` gives (p, J v and
+        b = Jdot v - J M^-1 F, element for element) stacked in one array, with
+        the fewest numpy calls (it calls this method's implementation).
+        """
+        if v.size != self.plant.num_velocities():
+            raise FreeswingError(
+                f"evaluate_position(): v must hold the plant's {self.plant.num_velocities()} "
+                f"velocities, got {v.size}: {shown(v)}"
+            )
+        return self._position_terms(context, forces, v)
 
     def evaluate_task(
         self,
@@ -921,10 +979,11 @@ class DecouplingEvaluator:
 
     def full_columns(self, D_live: Array("m", "r")) -> np.ndarray:
         """D (m x nu) from its live columns: zero columns for the dead actuators."""
-        if D_live.shape[1] != self.partition.r:
+        if D_live.shape != (self.end_effector.m, self.partition.r):
             raise FreeswingError(
-                f"full_columns(): D_live must have the {self.partition.r} live actuators' "
-                f"columns, got shape {D_live.shape}"
+                f"full_columns(): D_live must be m x r = {self.end_effector.m} x "
+                f"{self.partition.r} (the task's rows, the live actuators' columns), got shape "
+                f"{D_live.shape}"
             )
         if self._all_live:
             return D_live

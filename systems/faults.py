@@ -27,6 +27,7 @@ for joint 3 of the planar preset) and indexed in the order of the plant's
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Annotated
@@ -49,6 +50,7 @@ from freeswing.systems.arguments import (
     Positive,
     Range,
     check_arguments,
+    implementation,
     number_array,
     shown,
     unchecked,
@@ -370,7 +372,12 @@ class JointBrake(LeafSystem):
         output.SetFromVector(tau)
 
 
-def torque_limit_vector(limits: float | np.ndarray | Sequence[float], nu: int) -> np.ndarray:
+# A torque limit (N m): > 0, inf for none.
+Limit = Annotated[float, Range(0.0, math.inf, low_open=True, infinite=True)]
+Limits = Limit | np.ndarray | Sequence[Limit]
+
+
+def torque_limit_vector(limits: Limits, nu: int) -> np.ndarray:
     """Per-actuator limits (N m) from a scalar or nu values, each > 0 (inf = none)."""
     if not 0 <= nu <= 10_000:
         raise FreeswingError(f"nu (the actuators) must lie within 0..10,000, got {nu!r}")
@@ -415,7 +422,7 @@ class ActuatorSaturation(LeafSystem):
         limits: a positive scalar or one per actuator (N m); inf: no limit.
     """
 
-    def __init__(self, plant: MultibodyPlant, limits: float | np.ndarray | Sequence[float]):
+    def __init__(self, plant: MultibodyPlant, limits: Limits):
         super().__init__()
         check_finalized(plant, "ActuatorSaturation's plant")
         nu = plant.num_actuators()
@@ -445,8 +452,14 @@ class ActuatorSaturation(LeafSystem):
         output.SetFromVector((np.abs(self._input.Eval(context)) > self._limits).astype(float))
 
 
-def saturation_counts(saturated_log: Array("N", "nu")) -> np.ndarray:
-    """Saturated samples per actuator from a logged ``saturated`` output (N x nu)."""
+def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
+    """Saturated samples per actuator from a logged ``saturated`` output (N x nu: 0/1, or
+    true/false)."""
+    if np.ndim(saturated_log) != 2:
+        raise FreeswingError(
+            "saturation_counts(): saturated_log must be a 2-D array (N samples x nu), got "
+            f"shape {np.shape(saturated_log)}"
+        )
     return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
 
 
@@ -507,12 +520,28 @@ class ResidualThresholds:
                 raise FreeswingError(f"velocity_std must be >= 0, got {std.tolist()!r}")
             object.__setattr__(self, "velocity_std", std if np.any(std > 0.0) else None)
 
-    def noise_sigma(self, gain: Positive, M: Array("n", "n")) -> np.ndarray:
-        """sigma (nv): the residual's noise standard deviation at the mass matrix M."""
+    def _noise_sigma(self, gain, M):
         if self.velocity_std is None or self.noise_sigmas == 0.0:
             return np.zeros(M.shape[0])
         return gain * np.linalg.norm(M * self.velocity_std[None, :], axis=1)
 
+    @implementation(_noise_sigma)
+    def noise_sigma(self, gain: Positive, M: Array("n", "n")) -> np.ndarray:
+        """sigma (nv): the residual's noise standard deviation at the mass matrix M."""
+        if self.velocity_std is not None and self.velocity_std.size != M.shape[0]:
+            raise FreeswingError(
+                f"noise_sigma(): M must be {self.velocity_std.size} x {self.velocity_std.size} "
+                f"(one row per velocity_std), got {M.shape[0]} x {M.shape[1]}"
+            )
+        return self._noise_sigma(gain, M)
+
+    def _evaluate(self, coordinates, tau_bar, sigma, nv):
+        out = np.full(nv, np.inf)
+        load = self.load_fraction * np.abs(tau_bar)
+        out[coordinates] = self.fixed + load + self.noise_sigmas * sigma[coordinates]
+        return out
+
+    @implementation(_evaluate)
     def evaluate(
         self,
         coordinates: Array("nu"),
@@ -520,17 +549,36 @@ class ResidualThresholds:
         sigma: Array("nv"),
         nv: Annotated[int, Range(1, 10_000)],
     ) -> np.ndarray:
-        """The thresholds (nv) from tau_bar (nu) and sigma (nv); inf off the actuators."""
-        out = np.full(nv, np.inf)
-        load = self.load_fraction * np.abs(tau_bar)
-        out[coordinates] = self.fixed + load + self.noise_sigmas * sigma[coordinates]
-        return out
+        """The thresholds (nv) from tau_bar (nu) and sigma (nv); inf off the actuators.
+        ``coordinates``: the velocity index each actuator drives."""
+        index = coordinates.astype(int)
+        if (
+            not np.array_equal(index, coordinates)
+            or np.any((index < 0) | (index >= nv))
+            or self.fixed.size not in (1, index.size)
+            or sigma.size != nv
+        ):
+            raise FreeswingError(
+                f"evaluate(): coordinates must be {self.fixed.size} velocity indices below nv = "
+                f"{nv} and sigma {nv} values, got {shown(coordinates)} and {sigma.size}"
+            )
+        return self._evaluate(index, tau_bar, sigma, nv)
 
 
-def check_thresholds(thresholds):
-    """``thresholds`` if it is a ResidualThresholds or None; else one sentence."""
+def check_thresholds(thresholds, plant: MultibodyPlant | None = None):
+    """``thresholds`` if it is a ResidualThresholds or None (of ``plant``'s sizes when
+    given: a fixed part per actuator, a velocity_std per velocity); else one sentence."""
     if thresholds is not None and not isinstance(thresholds, ResidualThresholds):
         raise FreeswingError(f"thresholds must be a ResidualThresholds or None, got {thresholds!r}")
+    if thresholds is not None and plant is not None:
+        nu, nv = plant.num_actuators(), plant.num_velocities()
+        std = thresholds.velocity_std
+        if thresholds.fixed.size not in (1, nu) or (std is not None and std.size != nv):
+            raise FreeswingError(
+                f"thresholds must be of the plant's sizes: fixed one or {nu} values (one per "
+                f"actuator), velocity_std {nv} (one per velocity); got {thresholds.fixed.size} "
+                f"and {'None' if std is None else std.size}"
+            )
     return thresholds
 
 
@@ -666,7 +714,7 @@ class MomentumObserver(LeafSystem):
         self._nv = nv
         self._state_port = self.DeclareVectorInputPort("estimated_state", nx)
         self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
-        self._thresholds = check_thresholds(thresholds)
+        self._thresholds = check_thresholds(thresholds, plant)
         self._filtered = thresholds is not None and thresholds.load_fraction > 0.0
         self.DeclareContinuousState(nv + (plant.num_actuators() if self._filtered else 0))
         self._terms_cache = _declare_terms_cache(self, plant, self._state_port, self._calc_terms)

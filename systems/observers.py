@@ -117,7 +117,7 @@ class DiscreteMomentumObserver(LeafSystem):
         if not isinstance(delayed_state, bool):
             raise FreeswingError(f"delayed_state must be true or false, got {delayed_state!r}")
         self._delayed = delayed_state
-        self._thresholds = check_thresholds(thresholds)
+        self._thresholds = check_thresholds(thresholds, plant)
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
         self._coordinates = actuator_coordinates(plant)
         nv, nu = plant.num_velocities(), plant.num_actuators()

@@ -332,6 +332,8 @@ def swing_period(times: ArrayLike, angle: ArrayLike, rate: ArrayLike) -> float |
     times, angle, rate = (
         check_vector(n, x) for n, x in (("times", times), ("angle", angle), ("rate", rate))
     )
+    if np.any(np.diff(times) < 0.0):
+        raise FreeswingError("swing_period(): times must not decrease")
     if not times.size == angle.size == rate.size:
         raise FreeswingError(
             f"times, angle and rate must be as long, got {times.size}, {angle.size} and {rate.size}"

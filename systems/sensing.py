@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Annotated
+
 import numpy as np
 from numpy.typing import ArrayLike
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import LeafSystem
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import Range, check_arguments
 from freeswing.systems.dynamics import FreeswingError, check_period
 
 # Samples drawn at once (a memo of the noise of 1,024 samples, about 0.1 MB for 14 states).
@@ -81,7 +83,7 @@ class JointStateSensor(LeafSystem):
         position_std: ArrayLike = 0.0,
         velocity_std: ArrayLike = 0.0,
         delay: bool = False,
-        seed: int = 0,
+        seed: Annotated[int, Range(0, 2**63 - 1)] = 0,
     ):
         super().__init__()
         period = check_period(period)

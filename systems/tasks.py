@@ -38,7 +38,7 @@ Orientation errors, in world components:
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -46,6 +46,7 @@ from pydrake.math import RotationMatrix
 
 from freeswing.systems.arguments import (
     Array,
+    Shape,
     Vector,
     check_arguments,
     check_vector,
@@ -99,6 +100,20 @@ def check_rotation(name: str, R) -> np.ndarray:
         where = f" at {k}" if array.ndim == 3 else ""
         raise FreeswingError(f"{name} must be {words}, got {shown(stack[k].tolist())}{where}")
     return array
+
+
+def _is_rotation(R) -> bool:
+    try:
+        check_rotation("R", R)
+    except FreeswingError:
+        return False
+    return R.shape == (3, 3)
+
+
+# A rotation matrix as an annotation (checked when a user passes one, as Shape does).
+Rotation = Annotated[
+    np.ndarray, Shape("a rotation matrix (orthonormal 3 x 3, det +1)", _is_rotation)
+]
 
 
 def _quaternion_of(R) -> tuple[float, float, float, float]:
@@ -186,7 +201,7 @@ class TaskMeasurement:
         self,
         p: Vector,
         velocity: Array("m"),
-        R_WF: Array(3, 3) | None = None,
+        R_WF: Rotation | None = None,
         w_WF: Array(3) | None = None,
         S: Array(2, 3) | None = None,
         tool_axis: Array(3) | None = None,
@@ -386,9 +401,10 @@ def _commanded_task_acceleration(stack, kp, kd):
 
 def _check_gains(label: str, m: int, kp, kd) -> None:
     for name, gain in (("kp", kp), ("kd", kd)):
-        if np.ndim(gain) > 1 or np.size(gain) not in (1, m):
+        if np.ndim(gain) > 1 or np.size(gain) not in (1, m) or np.any(np.asarray(gain) < 0):
             raise FreeswingError(
-                f"{label}(): {name} must be one gain or {m} (one per task row), got {shown(gain)}"
+                f"{label}(): {name} must be one gain or {m} (one per task row), each >= 0, got "
+                f"{shown(gain)}"
             )
 
 

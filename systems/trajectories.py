@@ -200,12 +200,17 @@ class CartesianPathSource(Diagram):
 
     def __init__(
         self,
-        m: int,
+        m: Annotated[int, Range(1, 3)],
         t_final: float,
         R_start: RotationMatrix | ArrayLike | None = None,
         R_end: RotationMatrix | ArrayLike | None = None,
     ):
         super().__init__()
+        if type(self) is CartesianPathSource:
+            raise FreeswingError(
+                "CartesianPathSource is the base of the path sources: make a "
+                "StraightLineSource, a WaypointsSource or a CircleSource"
+            )
         if not 1 <= m <= 3:
             raise FreeswingError(f"a path's m (its coordinates) must be 1, 2 or 3, got {m!r}")
         self._m = int(m)

@@ -499,19 +499,19 @@ def _fifth_api_cases():
     return {
         "JointBrake(None)": (
             lambda: JointBrake(None),
-            "JointBrake\\(\\): plant must be a Multi",
+            "JointBrake\\(\\): plant must be a finalized Multi",
         ),
         "ActuatorSaturation(None)": (
             lambda: ActuatorSaturation(None, [1.0]),
-            "ActuatorSaturation\\(\\): plant must be a MultibodyPlant, got None",
+            "ActuatorSaturation\\(\\): plant must be a finalized MultibodyPlant, got None",
         ),
         "FailureSupervisor(None)": (
             lambda: FailureSupervisor(None),
-            "FailureSupervisor\\(\\): plant must be a MultibodyPlant, got None",
+            "FailureSupervisor\\(\\): plant must be a finalized MultibodyPlant, got None",
         ),
         "actuation_partition(None)": (
             lambda: actuation_partition(None),
-            "actuation_partition\\(\\): plant must be a MultibodyPlant, got None",
+            "actuation_partition\\(\\): plant must be a finalized MultibodyPlant, got None",
         ),
         "calc_decoupling_terms without a context": (
             lambda: calc_decoupling_terms(plant, None, arm.end_effector),
@@ -745,15 +745,15 @@ def test_a_name_with_a_dollar_is_refused_before_the_run():
         _with("name", "'$$'")
 
 
-def test_a_sweep_whose_figure_cannot_be_drawn_keeps_its_rows(tmp_path):
-    """Fresh pass 6: kp = 1e300 on a log axis ended in matplotlib's OverflowError, rows lost."""
+def test_a_sweep_of_a_gain_past_the_floats_is_refused_before_any_run(tmp_path):
+    """Fresh pass 6: kp = 1e300 on a log axis ended in matplotlib's OverflowError, rows lost;
+    pass 8: a gain past 1e12 (a bandwidth of 1e6 rad/s) is refused where it enters."""
     result = freeswing(
         "sweep", "figure7", "--vary", "controller.kp=1e300,1000", "--set", "path.t_final=0.3",
         "--workers", "0", "--out", tmp_path / "o", "--quiet",
     )  # fmt: skip
-    assert result.code == 0, result.err
-    assert "the sweep's figure cannot be drawn" in result.err
-    assert (tmp_path / "o" / "results.parquet").is_file()
+    assert_one_sentence(result, "kp must be at most 1e+12")
+    assert not (tmp_path / "o").exists()
 
 
 def test_the_starts_ik_and_a_certificate_bound_their_counts():
@@ -826,9 +826,12 @@ def _sixth_left_cases():
         ),
         "path m 2.5": (
             lambda: CartesianPathSource(2.5, 1.0),
-            "m must be a whole number, got 2.5",
+            "m must be a whole number within 1..3, got 2.5",
         ),
-        "path m 0": (lambda: CartesianPathSource(0, 1.0), "must be 1, 2 or 3, got 0"),
+        "path m 0": (
+            lambda: CartesianPathSource(0, 1.0),
+            "m must be a whole number within 1..3, got 0",
+        ),
         "brake 'brake'": (
             lambda: JointBrake(plant, "brake"),
             r"JointBrake\(\): ",

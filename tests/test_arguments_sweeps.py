@@ -42,11 +42,11 @@ ARGS = argparse.Namespace(quiet=True, animate=False, update_figures=False)
         (lambda: workers.dask_setup(None), r"dask_setup\(\): worker must be a Worker, got None"),
         (
             lambda: notes.joint_limit_margins(NAN, np.zeros((2, 3))),
-            r"joint_limit_margins\(\): plant must be a MultibodyPlant, got nan",
+            r"joint_limit_margins\(\): plant must be a finalized MultibodyPlant, got nan",
         ),
         (
             lambda: summary.damped_samples(NAN, None, np.zeros((1, 3)), np.zeros((1, 3)), 0.1),
-            r"damped_samples\(\): plant must be a MultibodyPlant, got nan",
+            r"damped_samples\(\): plant must be a finalized MultibodyPlant, got nan",
         ),
         (
             lambda: summary.orientation_errors(np.zeros((2, 3, 3)), np.zeros((2, 4)), None),

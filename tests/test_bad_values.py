@@ -152,7 +152,7 @@ CASES = {
     "state q0 text": (lambda: set_state("abc"), "q0 must be finite numbers"),
     "controller plant": (
         lambda: CartesianUnderactuatedController(None, None),
-        "plant must be a MultibodyPlant, got None",
+        "plant must be a finalized MultibodyPlant, got None",
     ),
     "path t_final text": (lambda: LinePath(t_final="5"), "path.t_final must be a number"),
     "path t_final 1e308": (lambda: LinePath(t_final=1e308), "path.t_final must lie within"),
@@ -278,7 +278,10 @@ CASES |= {
     "EndEffector axes int-valued floats": (lambda: _end_effector(axes=(0.0, 1.0)), "axes must"),
     "EndEffector axes bool": (lambda: _end_effector(axes=(True,)), "got \\(True,\\)"),
     "EndEffector axes letters": (lambda: _end_effector(axes="xw"), "got 'xw'"),
-    "EndEffector point None": (lambda: _end_effector(p_FE=None), "3 finite numbers, got None"),
+    "EndEffector point None": (
+        lambda: _end_effector(p_FE=None),
+        "3 finite numbers within \\+-1e\\+06 m, got None",
+    ),
     "ActuatorFault brake text": (lambda: _fault("x"), "brake must be a BrakeGains or None"),
     "controller, frame of another plant": (
         _controller_of_another_plant,

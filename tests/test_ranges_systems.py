@@ -11,6 +11,8 @@ import re
 
 import numpy as np
 import pytest
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import MultibodyForces
 
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.systems import dynamics, faults, rest, tasks, trajectories
@@ -28,6 +30,8 @@ def _cases(plant, ee, other, other_ee):
     context, foreign = plant.CreateDefaultContext(), other.CreateDefaultContext()
     partition = dynamics.actuation_partition(plant, "joint3")
     link = rest.passive_link(plant, ee, "joint3")
+    small = make_arm_plant(preset(lengths=[1.0, 1.0], masses=[1.0, 1.0], passive=2))[0]
+    other_partition = dynamics.actuation_partition(make_arm_plant(preset(passive=2))[0])
     return {
         "context of another plant (position)": (
             lambda: dynamics.calc_task_position(plant, foreign, ee),
@@ -81,11 +85,11 @@ def _cases(plant, ee, other, other_ee):
         ),
         "negative damping": (
             lambda: dynamics.pseudoinverse(np.ones((2, 3)), damping=-1.0),
-            r"pseudoinverse\(\): damping must be a finite number >= 0, got -1.0",
+            r"pseudoinverse\(\): damping must be a finite number within 0..1e\+100, got -1.0",
         ),
         "NaN damping schedule": (
             lambda: dynamics.damping_schedule(np.ones((2, 3)), math.nan),
-            r"damping_schedule\(\): damping must be a finite number >= 0, got nan",
+            r"damping_schedule\(\): damping must be a finite number within 0..1e\+100, got nan",
         ),
         "singular inverse": (
             lambda: dynamics.inverse(np.zeros((2, 2))),
@@ -173,7 +177,7 @@ def _cases(plant, ee, other, other_ee):
         ),
         "saturation log of text": (
             lambda: faults.saturation_counts(np.array(["a"])),
-            r"saturated_log must be an array of finite numbers of shape \(N, nu\)",
+            r"saturation_counts\(\): saturated_log must be an array of numbers, got",
         ),
         "thresholds fixed True": (
             lambda: faults.ResidualThresholds(fixed=True),
@@ -190,6 +194,114 @@ def _cases(plant, ee, other, other_ee):
         "link motion of unequal logs": (
             lambda: rest.link_motion(plant, link, ee, np.zeros((4, 3)), np.zeros((5, 3))),
             r"v must be of shape \(N, nv\) with N = 4 as in q",
+        ),
+        "a joint named twice": (
+            lambda: dynamics.actuation_partition(plant, ["joint1", "joint1"]),
+            r"the joint 'joint1' is named twice",
+        ),
+        "a point 1e308 m away": (
+            lambda: dynamics.EndEffector(ee.frame, [1e308, 0.0, 0.0]),
+            r"the end-effector point must be 3 finite numbers within \+-1e\+06 m",
+        ),
+        "forces of another plant's size": (
+            lambda: dynamics.calc_nonactuation_forces(plant, context, MultibodyForces(small)),
+            r"calc_nonactuation_forces\(\): forces is a MultibodyForces of another plant",
+        ),
+        "a partition of another arm": (
+            lambda: dynamics.DecouplingEvaluator(plant, ee, other_partition),
+            r"partition is an ActuationPartition of another plant or system",
+        ),
+        "a partition with NaN": (
+            lambda: dynamics.ActuationPartition(
+                np.full((2, 1), np.nan), np.array([0]), np.array([1])
+            ),
+            r"B must be a 2-D float array",
+        ),
+        "a partition whose active rows B does not drive": (
+            lambda: dynamics.ActuationPartition(
+                np.array([[1.0], [0.0]]), np.array([1]), np.array([0])
+            ),
+            r"active must be the velocities B actuates, \[0\], got \[1\]",
+        ),
+        "a singular mass matrix": (
+            lambda: dynamics.decoupling_matrix(np.zeros((2, 2)), np.eye(2), np.eye(2)),
+            r"decoupling_matrix_and_drift\(\): M must be invertible",
+        ),
+        "a determinant past the floats": (
+            lambda: dynamics.determinant(1e200 * np.eye(2)),
+            r"determinant\(\): det\(A\) leaves the float range",
+        ),
+        "a damping whose square overflows": (
+            lambda: dynamics.pseudoinverse(np.eye(2), damping=1e200),
+            r"damping must be a finite number within 0..1e\+100, got 1e\+200",
+        ),
+        "a negative gain": (
+            lambda: tasks.commanded_task_acceleration(np.ones(6), -1.0, 1.0),
+            r"kp must be one gain or 2 \(one per task row\), each >= 0",
+        ),
+        "a measurement of a non-rotation": (
+            lambda: tasks.TaskMeasurement(
+                np.zeros(3), np.zeros(6), R_WF=2 * np.eye(3), w_WF=np.zeros(3)
+            ),
+            r"TaskMeasurement\(\): R_WF must be a rotation matrix \(orthonormal 3 x 3, det \+1\)",
+        ),
+        "the base path source": (
+            lambda: trajectories.CartesianPathSource(2, 1.0),
+            r"CartesianPathSource is the base of the path sources",
+        ),
+        "thresholds of another plant's size": (
+            lambda: faults.MomentumObserver(
+                plant, 50.0, faults.ResidualThresholds(fixed=[1.0, 1.0, 1.0])
+            ),
+            r"thresholds must be of the plant's sizes: fixed one or 2 values",
+        ),
+        "threshold indices of floats": (
+            lambda: faults.ResidualThresholds(fixed=[1.0, 1.0]).evaluate(
+                np.array([0.5, 1.0]), np.zeros(2), np.zeros(3), 3
+            ),
+            r"evaluate\(\): coordinates must be 2 velocity indices below nv = 3",
+        ),
+        "noise of another size": (
+            lambda: faults.ResidualThresholds(fixed=[1.0], velocity_std=[0.1, 0.1]).noise_sigma(
+                50.0, np.eye(3)
+            ),
+            r"noise_sigma\(\): M must be 2 x 2",
+        ),
+        "ratings of text": (
+            lambda: faults.threshold_floors(np.array(["a"]), 0.1, 1.0),
+            r"threshold_floors\(\): ratings must be an array of numbers",
+        ),
+        "swing times that go back": (
+            lambda: rest.swing_period([0.0, 2.0, 1.0], [0.0, 1.0, 0.0], [1.0, 0.0, -1.0]),
+            r"swing_period\(\): times must not decrease",
+        ),
+        "a seed past 2**63": (
+            lambda: __import__("freeswing.systems.sensing").systems.sensing.JointStateSensor(
+                plant, 1e-3, seed=2**200
+            ),
+            r"seed must be a whole number within 0..9.22337e\+18",
+        ),
+        "a controller gain of 1e300": (
+            lambda: __import__("freeswing.systems.controller").systems.controller.ControllerConfig(
+                kp=[1e300]
+            ),
+            r"kp must be at most 1e\+12",
+        ),
+        "a posture frequency of 1e300": (
+            lambda: __import__("freeswing.systems.controller").systems.controller.ControllerConfig(
+                posture_frequency=1e300
+            ),
+            r"posture_frequency must lie within 0..1e\+06 rad/s",
+        ),
+        "a keyword that does not exist": (
+            lambda: __import__("freeswing.systems.controller").systems.controller.ControllerConfig(
+                bogus=1
+            ),
+            r"ControllerConfig\(\): got an unexpected keyword argument 'bogus'",
+        ),
+        "an unfinalized plant": (
+            lambda: faults.actuator_coordinates(MultibodyPlant(0.0)),
+            r"actuator_coordinates\(\): plant must be a finalized MultibodyPlant",
         ),
         "rest far in the future": (
             lambda: rest.RestShaper(plant, ee, "joint3", 1e300),
@@ -237,6 +349,9 @@ def test_valid_values_give_the_hand_derived_answers():
     assert np.allclose(dynamics.inverse(np.diag([2.0, 4.0])), np.diag([0.5, 0.25]))
     circle = trajectories.CircleSource([0, 0], 0.5, 5.0, theta_end=2000 * math.pi)
     assert np.allclose(circle.sample([5.0])[0][0], [0.5, 0.0])
+    # torque_limit_vector: inf is no limit; a log of booleans counts its true samples.
+    assert faults.torque_limit_vector(np.inf, 2).tolist() == [np.inf, np.inf]
+    assert faults.saturation_counts(np.array([[True, False], [True, True]])).tolist() == [2, 1]
     # A partition of two velocities, the second passive.
     partition = dynamics.ActuationPartition(np.array([[1.0], [0.0]]), np.array([0]), np.array([1]))
     assert partition.r == 1 and partition.live.tolist() == [0]
@@ -263,7 +378,7 @@ def test_public_methods_check_their_arguments(arm):
         ),
         "evaluator, columns of another partition": (
             lambda: evaluator.full_columns(np.zeros((2, 7))),
-            r"D_live must have the 2 live actuators' columns",
+            r"D_live must be m x r = 2 x 2 \(the task's rows, the live actuators' columns\)",
         ),
         "controller posture, the plant's context": (
             lambda: controller.posture(context),
