@@ -49,6 +49,7 @@ from freeswing.systems.arguments import (
     Of,
     Range,
     check_arguments,
+    check_fields,
     check_vector,
     shown,
 )
@@ -97,6 +98,47 @@ class PathCertificate:
     first_violation_radius: float | None = None
     first_violation_region: str | None = None
     first_violation_interval: tuple[float, float] | None = None
+
+    def __post_init__(self):
+        check_fields(self)
+        for name in ("radius_range", "nonsingular_interval", "first_violation_interval"):
+            interval = getattr(self, name)
+            if interval is not None and not 0.0 <= interval[0] <= interval[1]:
+                raise FreeswingError(
+                    f"PathCertificate(): {name} must be distances (lo, hi) with 0 <= lo <= hi, "
+                    f"got {shown(interval)}"
+                )
+        index = self.first_violation_index
+        if index is not None and index < 0:
+            raise FreeswingError(
+                f"PathCertificate(): first_violation_index must be a sample index >= 0, got "
+                f"{index!r}"
+            )
+        region = self.first_violation_region
+        if region not in (None, "semi-singular", "unreachable"):
+            raise FreeswingError(
+                f"PathCertificate(): first_violation_region must be 'semi-singular', "
+                f"'unreachable' or None, got {shown(region)}"
+            )
+        point = self.first_violation_point
+        if point is not None:
+            check_vector("PathCertificate(): first_violation_point", point, 2)
+        if self.first_violation_radius is not None and self.first_violation_radius < 0.0:
+            raise FreeswingError(
+                f"PathCertificate(): first_violation_radius must be a distance >= 0, got "
+                f"{self.first_violation_radius!r}"
+            )
+        given = [v is not None for v in (index, point, region)]
+        if self.certified and (self.nonsingular_interval is None or any(given)):
+            raise FreeswingError(
+                "PathCertificate(): a certified path has a nonsingular_interval and no "
+                "first_violation_index, point or region"
+            )
+        if not self.certified and (self.nonsingular_interval is not None or not all(given)):
+            raise FreeswingError(
+                "PathCertificate(): a path not certified has a first_violation_index, point and "
+                "region, and no nonsingular_interval"
+            )
 
     def to_dict(self) -> dict:
         """A JSON-friendly summary."""
@@ -370,10 +412,48 @@ class SamplingEvidence:
 
     points: np.ndarray = field(repr=False)
     configurations_per_point: tuple[int, ...]
-    min_measure: float
+    min_measure: Annotated[float, Range(infinite=True)]  # inf: no configuration was found
     min_q: np.ndarray = field(repr=False)
     min_point_index: int
     unreachable_point_index: int | None = None
+
+    def __post_init__(self):
+        check_fields(self)
+        points = np.asarray(self.points)
+        if points.ndim != 2 or len(points) == 0:
+            raise FreeswingError(
+                f"SamplingEvidence(): points must be path points of shape (K, m), K >= 1, got "
+                f"shape {points.shape}"
+            )
+        k = len(points)
+        counts = self.configurations_per_point
+        if len(counts) != k or any(c < 0 for c in counts):
+            raise FreeswingError(
+                f"SamplingEvidence(): configurations_per_point must be {k} counts >= 0 (one per "
+                f"point), got {shown(counts)}"
+            )
+        for name in ("min_point_index", "unreachable_point_index"):
+            index = getattr(self, name)
+            if index is not None and not 0 <= index < k:
+                raise FreeswingError(
+                    f"SamplingEvidence(): {name} must be a point's index within 0..{k - 1}, "
+                    f"got {index!r}"
+                )
+        found = sum(counts) > 0
+        if found != (np.size(self.min_q) > 0) or found == (self.min_measure == np.inf):
+            raise FreeswingError(
+                "SamplingEvidence(): min_measure and min_q are a configuration's when one was "
+                f"found (inf and [] when none), got {self.min_measure!r} and "
+                f"{shown(self.min_q)} for {sum(counts)} configurations"
+            )
+        if self.unreachable_point_index is not None and counts[self.unreachable_point_index]:
+            raise FreeswingError(
+                f"SamplingEvidence(): unreachable_point_index {self.unreachable_point_index} "
+                f"names a point {counts[self.unreachable_point_index]} configurations reach"
+            )
+
+
+SCENARIO_METHODS = ("regions", "sampling", "skipped")
 
 
 @dataclass(frozen=True)
@@ -402,6 +482,18 @@ class ScenarioCertificate:
     path: PathCertificate | None = None
     evidence: SamplingEvidence | None = None
     unreachable: bool = False
+
+    def __post_init__(self):
+        check_fields(self)
+        if self.method not in SCENARIO_METHODS:
+            raise FreeswingError(
+                f"ScenarioCertificate(): method must be one of {', '.join(SCENARIO_METHODS)}, "
+                f"got {shown(self.method)}"
+            )
+        if self.certified and self.refused:
+            raise FreeswingError("ScenarioCertificate(): a certified path is not refused")
+        if self.unreachable and not self.refused:
+            raise FreeswingError("ScenarioCertificate(): an unreachable path is refused")
 
     def to_dict(self) -> dict:
         out = {"method": self.method, "certified": self.certified, "message": self.message}

@@ -21,7 +21,9 @@ the same edge, with no corner below eps, is not seen.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
+import math
 from collections.abc import Callable, Sequence
 from typing import Annotated
 
@@ -46,6 +48,7 @@ from freeswing.systems.arguments import (
     Positive,
     Range,
     check_arguments,
+    check_fields,
     check_vector,
     shown,
 )
@@ -87,6 +90,36 @@ class RegionMap:
     radius_padding: float
     params: ArmParameters | None = None
 
+    def __post_init__(self):
+        check_fields(self)
+        if not isinstance(self.singularity_map, SingularityMap):
+            raise FreeswingError(
+                f"RegionMap(): singularity_map must be a SingularityMap, got "
+                f"{shown(self.singularity_map)}"
+            )
+        if not all(a in (0, 1, 2) for a in self.plane_axes) or len(set(self.plane_axes)) != 2:
+            raise FreeswingError(
+                f"RegionMap(): plane_axes must be two distinct world axes among 0, 1, 2, got "
+                f"{shown(self.plane_axes)}"
+            )
+        check_vector("RegionMap(): center", self.center, 2)
+        reach = self.workspace_radius
+        if not (0.0 <= reach[0] <= reach[1] < math.inf):
+            raise FreeswingError(
+                f"RegionMap(): workspace_radius must be finite distances (r_min, r_max) with "
+                f"0 <= r_min <= r_max, got {shown(reach)}"
+            )
+        for name in ("semi_singular", "nonsingular"):
+            intervals = getattr(self, name)
+            _checked_intervals(name, intervals)
+            for lo, hi in intervals:
+                if lo < reach[0] or hi > reach[1]:
+                    raise FreeswingError(
+                        f"RegionMap(): {name} must lie within the workspace_radius "
+                        f"{reach[0]:g}..{reach[1]:g} m, got ({lo!r}, {hi!r})"
+                    )
+        check_number("RegionMap(): radius_padding", self.radius_padding, nonnegative=True)
+
     def classify_radius(self, radius: ArrayLike) -> np.ndarray:
         """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius."""
         r = np.asarray(radius, dtype=float)
@@ -108,6 +141,25 @@ class RegionMap:
             if lo <= radius <= hi:
                 return (lo, hi)
         return None
+
+
+def _checked_intervals(name: str, intervals) -> None:
+    """A RegionMap's ``intervals``: (lo, hi) pairs of finite numbers, lo <= hi, sorted
+    and disjoint (as ``merge_intervals`` returns them); else one sentence naming it."""
+    previous = -np.inf
+    for k, interval in enumerate(intervals):
+        lo, hi = interval
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
+            raise FreeswingError(
+                f"RegionMap(): {name} must hold intervals (lo, hi) of finite numbers with "
+                f"lo <= hi, got {shown(interval)}"
+            )
+        if lo < previous:
+            raise FreeswingError(
+                f"RegionMap(): {name} must be sorted, disjoint intervals, got {shown(interval)} "
+                f"(its interval {k}) after one ending at {previous!r}"
+            )
+        previous = hi
 
 
 def merge_intervals(lo: np.ndarray, hi: np.ndarray) -> list[tuple[float, float]]:
@@ -290,7 +342,9 @@ class RegionCache:
         self._maps: dict = {}
         self._kept = int(kept)
 
-    def get(self, key, compute):
+    def get(self, key: collections.abc.Hashable, compute: Callable):
+        """The value kept under ``key``, else ``compute()``'s (then kept, the oldest
+        dropped beyond ``kept``)."""
         if key not in self._maps:
             if len(self._maps) >= self._kept:
                 self._maps.pop(next(iter(self._maps)))  # the oldest

@@ -53,6 +53,8 @@ from freeswing.systems.arguments import (
     PositiveCount,
     Range,
     check_arguments,
+    check_fields,
+    check_vector,
     is_number,
     shown,
 )
@@ -106,6 +108,31 @@ class SampledJoint:
     step: float
     periodic: bool
 
+    def __post_init__(self):
+        check_fields(self)
+        if self.kind not in ("revolute", "prismatic"):
+            raise FreeswingError(
+                f"SampledJoint(): kind must be 'revolute' or 'prismatic', got {shown(self.kind)}"
+            )
+        if self.position_index < 0:
+            raise FreeswingError(
+                f"SampledJoint(): position_index must be an index in q (>= 0), got "
+                f"{self.position_index!r}"
+            )
+        if self.step <= 0.0:
+            raise FreeswingError(f"SampledJoint(): step must be a spacing > 0, got {self.step!r}")
+        values = np.asarray(self.values)
+        if (
+            values.ndim != 1
+            or values.size < (1 if self.periodic else 2)
+            or not np.isfinite(values).all()
+            or (np.diff(values) <= 0.0).any()
+        ):
+            raise FreeswingError(
+                f"SampledJoint(): values must be increasing finite numbers (at least "
+                f"{1 if self.periodic else 2}), got {shown(self.values)}"
+            )
+
     @property
     def num_cells(self) -> int:
         """Number of grid cells along this axis."""
@@ -129,6 +156,20 @@ class InvariantJoint:
     origin_W: np.ndarray
     axis_W: np.ndarray
     reason: str
+
+    def __post_init__(self):
+        check_fields(self)
+        if self.position_index < 0:
+            raise FreeswingError(
+                f"InvariantJoint(): position_index must be an index in q (>= 0), got "
+                f"{self.position_index!r}"
+            )
+        check_vector("InvariantJoint(): origin_W", self.origin_W, 3)
+        axis = check_vector("InvariantJoint(): axis_W", self.axis_W, 3)
+        if not abs(np.linalg.norm(axis) - 1.0) <= 1e-6:
+            raise FreeswingError(
+                f"InvariantJoint(): axis_W must be a unit vector, got {shown(self.axis_W)}"
+            )
 
 
 @dataclass(frozen=True)

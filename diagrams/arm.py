@@ -21,7 +21,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, RevoluteJoint, SpatialInertia
 
-from freeswing.systems.arguments import NonNegative, Range, check_arguments, shown
+from freeswing.systems.arguments import Building, NonNegative, Range, check_arguments, shown
 from freeswing.systems.dynamics import (
     EndEffector,
     FreeswingError,
@@ -69,9 +69,10 @@ def _parse_passive(passive, n: int) -> tuple[int, ...]:
         )
     numbers = []
     for item in passive:
-        text = item[len("joint") :] if isinstance(item, str) and item.startswith("joint") else item
+        named = isinstance(item, str) and item.startswith("joint")
+        text = item[len("joint") :] if named else item
         number = None
-        if isinstance(text, str) and text.strip().isdigit():
+        if named and text.isascii() and text.isdigit():  # "joint3"; "3" is text, not 3
             number = int(text)
         elif isinstance(text, int | np.integer) and not isinstance(text, bool):
             number = int(text)  # not a bool (True is no joint) nor a float (2.7 is none either)
@@ -237,7 +238,9 @@ class PlanarArm:
     end_effector: EndEffector = field(repr=False)
 
 
-def add_planar_arm(plant: MultibodyPlant, params: ArmParameters) -> PlanarArm:
+def add_planar_arm(
+    plant: Annotated[MultibodyPlant, Building()], params: ArmParameters
+) -> PlanarArm:
     """Adds the arm (bodies, joints, actuators on active joints, gravity) to a plant.
 
     The plant is not finalized here. Visual geometry (links as boxes, joints

@@ -250,8 +250,23 @@ class Log:
         # An error inside one logger's publish (a run stopped at its first sample)
         # leaves the loggers before it one sample ahead: keep the samples all hold.
         arrays = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        arrays = {name: a for name, a in arrays.items() if a is not None}
+        arrays = {name: np.asarray(a) for name, a in arrays.items() if a is not None}
+        for name, array in arrays.items():
+            ndim = 1 if name in ("times", "measure", "mode") else 2
+            if array.ndim != ndim:
+                shape = "(N,)" if ndim == 1 else "(N, k)"
+                raise FreeswingError(
+                    f"Log(): {name} must be an array of shape {shape}, one row per sample, got "
+                    f"shape {array.shape}"
+                )
         n = min(len(a) for a in arrays.values())
+        longest = max(arrays, key=lambda name: len(arrays[name]))
+        if len(arrays[longest]) > n + 1:  # more than a logger one sample ahead
+            shortest = min(arrays, key=lambda name: len(arrays[name]))
+            raise FreeswingError(
+                f"Log(): every signal has one row per sample, got {len(arrays[longest])} rows of "
+                f"{longest} and {n} of {shortest}"
+            )
         for name, array in arrays.items():
             if len(array) != n:
                 object.__setattr__(self, name, array[:n])

@@ -15,6 +15,7 @@ from __future__ import annotations
 import functools
 import importlib.metadata
 import logging
+import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +23,7 @@ from typing import Annotated
 
 import numpy as np
 from numpy.typing import ArrayLike
+from pydrake.geometry import SceneGraph
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
@@ -29,7 +31,15 @@ from pydrake.systems.framework import DiagramBuilder
 
 from freeswing.diagrams.arm import MAX_CONFIGURATIONS, PlanarArm, add_planar_arm
 from freeswing.diagrams.scenario import ModelFile, PlanarArmModel, Scenario, axis_indices
-from freeswing.systems.arguments import Of, check_arguments, check_fields, implementation
+from freeswing.systems.arguments import (
+    Building,
+    Of,
+    check_arguments,
+    check_fields,
+    check_finalized,
+    implementation,
+    shown,
+)
 from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
 from freeswing.systems.faults import actuator_joint_name, actuator_names
 
@@ -61,8 +71,37 @@ class ModelHandles:
 
     def __post_init__(self):
         check_fields(self)
+        plant = self.plant
+        check_finalized(plant, "ModelHandles(): plant")
+        if self.end_effector.frame.GetParentPlant() is not plant:
+            raise FreeswingError(
+                f"ModelHandles(): end_effector is on the frame {self.end_effector.frame.name()!r} "
+                "of another plant, not of the plant given"
+            )
+        if self.scene_graph is not None and not isinstance(self.scene_graph, SceneGraph):
+            raise FreeswingError(
+                f"ModelHandles(): scene_graph must be a SceneGraph or None, got "
+                f"{shown(self.scene_graph)}"
+            )
+        unknown = [name for name in self.passive_joints if not plant.HasJointNamed(name)]
+        if unknown:
+            raise FreeswingError(
+                f"ModelHandles(): passive_joints names {unknown[0]!r}, which is not a joint of "
+                "the plant"
+            )
         if self.ratings is None:
-            object.__setattr__(self, "ratings", np.full(self.plant.num_actuators(), np.inf))
+            object.__setattr__(self, "ratings", np.full(plant.num_actuators(), np.inf))
+        ratings = np.asarray(self.ratings)
+        if (
+            ratings.shape != (plant.num_actuators(),)
+            or ratings.dtype.kind not in "iuf"
+            or np.isnan(ratings).any()
+            or (ratings < 0).any()
+        ):
+            raise FreeswingError(
+                f"ModelHandles(): ratings must be {plant.num_actuators()} effort limits >= 0 (inf "
+                f"where none), one per actuator, got {shown(self.ratings)}"
+            )
 
 
 def resolve_package_folder(name: str, folder: str) -> str:
@@ -319,7 +358,17 @@ def _urdf_effort_limits(model: ModelFile, parser_map) -> dict[str, float]:
     for joint in root.iter("joint"):
         limit = joint.find("limit")
         if limit is not None and limit.get("effort") is not None:
-            limits[joint.get("name")] = float(limit.get("effort"))
+            try:
+                effort = float(limit.get("effort"))
+            except ValueError:
+                effort = math.nan
+            if not effort >= 0.0:  # NaN, text and a negative effort alike
+                raise FreeswingError(
+                    f"the model file {model.file!r} gives joint {joint.get('name')!r} "
+                    f"<limit effort={limit.get('effort')!r}>: an effort limit is a number >= 0 "
+                    "(0: the joint is passive)"
+                )
+            limits[joint.get("name")] = effort
     return limits
 
 
@@ -629,9 +678,9 @@ def _fill(plant, graph, model, notes, text=None) -> ModelHandles:
         raise FreeswingError(f"unknown model type {type(model).__name__}")
     notes = list(notes)
     parser_map = _parse(plant, model, notes, text)
-    passive, ratings = _finish_model_file(plant, model, parser_map, notes)
-    if plant.num_constraints():
+    if plant.num_constraints():  # before the locked joints take their couplings away
         _check_couplings(model, parser_map, text)
+    passive, ratings = _finish_model_file(plant, model, parser_map, notes)
     end_effector = _model_file_end_effector(plant, model)
     return ModelHandles(plant, graph, end_effector, passive, None, tuple(notes), ratings)
 
@@ -656,8 +705,9 @@ def _check_couplings(model: ModelFile, parser_map, text) -> None:
             )
 
 
-def actuator_effort_limits(plant: MultibodyPlant) -> np.ndarray:
-    """Each actuator's effort limit (inf where none), in actuation-port order."""
+def actuator_effort_limits(plant: Annotated[MultibodyPlant, Building()]) -> np.ndarray:
+    """Each actuator's effort limit (inf where none), in actuation-port order; the plant
+    finalized or not."""
     limits = np.full(plant.num_actuators(), np.inf)
     for index in plant.GetJointActuatorIndices():
         actuator = plant.get_joint_actuator(index)
@@ -681,6 +731,7 @@ def control_model(scenario: Scenario, simulated: ModelHandles) -> ModelHandles:
 
 def actuated_joint_names(plant: MultibodyPlant) -> list[str]:
     """The joint each actuator drives, in actuation-port order."""
+    check_finalized(plant, "actuated_joint_names(): plant")
     return [actuator_joint_name(plant, name) for name in actuator_names(plant)]
 
 
@@ -703,6 +754,7 @@ def _structural_difference(simulated: MultibodyPlant, believed: MultibodyPlant) 
 
 def configurations(plant: MultibodyPlant, q: ArrayLike) -> np.ndarray:
     """``q`` as rows of the plant's positions (N, nq): one configuration or many."""
+    check_finalized(plant, "configurations(): plant")
     rows = np.atleast_2d(np.asarray(q, dtype=float))
     if rows.ndim != 2 or rows.shape[1] != plant.num_positions():
         raise FreeswingError(
@@ -719,6 +771,7 @@ def _bounded(function):
 
     @functools.wraps(function)
     def public(plant, end_effector, q):
+        check_finalized(plant, f"{function.__name__}(): plant")
         rows = len(np.atleast_2d(np.asarray(q, dtype=object)))
         if rows > MAX_CONFIGURATIONS:
             raise FreeswingError(
@@ -760,6 +813,7 @@ def frame_rotations(
 
 def position_names(plant: MultibodyPlant) -> list[str]:
     """The joint owning each position coordinate, in q order."""
+    check_finalized(plant, "position_names(): plant")
     names = [""] * plant.num_positions()
     for joint in _single_dof_joints(plant):
         for k in range(joint.num_positions()):
@@ -769,6 +823,7 @@ def position_names(plant: MultibodyPlant) -> list[str]:
 
 def chain_joints(plant: MultibodyPlant, end_effector: Annotated[EndEffector, Of("plant")]) -> list:
     """The joints with coordinates between the world and the end-effector, base first."""
+    check_finalized(plant, "chain_joints(): plant")
     body = end_effector.frame.body()
     ancestors = []
     for joint in _single_dof_joints(plant):

@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
-from freeswing.diagrams.arm import ArmParameters
+from freeswing.diagrams.arm import MAX_GRAVITY, ArmParameters
 from freeswing.systems.arguments import check_arguments, conforms, is_number
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
@@ -259,6 +259,11 @@ class Payload:
                 )
 
 
+# The factors a model file's mass_scale takes: a model believed wrong, not a mass that
+# under- or overflows the dynamics (the planar arm's link masses span 1e-6..1e6 kg).
+MASS_SCALE_RANGE = (1e-6, 1e6)
+
+
 @dataclass(frozen=True)
 class ModelFile:
     """Any model Drake's Parser reads (URDF, SDFormat, MJCF).
@@ -314,7 +319,12 @@ class ModelFile:
     def __post_init__(self):
         _check_types(self, "model")
         for name, factor in self.mass_scale.items():
-            _finite(f"model.mass_scale.{name}", factor, positive=True)
+            x = _finite(f"model.mass_scale.{name}", factor, positive=True)
+            if not MASS_SCALE_RANGE[0] <= x <= MASS_SCALE_RANGE[1]:
+                raise FreeswingError(
+                    f"model.mass_scale.{name} must lie within {MASS_SCALE_RANGE[0]:g}.."
+                    f"{MASS_SCALE_RANGE[1]:g}, got {factor!r}"
+                )
         if self.payload is not None and not isinstance(self.payload, Payload):
             raise FreeswingError(f"model.payload must be a Payload, got {self.payload!r}")
         _one_of("model.actuators", self.actuators, ACTUATOR_SOURCES)
@@ -343,7 +353,11 @@ class ModelFile:
             "model.end_effector_point",
             _finite_list("model.end_effector_point", self.end_effector_point, size=3),
         )
-        _finite_list("model.gravity", self.gravity, size=3)
+        if math.hypot(*_finite_list("model.gravity", self.gravity, size=3)) > MAX_GRAVITY:
+            raise FreeswingError(
+                f"model.gravity must be a vector of length at most {MAX_GRAVITY:g} m/s^2 (a "
+                f"thousand g), got {self.gravity!r}"
+            )
         axes = self.axes
         if not axes or any(a not in _AXIS_LETTERS for a in axes) or len(set(axes)) != len(axes):
             raise FreeswingError(
@@ -1442,7 +1456,7 @@ def with_values(scenario: Scenario, items) -> Scenario:
 
     So that fields that must agree (link lengths and masses) can change together.
     """
-    data = _to_plain(check_scenario_argument(scenario, "with_values"))
+    data = _plain_value(check_scenario_argument(scenario, "with_values"))  # numpy's too
     if isinstance(items, str | bytes) or not hasattr(items, "__iter__"):
         raise FreeswingError(f"with_values needs (key, value) pairs, got {items!r}")
     for item in items:
@@ -1452,6 +1466,7 @@ def with_values(scenario: Scenario, items) -> Scenario:
         if not isinstance(key, str):
             raise FreeswingError(f"a scenario key is text (path.radius), got {key!r}")
         parts = parse_key(key)
+        value = _plain_value(value)
         if isinstance(value, str):
             try:
                 parsed = parse_yaml(f"value: {value}")
@@ -1472,6 +1487,25 @@ def with_values(scenario: Scenario, items) -> Scenario:
             value = [value]  # controller.kp=500: one value for a list of numbers
         parent[parts[-1]] = value
     return _build(data, Scenario, "")
+
+
+def _plain_value(value):
+    """A value ``with_values`` sets as the YAML walk's plain data: a numpy number as a
+    Python one, a numpy array as (nested) lists, a scenario section (a ``CirclePath``,
+    a ``ControllerConfig``) as its tagged mapping, inside lists and mappings too."""
+    import numpy as np
+
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return _plain_value(_to_plain(value))
+    if isinstance(value, list | tuple):
+        return [_plain_value(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _plain_value(v) for k, v in value.items()}
+    return value
 
 
 def _child(node, part, key, scenario):

@@ -99,9 +99,11 @@ def new_simulator(
     ApplySimulatorConfig(config, simulator)
     try:
         context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+        plant.ValidateContext(context)  # a plant of no diagram takes the root's context
     except RuntimeError:
+        named = f" {diagram.get_name()!r}" if diagram.get_name() else " given"
         raise FreeswingError(
-            f"new_simulator(): plant must be a system of the diagram {diagram.get_name()!r}"
+            f"new_simulator(): plant must be a system of the diagram{named}, got another plant"
         ) from None
     set_initial_state(plant, context, q0, v0)
     return simulator

@@ -307,16 +307,17 @@ def test_run_takes_a_shipped_scenario_by_name_and_a_file_first(tmp_path):
 
 
 def test_a_torque_that_overflows_is_named(tmp_path):
-    """kd = 1e300 overflows the torque within the first step: the run ends named, exit 4."""
+    """kd = 1e300 overflowed the torque within the first step (the run ended named, exit 4);
+    a gain is now at most 1e12 (a bandwidth of 1e6 rad/s), refused where it enters."""
     result = freeswing(
         "run", "figure7", "--set", "controller.kd=[1e300]", "--set",
         "guard.max_abs_torque_Nm=0", "--out", tmp_path / "o", "--quiet",
     )  # fmt: skip
-    assert result.code == 4, result.err
-    assert "Traceback" not in result.err and "RuntimeWarning" not in result.err
-    assert "the actuation overflowed at t = " in result.err
-    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
-    assert summary["outcome"] == "integrator_failure" and summary["stop"]["time_s"] > 0
+    assert result.code == 2, result.err
+    assert result.err.strip() == (
+        "freeswing: error: kd must be at most 1e+12 (a bandwidth of 1e6 rad/s), got [1e+300]"
+    )
+    assert not (tmp_path / "o").exists()
     # At t = 0 itself (a start at 1e308 rad/s) not one sample exists: refused, nothing written.
     result = freeswing(
         "run", "figure7", "--set", "initial.v0=[0, 1e+308, 0]", "--set",
@@ -595,4 +596,28 @@ def test_a_mimic_joint_is_refused_unless_its_pair_is_locked(tmp_path):
     )
     result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "out", "--quiet")
     assert_one_sentence(result, "couples joint 'j2' to 'j1' (<mimic>)")
+    assert not (tmp_path / "out").exists()
+    # Pass 8: with one of the pair locked the coupling was dropped with a note; refused too.
+    (tmp_path / "one.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: l2, actuators: from_limits,\n"
+        "  locked_joints: {j2: 0.0}}\n"
+        "path: {start: [1.5, 0.5], end: [1.2, 0.8], t_final: 1.0}\ncertify: skip\n"
+    )
+    result = freeswing("run", tmp_path / "one.yaml", "--out", tmp_path / "out", "--quiet")
+    assert_one_sentence(result, "couples joint 'j2' to 'j1' (<mimic>)")
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_negative_effort_limit_is_refused_not_taken_for_passive(tmp_path):
+    """Pass 8: <limit effort="-5"> under actuators: from_limits left the joint passive."""
+    urdf = MIMIC_URDF.replace('<mimic joint="j1" multiplier="1"/>', "").replace(
+        'effort="10"', 'effort="-5"', 1
+    )
+    (tmp_path / "arm.urdf").write_text(urdf)
+    (tmp_path / "s.yaml").write_text(
+        "model: !ModelFile {file: arm.urdf, end_effector_frame: l2, actuators: from_limits}\n"
+        "path: {start: [1.5, 0.5], end: [1.2, 0.8], t_final: 1.0}\ncertify: skip\n"
+    )
+    result = freeswing("run", tmp_path / "s.yaml", "--out", tmp_path / "out", "--quiet")
+    assert_one_sentence(result, "gives joint 'j1' <limit effort='-5'>: an effort limit is")
     assert not (tmp_path / "out").exists()

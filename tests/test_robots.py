@@ -150,7 +150,8 @@ def test_bad_real_arm_fields_are_one_sentence():
     with pytest.raises(FreeswingError, match="model.actuators must be one of file, from_limits"):
         ModelFile(**{**PANDA, "actuators": "all"})
     with pytest.raises(FreeswingError, match="model.locked_joints names 'panda_thumb'"):
-        make_model_plant(ModelFile(**{**PANDA, "locked_joints": {"panda_thumb": 0.0}}))
+        locked = {**PANDA["locked_joints"], "panda_thumb": 0.0}  # the fingers' pair, and one
+        make_model_plant(ModelFile(**{**PANDA, "locked_joints": locked}))
     with pytest.raises(FreeswingError, match="both name 'panda_joint1'"):
         ModelFile(
             **{**PANDA, "locked_joints": {"panda_joint1": 0.0}, "passive_joints": ["panda_joint1"]}
