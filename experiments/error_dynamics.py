@@ -27,13 +27,20 @@ MAX_TIME_S = 1e9
 
 
 def check_times(who: str, times) -> np.ndarray:
-    """``times`` (s) as a 1-D array of numbers within 0..MAX_TIME_S (the error's clock
-    starts at 0)."""
+    """``times`` (s) as a 1-D array of numbers within 0..MAX_TIME_S, in order (the
+    error's clock starts at 0 and runs forward; a time may repeat)."""
     times = check_vector(f"{who}(): times", times)
     if times.size and not (0.0 <= times.min() and times.max() <= MAX_TIME_S):
         raise FreeswingError(
             f"{who}(): times must lie within 0..{MAX_TIME_S:g} s, got values from "
             f"{times.min():g} to {times.max():g}"
+        )
+    back = np.flatnonzero(np.diff(times) < 0.0)
+    if back.size:
+        k = int(back[0])
+        raise FreeswingError(
+            f"{who}(): times must not decrease, got {times[k]:g} s then {times[k + 1]:g} s "
+            f"(entries {k} and {k + 1})"
         )
     return times
 

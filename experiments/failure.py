@@ -44,6 +44,7 @@ from freeswing.systems.arguments import (
     check_count,
     check_number,
     check_period,
+    implementation,
     shown,
 )
 from freeswing.systems.controller import ControllerConfig
@@ -62,17 +63,11 @@ ORIENTATION_KEYS = ("max_orientation_error_rad", "final_orientation_error_rad")
 DETECTION_KEYS = ("detection_time_s", "detected_actuator", "false_alarm", "switch_time_s")
 
 
-def planar_failure_scenario(
-    path: Literal["line", "circle"],
-    plane: Literal["horizontal", "vertical"],
-    joint: PositiveCount,
-    at: Annotated[float, Range(0.0, MAX_DURATION_S)],
-    detect: Literal["told", "observer"],
-    null_space_damping: NonNegative = PLANAR_NULL_SPACE_DAMPING,
+def _planar_failure_scenario(
+    path, plane, joint, at, detect, null_space_damping=PLANAR_NULL_SPACE_DAMPING
 ) -> Scenario:
-    """The paper's arm (Table I), fully actuated, whose joint ``joint`` (1 = base) fails
-    at ``at`` s (``compare`` refuses a time outside the run)."""
-    # No upper bound: --set may give the arm more links (a joint it lacks: "no motorN").
+    """``planar_failure_scenario`` without the bound on ``joint``: the command line's
+    --set may give the arm more links after it (a joint it lacks: "no motorN")."""
     check_count("planar_failure_scenario(): joint", joint, minimum=1)
     # ``at`` and ``null_space_damping``: the scenario's fields check their range.
     scenario = Scenario(
@@ -91,6 +86,26 @@ def planar_failure_scenario(
         certify="skip",
     )
     return scenario
+
+
+@implementation(_planar_failure_scenario)
+def planar_failure_scenario(
+    path: Literal["line", "circle"],
+    plane: Literal["horizontal", "vertical"],
+    joint: PositiveCount,
+    at: Annotated[float, Range(0.0, MAX_DURATION_S)],
+    detect: Literal["told", "observer"],
+    null_space_damping: NonNegative = PLANAR_NULL_SPACE_DAMPING,
+) -> Scenario:
+    """The paper's arm (Table I), fully actuated, whose joint ``joint`` (1 = base) fails
+    at ``at`` s (``compare`` refuses a time outside the run)."""
+    joints = len(PlanarArmModel().lengths)
+    if check_count("planar_failure_scenario(): joint", joint, minimum=1) > joints:
+        raise FreeswingError(
+            f"planar_failure_scenario(): joint must be a joint of the paper's {joints}-joint "
+            f"arm (1..{joints}), got {joint}"
+        )
+    return _planar_failure_scenario(path, plane, joint, at, detect, null_space_damping)
 
 
 def failed_arm(scenario: Scenario) -> Scenario:

@@ -14,7 +14,13 @@ from freeswing.diagrams.models import chain_joints, chain_points, make_model_pla
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import Scenario, shipped_scenario
 from freeswing.runner import Run
-from freeswing.systems.arguments import Array, check_arguments, check_fields, check_vector
+from freeswing.systems.arguments import (
+    Array,
+    check_arguments,
+    check_fields,
+    check_vector,
+    shown,
+)
 from freeswing.systems.dynamics import FreeswingError
 
 
@@ -101,6 +107,11 @@ def paper_arm_drawings() -> dict:
 def joint_path_table(run: Run, joints: Sequence[str] = ("joint2", "joint3")) -> dict:
     """A run's logged joint path over the map's two joints (deg, each turn as 0..360)."""
     names = run.summary["joint_names"]
+    if not joints or len(set(joints)) != len(joints):
+        raise FreeswingError(
+            f"joint_path_table(): joints must name one or more of the run's joints, each once, "
+            f"got {shown(list(joints))}"
+        )
     unknown = [name for name in joints if name not in names]
     if unknown:
         raise FreeswingError(

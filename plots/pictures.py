@@ -153,6 +153,11 @@ def draw_arm_figure(drawings: dict[str, ArmDrawing], title: str) -> Figure:
                 f"draw_arm_figure(): drawings[{label!r}] must be a drawing of a planar arm "
                 f"(PlanarArmModel), got one of a {type(drawing.scenario.model).__name__}"
             )
+        if drawing.path.ndim != 2 or drawing.path.shape[1] != 2:
+            raise FreeswingError(
+                f"draw_arm_figure(): drawings[{label!r}] must have a path of (N, 2) points in the "
+                f"arm's plane, got one of shape {drawing.path.shape}"
+            )
     figure = Figure(figsize=(6.2 * len(drawings), 5.6), layout="constrained")
     axes = figure.subplots(1, len(drawings), squeeze=False)[0]
     for ax, (label, drawing) in zip(axes, drawings.items(), strict=True):

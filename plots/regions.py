@@ -65,7 +65,7 @@ PATH_STYLES = ("b-", "m--")
 
 
 def draw_regions_figure(
-    region_map: RegionMap, title: str, paths: dict[str, Array("N", "k")] | None = None
+    region_map: RegionMap, title: str, paths: dict[str, Array("N", 2)] | None = None
 ) -> Figure:
     """The figure: Cartesian regions (left) beside the joint-space map (right).
 
@@ -88,7 +88,7 @@ def draw_regions_figure(
 
 
 def _check_paths(paths) -> dict:
-    """Each path (N, 2) numbers (a column beyond the second is not drawn); at most two."""
+    """Each path (N, 2) finite numbers, N >= 1 (the planar arm's plane); at most two."""
     if paths and len(paths) > len(PATH_STYLES):
         raise FreeswingError(
             f"draw_regions_figure(): paths must hold at most {len(PATH_STYLES)} paths, got "
@@ -97,7 +97,7 @@ def _check_paths(paths) -> dict:
     checked = {}
     for label, points in (paths or {}).items():
         array = np.asarray(points, dtype=float)
-        if array.ndim != 2 or array.shape[1] < 2 or not len(array):
+        if array.ndim != 2 or array.shape[1] != 2 or not len(array):
             raise FreeswingError(
                 f"draw_regions_figure(): paths[{label!r}] must be (N, 2) points, got an array "
                 f"of shape {array.shape}"

@@ -470,6 +470,12 @@ def draw_error_dynamics_figure(
             f"{len(log.times)} log times, shapes {log.times.shape} and {e.shape}, got "
             f"{times.shape} and {e_exact.shape}"
         )
+    if not np.allclose(times, log.times, rtol=1e-9, atol=1e-12):
+        k = int(np.argmax(~np.isclose(times, log.times, rtol=1e-9, atol=1e-12)))
+        raise FreeswingError(
+            f"draw_error_dynamics_figure(): exact's times must be the run's log times, got "
+            f"{times[k]:g} s for the log's {log.times[k]:g} s (sample {k})"
+        )
     figure = Figure(figsize=(15, 4.6), layout="constrained")
     axes = figure.subplots(1, 3)
     ax = axes[0]

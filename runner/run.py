@@ -122,7 +122,13 @@ class Run:
                 if value.dtype.kind not in "iuf":
                     raise FreeswingError(f"Run(): {name} must be numbers, got {shown(value)}")
                 object.__setattr__(self, name, value)
-        n = len(self.log.times)
+        times = self.log.times
+        n = len(times)
+        back = np.flatnonzero(np.diff(times) < 0.0) if times.ndim == 1 else [0]
+        if len(back) or not np.isfinite(times).all():
+            raise FreeswingError(
+                f"Run(): log.times must be finite seconds that do not decrease, got {shown(times)}"
+            )
         tip, chain, indices = self.tip, self.chain, self.snapshot_indices
         if tip.ndim != 2 or len(tip) != n or not 1 <= tip.shape[1] <= self.log.desired.shape[1]:
             raise FreeswingError(
@@ -352,6 +358,12 @@ def run(
     summary["notes"] += limit_notes
     if poor_start is not None:
         summary["notes"].append(poor_start)
+    failure = scenario.failure
+    if failure is not None and failure.time > scenario.duration:
+        summary["notes"].append(
+            f"the failure of {failure.actuator} at t = {failure.time:g} s comes after the "
+            f"run's end ({scenario.duration:g} s): the actuator never failed"
+        )
     if certificate is not None:
         summary["path_certified_nonsingular"] = bool(certificate.certified)
         summary["certificate"] = certificate.message

@@ -50,7 +50,7 @@ from freeswing.scenarios.common import adds_options, check_parsed, progress, pro
 from freeswing.scenarios.files import comparison_files
 from freeswing.scenarios.output import OutputFolder
 from freeswing.scenarios.run import apply_overrides
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, unchecked
 from freeswing.systems.dynamics import FreeswingError
 
 COMMAND = "failure"
@@ -135,7 +135,8 @@ def _planar_scenario(args):
         raise FreeswingError(
             f"--null-space-damping must be finite and >= 0, got {args.null_space_damping!r}"
         )
-    scenario = planar_failure_scenario(
+    # unchecked: --set may give the arm more links, and so a joint --joint names.
+    scenario = unchecked(planar_failure_scenario)(
         args.path, args.plane, args.joint, args.at, args.detect, args.null_space_damping
     )
     title = (

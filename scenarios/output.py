@@ -24,7 +24,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from freeswing.systems.arguments import check_arguments
+from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 
 MARKER_KEY = "freeswing_command"
@@ -75,6 +75,28 @@ def _exchange(a: Path, b: Path) -> bool:
     if errno in (22, 38, 95):  # EINVAL, ENOSYS, EOPNOTSUPP: not supported here
         return False
     raise OSError(errno, os.strerror(errno), str(b))
+
+
+def _check_file_name(who: str, name: str) -> None:
+    """``name`` is one plain file name inside the folder (the folders hold no subfolders):
+    not empty, no path separator, not '.' or '..', no NUL, at most MAX_NAME_BYTES bytes."""
+    if (
+        not name
+        or name in (".", "..")
+        or "/" in name
+        or (os.altsep and os.altsep in name)
+        or "\x00" in name
+    ):
+        raise FreeswingError(
+            f"{who} must be one plain file name inside the folder (not empty, no '/', not '.' "
+            f"or '..', no NUL), got {shown(name)}"
+        )
+    size = len(os.fsencode(name))
+    if size > MAX_NAME_BYTES:
+        raise FreeswingError(
+            f"{who} must be a file name of at most {MAX_NAME_BYTES} bytes, got {size}: "
+            f"{shown(name, 60)}"
+        )
 
 
 def _followed(out: Path) -> Path:
@@ -206,6 +228,7 @@ class OutputFolder:
 
         For a folder of folders (``reproduce``'s), whose index is written last.
         """
+        _check_file_name("OutputFolder.write_file(): name", name)
         self.path.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{name}.", dir=self.path)
         try:
@@ -220,6 +243,8 @@ class OutputFolder:
 
     def write(self, files: dict[str, Callable[[io.BufferedWriter], None] | bytes]) -> Path:
         """Writes ``files`` (name -> bytes or writer) as the folder's whole content."""
+        for name in files:  # all of them before anything is written
+            _check_file_name("OutputFolder.write(): each name in files", name)
         out = self.path
         out.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(

@@ -28,7 +28,13 @@ from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
 from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
 from freeswing.sweeps.variations import Task, Variation, check_variations, expand
-from freeswing.systems.arguments import Count, Range, check_arguments, check_count
+from freeswing.systems.arguments import (
+    Count,
+    Range,
+    check_arguments,
+    check_count,
+    shown,
+)
 from freeswing.systems.dynamics import FreeswingError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0
@@ -89,13 +95,26 @@ class SweepResult:
     def complete(self) -> bool:
         return len(self.finished) == len(self.tasks)
 
+    def _check_rows(self, who: str) -> None:
+        """Each finished row a mapping whose outcome is one of ROW_OUTCOMES."""
+        for key, row in self.finished.items():
+            outcome = row.get("outcome") if isinstance(row, dict) else None
+            if not isinstance(outcome, str) or outcome not in ROW_OUTCOMES:
+                got = shown(outcome) if isinstance(row, dict) else f"the row {shown(row)}"
+                raise FreeswingError(
+                    f"{who}: the outcome of task {shown(key)} must be one of "
+                    f"{', '.join(ROW_OUTCOMES)}, got {got}"
+                )
+
     def counts(self) -> dict[str, int]:
         """Finished rows per outcome (every outcome, zeros included)."""
+        self._check_rows("SweepResult.counts()")
         counts = Counter(row["outcome"] for row in self.finished.values())
         return {outcome: counts.get(outcome, 0) for outcome in ROW_OUTCOMES}
 
     def table(self):
         """The finished rows as a pyarrow Table (``freeswing.sweeps.tables``)."""
+        self._check_rows("SweepResult.table()")
         return rows_table(self.rows, self.variations)
 
 

@@ -88,6 +88,12 @@ class Variation:
             raise FreeswingError(f"--vary {self.key}: one label per value is needed")
         seen = set()
         for value, label in zip(self.values, self.labels):
+            bad = _not_finite(value)
+            if bad is not None:
+                raise FreeswingError(
+                    f"--vary {self.key}: values must be finite where they are numbers, got "
+                    f"{shown(bad)} (in the value {label})"
+                )
             try:
                 canonical = json.dumps(value, sort_keys=True)
             except (TypeError, ValueError):
@@ -114,6 +120,24 @@ class Variation:
         if self.scalar:
             return value
         return self.labels[self.values.index(value)]
+
+
+def _not_finite(value):
+    """The first number in ``value`` (a number, or lists and mappings of them) that is
+    NaN or infinite; None when there is none."""
+    if isinstance(value, float | np.floating) and not math.isfinite(value):
+        return value
+    if isinstance(value, list | tuple):
+        items = value
+    elif isinstance(value, dict):
+        items = value.values()
+    else:
+        return None
+    for item in items:
+        bad = _not_finite(item)
+        if bad is not None:
+            return bad
+    return None
 
 
 def _split_items(text: str) -> list[str]:
