@@ -245,6 +245,10 @@ def link_angle_and_rate(
 ):
     """(theta, theta', v_T) at the plant ``context``: the link's absolute angle and rate in
     the plane (rad, rad/s) and the tip's velocity in it (m/s, 2)."""
+    if not plant.HasJointNamed(link.joint):
+        raise FreeswingError(
+            f"link_angle_and_rate(): link is of a joint {link.joint!r} the plant does not have"
+        )
     joint = plant.GetJointByName(link.joint)
     world = plant.world_frame()
     axes = list(link.axes)

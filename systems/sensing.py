@@ -83,7 +83,7 @@ class JointStateSensor(LeafSystem):
         position_std: ArrayLike = 0.0,
         velocity_std: ArrayLike = 0.0,
         delay: bool = False,
-        seed: Annotated[int, Range(0, 2**63 - 1)] = 0,
+        seed: Annotated[int, Range(0, 2**128 - 1)] = 0,
     ):
         super().__init__()
         period = check_period(period)

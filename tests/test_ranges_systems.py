@@ -279,7 +279,7 @@ def _cases(plant, ee, other, other_ee):
             lambda: __import__("freeswing.systems.sensing").systems.sensing.JointStateSensor(
                 plant, 1e-3, seed=2**200
             ),
-            r"seed must be a whole number within 0..9.22337e\+18",
+            r"seed must be a whole number within 0..3.40282e\+38",
         ),
         "a controller gain of 1e300": (
             lambda: __import__("freeswing.systems.controller").systems.controller.ControllerConfig(
@@ -302,6 +302,15 @@ def _cases(plant, ee, other, other_ee):
         "an unfinalized plant": (
             lambda: faults.actuator_coordinates(MultibodyPlant(0.0)),
             r"actuator_coordinates\(\): plant must be a finalized MultibodyPlant",
+        ),
+        "a link of a joint the plant lacks": (
+            lambda: rest.link_angle_and_rate(
+                plant,
+                context,
+                rest.PassiveLink("nope", (0, 1), np.array([0.0, 0.0, 1.0]), 1.0, 1.0, np.zeros(2)),
+                ee,
+            ),
+            r"link_angle_and_rate\(\): link is of a joint 'nope' the plant does not have",
         ),
         "rest far in the future": (
             lambda: rest.RestShaper(plant, ee, "joint3", 1e300),
