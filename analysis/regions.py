@@ -121,8 +121,12 @@ class RegionMap:
         check_number("RegionMap(): radius_padding", self.radius_padding, nonnegative=True)
 
     def classify_radius(self, radius: ArrayLike) -> np.ndarray:
-        """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius."""
+        """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius (>= 0, m)."""
         r = np.asarray(radius, dtype=float)
+        if np.any(r < 0.0):
+            raise FreeswingError(
+                f"RegionMap.classify_radius(): radius must be distances >= 0 m, got {shown(radius)}"
+            )
         out = np.full(r.shape, UNREACHABLE, dtype=int)
         reach_lo, reach_hi = self.workspace_radius
         out[(r >= reach_lo) & (r <= reach_hi)] = SEMI_SINGULAR

@@ -222,6 +222,34 @@ class SingularityMap:
     method_note: str
     wall_seconds: float
 
+    def __post_init__(self):
+        check_fields(self)
+        shape = tuple(len(joint.values) for joint in self.joints)
+        where = f"the map's grid {shape} (one axis per sampled joint)"
+        if not (is_number(self.eps) and math.isfinite(self.eps) and self.eps > 0.0):
+            raise FreeswingError(
+                f"SingularityMap(): eps must be a finite number > 0, got {self.eps!r}"
+            )
+        for name in ("measure", "signed_measure", "below_threshold"):
+            array = np.asarray(getattr(self, name))
+            if array.shape != shape:
+                raise FreeswingError(
+                    f"SingularityMap(): {name} must be of {where}, got shape {array.shape}"
+                )
+        if not np.isfinite(np.asarray(self.measure, dtype=float)).all():
+            raise FreeswingError("SingularityMap(): measure must be finite numbers (det(D D^T))")
+        if np.shape(self.p_WE) != (*shape, 3):
+            raise FreeswingError(
+                f"SingularityMap(): p_WE must be of {where} by 3, got shape {np.shape(self.p_WE)}"
+            )
+        q = np.asarray(self.q_nominal, dtype=float)
+        indices = [j.position_index for j in (*self.joints, *self.invariant_joints)]
+        if q.ndim != 1 or not np.isfinite(q).all() or max(indices, default=-1) >= q.size:
+            raise FreeswingError(
+                "SingularityMap(): q_nominal must be finite positions holding every joint's "
+                f"position index {indices}, got {shown(self.q_nominal)}"
+            )
+
     @property
     def shape(self) -> tuple[int, ...]:
         """Number of samples along each sampled joint."""

@@ -270,6 +270,11 @@ class Log:
         for name, array in arrays.items():
             if len(array) != n:
                 object.__setattr__(self, name, array[:n])
+        times = np.asarray(self.times, dtype=float)
+        if not np.isfinite(times).all() or np.any(np.diff(times) < 0.0):
+            raise FreeswingError(
+                f"Log(): times must be finite and not decrease, got {shown(times)}"
+            )
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
-from freeswing.diagrams.arm import MAX_GRAVITY, ArmParameters
+from freeswing.diagrams.arm import LINK_RANGES, MAX_GRAVITY, ArmParameters
 from freeswing.systems.arguments import check_arguments, conforms, is_number
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
@@ -247,7 +247,13 @@ class Payload:
         _check_types(self, "model.payload")
         if not isinstance(self.frame, str) or not self.frame:
             raise FreeswingError("model.payload.frame must name a frame of the model")
-        _finite("model.payload.mass", self.mass, positive=True)
+        mass = _finite("model.payload.mass", self.mass, positive=True)
+        low, high = LINK_RANGES["mass"]
+        if not low <= mass <= high:
+            raise FreeswingError(
+                f"model.payload.mass must lie within {low:g}..{high:g} kg (as a link's), got "
+                f"{self.mass!r}"
+            )
         _finite_list("model.payload.center_of_mass", self.center_of_mass, size=3)
         moments = _finite_list("model.payload.inertia", self.inertia, sizes=(0, 3))
         if moments:

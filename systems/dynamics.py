@@ -58,6 +58,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     Of,
     Range,
     SquareMatrix,
+    Vector,
     check_arguments,
     check_count,
     check_finalized,
@@ -824,17 +825,17 @@ class TaskEvaluation(NamedTuple):
             unless asked for.
     """
 
-    p: np.ndarray
-    J: np.ndarray
-    M: np.ndarray
-    F: np.ndarray
-    Jdot_v: np.ndarray
-    D_live: np.ndarray
-    b: np.ndarray
-    R_WF: np.ndarray | None = None
-    J_w: np.ndarray | None = None
-    S: np.ndarray | None = None
-    M_inv: np.ndarray | None = None
+    p: Vector
+    J: Array("m", "n")
+    M: Array("n", "n")
+    F: Array("n")
+    Jdot_v: Array("m")
+    D_live: Array("m", "r")
+    b: Array("m")
+    R_WF: Array(3, 3) | None = None
+    J_w: Array(3, "n") | None = None
+    S: Array(2, 3) | None = None
+    M_inv: Array("n", "n") | None = None
 
 
 class DecouplingEvaluator:
@@ -1038,14 +1039,14 @@ class DecouplingTerms:
         w_WF: its angular velocity in world (3,); None for a position task.
     """
 
-    p: np.ndarray
-    pdot: np.ndarray
-    M: np.ndarray
-    F: np.ndarray
-    J: np.ndarray
-    Jdot_v: np.ndarray
-    D: np.ndarray
-    b: np.ndarray
+    p: Vector
+    pdot: Array("m")
+    M: Array("n", "n")
+    F: Array("n")
+    J: Array("m", "n")
+    Jdot_v: Array("m")
+    D: Array("m", "u")
+    b: Array("m")
     partition: ActuationPartition
     R_WF: np.ndarray | None = None
     w_WF: np.ndarray | None = None

@@ -986,7 +986,7 @@ class LockedJointController(LeafSystem):
     def __init__(
         self,
         plant: MultibodyPlant,
-        end_effector: EndEffector,
+        end_effector: Annotated[EndEffector, Of("plant")],
         locked_joints: str | Sequence[str],
         config: ControllerConfig | None = None,
     ):

@@ -389,9 +389,9 @@ class TaskCommand(NamedTuple):
         acceleration: v_cmd = a_ff + Kd e_dot + Kp e.
     """
 
-    error: np.ndarray
-    error_rate: np.ndarray
-    acceleration: np.ndarray
+    error: Array("m")
+    error_rate: Array("m")
+    acceleration: Array("m")
 
 
 def _commanded_task_acceleration(stack, kp, kd):

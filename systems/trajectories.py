@@ -42,7 +42,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from freeswing.systems.arguments import Range, check_arguments, shown, unchecked
+from freeswing.systems.arguments import Array, Range, check_arguments, shown, unchecked
 from freeswing.systems.dynamics import FreeswingError, check_number, is_number, number_array
 from freeswing.systems.tasks import check_rotation
 
@@ -168,12 +168,12 @@ class PathSample(NamedTuple):
         alpha: the world angular acceleration alpha_d (N, 3).
     """
 
-    p: np.ndarray
-    pdot: np.ndarray
-    pddot: np.ndarray
-    quaternion: np.ndarray
-    w: np.ndarray
-    alpha: np.ndarray
+    p: Array("N", "k")
+    pdot: Array("N", "k")
+    pddot: Array("N", "k")
+    quaternion: Array("N", 4)
+    w: Array("N", 3)
+    alpha: Array("N", 3)
 
 
 class CartesianPathSource(Diagram):

@@ -201,11 +201,9 @@ def short_run():
 def test_a_run_whose_log_times_decrease_is_refused(short_run):
     import dataclasses
 
-    backwards = dataclasses.replace(short_run.log, times=short_run.log.times[::-1].copy())
-    with pytest.raises(
-        FreeswingError, match=r"^Run\(\): log\.times must be finite seconds that do not decrease"
-    ):
-        dataclasses.replace(short_run, log=backwards)
+    # Pass 9: the Log itself refuses them, before a Run is made of it.
+    with pytest.raises(FreeswingError, match=r"^Log\(\): times must be finite and not decrease"):
+        dataclasses.replace(short_run.log, times=short_run.log.times[::-1].copy())
     assert dataclasses.replace(short_run).outcome == short_run.outcome
 
 

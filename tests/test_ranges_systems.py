@@ -125,7 +125,7 @@ def _cases(plant, ee, other, other_ee):
         ),
         "record of None": (
             lambda: tasks.TaskCommand(None, np.zeros(2), np.zeros(2)),
-            r"TaskCommand\(\): error must be an array of numbers, got None",
+            r"TaskCommand\(\): error must be an array of finite numbers of shape \(m,\), got None",
         ),
         "record missing a field": (
             lambda: trajectories.PathSample(np.zeros((1, 2)), np.zeros((1, 2)), np.zeros((1, 2))),
