@@ -416,17 +416,9 @@ def Array(*axes: str | int):  # noqa: N802 (an annotation, like a type)
     return typing.Annotated[np.ndarray, Dims(*axes)]
 
 
-# The array arguments of the paper's matrix functions (``freeswing.systems.dynamics``)
-# and of the task records (``freeswing.systems.tasks``).
+# A 1-D array that may be empty (a task's position rows, none for an orientation-only
+# task), where ``Array`` wants every axis non-empty.
 Vector = typing.Annotated[np.ndarray, Shape("a 1-D numpy array", lambda a: a.ndim == 1)]
-Matrix = typing.Annotated[
-    np.ndarray, Shape("a numpy matrix (an array of 2 or more dimensions)", lambda a: a.ndim >= 2)
-]
-Matrix2D = typing.Annotated[np.ndarray, Shape("a 2-D numpy array", lambda a: a.ndim == 2)]
-SquareMatrix = typing.Annotated[
-    np.ndarray,
-    Shape("a square 2-D numpy array", lambda a: a.ndim == 2 and a.shape[0] == a.shape[1] > 0),
-]
 
 
 _ARRAY_LIKE_MEMBERS = frozenset(typing.get_args(ArrayLike))

@@ -25,17 +25,23 @@ from freeswing.systems.arguments import (
     Array,
     Count,
     FreeswingError,
-    Matrix2D,
     NonNegative,
     Of,
     Positive,
     Range,
-    SquareMatrix,
+    Shape,
     check_arguments,
     conforms,
     is_checked,
     type_name,
 )
+
+# Shape's own annotations (the package's matrix functions now name their axes, Array).
+Matrix2D = typing.Annotated[np.ndarray, Shape("a 2-D numpy array", lambda a: a.ndim == 2)]
+SquareMatrix = typing.Annotated[
+    np.ndarray,
+    Shape("a square 2-D numpy array", lambda a: a.ndim == 2 and a.shape[0] == a.shape[1] > 0),
+]
 
 PACKAGES = [
     "freeswing.systems",

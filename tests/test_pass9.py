@@ -3,15 +3,14 @@ radius): each refused in one FreeswingError sentence naming the value."""
 
 import dataclasses
 import math
-import re
 
 import numpy as np
 import pytest
+from refusals import not_refused
 
 from freeswing.analysis.regions import region_map_for_arm
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.diagrams.scenario import Payload
-from freeswing.systems.arguments import FreeswingError
 from freeswing.systems.dynamics import TaskEvaluation
 from freeswing.systems.faults import LockedJointController
 from freeswing.systems.tasks import TaskCommand
@@ -66,18 +65,7 @@ def test_pass_nines_findings_are_one_sentence(regions):
             r"model.payload.mass must lie within 1e-06..1e\+06 kg",
         ),
     }
-    failures = []
-    for label, (call, message) in cases.items():
-        try:
-            call()
-        except FreeswingError as error:
-            if not re.search(message, str(error)):
-                failures.append(f"{label}: {error}")
-        except Exception as error:  # noqa: BLE001 - the point of the test
-            failures.append(f"{label}: {type(error).__name__}: {error}")
-        else:
-            failures.append(f"{label}: accepted")
-    assert failures == []
+    assert not_refused(cases) == []
     # What is valid still is: the map itself, a radius inside the reach, a command of m rows.
     assert dataclasses.replace(smap).eps == smap.eps
     assert regions.classify_radius([0.5]).shape == (1,)

@@ -7,16 +7,15 @@ Context of another plant; the right answer (derived by hand here) for what is
 valid."""
 
 import math
-import re
 
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces
+from refusals import not_refused
 
 from freeswing.diagrams.arm import make_arm_plant, preset
 from freeswing.systems import dynamics, faults, rest, tasks, trajectories
-from freeswing.systems.arguments import FreeswingError
 
 
 @pytest.fixture(scope="module")
@@ -319,25 +318,8 @@ def _cases(plant, ee, other, other_ee):
     }
 
 
-def _not_refused(cases: dict) -> list[str]:
-    """The cases (label -> (call, message regex)) not refused in one FreeswingError
-    sentence matching their message."""
-    failures = []
-    for label, (call, message) in cases.items():
-        try:
-            call()
-        except FreeswingError as error:
-            if not re.search(message, str(error)):
-                failures.append(f"{label}: {error}")
-        except Exception as error:  # noqa: BLE001 - the point of the test
-            failures.append(f"{label}: {type(error).__name__}: {error}")
-        else:
-            failures.append(f"{label}: accepted")
-    return failures
-
-
 def test_bad_values_and_sizes_are_one_sentence(arm):
-    assert _not_refused(_cases(*arm)) == []
+    assert not_refused(_cases(*arm)) == []
 
 
 def test_valid_values_give_the_hand_derived_answers():
@@ -419,7 +401,7 @@ def test_public_methods_check_their_arguments(arm):
             r"sample_q\(\): index must be 2 grid indices within the map's shape \(36, 36\)",
         ),
     }
-    assert _not_refused(cases) == []
+    assert not_refused(cases) == []
     # What is valid still works: the supervisor's own context, the map's own sample.
     supervisor_context = supervisor.CreateDefaultContext()
     assert supervisor.mode(supervisor_context) == 0
