@@ -40,6 +40,11 @@ START_FACTOR = 10.0
 # Floors below which a start is not judged (N m, rad/s).
 START_TORQUE_FLOOR_NM = 1.0
 START_RATE_FLOOR_RAD_PER_S = 0.5
+# The guard's bounds a diverging free motion trips.
+_GROWTH_BOUNDS = {
+    "guard.max_abs_torque_Nm": "torque",
+    "guard.max_abs_joint_rate_rad_per_s": "joint rate",
+}
 
 
 def _summary_keys(who: str, summary: dict, keys: tuple[str, ...]) -> None:
@@ -148,6 +153,50 @@ def rating_notes(summary: dict) -> list[str]:
                 f"{name} peaked at {peak:.4g} N m, {ratio:.3g} times its rating of {rating:g} N m"
             )
     return notes
+
+
+def free_motion_note(
+    stop: dict | None, max_tracking_error_m: float, measure_0: float, certified: bool
+) -> str | None:
+    """A sentence when a run on a certified path stopped on a torque or rate bound with
+    its tip on the path: the motion the law leaves free diverged (None otherwise).
+
+    Theorem 1 bounds the end effector only; the passive joints' swing (and, for
+    r > m, the self-motion the posture term does not reach) follows from the
+    dynamics, and on some arms it runs away with the tip still on its path (the
+    4-link arm of unit rods with joint 3 passive: its torque passes 1e6 N m an
+    eighth of the way along the line, 1e-9 m from it, on any time scaling). On a
+    path certified nonsingular D keeps its rank at every configuration that reaches
+    the path, so a bound that fires there is this motion, not D; off such a path
+    (or with the tip lost) nothing is said, since an approaching singularity grows
+    the torque as well. Saying so keeps a user from looking for a singularity or a
+    bad gain.
+
+    Args:
+        stop: the run's ``summary["stop"]`` (its ``criterion`` and
+            ``singularity_measure``), or None for a run that was not stopped.
+        max_tracking_error_m: the largest tip error over the run (m).
+        measure_0: det(D D^T) at the start.
+        certified: whether the path was certified nonsingular.
+    """
+    from freeswing.runner.summary import TRACKING_LOST_M
+
+    if not certified or not isinstance(stop, dict):
+        return None
+    what = _GROWTH_BOUNDS.get(stop.get("criterion"))
+    if what is None or not max_tracking_error_m <= TRACKING_LOST_M:
+        return None
+    measure = stop.get("singularity_measure")
+    share = ""
+    if is_number(measure) and is_number(measure_0) and measure_0 > 0:
+        share = f" (det(D D^T) at {measure / measure_0:.2g} of its start value)"
+    return (
+        f"the path is certified nonsingular and the tip stayed within "
+        f"{max_tracking_error_m:.3g} m of it while the {what} grew past its bound{share}: "
+        "the motion the law leaves free (the passive joints' swing, and the self-motion "
+        "when r > m) diverged, which Theorem 1 does not bound; another passive joint, start "
+        "or path may keep it bounded"
+    )
 
 
 def judge_start(

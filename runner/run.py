@@ -39,6 +39,7 @@ from freeswing.diagrams.models import (
 from freeswing.diagrams.scenario import Scenario
 from freeswing.diagrams.stepping import OUTCOMES, StepMonitor, advance, new_simulator
 from freeswing.runner.notes import (
+    free_motion_note,
     joint_limit_margins,
     judge_start,
     rating_notes,
@@ -358,6 +359,22 @@ def run(
     summary["notes"] += limit_notes
     if poor_start is not None:
         summary["notes"].append(poor_start)
+    if outcome == "limit" and len(log.measure):
+        free = unchecked(free_motion_note)(
+            stop,
+            summary["max_tracking_error_m"],
+            float(log.measure[0]),
+            # The certificate is of the scenario's passive joints, not of a failed arm.
+            certified=certificate is not None
+            and bool(certificate.certified)
+            and (
+                scenario.failure is None
+                or scenario.failure.variant == "no_failure"
+                or scenario.failure.time > stop["time_s"]
+            ),
+        )
+        if free is not None:
+            summary["notes"].append(free)
     failure = scenario.failure
     if failure is not None and failure.time > scenario.duration:
         summary["notes"].append(
