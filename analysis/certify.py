@@ -58,6 +58,7 @@ from freeswing.systems.dynamics import (
     FreeswingError,
     actuation_partition,
     calc_decoupling_terms,
+    check_assumption_1,
     check_count,
 )
 from freeswing.systems.trajectories import CartesianPathSource
@@ -134,6 +135,14 @@ class PathCertificate:
                 "PathCertificate(): a certified path has a nonsingular_interval and no "
                 "first_violation_index, point or region"
             )
+        if self.certified:
+            (r_min, r_max), (lo, hi) = self.radius_range, self.nonsingular_interval
+            if not (lo <= r_min and r_max <= hi):
+                raise FreeswingError(
+                    f"PathCertificate(): a certified path's radius_range "
+                    f"{shown(self.radius_range)} lies inside its nonsingular_interval, got "
+                    f"{shown(self.nonsingular_interval)}"
+                )
         if not self.certified and (self.nonsingular_interval is not None or not all(given)):
             raise FreeswingError(
                 "PathCertificate(): a path not certified has a first_violation_index, point and "
@@ -692,6 +701,9 @@ def certify_scenario(
     eps = scenario.controller.singularity_threshold
     handles = make_model_plant(scenario.model)
     plant, ee = handles.plant, handles.end_effector
+    # r >= m first: with too few live actuators every configuration is singular, and
+    # the reason is the count, not the path.
+    check_assumption_1(actuation_partition(plant), ee)
     source = make_source(scenario.path)
     start_tip = None
     if scenario.initial.q0:

@@ -56,6 +56,7 @@ from freeswing.systems.dynamics import (
     DEFAULT_SINGULARITY_THRESHOLD,
     EndEffector,
     FreeswingError,
+    calc_decoupling_terms,
     check_number,
 )
 
@@ -119,6 +120,8 @@ class RegionMap:
                         f"{reach[0]:g}..{reach[1]:g} m, got ({lo!r}, {hi!r})"
                     )
         check_number("RegionMap(): radius_padding", self.radius_padding, nonnegative=True)
+        if self.params is not None:
+            _check_params_of_map(self.singularity_map, self.params)
 
     def classify_radius(self, radius: ArrayLike) -> np.ndarray:
         """NONSINGULAR, SEMI_SINGULAR or UNREACHABLE for each radius (>= 0, m)."""
@@ -354,6 +357,35 @@ class RegionCache:
                 self._maps.pop(next(iter(self._maps)))  # the oldest
             self._maps[key] = compute()
         return self._maps[key]
+
+
+def _check_params_of_map(smap: SingularityMap, params: ArmParameters) -> None:
+    """``params`` is the arm ``smap`` maps: its measure, recomputed from the parameters at
+    the grid's first, middle and last samples, is the map's (the plane, gravity and
+    damping do not enter D, so arms differing only in those share a map)."""
+    from freeswing.diagrams.arm import make_arm_plant
+
+    plant, arm = make_arm_plant(params)
+    if plant.num_positions() != smap.q_nominal.size:
+        raise FreeswingError(
+            f"RegionMap(): params are of an arm of {plant.num_positions()} joints, the map's "
+            f"has {smap.q_nominal.size}"
+        )
+    shape = tuple(len(joint.values) for joint in smap.joints)
+    context = plant.CreateDefaultContext()
+    for index in {
+        tuple(0 for _ in shape),
+        tuple(n // 2 for n in shape),
+        tuple(n - 1 for n in shape),
+    }:
+        plant.SetPositions(context, smap.sample_q(index))
+        measure = calc_decoupling_terms(plant, context, arm.end_effector).measure
+        if not math.isclose(measure, float(smap.measure[index]), rel_tol=1e-6, abs_tol=1e-12):
+            raise FreeswingError(
+                f"RegionMap(): params {params} are not the arm of the singularity map: at "
+                f"q = {shown(smap.sample_q(index))} its det(D D^T) is {measure:.6g}, the map's "
+                f"{float(smap.measure[index]):.6g}"
+            )
 
 
 def region_map_for_arm(

@@ -509,6 +509,7 @@ def _finish_model_file(
             f"the model has a free-floating base ({', '.join(floating)}); set model.base_frame "
             "to the frame to weld to the world"
         )
+    _check_mass_matrix(plant, model)
     passive = tuple(
         name
         for name, joint in joints.items()
@@ -654,18 +655,54 @@ def _check_visual_meshes(graph, model: ModelFile) -> None:
         if where in seen:
             continue
         seen.add(where)
+        # Drake's mesh reader logs its complaints ("Vertex indices out of bounds") before
+        # it throws: held back, so a refusal is one sentence, and passed on otherwise.
+        drake_log = logging.getLogger("drake")
+        caught, propagate = _DrakeWarnings(), drake_log.propagate
+        drake_log.addHandler(caught)
+        drake_log.propagate = False
         try:
             shape.GetConvexHull()
         except RuntimeError as error:
+            caught.records.clear()
             raise FreeswingError(
                 f"an animation of {model.file} cannot show the mesh {Path(where).name}: "
                 f"{_first_line(error)}"
             ) from None
+        finally:
+            drake_log.removeHandler(caught)
+            drake_log.propagate = propagate
+            for record in caught.records:
+                drake_log.handle(record)
 
 
 def make_model_plant(model: PlanarArmModel | ModelFile) -> ModelHandles:
     """A standalone finalized plant of the model, without geometry."""
     return _fill(MultibodyPlant(time_step=0.0), None, model, [])
+
+
+def _check_mass_matrix(plant, model: ModelFile) -> None:
+    """Refuses a model whose mass matrix is singular at its default configuration: a
+    joint that moves nothing with mass (D = J M^-1 B has no value there)."""
+    if plant.num_velocities() == 0:
+        return
+    context = plant.CreateDefaultContext()
+    M = plant.CalcMassMatrix(context)
+    try:
+        np.linalg.cholesky(M)
+        return
+    except np.linalg.LinAlgError:
+        pass
+    massless = [
+        plant.get_body(BodyIndex(i)).name()
+        for i in range(1, plant.num_bodies())  # 0: the world
+        if plant.get_body(BodyIndex(i)).default_mass() == 0.0
+    ]
+    where = f" (links of zero mass: {', '.join(massless)})" if massless else ""
+    raise FreeswingError(
+        f"the model file {model.file!r} has a singular mass matrix{where}: every joint must "
+        "move a link with mass and inertia"
+    )
 
 
 def _fill(plant, graph, model, notes, text=None) -> ModelHandles:

@@ -30,7 +30,7 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
 from freeswing.diagrams.arm import LINK_RANGES, MAX_GRAVITY, ArmParameters
-from freeswing.systems.arguments import check_arguments, conforms, is_number
+from freeswing.systems.arguments import check_arguments, conforms, is_number, shown
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
 from freeswing.systems.dynamics import FreeswingError
@@ -1039,6 +1039,8 @@ _BASE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _BOOL_TAG = "tag:yaml.org,2002:bool"
 _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
+# YAML 1.1's timestamps: 2001-01-01 is text in YAML 1.2 (a name, a label), not a date.
+_TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
 # YAML 1.2's numbers, not 1.1's: no sexagesimal 1:30 (90), no octal 010, no 1_000. An
 # integer of more than 18 digits is read as the float it stands for (a 5,000-digit
 # integer is past Python's int-from-text limit; 1e35 is the same number).
@@ -1055,14 +1057,15 @@ class _Loader(_BASE_LOADER):
 
     Only true and false are booleans (YAML 1.2), as pydrake reads them: a
     ``yes``, ``no``, ``on`` or ``off`` stays text, which a true/false field
-    refuses. Numbers are YAML 1.2's too (``_INT``, ``_FLOAT``).
+    refuses. Numbers are YAML 1.2's too (``_INT``, ``_FLOAT``), and a date is text
+    (``!!timestamp`` too).
     """
 
     yaml_implicit_resolvers = {
         first: [
             (tag, regexp)
             for tag, regexp in resolvers
-            if tag not in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG)
+            if tag not in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)
         ]
         for first, resolvers in _BASE_LOADER.yaml_implicit_resolvers.items()
     }
@@ -1087,6 +1090,7 @@ def _bool(loader, node):
 
 
 _Loader.add_constructor(_BOOL_TAG, _bool)
+_Loader.add_constructor(_TIMESTAMP_TAG, lambda loader, node: loader.construct_scalar(node))
 
 
 def _tagged(loader, suffix, node):
@@ -1384,17 +1388,28 @@ def dump_scenario(scenario: Scenario) -> str:
 
 
 def _resolve_model_files(scenario: Scenario, base_dir: Path) -> Scenario:
-    def resolve(model):
-        if not isinstance(model, ModelFile) or "://" in model.file:
-            return model
-        path = Path(model.file)
-        if path.is_absolute():
-            return model
+    def absolute(name: str) -> str:
+        path = Path(name)
+        if path.is_absolute() or name.startswith("~"):
+            return name
         try:
-            file = (base_dir / path).resolve()
+            return str((base_dir / path).resolve())
         except (OSError, RuntimeError):  # a symbolic-link loop: the model's loader says so
-            file = Path(os.path.abspath(base_dir / path))
-        return dataclasses.replace(model, file=str(file))
+            return os.path.abspath(base_dir / path)
+
+    def resolve(model):
+        if not isinstance(model, ModelFile):
+            return model
+        # The model file and the package_map's folders, as the file names them: against
+        # the scenario file's folder, not the working directory.
+        folders = {
+            name: folder if folder.startswith("pip:") else absolute(folder)
+            for name, folder in model.package_map.items()
+        }
+        file = model.file if "://" in model.file else absolute(model.file)
+        if file == model.file and folders == model.package_map:
+            return model
+        return dataclasses.replace(model, file=file, package_map=folders)
 
     return dataclasses.replace(
         scenario,
@@ -1516,9 +1531,13 @@ def _plain_value(value):
 
 def _child(node, part, key, scenario):
     if isinstance(part, int):
-        if not isinstance(node, list) or not 0 <= part < len(node):
-            size = len(node) if isinstance(node, list) else 0
-            raise FreeswingError(f"{key}: index [{part}] is out of range (the list holds {size})")
+        if not isinstance(node, list):
+            what = "a section" if isinstance(node, dict) else f"{shown(node)}, not a list"
+            raise FreeswingError(f"{key}: index [{part}] needs a list, and the field is {what}")
+        if not 0 <= part < len(node):
+            raise FreeswingError(
+                f"{key}: index [{part}] is out of range (the list holds {len(node)})"
+            )
         return node[part]
     if not isinstance(node, dict) or part not in node or part == "_tag":
         valid = ", ".join(scenario_fields(scenario))

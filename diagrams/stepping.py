@@ -363,7 +363,7 @@ def advance(simulator: Simulator, monitor: StepMonitor, duration: Seconds):
     with t and q. Nothing is raised for how a run ends.
     """
     context = simulator.get_mutable_context()
-    if duration < context.get_time():  # Drake asserts, ending the process
+    if not duration >= context.get_time():  # Drake asserts, ending the process (NaN too)
         raise FreeswingError(
             f"advance(): duration must not be before the simulator's time "
             f"{context.get_time():g} s, got {duration!r}"
@@ -393,7 +393,11 @@ def advance(simulator: Simulator, monitor: StepMonitor, duration: Seconds):
                 "threshold": error.threshold,
             },
         )
-    except (RuntimeError, FreeswingError) as error:  # FreeswingError: a value gone non-finite
+    except (RuntimeError, FreeswingError, SystemExit) as error:
+        # FreeswingError: a value gone non-finite; SystemExit: a Drake assertion (its
+        # "Failure at ..."), which would end the caller's program: any other exit is not ours.
+        if isinstance(error, SystemExit) and not str(error).startswith("Failure at "):
+            raise
         # The context holds the last state the simulator reached.
         q = np.asarray(plant.GetPositions(plant_context))
         stop = {"time_s": context.get_time(), "q": q.tolist()}

@@ -17,6 +17,7 @@ and summary hold the run up to its stop.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -209,6 +210,8 @@ class Run:
 def _check_arguments(scenario, meshcat, progress, cache) -> Scenario:
     if not isinstance(scenario, Scenario):
         raise FreeswingError(f"run(): scenario must be a Scenario, got {shown(scenario)}")
+    # Its checks again: a record changed behind them (object.__setattr__) is refused here.
+    scenario = dataclasses.replace(scenario)
     if progress is not None and not callable(progress):
         raise FreeswingError(f"progress must be a function progress(t, duration), got {progress!r}")
     if meshcat is not None:
@@ -243,7 +246,7 @@ def run(
             be run (an unknown frame, an unreachable start, ...), in one
             sentence; nothing was simulated.
     """
-    _check_arguments(scenario, meshcat, progress, cache)
+    scenario = _check_arguments(scenario, meshcat, progress, cache)
     certificate = check_scenario(scenario, cache=cache)
     builder = DiagramBuilder()
     loop = add_closed_loop(builder, scenario, meshcat=meshcat)

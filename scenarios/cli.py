@@ -24,7 +24,14 @@ from collections.abc import Sequence
 
 from freeswing.scenarios import failure, regions, reproduce, sweep, track
 from freeswing.scenarios import run as run_command
-from freeswing.scenarios.common import Parser, add_command, command_text, execute, parse
+from freeswing.scenarios.common import (
+    Parser,
+    add_command,
+    command_text,
+    execute,
+    exit_code,
+    parse,
+)
 from freeswing.systems.arguments import check_arguments
 
 COMMANDS = (run_command, track, regions, failure, sweep, reproduce)
@@ -62,7 +69,17 @@ def main(argv: Sequence[str | os.PathLike | float] | None = None) -> int:
     SystemExit: --help and --version return 0, a usage error prints its one line and
     returns 2."""
     argv = sys.argv[1:] if argv is None else [command_text(a) for a in argv]
-    args = parse(build_parser(), argv)
+    parser = build_parser()
+    names = {module.COMMAND for module in COMMANDS}
+    if not any(word in names for word in argv):
+        # argparse names a missing COMMAND before an unknown option: the option first.
+        unknown = [w for w in argv if w.startswith("-") and w not in ("-h", "--help", "--version")]
+        if unknown and not any(w in ("-h", "--help", "--version") for w in argv):
+            try:
+                parser.error(f"unrecognized arguments: {unknown[0]} (and no COMMAND)")
+            except SystemExit as error:
+                return exit_code(error)
+    args = parse(parser, argv)
     if isinstance(args, int):  # --help, --version, or a usage error (its line said)
         return args
     args.argv = argv  # the command line itself, for a command that runs itself again

@@ -67,28 +67,24 @@ def add_arguments(parser: argparse.ArgumentParser):
         "paper's arm built from the flags below",
     )
     planar = parser.add_argument_group("the paper's arm, without SCENARIO")
-    planar.add_argument("--path", choices=("line", "circle"), default="line")
-    planar.add_argument("--plane", choices=("horizontal", "vertical"), default="vertical")
+    # Defaults None: filled in by _planar_scenario, so a flag given beside SCENARIO is seen.
+    planar.add_argument("--path", choices=("line", "circle"), help="Default: line")
+    planar.add_argument("--plane", choices=("horizontal", "vertical"), help="Default: vertical")
     planar.add_argument(
         "--joint",
         type=int,
-        default=3,
         metavar="N",
         help="the joint whose motor fails (1 = base). Default: 3",
     )
-    planar.add_argument(
-        "--at", type=float, default=2.0, metavar="T", help="failure time (s). Default: 2"
-    )
+    planar.add_argument("--at", type=float, metavar="T", help="failure time (s). Default: 2")
     planar.add_argument(
         "--detect",
         choices=("told", "observer"),
-        default="observer",
         help="how the controller learns of it. Default: observer",
     )
     planar.add_argument(
         "--null-space-damping",
         type=float,
-        default=PLANAR_NULL_SPACE_DAMPING,
         metavar="K",
         help="damping of the self-motion while the arm is "
         f"redundant (N m s/rad). Default: {PLANAR_NULL_SPACE_DAMPING:g}",
@@ -119,8 +115,28 @@ def add_arguments(parser: argparse.ArgumentParser):
     parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
 
 
+# The planar flags' defaults (the paper's arm, Table I, joint 3 failing at 2 s).
+PLANAR_DEFAULTS = {
+    "path": "line",
+    "plane": "vertical",
+    "joint": 3,
+    "at": 2.0,
+    "detect": "observer",
+    "null_space_damping": PLANAR_NULL_SPACE_DAMPING,
+}
+
+
 def _scenario(args):
     if args.scenario is not None:
+        given = [name for name in PLANAR_DEFAULTS if getattr(args, name) is not None]
+        if given:
+            flags = ", ".join("--" + name.replace("_", "-") for name in given)
+            raise FreeswingError(
+                f"{flags} describe{'s' if len(given) == 1 else ''} the paper's arm and "
+                f"appl{'ies' if len(given) == 1 else 'y'} only without SCENARIO; with "
+                f"{args.scenario!r} use --set (failure.actuator, failure.time, "
+                "failure.detection, ...)"
+            )
         scenario, title = apply_overrides(read_scenario(args.scenario), args.set), None
     else:
         scenario, title = _planar_scenario(args)
@@ -131,6 +147,10 @@ def _scenario(args):
 
 def _planar_scenario(args):
     """The paper's arm from the planar flags (--path --plane --joint --at), overridden."""
+    args = argparse.Namespace(**vars(args))
+    for name, default in PLANAR_DEFAULTS.items():
+        if getattr(args, name, None) is None:
+            setattr(args, name, default)
     if not math.isfinite(args.null_space_damping) or args.null_space_damping < 0:
         raise FreeswingError(
             f"--null-space-damping must be finite and >= 0, got {args.null_space_damping!r}"

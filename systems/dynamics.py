@@ -407,8 +407,9 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
     """Raises FreeswingError unless r >= m (the paper's Assumption 1)."""
     if partition.r < end_effector.m:
         raise FreeswingError(
-            f"the plant has r = {partition.r} actuated joints but {end_effector.m} "
-            f"controlled coordinates ({end_effector.task_names}); Cartesian control "
+            f"the plant has r = {partition.r} actuated joint{'' if partition.r == 1 else 's'} "
+            f"but {end_effector.m} controlled coordinate{'' if end_effector.m == 1 else 's'} "
+            f"({end_effector.task_names}); Cartesian control "
             "needs r >= m (Assumption 1)"
         )
 
@@ -416,6 +417,28 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
 # ---------------------------------------------------------------------------
 # Array math (batched over leading dimensions).
 # ---------------------------------------------------------------------------
+
+
+def _check_mass_matrix(label: str, M: np.ndarray) -> None:
+    """M (..., n, n) is a mass matrix: symmetric (to rounding) and positive definite.
+
+    A mass matrix is the kinetic energy's Hessian; the paper's partition (eq. 8)
+    and D = J M^-1 B assume it. An invertible matrix that is not one gives numbers
+    of no arm, so it is refused by name rather than computed with."""
+    scale = np.abs(M).max()
+    asymmetry = np.abs(M - np.swapaxes(M, -1, -2)).max()
+    definite = asymmetry <= 1e-9 * scale
+    if definite:
+        try:
+            np.linalg.cholesky(M)
+        except np.linalg.LinAlgError:
+            definite = False
+    if not definite:
+        what = "is not symmetric" if asymmetry > 1e-9 * scale else "is not positive definite"
+        raise FreeswingError(
+            f"{label}(): M must be a mass matrix (symmetric positive definite); it {what}: "
+            f"{shown(M)}"
+        )
 
 
 def _decoupling_matrix_and_drift(M, J, B, F=None, Jdot_v=None):
@@ -453,6 +476,7 @@ def decoupling_matrix_and_drift(
             f"got F {'None' if F is None else 'given'} and Jdot_v "
             f"{'None' if Jdot_v is None else 'given'}"
         )
+    _check_mass_matrix("decoupling_matrix_and_drift", M)
     try:
         with np.errstate(all="ignore"):
             D, b = _decoupling_matrix_and_drift(M, J, B, F, Jdot_v)
@@ -538,6 +562,7 @@ def effective_inertia(M: Array("...", "n", "n"), partition: ActuationPartition) 
     numbers actuators like joints, so there B_a = I).
     """
     _check_partition_size("effective_inertia", M, partition)
+    _check_mass_matrix("effective_inertia", M)
     a, p = partition.active, partition.passive
     M_aa = M[..., a[:, None], a]
     if p.size == 0:
@@ -553,6 +578,7 @@ def effective_jacobian(
 ) -> np.ndarray:
     """J~_a = J_a - J_p M_pp^-1 M_pa (eq. 9), in the active-coordinate order."""
     _check_partition_size("effective_jacobian", M, partition)
+    _check_mass_matrix("effective_jacobian", M)
     a, p = partition.active, partition.passive
     J_a = J[..., :, a]
     if p.size == 0:

@@ -849,6 +849,7 @@ class FailureSupervisor(LeafSystem):
                 f"unknown detection {detection!r}: use one of {', '.join(DETECTION_METHODS)}"
             )
         self._detection = detection
+        period = check_period_s(check_period, "the check period")  # checked though "told"
         self._coordinates = actuator_coordinates(plant)
         self._names = actuator_names(plant)
         self._residual_port = self.DeclareVectorInputPort("residual", plant.num_velocities())
@@ -875,7 +876,6 @@ class FailureSupervisor(LeafSystem):
                 raise FreeswingError("observer detection needs a residual threshold (N m)")
             else:
                 self._threshold = _check_positive("the residual threshold", threshold)
-            period = check_period_s(check_period, "the check period")
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._check)
         self.DeclareAbstractOutputPort(
             "selector",

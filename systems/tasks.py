@@ -207,6 +207,38 @@ class TaskMeasurement:
         tool_axis: Array(3) | None = None,
         drift: Array("m") | None = None,
     ):
+        """A measurement a user makes: its sizes agree with one task kind (k + 0,
+        + 3 or + 2 velocity rows for position, pose or pointing) and it holds what
+        that kind needs; the package's own per-step measurements take ``_of``."""
+        if not np.isfinite(p).all():
+            raise FreeswingError(f"TaskMeasurement(): p must be finite, got {shown(p)}")
+        kind = "position" if R_WF is None else "pose" if S is None else "pointing"
+        rows = p.size + {"position": 0, "pose": 3, "pointing": 2}[kind]
+        if velocity.size != rows:
+            raise FreeswingError(
+                f"TaskMeasurement(): a {kind} task's velocity has len(p) + "
+                f"{rows - p.size} = {rows} rows, got {velocity.size}"
+            )
+        if kind == "position" and (w_WF is not None or tool_axis is not None):
+            raise FreeswingError(
+                "TaskMeasurement(): w_WF and tool_axis belong to an oriented task (give R_WF)"
+            )
+        if kind != "position" and w_WF is None:
+            raise FreeswingError(f"TaskMeasurement(): a {kind} task needs w_WF")
+        if kind == "pointing" and tool_axis is None:
+            raise FreeswingError("TaskMeasurement(): a pointing task (S given) needs tool_axis")
+        if kind == "position" and p.size == 0:
+            raise FreeswingError("TaskMeasurement(): a position task needs p (at least one row)")
+        self._fill(p, velocity, R_WF, w_WF, S, tool_axis, drift)
+
+    @classmethod
+    def _of(cls, p, velocity, R_WF=None, w_WF=None, S=None, tool_axis=None, drift=None):
+        """The package's per-step constructor: its values are of one evaluation."""
+        measurement = cls.__new__(cls)
+        measurement._fill(p, velocity, R_WF, w_WF, S, tool_axis, drift)
+        return measurement
+
+    def _fill(self, p, velocity, R_WF, w_WF, S, tool_axis, drift):
         self.p = p
         self.velocity = velocity
         self.drift = np.zeros(velocity.size) if drift is None else drift
@@ -240,8 +272,8 @@ def _measure_task(end_effector, evaluation, v, with_drift=False):
     velocity = evaluation.J.dot(v)
     drift = evaluation.b if with_drift else None
     if evaluation.R_WF is None:
-        return TaskMeasurement(evaluation.p, velocity, drift=drift)
-    return TaskMeasurement(
+        return TaskMeasurement._of(evaluation.p, velocity, drift=drift)
+    return TaskMeasurement._of(
         evaluation.p,
         velocity,
         evaluation.R_WF,

@@ -128,9 +128,14 @@ def _check_t_final(t_final) -> float:
 
 def _check_point(name: str, value, m: int | tuple[int, ...] | None = None) -> np.ndarray:
     try:
-        point = number_array(value).reshape(-1)
+        point = number_array(value)
     except (TypeError, ValueError):
         raise FreeswingError(f"{name} must be coordinates (numbers), got {value!r}") from None
+    if point.ndim > 1:  # a column or a list of points is not one point
+        raise FreeswingError(
+            f"{name} must be one point (a flat list of coordinates), got {value!r}"
+        )
+    point = point.reshape(-1)
     sizes = (m,) if isinstance(m, int) else m
     if not np.all(np.isfinite(point)) or (sizes is not None and point.size not in sizes):
         size = " or ".join(str(s) for s in sizes) + " " if sizes is not None else ""
@@ -256,7 +261,18 @@ class CartesianPathSource(Diagram):
         orientation a PathSample, which adds quaternion (N, 4), w and alpha
         (N, 3) in world.
         """
-        t = np.asarray(times, dtype=float).reshape(-1)
+        try:
+            t = number_array(times)
+        except (TypeError, ValueError):
+            raise FreeswingError(
+                f"sample(): times must be numbers (s), got {shown(times)}"
+            ) from None
+        if t.ndim > 1 or not np.isfinite(t).all():
+            raise FreeswingError(
+                f"sample(): times must be a number or a flat list of finite times (s), got "
+                f"{shown(times)}"
+            )
+        t = t.reshape(-1)
         if t.size > MAX_SAMPLES:
             raise FreeswingError(
                 f"sample(): times must be at most {MAX_SAMPLES:,} times, got {t.size:,}"

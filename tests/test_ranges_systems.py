@@ -224,7 +224,23 @@ def _cases(plant, ee, other, other_ee):
         ),
         "a singular mass matrix": (
             lambda: dynamics.decoupling_matrix(np.zeros((2, 2)), np.eye(2), np.eye(2)),
-            r"decoupling_matrix_and_drift\(\): M must be invertible",
+            r"decoupling_matrix_and_drift\(\): M must be a mass matrix \(symmetric positive "
+            r"definite\); it is not positive definite",
+        ),
+        "a mass matrix that is not symmetric": (
+            lambda: dynamics.decoupling_matrix(
+                np.array([[1.0, 5.0], [0.0, 1.0]]), np.eye(2), np.eye(2)
+            ),
+            r"M must be a mass matrix \(symmetric positive definite\); it is not symmetric",
+        ),
+        "an indefinite mass matrix": (
+            lambda: dynamics.effective_inertia(
+                np.diag([1.0, -1.0, 1.0]),
+                dynamics.ActuationPartition(
+                    active=np.array([0, 1]), passive=np.array([2]), B=np.eye(3)[:, :2]
+                ),
+            ),
+            r"effective_inertia\(\): M must be a mass matrix .*not positive definite",
         ),
         "a determinant past the floats": (
             lambda: dynamics.determinant(1e200 * np.eye(2)),
