@@ -89,6 +89,8 @@ def _export(source: Path, target: str, folder: Path) -> None:
 
     trimesh = _trimesh()
     scene = trimesh.load(str(source), force="scene")
+    if not scene.geometry:  # trimesh read nothing (garbage, or an empty file): say so
+        raise FreeswingError(f"the mesh {source.name} holds no geometry that trimesh can read")
     name = source.stem + target
     if target == ".gltf":
         # Drake turns a glTF's +y into its +z; these meshes are z-up: turn them back.

@@ -141,7 +141,7 @@ class ControllerConfig:
                     f"{getattr(self, name)!r}"
                 )
             object.__setattr__(self, name, gains)
-        threshold = _finite_number("singularity_threshold", self.singularity_threshold)
+        threshold = check_number("singularity_threshold", self.singularity_threshold, positive=True)
         object.__setattr__(self, "singularity_threshold", threshold)
         damping = _finite_number("damping", self.damping)
         if not math.isfinite(damping * damping):
@@ -168,11 +168,7 @@ class ControllerConfig:
                 f"{self.posture_frequency!r}"
             )
         object.__setattr__(self, "posture_frequency", frequency)
-        ratio = _finite_number("posture_damping_ratio", self.posture_damping_ratio)
-        if ratio <= 0.0:
-            raise FreeswingError(
-                f"posture_damping_ratio must be positive, got {self.posture_damping_ratio!r}"
-            )
+        ratio = check_number("posture_damping_ratio", self.posture_damping_ratio, positive=True)
         object.__setattr__(self, "posture_damping_ratio", ratio)
         posture = _number_list("posture", self.posture)
         if not all(math.isfinite(x) for x in posture):

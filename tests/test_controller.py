@@ -263,7 +263,7 @@ def test_config_is_plain_data_for_yaml():
         (dict(kp=[1000.0, -1.0]), r"kp must be positive and finite, got \[1000.0, -1.0\]"),
         (dict(kd=[float("nan")]), "kd must be positive and finite"),
         (dict(kd="fast"), "kd must be numbers, got 'fast'"),
-        (dict(singularity_threshold=-1e-3), "singularity_threshold must be a finite number >= 0"),
+        (dict(singularity_threshold=-1e-3), "singularity_threshold must be a finite number > 0"),
         (dict(singularity_threshold=float("inf")), "singularity_threshold must be a finite"),
         (dict(damping=-0.1), r"damping must be a finite number >= 0, got -0.1"),
         (dict(damping=1e200), "damping must be small enough that damping\\*\\*2 is finite"),

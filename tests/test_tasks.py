@@ -664,7 +664,10 @@ def test_the_posture_holds_against_gravity(make):
     "kwargs, message",
     [
         (dict(posture_frequency=-1.0), r"posture_frequency must be a finite number >= 0"),
-        (dict(posture_damping_ratio=0.0), r"posture_damping_ratio must be positive, got 0.0"),
+        (
+            dict(posture_damping_ratio=0.0),
+            r"posture_damping_ratio must be a finite number > 0, got 0.0",
+        ),
         (dict(posture=[0.0, float("nan")]), r"posture must be finite joint positions"),
         (dict(posture="upright"), r"posture must be numbers, got 'upright'"),
     ],
