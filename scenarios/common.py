@@ -244,6 +244,30 @@ def execute(command: Callable[[argparse.Namespace], int], args: argparse.Namespa
         where = f" ({error.filename})" if error.filename else ""
         print(f"freeswing: error: {error.strerror or error}{where}", file=sys.stderr)
         return 5
+    except Exception as error:
+        # A Ctrl-C that an import turned into another error (matplotlib's Agg backend,
+        # imported as the first figure is saved, answers it with "ImportError:
+        # initialization failed") is the interrupt; anything else is a bug, shown whole.
+        interrupt = interrupt_behind(error)
+        if interrupt is None:
+            raise
+        line, code = ended_by(
+            signal.SIGTERM if isinstance(interrupt, Terminated) else signal.SIGINT
+        )
+        print(line, file=sys.stderr)
+        return code
+
+
+def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:
+    """The Ctrl-C (or SIGTERM) that ``error`` is, or that it was raised while handling or
+    because of (its cause and context, followed); None when there is none."""
+    seen = set()
+    while error is not None and id(error) not in seen:
+        if isinstance(error, KeyboardInterrupt):
+            return error
+        seen.add(id(error))
+        error = error.__cause__ or error.__context__
+    return None
 
 
 def _check_command_module(who: str, module, names: tuple[str, ...]) -> None:

@@ -2,8 +2,10 @@
 
 ``OutputFolder(path, command)`` checks the folder before any work: its parent
 must be (or become) a writable folder, and an existing folder must be empty
-or hold an earlier freeswing run (its summary.json names the command that
-wrote it), so a run never deletes a user's files. ``write(files)`` writes every
+or hold an earlier freeswing run of its kind (its summary.json names the command
+that wrote it; ``kind_of``): so a run never deletes a user's files, a run never
+replaces a sweep's rows or a collection of folders (``reproduce``'s), and a sweep
+never a run's. ``write(files)`` writes every
 file into a fresh hidden sibling folder, then swaps it in for the old one:
 with Linux's renameat2(RENAME_EXCHANGE) the swap is one atomic step, so a kill
 at any instant leaves the old complete set or the new one; elsewhere two
@@ -23,6 +25,7 @@ import shutil
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from typing import Literal
 
 from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
@@ -33,6 +36,17 @@ MARKER_KEY = "freeswing_command"
 MAX_NAME_BYTES = 200
 _RENAME_EXCHANGE = 2
 _AT_FDCWD = -100
+# The kinds of output folder: one run's files (run, track, failure, regions, and each of
+# reproduce's figure folders), a sweep's table (sweep, and reproduce's study folders), and
+# a folder of such folders (reproduce's --out). What a folder of each kind holds, and
+# what each kind is, as a refusal names them.
+KINDS = {
+    "run": "a run's output",
+    "sweep": "a sweep's output",
+    "collection": "a collection of output folders",
+}
+_KIND_NAMES = {"run": "a run", "sweep": "a sweep", "collection": "a collection"}
+SWEEP_COMMAND = "sweep"
 
 
 def _alive(pid: int) -> bool:
@@ -123,13 +137,21 @@ class OutputFolder:
         path: the folder.
         command: the command writing it (recorded in summary.json as
             ``freeswing_command``).
+        kind: what the folder will hold (KINDS): ``run``, ``sweep`` or
+            ``collection``; by default ``sweep`` for the sweep command, ``run``
+            for any other. An existing folder of another kind is refused.
 
     Raises:
         FreeswingError: when the folder cannot hold the run (a file, not
-            writable, or a folder of someone else's files).
+            writable, a folder of someone else's files, or of another kind).
     """
 
-    def __init__(self, path: str | os.PathLike, command: str):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        command: str,
+        kind: Literal["run", "sweep", "collection"] | None = None,
+    ):
         if not str(path).strip():
             raise FreeswingError("--out must name a folder, got ''")
         if "\x00" in os.fsdecode(path):
@@ -142,6 +164,7 @@ class OutputFolder:
             )
         self.path = _followed(Path(path))
         self.command = command
+        self.kind = kind or (SWEEP_COMMAND if command == SWEEP_COMMAND else "run")
         self._check()
 
     def _siblings(self):
@@ -208,6 +231,43 @@ class OutputFolder:
                     f"({', '.join(sorted(entries)[:3])}{', ...' if len(entries) > 3 else ''}); "
                     "give an empty or new folder"
                 )
+            held = self.kind_of(out) if entries else None
+            if held is not None and held != self.kind:
+                would = "write its folders into" if self.kind == "collection" else "replace"
+                raise FreeswingError(
+                    f"--out {text!r} holds {KINDS[held]}, not {_KIND_NAMES[self.kind]}: "
+                    f"{self._written_by(out)} wrote it, and `freeswing {self.command}` would "
+                    f"{would} it; give an empty or new folder"
+                )
+
+    @staticmethod
+    def _written_by(folder: Path) -> str:
+        """Which command wrote ``folder`` (its summary.json's marker), as text."""
+        try:
+            summary = json.loads((folder / "summary.json").read_text())
+            return f"`freeswing {summary[MARKER_KEY]}`"
+        except (OSError, ValueError, TypeError, KeyError):  # an interrupted collection
+            return "a freeswing command"
+
+    @staticmethod
+    def kind_of(folder: str | os.PathLike) -> Literal["run", "sweep", "collection"] | None:
+        """The kind (KINDS) of what a freeswing command wrote into ``folder``; None when it
+        holds nothing, or nothing a freeswing command wrote.
+
+        A folder with subfolders is a collection (a run's and a sweep's folders hold
+        files only); else one whose summary.json names the sweep command is a sweep's,
+        and any other marked one a run's.
+        """
+        folder = Path(folder)
+        if not folder.is_dir() or not OutputFolder._is_freeswing_run(folder):
+            return None
+        if any(entry.is_dir() for entry in folder.iterdir()):
+            return "collection"
+        try:
+            summary = json.loads((folder / "summary.json").read_text())
+        except (OSError, ValueError):
+            return None
+        return "sweep" if summary.get(MARKER_KEY) == SWEEP_COMMAND else "run"
 
     @staticmethod
     def _is_freeswing_run(folder: Path) -> bool:

@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import re
+import shutil
 import sys
 import time
 import typing
@@ -55,7 +58,12 @@ from freeswing.plots.tracking import draw_error_dynamics_figure, draw_off_region
 from freeswing.records import json_bytes
 from freeswing.runner import Run, data_columns
 from freeswing.runner import run as run_scenario
-from freeswing.scenarios.common import adds_options, check_parsed, progress_bar
+from freeswing.scenarios.common import (
+    adds_options,
+    check_parsed,
+    interrupt_behind,
+    progress_bar,
+)
 from freeswing.scenarios.files import (
     comparison_files,
     figure_files,
@@ -66,6 +74,7 @@ from freeswing.scenarios.files import (
 from freeswing.scenarios.output import MARKER_KEY, OutputFolder
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
+from freeswing.signals import held as signals_held
 from freeswing.systems.arguments import check_arguments, is_number, shown
 from freeswing.systems.dynamics import FreeswingError
 
@@ -586,10 +595,14 @@ def run(args: argparse.Namespace) -> int:
     check_robots()
     out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
-    # Every folder is checked before any work; the index is a folder of folders.
-    index = OutputFolder(out, COMMAND)
-    folders = {name: OutputFolder(out / name, COMMAND) for name, *_ in jobs}
-    folders.update({name: OutputFolder(out / name, COMMAND) for name, *_ in STUDIES})
+    # Every folder is checked before any work; the index is a folder of folders, each
+    # figure's a run's, each study's a sweep's.
+    index = OutputFolder(out, COMMAND, kind="collection")
+    folders = {name: OutputFolder(out / name, COMMAND, kind="run") for name, *_ in jobs}
+    folders.update({name: OutputFolder(out / name, COMMAND, kind="sweep") for name, *_ in STUDIES})
+    # The folders this reproduce will make (--out and any missing parent): removed again
+    # if it ends before a figure's folder is whole in them.
+    made = _missing_folders(out)
     cache, shared = RegionCache(), {}
     rows = []
     began = time.time()
@@ -605,7 +618,16 @@ def run(args: argparse.Namespace) -> int:
                 rows.append(row)
                 bar.update()
             study_rows = run_studies(args, folders, bar)
-    except KeyboardInterrupt as interrupt:  # Ctrl-C or SIGTERM: say what is there
+    except BaseException as error:
+        # Nothing new is left without a figure (a second signal must not stop the clean-up
+        # halfway); Ctrl-C or SIGTERM then says what is there, and so does one that an
+        # import turned into another error (matplotlib's Agg backend, imported as the first
+        # figure is saved, answers it with "ImportError: initialization failed").
+        with signals_held():
+            _remove_if_unused(made)
+        interrupt = interrupt_behind(error)
+        if interrupt is None:
+            raise
         return _interrupted(interrupt, out, folders, began)
     wall = time.perf_counter() - start
     summary = {MARKER_KEY: COMMAND, "outcome": "completed", "figures": rows, "studies": study_rows}
@@ -616,6 +638,37 @@ def run(args: argparse.Namespace) -> int:
     print(format_studies(study_rows))
     print(f"reproduce: {len(rows)} figures and {len(study_rows)} studies in {wall:.1f} s -> {out}")
     return 0
+
+
+def _missing_folders(out: Path) -> list[Path]:
+    """The folders that writing into ``out`` will create: ``out`` and its missing parents,
+    deepest first."""
+    missing = []
+    for folder in [out, *out.parents]:
+        if folder.exists() or folder.is_symlink():
+            break
+        missing.append(folder)
+    return missing
+
+
+def _remove_if_unused(made: list[Path]) -> None:
+    """Removes what this process left half-made in the folders of ``made`` (a figure's
+    hidden staging folder), then each of them (deepest first) that is empty: a reproduce
+    that ended before any figure's folder was whole leaves no new folder. A finished
+    figure's folder, and anything not this process's, stays (and so its folders)."""
+    mine = re.compile(rf"\.[^/]+\.{os.getpid()}\.[a-z0-9_]+\.new")
+    for folder in made:
+        try:
+            entries = list(folder.iterdir())
+        except OSError:  # not there (never made), or not ours to read
+            continue
+        for entry in entries:
+            if mine.fullmatch(entry.name) and entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+        try:
+            folder.rmdir()  # only when it is empty now
+        except OSError:
+            return
 
 
 def _interrupted(interrupt, out: Path, folders, began: float) -> int:

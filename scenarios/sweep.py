@@ -35,8 +35,9 @@ kept, not run again; run it once more with another --metric to redraw.
 
 Exit codes: 0 every task has its row (whatever its outcome); 2 bad input,
 nothing written (an unknown key, a range with no values, a scheduler that
-cannot be reached, a folder holding a different sweep); 130 interrupted (the
-finished rows are written first).
+cannot be reached, a folder holding a different sweep, a run's output or a
+collection of folders such as reproduce's); 130 interrupted (the finished rows
+are written first).
 """
 
 from __future__ import annotations

@@ -13,7 +13,9 @@ freeswing installed, and the model files of the scenarios at the same paths);
 
 from __future__ import annotations
 
+import builtins
 import contextlib
+import json
 import logging
 import os
 import sys
@@ -23,11 +25,22 @@ from collections import Counter
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from freeswing.diagrams.scenario import Scenario, check_scenario_argument
+from freeswing.diagrams.scenario import (
+    Scenario,
+    check_scenario_argument,
+    dump_scenario,
+    with_value,
+)
 from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
-from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task
-from freeswing.sweeps.variations import Task, Variation, check_variations, expand
+from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task, yaml_key
+from freeswing.sweeps.variations import (
+    Task,
+    Variation,
+    check_variations,
+    combinations,
+    expand,
+)
 from freeswing.systems.arguments import (
     Count,
     Range,
@@ -348,6 +361,89 @@ def check_workers(workers: int | None) -> None:
         )
 
 
+def _canonical(value) -> str:
+    """A value as JSON text (keys sorted), or its repr when it is not JSON data."""
+    try:
+        return json.dumps(value, sort_keys=True)
+    except (TypeError, ValueError):
+        return repr(value)
+
+
+def _check_tasks(
+    base: Scenario, variations: list[Variation], tasks: list[Task], *, zip: bool = False
+) -> None:
+    """Refuses ``tasks`` that are not ``expand(base, variations, zip=zip)``, in one sentence.
+
+    Every task must vary the variations' keys, in their order, to the values of its
+    place in the sweep (the product, or with ``zip`` the values side by side), be
+    known by the key of its YAML text, and the first must be ``base`` with its values
+    set (which another base scenario is not). This costs a hash per task and one
+    task's preparation, not the whole expansion the caller saved.
+    """
+    keys = [v.key for v in variations]
+    expected = combinations(variations, zip=zip)
+    where = "run_sweep(): tasks are not those of the variations (expand(base, variations))"
+    for task in tasks:
+        pairs = task.values
+        varied = [pair[0] if isinstance(pair, tuple) and len(pair) == 2 else pair for pair in pairs]
+        if varied != keys:
+            raise FreeswingError(
+                f"{where}: task {task.index} varies {_pairs_text(pairs) or 'nothing'}, the "
+                f"variations {_values_text(variations)}"
+            )
+    if len(tasks) != len(expected):
+        raise FreeswingError(
+            f"{where}: they are {len(tasks)} tasks, the variations give {len(expected)} "
+            f"({_values_text(variations)})"
+        )
+    seen = set()
+    for index, (task, values) in enumerate(builtins.zip(tasks, expected)):
+        if task.index != index:
+            raise FreeswingError(f"{where}: task {index} of the list has the index {task.index}")
+        for (key, got), want in builtins.zip(task.values, values):
+            if _canonical(got) != _canonical(want):
+                raise FreeswingError(
+                    f"{where}: task {index} has {key}={_canonical(got)}, the variations give "
+                    f"{key}={_canonical(want)} there ({_values_text(variations)})"
+                )
+        if task.key != yaml_key(task.yaml):
+            raise FreeswingError(
+                f"{where}: task {index}'s key {task.key!r} is not the key of its YAML text "
+                f"({yaml_key(task.yaml)!r})"
+            )
+        if task.key in seen:
+            raise FreeswingError(f"{where}: task {index} is an earlier task again ({task.key})")
+        seen.add(task.key)
+    if tasks:
+        scenario = base
+        for variation, (_, value) in builtins.zip(variations, tasks[0].values):
+            scenario = with_value(scenario, variation.key, value)
+        if dump_scenario(scenario) != tasks[0].yaml:
+            raise FreeswingError(
+                f"{where}: task 0 is not the base scenario {base.name!r} with its values set "
+                "(tasks of another base scenario?)"
+            )
+
+
+def _pairs_text(pairs) -> str:
+    """A task's values as ``key=value, ...``."""
+    return ", ".join(
+        f"{pair[0]}={_canonical(pair[1])}"
+        if isinstance(pair, tuple) and len(pair) == 2
+        else _canonical(pair)
+        for pair in pairs
+    )
+
+
+def _values_text(variations: list[Variation]) -> str:
+    """``key = a, b, c; key2 = ...``, each list cut after 6 values."""
+    parts = []
+    for v in variations:
+        labels = list(v.labels[:6]) + (["..."] if len(v.labels) > 6 else [])
+        parts.append(f"{v.key} = {', '.join(labels)}")
+    return "; ".join(parts)
+
+
 def run_sweep(
     base: Scenario,
     variations: list[Variation],
@@ -418,12 +514,20 @@ def run_sweep(
         tasks = list(tasks)
         if not all(isinstance(t, Task) for t in tasks):
             raise FreeswingError("tasks must be a list of Tasks (expand(base, variations))")
+        _check_tasks(base, variations, tasks, zip=zip)
     tasks = expand(base, variations, zip=zip) if tasks is None else tasks
     result = SweepResult(variations=variations, tasks=tasks)
     by_key = {t.key: t for t in tasks}
     for row in done:
-        task = by_key.get(row.get("task"))
+        key = row.get("task")
+        task = by_key.get(key) if isinstance(key, str) else None  # rows of other tasks: not ours
         if task is not None:
+            outcome = row.get("outcome")
+            if not isinstance(outcome, str) or outcome not in ROW_OUTCOMES:
+                raise FreeswingError(
+                    f"run_sweep(): done: the outcome of task {shown(task.key)} must be one of "
+                    f"{', '.join(ROW_OUTCOMES)}, got {shown(outcome)}"
+                )
             result.finished[task.key] = _row(task, row)
     result.skipped = len(result.finished)
     todo = [t for t in tasks if t.key not in result.finished]

@@ -60,7 +60,11 @@ class Variation:
         key: the scenario key (``path.radius``).
         values: the values, as Python data (numbers, strings, booleans,
             lists, or mappings with a ``_tag`` for a tagged kind).
-        labels: each value as text, for tables and figures.
+        labels: each value as text, for tables and figures, one per value and
+            each distinct: for a number, a string, a boolean and a kind's defaults
+            (``!LinePath {}``) the text ``parse_vary`` makes of the value (``0.5``,
+            ``vertical``, ``true``, ``LinePath``); for any other list or mapping,
+            free text (``parse_vary`` gives it as it was written).
         spec: VALUES as it was written.
     """
 
@@ -104,6 +108,20 @@ class Variation:
             if canonical in seen:
                 raise FreeswingError(f"--vary {self.key} lists the value {label} twice")
             seen.add(canonical)
+        given = {}
+        for value, label in zip(self.values, self.labels):
+            made = _value_label(value)
+            if made is not None and label != made:
+                raise FreeswingError(
+                    f"Variation(): the label of the value {json.dumps(value)} of {self.key} must "
+                    f"be {made!r} (the text parse_vary makes of it), got {label!r}"
+                )
+            if label in given:
+                raise FreeswingError(
+                    f"--vary {self.key}: the values {json.dumps(given[label])} and "
+                    f"{json.dumps(value)} have the same label {label!r}; each value needs its own"
+                )
+            given[label] = value
 
     @property
     def scalar(self) -> bool:
@@ -224,14 +242,21 @@ def _yaml_value(key: str, item: str):
         raise FreeswingError(f"--vary {key}: the value {item!r}: {error}") from None
 
 
-def _label(value, item: str) -> str:
+def _value_label(value) -> str | None:
+    """The label of a value that its value decides (a number, a string, a boolean, a
+    kind's defaults); None for any other list or mapping, whose label is free text."""
     if isinstance(value, float):
-        return f"{value:g}" if float(f"{value:g}") == value else repr(value)
+        return f"{value:g}" if float(f"{value:g}") == value else repr(float(value))
     if isinstance(value, int | str | bool):
         return str(value).lower() if isinstance(value, bool) else str(value)
-    if isinstance(value, dict) and set(value) == {"_tag"}:  # "!LinePath {}": a kind's defaults
-        return value["_tag"].lstrip("!")
-    return item
+    if isinstance(value, dict) and set(value) == {"_tag"} and isinstance(value["_tag"], str):
+        return value["_tag"].lstrip("!")  # "!LinePath {}": a kind's defaults
+    return None
+
+
+def _label(value, item: str) -> str:
+    made = _value_label(value)
+    return item if made is None else made
 
 
 def parse_vary(text: str) -> Variation:

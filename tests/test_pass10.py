@@ -214,3 +214,34 @@ def test_a_mesh_drake_warns_about_is_one_sentence(tmp_path):
     result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
     assert_one_sentence(result, "cannot show the mesh bad.obj")
     assert "WARNING" not in result.err and not (tmp_path / "o").exists()
+
+
+def test_an_interrupt_that_an_import_turned_into_another_error_is_the_interrupt(capsys):
+    import argparse
+
+    from freeswing.scenarios.common import execute
+
+    def interrupted_import(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None  # as matplotlib's Agg does
+
+    def chained(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed")  # noqa: B904 - the context is the point
+
+    assert execute(chained, argparse.Namespace()) == 130
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interrupted" in err[0] and "Traceback" not in err[0]
+    # Without the interrupt behind it (from None cuts the cause, not the context) ...
+    assert execute(interrupted_import, argparse.Namespace()) == 130
+    capsys.readouterr()
+
+    def bug(args):
+        raise ValueError("a bug is shown whole")
+
+    with pytest.raises(ValueError, match="a bug is shown whole"):
+        execute(bug, argparse.Namespace())
