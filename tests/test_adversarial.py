@@ -384,6 +384,12 @@ def test_an_animation_of_a_garbage_mesh_is_refused_naming_it(tmp_path):
     )
     result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
     assert_one_sentence(result, "cannot show the mesh bad.obj")
+    # One Drake warns about ("Vertex indices out of bounds") before it refuses the hull:
+    # the warning is held back, the refusal one sentence (pass 10 saw two lines).
+    (tmp_path / "bad.obj").write_text("v 1 2\nf 1 2 3 4 5\nnonsense\n")
+    result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
+    assert_one_sentence(result, "cannot show the mesh bad.obj")
+    assert "WARNING" not in result.err and not (tmp_path / "o").exists()
     (tmp_path / "bad.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\n")
     result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
     assert result.code == 0, result.err

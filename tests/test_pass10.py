@@ -200,22 +200,6 @@ def test_a_package_folder_is_relative_to_the_scenario_file(tmp_path):
     assert_one_sentence(result, "is not a folder")
 
 
-def test_a_mesh_drake_warns_about_is_one_sentence(tmp_path):
-    # Drake logs "Vertex indices out of bounds" before it refuses the hull: held back.
-    from test_adversarial import GARBAGE_MESH_URDF
-
-    (tmp_path / "bad.obj").write_text("v 1 2\nf 1 2 3 4 5\nnonsense\n")
-    (tmp_path / "m.urdf").write_text(GARBAGE_MESH_URDF)
-    (tmp_path / "s.yaml").write_text(
-        "model: !ModelFile {file: m.urdf, end_effector_frame: l2, end_effector_point: [1, 0, 0],"
-        " actuators: from_limits, passive_joints: [], axes: x}\n"
-        "path: !LinePath {start: [1.0], end: [1.0], t_final: 0.2}\n"
-    )
-    result = freeswing("run", tmp_path / "s.yaml", "--animate", "--out", tmp_path / "o")
-    assert_one_sentence(result, "cannot show the mesh bad.obj")
-    assert "WARNING" not in result.err and not (tmp_path / "o").exists()
-
-
 def test_an_interrupt_that_an_import_turned_into_another_error_is_the_interrupt(capsys):
     import argparse
 
