@@ -58,6 +58,7 @@ from freeswing.systems.dynamics import (
     FreeswingError,
     actuation_partition,
     calc_decoupling_terms,
+    calc_task_jacobian,
     check_assumption_1,
     check_count,
 )
@@ -761,6 +762,24 @@ def _grid_certificate(scenario, regions, source, start_tip) -> ScenarioCertifica
     )
 
 
+def _fixed_task_rows(plant, ee, configurations: int = 8) -> list[str]:
+    """The task coordinates (by name) that no joint moves: their Jacobian row is zero at
+    the default configuration and at ``configurations`` random ones within the limits."""
+    rng = np.random.default_rng(0)
+    context = plant.CreateDefaultContext()
+    lower = np.maximum(plant.GetPositionLowerLimits(), -np.pi)
+    upper = np.minimum(plant.GetPositionUpperLimits(), np.pi)
+    largest = np.zeros(ee.m)
+    for k in range(configurations + 1):
+        if k:
+            plant.SetPositions(context, rng.uniform(lower, upper))
+        largest = np.maximum(largest, np.abs(calc_task_jacobian(plant, context, ee)).max(axis=1))
+    names = list(ee.axis_names) + [
+        f"orientation row {i + 1}" for i in range(ee.m - len(ee.axis_names))
+    ]
+    return [names[i] for i in np.flatnonzero(largest < 1e-12)]
+
+
 def _sampled_certificate(
     plant, ee, source, start_tip, eps, evidence_points, evidence_seeds
 ) -> ScenarioCertificate:
@@ -782,12 +801,21 @@ def _sampled_certificate(
     if evidence.unreachable_point_index is not None:
         k = evidence.unreachable_point_index
         text = ", ".join(f"{x:.3f}" for x in points[k])
+        fixed = _fixed_task_rows(plant, ee)
+        why = (
+            f"the task coordinate{'s' if len(fixed) > 1 else ''} "
+            f"{', '.join(fixed)} do{'' if len(fixed) > 1 else 'es'} not move with any joint "
+            "(a zero row of the task Jacobian at every configuration tried), so the task is "
+            "degenerate for this arm"
+            if fixed
+            else "it is out of reach"
+        )
         return ScenarioCertificate(
             "sampling",
             False,
             True,
             f"the desired path point ({text}) m was reached by none of {evidence_seeds} "
-            "inverse-kinematics seeds: it is out of reach",
+            f"inverse-kinematics seeds: {why}",
             evidence=evidence,
             unreachable=True,
         )

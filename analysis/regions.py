@@ -284,9 +284,18 @@ def cartesian_regions(
     padding = float(0.5 * np.sum(steps * smap.task_speed_bound))
     cell_lo = cell_reduce(radius, periodic, np.minimum) - padding
     cell_hi = cell_reduce(radius, periodic, np.maximum) + padding
+    sampled = (max(0.0, float(cell_lo.min())), float(cell_hi.max()))
     if workspace_radius is None:
-        workspace_radius = (max(0.0, float(cell_lo.min())), float(cell_hi.max()))
+        workspace_radius = sampled
         workspace_method = "range of the tip radius over the map's cells, widened by the padding"
+    elif workspace_radius[0] < sampled[0] - 1e-9 or workspace_radius[1] > sampled[1] + 1e-9:
+        # A reach wider than the map's cells would call points nonsingular that no
+        # configuration the map sampled reaches (beyond the arm's reach, say).
+        raise FreeswingError(
+            f"cartesian_regions(): workspace_radius {shown(tuple(workspace_radius))} m must lie "
+            f"within the tip radii the map reaches, {sampled[0]:.6g}..{sampled[1]:.6g} m (its "
+            "cells, widened by the padding)"
+        )
     reach_lo, reach_hi = (float(x) for x in workspace_radius)
     singular = smap.singular_cells
     merged = merge_intervals(cell_lo[singular], cell_hi[singular])

@@ -275,6 +275,12 @@ class Log:
             raise FreeswingError(
                 f"Log(): times must be finite and not decrease, got {shown(times)}"
             )
+        for name in ("q", "v"):
+            if not np.isfinite(np.asarray(getattr(self, name), dtype=float)).all():
+                raise FreeswingError(
+                    f"Log(): {name} must be finite (states an arm can be in), got "
+                    f"{shown(getattr(self, name))}"
+                )
 
 
 @dataclass(frozen=True)
@@ -348,17 +354,25 @@ class ClosedLoop:
         nq = self.plant.num_positions()
         x = data("state")
         mode = data("mode")
+        # The run up to its last finite state: a state gone non-finite ended it (the
+        # integrator's failure says so), and a Log holds states an arm can be in.
+        finite = np.isfinite(x).all(axis=1)
+        rows = len(x) if finite.all() else int(np.argmin(finite))
+
+        def cut(array):
+            return None if array is None else array[:rows]
+
         return Log(
-            times=self.loggers["state"].FindLog(root_context).sample_times().copy(),
-            q=x[:, :nq],
-            v=x[:, nq:],
-            actuation=data("actuation"),
-            desired=data("desired"),
-            measure=data("measure")[:, 0],
-            commanded=data("commanded"),
-            mode=None if mode is None else mode[:, 0],
-            residual=data("residual"),
-            threshold=data("threshold"),
+            times=self.loggers["state"].FindLog(root_context).sample_times()[:rows].copy(),
+            q=x[:rows, :nq],
+            v=x[:rows, nq:],
+            actuation=cut(data("actuation")),
+            desired=cut(data("desired")),
+            measure=data("measure")[:rows, 0],
+            commanded=cut(data("commanded")),
+            mode=None if mode is None else mode[:rows, 0],
+            residual=cut(data("residual")),
+            threshold=cut(data("threshold")),
         )
 
 

@@ -334,6 +334,14 @@ def _check_physical(plant: MultibodyPlant, model: ModelFile):
                 "inequality)"
             )
     for joint in (plant.get_joint(i) for i in plant.GetJointIndices()):
+        if joint.num_positions() == 1:
+            lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+            if lower == upper:  # a joint that cannot move: no map, no start, no motion
+                raise FreeswingError(
+                    f"the model file {model.file!r}: joint {joint.name()!r} has equal limits "
+                    f"[{lower:g}, {upper:g}], so it cannot move; lock it (model.locked_joints) "
+                    "or give it a range"
+                )
         for frame in (joint.frame_on_parent(), joint.frame_on_child()):
             offset = frame.GetFixedPoseInBodyFrame().translation()
             if not np.all(np.isfinite(offset)) or np.abs(offset).max() > MAX_OFFSET_M:
@@ -421,6 +429,12 @@ def _lock_joints(plant: MultibodyPlant, model: ModelFile, notes: list) -> None:
             raise FreeswingError(
                 f"model.locked_joints names {name!r}, which is not a joint of the model; "
                 f"its joints are {', '.join(joints)}"
+            )
+        lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        if isinstance(joint, PrismaticJoint | RevoluteJoint) and not lower <= value <= upper:
+            raise FreeswingError(
+                f"model.locked_joints.{name} = {value:g} lies outside the joint's limits "
+                f"[{lower:g}, {upper:g}] in the model file"
             )
         if isinstance(joint, PrismaticJoint):
             X_FM = RigidTransform(np.asarray(joint.translation_axis()) * value)

@@ -40,8 +40,10 @@ from freeswing.systems.faults import (
     DEFAULT_CHECK_PERIOD,
     DETECTION_METHODS,
     FAULT_MODES,
+    MAX_OBSERVER_GAIN,
 )
 from freeswing.systems.rest import HoldSettings
+from freeswing.systems.sensing import MAX_STD
 from freeswing.systems.trajectories import MAX_PATH_COORDINATE_M, MAX_SWEEP_RAD
 
 INITIAL_RULES = ("auto", "hanging", "ik")
@@ -75,6 +77,8 @@ DEFAULT_LOG_PERIOD = 0.01
 # The largest |q0| (rad or m): at 1e6 a double still resolves 1e-10; at 1e16 a joint
 # cannot move by less than a whole radian.
 MAX_ABS_POSITION = 1e6
+# The largest |v0| (rad/s or m/s): a thousand times the guard's default rate bound.
+MAX_ABS_RATE = 1e6
 
 
 def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
@@ -129,6 +133,13 @@ def _check_types(obj, prefix: str, *, skip=()) -> None:
             key = f"{prefix}.{f.name}" if prefix else f.name
             shown = " ".join(repr(value).split())  # one line, a numpy array's too
             raise FreeswingError(f"{key} must be {_type_name(hints[f.name])}, got {shown}")
+        # A list field given a tuple or a numpy array holds the list the YAML walk would
+        # make (an array's == is elementwise: two scenarios could not be compared).
+        if typing.get_origin(hints[f.name]) is list and not isinstance(value, list):
+            if isinstance(value, tuple):
+                object.__setattr__(obj, f.name, list(value))
+            elif hasattr(value, "tolist"):  # a numpy array
+                object.__setattr__(obj, f.name, value.tolist())
 
 
 def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> list[float]:
@@ -254,7 +265,10 @@ class Payload:
                 f"model.payload.mass must lie within {low:g}..{high:g} kg (as a link's), got "
                 f"{self.mass!r}"
             )
-        _finite_list("model.payload.center_of_mass", self.center_of_mass, size=3)
+        _within(
+            "model.payload.center_of_mass",
+            _finite_list("model.payload.center_of_mass", self.center_of_mass, size=3),
+        )
         moments = _finite_list("model.payload.inertia", self.inertia, sizes=(0, 3))
         if moments:
             a, b, c = sorted(moments)
@@ -537,11 +551,25 @@ class WaypointsPath:
             raise FreeswingError(f"path.points must be a list of waypoints, got {self.points!r}")
         if len(self.points) < 2:
             raise FreeswingError(f"path.points needs at least two waypoints, got {self.points!r}")
+        if len(self.points) > MAX_LIST_ITEMS:  # what a scenario file may hold, so its YAML reloads
+            raise FreeswingError(
+                f"path.points holds {len(self.points):,} waypoints, more than a list's "
+                f"{MAX_LIST_ITEMS:,}"
+            )
         first = _within(
             "path.points[0]", _finite_list("path.points[0]", self.points[0], sizes=(1, 2, 3))
         )
+        previous = first
         for i, point in enumerate(self.points[1:], start=1):
-            _within(f"path.points[{i}]", _finite_list(f"path.points[{i}]", point, size=len(first)))
+            point = _within(
+                f"path.points[{i}]", _finite_list(f"path.points[{i}]", point, size=len(first))
+            )
+            if point == previous:  # the source's rule, where the scenario is made
+                raise FreeswingError(
+                    f"path.points[{i - 1}] and path.points[{i}] are the same point {point}: "
+                    "a segment needs two distinct waypoints"
+                )
+            previous = point
         _check_t_final(self.t_final)
 
     @property
@@ -616,7 +644,11 @@ class InitialState:
                     f"initial.q0[{i}] must lie within +-{MAX_ABS_POSITION:g} (rad or m), got "
                     f"{x:g}: beyond it a joint's angle has no precision left to move by"
                 )
-        _finite_list("initial.v0", self.v0)
+        for i, x in enumerate(_finite_list("initial.v0", self.v0)):
+            if abs(x) > MAX_ABS_RATE:
+                raise FreeswingError(
+                    f"initial.v0[{i}] must lie within +-{MAX_ABS_RATE:g} (rad/s or m/s), got {x:g}"
+                )
         _finite_list("initial.seed", self.seed)
         _one_of("initial.rule", self.rule, INITIAL_RULES)
         _angles(
@@ -828,6 +860,11 @@ class FailureSpec:
         _one_of("failure.mode", self.mode, FAULT_MODES)
         _one_of("failure.detection", self.detection, DETECTION_METHODS)
         _finite("failure.observer_gain", self.observer_gain, positive=True)
+        if self.observer_gain > MAX_OBSERVER_GAIN:
+            raise FreeswingError(
+                f"failure.observer_gain must be at most {MAX_OBSERVER_GAIN:g} 1/s, got "
+                f"{self.observer_gain!r}"
+            )
         _finite("failure.threshold", self.threshold, positive=True)
         _finite("failure.told_delay", self.told_delay, nonnegative=True)
         _finite("failure.check_period", self.check_period, positive=True)
@@ -862,6 +899,11 @@ class SensingSettings:
             values = _finite_list(f"sensing.{key}", getattr(self, key))
             if any(x < 0.0 for x in values):
                 raise FreeswingError(f"sensing.{key} must be >= 0, got {getattr(self, key)!r}")
+            if any(x > MAX_STD for x in values):
+                raise FreeswingError(
+                    f"sensing.{key} must be at most {MAX_STD:g} (rad or m, per s), got "
+                    f"{getattr(self, key)!r}"
+                )
         if not isinstance(self.delay, bool):
             raise FreeswingError(f"sensing.delay must be true or false, got {self.delay!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -1181,7 +1223,13 @@ def _type_name(schema) -> str:
     if origin is list:
         return f"a list of {_type_name(typing.get_args(schema)[0]).removeprefix('a ')}s"
     if origin is dict:
-        return "a mapping"
+        key_type, value_type = typing.get_args(schema) or (str, typing.Any)
+        if value_type is typing.Any:
+            return "a mapping"
+        return (
+            f"a mapping of {_type_name(key_type).removeprefix('a ')}s to "
+            f"{_type_name(value_type).removeprefix('a ')}s"
+        )
     if origin in (typing.Union, types.UnionType):
         return " or ".join(_type_name(a) for a in typing.get_args(schema) if a is not type(None))
     return f"a {schema.__name__} mapping"
@@ -1254,7 +1302,15 @@ def _build(value, schema, key: str, default=None):
         if type(default) is schema:
             inherited = {f.name: getattr(default, f.name) for f in dataclasses.fields(schema)}
             fields = {**inherited, **fields}
-        return schema(**fields)
+        try:
+            return schema(**fields)
+        except FreeswingError as error:
+            if key != "controller_model":
+                raise
+            # A model's checks name its fields "model.x" (or none): here it is the other one.
+            text = str(error)
+            text = "controller_" + text if text.startswith("model.") else f"{key}: {text}"
+            raise FreeswingError(text) from None
     if origin is list:
         number = isinstance(value, int | float) and not isinstance(value, bool)
         if number and typing.get_args(schema)[0] is float:
@@ -1365,6 +1421,8 @@ def load_scenario(filename: str | os.PathLike) -> Scenario:
 
 def read_scenario(name: str | os.PathLike) -> Scenario:
     """A scenario file, or (when no such file exists) a shipped scenario of that name."""
+    if isinstance(name, str) and not name.strip():
+        raise FreeswingError(f"the scenario must name a file or a shipped scenario, got {name!r}")
     if (
         isinstance(name, str)
         and "\0" not in name

@@ -647,9 +647,11 @@ class CartesianUnderactuatedController(LeafSystem):
         J_tilde = D.dot(W_inverse)
         gram = J_tilde.dot(J_tilde.T)
         if lam > 0.0:  # near a singularity: damped like D#, scaled to J~
-            gram.flat[:: gram.shape[0] + 1] += (
-                lam * lam * np.trace(gram) / max(np.trace(D.dot(D.T)), 1e-300)
-            )
+            # lambda^2 in J~'s units; where D vanishes (a task row no joint moves) J~
+            # does too, and lambda^2 itself keeps the inverse finite (the projector is I).
+            trace_D = np.trace(D.dot(D.T))
+            scale = np.trace(gram) / trace_D if trace_D > 0.0 else 1.0
+            gram.flat[:: gram.shape[0] + 1] += lam * lam * (scale if scale > 0.0 else 1.0)
         projector = self._eye_live - J_tilde.T.dot(_inverse(gram).dot(J_tilde))
         G = W_inverse.dot(projector)
         c = M_inv_B.T.dot(evaluation.F)  # B^T M^-1 F

@@ -504,10 +504,20 @@ def decoupling_matrix(
 
 
 def singularity_measure(D: Array("...", "m", "r")) -> np.ndarray:
-    """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0."""
-    if D.ndim == 2:
-        return _determinant(D @ D.T)
-    return np.linalg.det(D @ np.swapaxes(D, -1, -2))
+    """det(D D^T), the paper's measure (Remark 2, Section 4); >= 0. A measure past the
+    float range is refused, as ``determinant`` refuses one."""
+    with np.errstate(all="ignore"):  # an overflow is refused below, in words
+        if D.ndim == 2:
+            measure = _determinant_of(D @ D.T)
+            finite = math.isfinite(measure)
+        else:
+            measure = np.linalg.det(D @ np.swapaxes(D, -1, -2))
+            finite = bool(np.isfinite(measure).all())
+    if not finite:
+        raise FreeswingError(
+            f"singularity_measure(): det(D D^T) leaves the float range, got D = {shown(D)}"
+        )
+    return measure
 
 
 def _determinant_of(A) -> float:
@@ -1025,6 +1035,11 @@ class DecouplingEvaluator:
             forces = self.make_forces()
         evaluation = self.evaluate_task(context, forces)
         v = self.plant.GetVelocities(context)
+        if not (np.isfinite(evaluation.b).all() and np.isfinite(evaluation.F).all()):
+            raise FreeswingError(
+                f"terms(): the velocity terms at this state pass the float range (F or b not "
+                f"finite) at v = {shown(v)}"
+            )
         return DecouplingTerms(
             p=evaluation.p,
             pdot=evaluation.J @ v,

@@ -146,6 +146,11 @@ def check_fault_mode(mode: str) -> str:
     return mode
 
 
+# The largest observer gain K_O (1/s): the residual's bandwidth; beyond 1e6 1/s it is
+# past any joint sensor's, and the observer's products leave the floats.
+MAX_OBSERVER_GAIN = 1e6
+
+
 def _check_positive(name: str, value) -> float:
     try:
         return check_number(name, value, positive=True)
@@ -460,7 +465,13 @@ def saturation_counts(saturated_log: np.ndarray) -> np.ndarray:
             "saturation_counts(): saturated_log must be a 2-D array (N samples x nu), got "
             f"shape {np.shape(saturated_log)}"
         )
-    return np.count_nonzero(np.asarray(saturated_log) > 0.5, axis=0)
+    log = np.asarray(saturated_log)
+    if log.dtype.kind not in "biuf" or not np.isin(log, (0, 1)).all():
+        raise FreeswingError(
+            "saturation_counts(): saturated_log must hold 0/1 (or true/false) samples, got "
+            f"{shown(saturated_log)}"
+        )
+    return np.count_nonzero(log > 0.5, axis=0)
 
 
 @dataclass(frozen=True)
@@ -708,6 +719,11 @@ class MomentumObserver(LeafSystem):
         check_finalized(plant, "the observer's plant")
         self._plant = plant
         self._gain = _check_positive("the observer gain", gain)
+        if self._gain > MAX_OBSERVER_GAIN:
+            raise FreeswingError(
+                f"the observer gain must be at most {MAX_OBSERVER_GAIN:g} 1/s (a bandwidth "
+                f"far past any sensor's), got {gain!r}"
+            )
         self._B = np.asarray(plant.MakeActuationMatrix(), dtype=float)
         nv = plant.num_velocities()
         nx = plant.num_positions() + nv

@@ -16,6 +16,11 @@ from freeswing.systems.dynamics import FreeswingError, check_period
 _NOISE_BLOCK = 1024
 
 
+# The largest noise standard deviation (rad or m, rad/s or m/s): a joint's whole range
+# (MAX_ABS_POSITION of a scenario) and more; beyond, a noisy state overflows the law.
+MAX_STD = 1e6
+
+
 def _standard_deviations(name: str, value, size: int) -> np.ndarray:
     try:
         values = np.asarray(value, dtype=float).reshape(-1)
@@ -27,6 +32,8 @@ def _standard_deviations(name: str, value, size: int) -> np.ndarray:
         raise FreeswingError(
             f"{name} must be one finite number >= 0 or {size} of them, got {value!r}"
         )
+    if np.any(values > MAX_STD):
+        raise FreeswingError(f"{name} must be at most {MAX_STD:g} (rad or m, per s), got {value!r}")
     return values
 
 

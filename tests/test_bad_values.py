@@ -454,11 +454,11 @@ def test_a_runaway_state_is_named_not_silent():
     assert guarded.stop["criterion"] == "guard.max_abs_joint_rate_rad_per_s"
     assert guarded.stop["time_s"] == 0.0 and guarded.stop["value"] == 1e5
     assert "a joint rate of 1e+05 rad/s exceeds 1000 rad/s" in guarded.message
-    overflow = dataclasses.replace(fast, initial=InitialState(q0=Q0, v0=[0.0, 1e308, 0.0]))
-    with np.errstate(over="ignore", invalid="ignore"):
-        # Not one sample can be taken (the loggers' first sample needs the torque): refused.
-        with pytest.raises(FreeswingError, match="cannot start: .*actuation overflowed at t = 0"):
-            run(overflow)
+    # 1e308 rad/s overflowed the torque before the first sample; a start is now at most
+    # 1e6 rad/s, refused where it enters (the controller's own overflow sentence is
+    # tested in test_pass11 on a state set by hand).
+    with pytest.raises(FreeswingError, match=r"initial.v0\[1\] must lie within \+-1e\+06"):
+        InitialState(q0=Q0, v0=[0.0, 1e308, 0.0])
 
 
 def test_a_run_has_a_wall_clock_budget():

@@ -318,13 +318,13 @@ def test_a_torque_that_overflows_is_named(tmp_path):
         "freeswing: error: kd must be at most 1e+12 (a bandwidth of 1e6 rad/s), got [1e+300]"
     )
     assert not (tmp_path / "o").exists()
-    # At t = 0 itself (a start at 1e308 rad/s) not one sample exists: refused, nothing written.
+    # A start at 1e308 rad/s overflowed at t = 0; a start is now bounded where it enters.
     result = freeswing(
         "run", "figure7", "--set", "initial.v0=[0, 1e+308, 0]", "--set",
         "guard.max_abs_joint_rate_rad_per_s=0", "--set", "guard.max_abs_torque_Nm=0",
         "--out", tmp_path / "p", "--quiet",
     )  # fmt: skip
-    assert_one_sentence(result, "the run cannot start: the simulation broke down")
+    assert_one_sentence(result, "initial.v0[1] must lie within +-1e+06 (rad/s or m/s)")
     assert not (tmp_path / "p").exists()
 
 
