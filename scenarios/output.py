@@ -91,6 +91,14 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(errno, os.strerror(errno), str(b))
 
 
+def out_path(path: str | os.PathLike) -> Path:
+    """``--out`` as a Path; refuses an empty one (``Path("")`` is the folder a command
+    runs in, which no command writes into), in the words of every command."""
+    if not str(path).strip():
+        raise FreeswingError(f"--out must name a folder, got {str(path)!r}")
+    return Path(path)
+
+
 def _check_file_name(who: str, name: str) -> None:
     """``name`` is one plain file name inside the folder (the folders hold no subfolders):
     not empty, no path separator, not '.' or '..', no NUL, at most MAX_NAME_BYTES bytes."""
@@ -152,8 +160,7 @@ class OutputFolder:
         command: str,
         kind: Literal["run", "sweep", "collection"] | None = None,
     ):
-        if not str(path).strip():
-            raise FreeswingError("--out must name a folder, got ''")
+        out_path(path)
         if "\x00" in os.fsdecode(path):
             raise FreeswingError(f"--out must be a path without NUL characters, got {str(path)!r}")
         name = os.fsencode(Path(path).name)

@@ -71,7 +71,7 @@ from freeswing.scenarios.files import (
     run_files,
     sweep_files,
 )
-from freeswing.scenarios.output import MARKER_KEY, OutputFolder
+from freeswing.scenarios.output import MARKER_KEY, OutputFolder, out_path
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 from freeswing.signals import held as signals_held
@@ -592,8 +592,8 @@ def run(args: argparse.Namespace) -> int:
     """``freeswing reproduce``: ``args`` its parsed command line; returns the exit code."""
     check_parsed(args, "run", sys.modules[__name__])
     start = time.perf_counter()
+    out = Path(COMMITTED_FIGURES) if args.update_figures else out_path(args.out)
     check_robots()
-    out = Path(COMMITTED_FIGURES if args.update_figures else args.out)
     jobs = figure_jobs()
     # Every folder is checked before any work; the index is a folder of folders, each
     # figure's a run's, each study's a sweep's.

@@ -33,7 +33,14 @@ from freeswing.diagrams.scenario import (
 )
 from freeswing.signals import Terminated, held
 from freeswing.sweeps.tables import rows_table
-from freeswing.sweeps.tasks import RESULT_COLUMNS, ROW_OUTCOMES, empty_row, run_task, yaml_key
+from freeswing.sweeps.tasks import (
+    RESULT_COLUMNS,
+    ROW_OUTCOMES,
+    column_kind,
+    empty_row,
+    run_task,
+    yaml_key,
+)
 from freeswing.sweeps.variations import (
     Task,
     Variation,
@@ -528,6 +535,14 @@ def run_sweep(
                     f"run_sweep(): done: the outcome of task {shown(task.key)} must be one of "
                     f"{', '.join(ROW_OUTCOMES)}, got {shown(outcome)}"
                 )
+            for column in RESULT_COLUMNS:  # what a real row holds (run_task, empty_row)
+                value = row.get(column)
+                kind = column_kind(column, value)
+                if kind is not None:
+                    raise FreeswingError(
+                        f"run_sweep(): done: the {column} of task {shown(task.key)} must be "
+                        f"{kind}, got {shown(value)}"
+                    )
             result.finished[task.key] = _row(task, row)
     result.skipped = len(result.finished)
     todo = [t for t in tasks if t.key not in result.finished]

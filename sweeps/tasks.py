@@ -52,6 +52,27 @@ RESULT_COLUMNS = (
     "finished_at",
 )
 
+# What each result column holds: text, a flag, or a (finite) number; any of them may be
+# None (a task that did not simulate, a column a row lacks).
+TEXT_COLUMNS = ("outcome", "message", "finished_at")
+FLAG_COLUMNS = ("certified",)
+NUMBER_COLUMNS = tuple(c for c in RESULT_COLUMNS if c not in TEXT_COLUMNS + FLAG_COLUMNS)
+
+
+def column_kind(column: str, value) -> str | None:
+    """What ``column`` of a row must hold when ``value`` is not that; None when it is."""
+    if value is None:
+        return None
+    if column in TEXT_COLUMNS:
+        return None if isinstance(value, str) else "text or None"
+    if column in FLAG_COLUMNS:
+        return None if isinstance(value, bool) else "true, false or None"
+    if column in NUMBER_COLUMNS:
+        number = isinstance(value, int | float) and not isinstance(value, bool)
+        return None if number and math.isfinite(value) else "a finite number or None"
+    raise FreeswingError(f"column_kind(): {column!r} is not a result column")
+
+
 # Columns a sweep's figure can show.
 METRICS = ("stop_time_s", *SUMMARY_COLUMNS, "task_seconds")
 DEFAULT_METRIC = "max_abs_torque_Nm"

@@ -26,6 +26,7 @@ matches finished rows by.
 from __future__ import annotations
 
 import builtins
+import contextvars
 import itertools
 import json
 import math
@@ -44,7 +45,7 @@ from freeswing.diagrams.scenario import (
     with_value,
 )
 from freeswing.sweeps.tasks import yaml_key
-from freeswing.systems.arguments import Count, check_arguments, shown
+from freeswing.systems.arguments import Count, check_arguments, check_fields, shown
 from freeswing.systems.dynamics import FreeswingError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -90,7 +91,7 @@ class Variation:
             raise FreeswingError(f"--vary {self.key} gives no values")
         if len(self.labels) != len(self.values):
             raise FreeswingError(f"--vary {self.key}: one label per value is needed")
-        seen = set()
+        seen = {}
         for value, label in zip(self.values, self.labels):
             bad = _not_finite(value)
             if bad is not None:
@@ -106,8 +107,13 @@ class Variation:
                     f"mappings), got {shown(value)}"
                 ) from None
             if canonical in seen:
-                raise FreeswingError(f"--vary {self.key} lists the value {label} twice")
-            seen.add(canonical)
+                # The value as parse_vary writes it (a number, a string, a boolean, a
+                # kind's defaults), else as its label or JSON; both labels when they differ.
+                first, made = seen[canonical], _value_label(value)
+                text = made if made is not None else label if first == label else canonical
+                labels = "" if first == label else f" (labelled {first!r} and {label!r})"
+                raise FreeswingError(f"--vary {self.key} lists the value {text} twice{labels}")
+            seen[canonical] = label
         given = {}
         for value, label in zip(self.values, self.labels):
             made = _value_label(value)
@@ -226,7 +232,15 @@ def _range(key: str, item: str, parts: list[str]) -> list:
         raise FreeswingError(
             f"{where}: {n:,} values is more than a sweep runs ({MAX_TASKS:,} tasks at most)"
         )
-    values = [_round(x) for x in np.linspace(a, b, n)]
+    # b - a (and so the step) and the values between the ends must be floats: 1e308:-1e308
+    # has a step past the float range, and numpy's arithmetic would make NaNs of it.
+    if not math.isfinite(b - a):
+        raise FreeswingError(f"{where}: the range's values pass the float range")
+    with np.errstate(over="ignore", invalid="ignore"):
+        spaced = np.linspace(a, b, n)
+    values = [_round(x) for x in spaced]
+    if not all(math.isfinite(x) for x in values):
+        raise FreeswingError(f"{where}: the range's values pass the float range")
     if _WHOLE.match(a_text) and _WHOLE.match(b_text) and all(x.is_integer() for x in values):
         return [int(x) for x in values]
     return values
@@ -300,6 +314,10 @@ class Task:
         scenario: the base scenario with those values.
         yaml: the scenario's YAML text (what travels to a worker).
         key: ``task_key`` of the scenario (the hash of ``yaml``).
+
+    A key that is not the hash of ``yaml``, or a ``yaml`` that is not
+    ``dump_scenario(scenario)``, is refused (expand's tasks are checked without
+    writing their YAML a second time).
     """
 
     index: Count
@@ -307,6 +325,39 @@ class Task:
     scenario: Scenario
     yaml: str
     key: str
+
+    def __post_init__(self):
+        check_fields(self)
+        if self.key != yaml_key(self.yaml):
+            raise FreeswingError(
+                f"Task(): key {self.key!r} is not the key of its YAML text "
+                f"({yaml_key(self.yaml)!r}, yaml_key(yaml))"
+            )
+        made = _VOUCHED.get()
+        if made is not None and made[0] is self.scenario and made[1] is self.yaml:
+            return  # _task wrote this YAML of this scenario a moment ago
+        if self.yaml != dump_scenario(self.scenario):
+            raise FreeswingError(
+                f"Task(): yaml is not the YAML text of its scenario {self.scenario.name!r} "
+                f"(dump_scenario(scenario)), got {shown(self.yaml)}"
+            )
+
+
+# (scenario, its YAML text) while _task builds the Task of them: the one Task whose YAML
+# need not be written again to be checked (writing it costs 1.5 ms, expand's own 4 ms).
+_VOUCHED: contextvars.ContextVar[tuple | None] = contextvars.ContextVar(
+    "freeswing_vouched_task", default=None
+)
+
+
+def _task(index: int, values: tuple, scenario: Scenario) -> Task:
+    """The Task of a scenario, its YAML written once."""
+    text = dump_scenario(scenario)
+    token = _VOUCHED.set((scenario, text))
+    try:
+        return Task(index=index, values=values, scenario=scenario, yaml=text, key=yaml_key(text))
+    finally:
+        _VOUCHED.reset(token)
 
 
 def task_key(scenario: Scenario) -> str:
@@ -390,9 +441,9 @@ def expand(
         scenario = base
         for variation, value in builtins.zip(variations, values):
             scenario = with_value(scenario, variation.key, value)
-        text = dump_scenario(scenario)
-        key = yaml_key(text)
         pairs = tuple((v.key, value) for v, value in builtins.zip(variations, values))
+        task = _task(index, pairs, scenario)
+        key = task.key
         if key in seen:
             first = ", ".join(f"{k}={json.dumps(x)}" for k, x in seen[key])
             again = ", ".join(f"{k}={json.dumps(x)}" for k, x in pairs)
@@ -400,7 +451,7 @@ def expand(
                 f"two tasks of the sweep are the same scenario: {first} and {again}"
             )
         seen[key] = pairs
-        tasks.append(Task(index=index, values=pairs, scenario=scenario, yaml=text, key=key))
+        tasks.append(task)
         if progress is not None:
             progress(index + 1, len(everything))
     return tasks

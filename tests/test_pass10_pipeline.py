@@ -87,8 +87,12 @@ def test_tasks_of_other_values_or_counts_or_order_are_refused(ran):
     renumbered = [dataclasses.replace(t, index=i) for i, t in enumerate(good[::-1])]
     _refused(ran, renumbered, "task 0 has path.t_final=0.4, the variations give path.t_final=0.3")
     _refused(ran, [good[0], good[0]], "task 1 of the list has the index 0")
-    # A task whose YAML is not the one its key names (the YAML is what a worker runs).
-    edited = dataclasses.replace(good[1], yaml=good[1].yaml.replace("0.4", "0.45"))
+    # A task whose YAML is not the one its key names (the YAML is what a worker runs):
+    # Task() itself refuses one (pass 11), so it is changed behind its checks here.
+    with pytest.raises(FreeswingError, match=r"Task\(\): key .* is not the key of its YAML"):
+        dataclasses.replace(good[1], yaml=good[1].yaml.replace("0.4", "0.45"))
+    edited = dataclasses.replace(good[1])
+    object.__setattr__(edited, "yaml", good[1].yaml.replace("0.4", "0.45"))
     _refused(ran, [good[0], edited], f"task 1's key '{good[1].key}' is not the key of its YAML")
     # Zip and product give other tasks of the same variations.
     pair = [parse_vary("path.t_final=0.3,0.4"), parse_vary("controller.kp=1,2")]
