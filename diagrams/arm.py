@@ -10,6 +10,7 @@ along -y.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Annotated
@@ -356,11 +357,15 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     return np.concatenate([zeros, points], axis=-2)
 
 
+# The largest angle a start takes (rad): 1,000 turns, a scenario's bound on angles.
+MAX_ANGLE_RAD = math.radians(360_000.0)
+
+
 def hanging_configuration(
     params: ArmParameters,
     tip: ArrayLike,
     elbow_up: bool = True,
-    passive_angle: float = -np.pi / 2,
+    passive_angle: Annotated[float, Range(-MAX_ANGLE_RAD, MAX_ANGLE_RAD)] = -np.pi / 2,
 ) -> np.ndarray:
     """The default initial configuration (the README's "paper's choices", item 4).
 

@@ -1132,6 +1132,31 @@ def _bool(loader, node):
 
 
 _Loader.add_constructor(_BOOL_TAG, _bool)
+
+
+def _tagged_number(loader, node):
+    """``!!int`` and ``!!float`` by YAML 1.2's rules too: ``!!int 010`` is 10, not octal 8,
+    and ``1:30``, ``1_000``, ``0b101`` or text that is no number are refused by name."""
+    text = loader.construct_scalar(node) if isinstance(node, yaml.ScalarNode) else None
+    tag = "int" if node.tag == _INT_TAG else "float"
+    if isinstance(text, str):
+        if _INT.match(text):
+            return int(text) if tag == "int" else float(text)
+        if _LONG_INT.match(text):  # more than 18 digits: the float it stands for
+            return float(text)
+        if tag == "float" and _FLOAT.match(text):
+            special = text.lstrip("+-").lower()
+            if special in (".inf", ".nan"):
+                return float(("-" if text.startswith("-") else "") + special[1:])
+            return float(text)
+    raise FreeswingError(
+        f"{text if text is not None else 'a collection'!r} (line {node.start_mark.line + 1}) is "
+        f"not a YAML 1.2 {'integer' if tag == 'int' else 'number'} for its !!{tag} tag"
+    )
+
+
+_Loader.add_constructor(_INT_TAG, _tagged_number)
+_Loader.add_constructor(_FLOAT_TAG, _tagged_number)
 _Loader.add_constructor(_TIMESTAMP_TAG, lambda loader, node: loader.construct_scalar(node))
 
 

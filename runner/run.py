@@ -187,6 +187,11 @@ class Run:
                     f"Run(): summary must be the run's (run_summary): its {key} must be {size} "
                     f"names, one per column of the log (the axes as letters), got {shown(value)}"
                 )
+        if s.get("scenario") != self.scenario.name:
+            raise FreeswingError(
+                f"Run(): summary must be the run's (run_summary) of its scenario: it names "
+                f"{shown(s.get('scenario'))}, the scenario is {self.scenario.name!r}"
+            )
         numbers = ("max_abs_torque_Nm", "singularity_threshold")
         for key in ("max_tracking_error_m", *numbers):
             value = s.get(key)

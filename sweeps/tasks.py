@@ -57,6 +57,9 @@ RESULT_COLUMNS = (
 TEXT_COLUMNS = ("outcome", "message", "finished_at")
 FLAG_COLUMNS = ("certified",)
 NUMBER_COLUMNS = tuple(c for c in RESULT_COLUMNS if c not in TEXT_COLUMNS + FLAG_COLUMNS)
+# Times, distances, magnitudes and turns travelled: never negative in a row a run made
+# (det(D D^T) may round to a hair below 0, so its minimum is not among them).
+NONNEGATIVE_COLUMNS = tuple(c for c in NUMBER_COLUMNS if c != "min_singularity_measure")
 
 
 def column_kind(column: str, value) -> str | None:
@@ -69,6 +72,9 @@ def column_kind(column: str, value) -> str | None:
         return None if isinstance(value, bool) else "true, false or None"
     if column in NUMBER_COLUMNS:
         number = isinstance(value, int | float) and not isinstance(value, bool)
+        if column in NONNEGATIVE_COLUMNS:
+            fits = number and math.isfinite(value) and value >= 0
+            return None if fits else "a finite number >= 0 or None"
         return None if number and math.isfinite(value) else "a finite number or None"
     raise FreeswingError(f"column_kind(): {column!r} is not a result column")
 

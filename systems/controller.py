@@ -408,7 +408,7 @@ class CartesianUnderactuatedController(LeafSystem):
         plant: MultibodyPlant,
         end_effector: EndEffector | Frame,
         config: ControllerConfig | ArrayLike | None = None,
-        point: ArrayLike | None = None,
+        point: ArrayLike | Annotated[str, "the axes of the older call form"] | None = None,
         axes: str | Sequence[int] | None = None,
         *,
         kp: ArrayLike | None = None,
@@ -425,6 +425,11 @@ class CartesianUnderactuatedController(LeafSystem):
                     f"config must be a ControllerConfig, got {type(config).__name__} {config!r}"
                 )
             config, point, axes = None, config, point if point is not None else axes
+        if isinstance(point, str):
+            raise FreeswingError(
+                f"point must be finite numbers (x, y, z in the frame), got {point!r}; the axes "
+                "go in axes="
+            )
         end_effector = _make_end_effector(end_effector, point, axes)
         if end_effector.frame.GetParentPlant() is not plant:
             raise FreeswingError(

@@ -533,7 +533,7 @@ def _fifth_api_cases():
         ),
         "a passive angle 'up'": (
             lambda: hanging_configuration(params, tip=(0.5, 0.0), passive_angle="up"),
-            "passive_angle must be a finite number, got 'up'",
+            "passive_angle must be a finite number within -6283.19..6283.19, got 'up'",
         ),
         "five angles for three links": (
             lambda: forward_kinematics(params, [0.0] * 5),

@@ -66,10 +66,12 @@ def _real_row(key: str) -> dict:
 @pytest.mark.parametrize(
     ("column", "value", "kind"),
     [
-        ("max_abs_torque_Nm", "lots", "a finite number or None"),
-        ("stop_time_s", True, "a finite number or None"),
-        ("task_seconds", float("nan"), "a finite number or None"),
-        ("sim_seconds", [1.0], "a finite number or None"),
+        ("max_abs_torque_Nm", "lots", "a finite number >= 0 or None"),
+        ("stop_time_s", True, "a finite number >= 0 or None"),
+        ("stop_time_s", -5.0, "a finite number >= 0 or None"),  # pass 12
+        ("task_seconds", float("nan"), "a finite number >= 0 or None"),
+        ("sim_seconds", [1.0], "a finite number >= 0 or None"),
+        ("min_singularity_measure", "x", "a finite number or None"),
         ("certified", "yes", "true, false or None"),
         ("certified", 1, "true, false or None"),
         ("message", 3, "text or None"),

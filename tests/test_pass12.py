@@ -1,0 +1,70 @@
+"""Fresh pass 12's findings: an explicit !!int or !!float tag reads by YAML 1.2's rules
+(it brought back 1.1's: !!int 010 was 8, !!float '1:30' 90, !!int 0.1 a traceback); an
+angle past 1,000 turns; a Run whose summary is of another scenario; the older call form
+of the controller with its axes as letters."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+from cli_helpers import assert_one_sentence, freeswing
+from refusals import not_refused
+
+from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
+from freeswing.diagrams.scenario import Scenario, parse_yaml, scenario_from_yaml, shipped_scenario
+from freeswing.runner import run
+from freeswing.systems.controller import CartesianUnderactuatedController
+
+
+@pytest.mark.parametrize(
+    "text",
+    ["!!int 010", "!!int '1:30'", "!!float '1:30'", "!!int 1_0", "!!float 1_0.5", "!!int 0b101",
+     "!!int 0.1", "!!int abc", "!!float [1]"],
+)  # fmt: skip
+def test_a_tagged_number_that_yaml_1_2_does_not_read_is_refused(text):
+    with pytest.raises(Exception) as caught:
+        scenario_from_yaml(f"hold_time: {text}\n")
+    assert type(caught.value).__name__ == "FreeswingError", caught.value
+    assert "is not a YAML 1.2" in str(caught.value)
+
+
+@pytest.mark.parametrize(
+    "text, value",
+    [("!!int 2", 2), ("!!float 2", 2.0), ("!!float 1.5", 1.5), ("!!float -.inf", -np.inf),
+     ("!!int 1234567890123456789012", 1.2345678901234568e21), ("2", 2), ("1.5e0", 1.5)],
+)  # fmt: skip
+def test_a_tagged_number_yaml_1_2_reads_is_its_value(text, value):
+    assert parse_yaml(f"a: {text}\n")["a"] == value
+
+
+def test_a_tagged_value_on_the_command_line_is_one_sentence(tmp_path):
+    result = freeswing("run", "figure7", "--set", "path.t_final=!!int 0.1", "--out", tmp_path)
+    assert_one_sentence(result, "'0.1' (line 1) is not a YAML 1.2 integer for its !!int tag")
+
+
+def test_records_and_calls_of_pass_12():
+    plant, arm = make_arm_plant(preset())
+    short = dataclasses.replace(shipped_scenario("figure7"), name="t")
+    short = dataclasses.replace(short, path=dataclasses.replace(short.path, t_final=0.05))
+    done = run(short)
+    cases = {
+        "a start angle of 1e300 rad": (
+            lambda: hanging_configuration(preset(), [1.0, 0.5], passive_angle=1e300),
+            r"passive_angle must be a finite number within -6283.19..6283.19",
+        ),
+        "a run given another scenario than its summary's": (
+            lambda: dataclasses.replace(done, scenario=Scenario(name="other")),
+            r"Run\(\): summary must be the run's .* it names 't', the scenario is 'other'",
+        ),
+        "axes in the point's place": (
+            lambda: CartesianUnderactuatedController(plant, arm.end_effector.frame, point="xy"),
+            r"point must be finite numbers \(x, y, z in the frame\), got 'xy'",
+        ),
+    }
+    assert not_refused(cases) == []
+    # The older call form (plant, frame, point, axes) takes the axes as letters.
+    frame = arm.end_effector.frame
+    law = CartesianUnderactuatedController(plant, frame, [1.0, 0.0, 0.0], "xy")
+    same = CartesianUnderactuatedController(plant, frame, [1.0, 0.0, 0.0], [0, 1])
+    assert law.end_effector.axes == same.end_effector.axes == (0, 1)
+    assert dataclasses.replace(done).scenario.name == "t"
