@@ -331,6 +331,11 @@ def make_arm_plant(params: ArmParameters) -> tuple[MultibodyPlant, PlanarArm]:
     return plant, arm
 
 
+# The largest |q| forward_kinematics takes (rad): a scenario's bound on a start (beyond,
+# an angle has no precision left to move by).
+MAX_ABS_ANGLE_RAD = 1e6
+
+
 def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     """Joint positions and tip in the plane, shape (..., n + 1, 2), base first.
 
@@ -338,8 +343,10 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     configuration; the controller reads kinematics from the plant.
     """
     q = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(q)):
-        raise FreeswingError(f"q must be finite joint angles (rad), got {q!r}")
+    if not np.all(np.isfinite(q)) or np.abs(q).max(initial=0.0) > MAX_ABS_ANGLE_RAD:
+        raise FreeswingError(
+            f"q must be finite joint angles within +-{MAX_ABS_ANGLE_RAD:g} rad, got {q!r}"
+        )
     if q.ndim == 0 or q.shape[-1] != params.n:
         raise FreeswingError(
             f"q must hold {params.n} joint angles (one per link) in its last axis, got shape "

@@ -908,6 +908,8 @@ class SensingSettings:
             raise FreeswingError(f"sensing.delay must be true or false, got {self.delay!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise FreeswingError(f"sensing.seed must be an integer >= 0, got {self.seed!r}")
+        if self.seed > 2**128 - 1:  # numpy's bound on a seed
+            raise FreeswingError(f"sensing.seed must be at most 2**128 - 1, got {self.seed!r}")
 
     @property
     def active(self) -> bool:

@@ -117,6 +117,15 @@ class Run:
             raise FreeswingError(
                 f"Run(): outcome must be one of {', '.join(OUTCOMES)}, got {shown(self.outcome)}"
             )
+        if "\n" in self.message or "\r" in self.message:  # the command line prints one line
+            raise FreeswingError(f"Run(): message must be one line, got {shown(self.message)}")
+        if (self.outcome == "completed") != (self.stop is None) and self.outcome != (
+            "tracking_lost"
+        ):
+            raise FreeswingError(
+                f"Run(): a completed run has no stop, and a stopped one its stop; got outcome "
+                f"{self.outcome!r} with stop {shown(self.stop)}"
+            )
         for name in ("tip", "snapshot_indices", "chain", "orientation_error"):
             value = getattr(self, name)
             if value is not None:
@@ -187,6 +196,13 @@ class Run:
                     f"Run(): summary must be the run's (run_summary): its {key} must be {size} "
                     f"names, one per column of the log (the axes as letters), got {shown(value)}"
                 )
+        if s.get("outcome", self.outcome) != self.outcome:
+            raise FreeswingError(
+                f"Run(): summary must be the run's: its outcome is {shown(s.get('outcome'))}, "
+                f"the run's {self.outcome!r}"
+            )
+        if self.tip.dtype.kind == "f" and not np.isfinite(self.tip).all():
+            raise FreeswingError(f"Run(): tip must be finite positions, got {shown(self.tip)}")
         if s.get("scenario") != self.scenario.name:
             raise FreeswingError(
                 f"Run(): summary must be the run's (run_summary) of its scenario: it names "

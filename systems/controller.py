@@ -41,6 +41,8 @@ DEFAULT_KP = 1000.0
 # 1e6 rad/s is far past any robot's; beyond, the law's products leave the floats.
 MAX_GAIN = 1e12
 MAX_POSTURE_FREQUENCY = 1e6
+# The largest posture damping ratio: 2 zeta w_n stays within MAX_GAIN's bandwidth.
+MAX_DAMPING_RATIO = 1e6
 DEFAULT_KD = 2.0 * np.sqrt(1000.0)
 
 
@@ -160,6 +162,11 @@ class ControllerConfig:
                 f"stop_at_singularity must be true or false, got {self.stop_at_singularity!r}"
             )
         null = _finite_number("null_space_damping", self.null_space_damping)
+        if null > MAX_GAIN:
+            raise FreeswingError(
+                f"null_space_damping must be at most {MAX_GAIN:g} N m s/rad, got "
+                f"{self.null_space_damping!r}"
+            )
         object.__setattr__(self, "null_space_damping", null)
         frequency = _finite_number("posture_frequency", self.posture_frequency)
         if not 0.0 <= frequency <= MAX_POSTURE_FREQUENCY:
@@ -169,6 +176,11 @@ class ControllerConfig:
             )
         object.__setattr__(self, "posture_frequency", frequency)
         ratio = check_number("posture_damping_ratio", self.posture_damping_ratio, positive=True)
+        if ratio > MAX_DAMPING_RATIO:
+            raise FreeswingError(
+                f"posture_damping_ratio must be at most {MAX_DAMPING_RATIO:g}, got "
+                f"{self.posture_damping_ratio!r}"
+            )
         object.__setattr__(self, "posture_damping_ratio", ratio)
         posture = _number_list("posture", self.posture)
         if not all(math.isfinite(x) for x in posture):

@@ -68,3 +68,51 @@ def test_records_and_calls_of_pass_12():
     same = CartesianUnderactuatedController(plant, frame, [1.0, 0.0, 0.0], [0, 1])
     assert law.end_effector.axes == same.end_effector.axes == (0, 1)
     assert dataclasses.replace(done).scenario.name == "t"
+
+
+def test_pass_13s_findings_are_one_sentence():
+    from freeswing.diagrams.arm import forward_kinematics
+    from freeswing.diagrams.scenario import SensingSettings
+    from freeswing.systems.controller import ControllerConfig
+
+    short = dataclasses.replace(shipped_scenario("figure7"), name="t")
+    short = dataclasses.replace(short, path=dataclasses.replace(short.path, t_final=0.05))
+    done = run(short)
+    nan_tip = np.full_like(done.tip, np.nan)
+    cases = {
+        "a summary of another outcome": (
+            lambda: dataclasses.replace(done, summary={**done.summary, "outcome": "singularity"}),
+            r"Run\(\): summary must be the run's: its outcome is 'singularity'",
+        ),
+        "a tip of NaN": (
+            lambda: dataclasses.replace(done, tip=nan_tip),
+            r"Run\(\): tip must be finite positions",
+        ),
+        "a completed run with a stop": (
+            lambda: dataclasses.replace(done, stop={"t": "x"}),
+            r"Run\(\): a completed run has no stop",
+        ),
+        "a message of two lines": (
+            lambda: dataclasses.replace(done, message="a\nb"),
+            r"Run\(\): message must be one line",
+        ),
+        "a null-space damping of 1e300": (
+            lambda: ControllerConfig(null_space_damping=1e300),
+            r"null_space_damping must be at most 1e\+12 N m s/rad",
+        ),
+        "a posture damping ratio of 1e300": (
+            lambda: ControllerConfig(posture_damping_ratio=1e300),
+            r"posture_damping_ratio must be at most 1e\+06",
+        ),
+        "a seed past numpy's": (
+            lambda: SensingSettings(seed=2**200),
+            r"sensing.seed must be at most 2\*\*128 - 1",
+        ),
+        "an angle of 1e300 rad": (
+            lambda: forward_kinematics(preset(), [1e300, 0.0, 0.0]),
+            r"q must be finite joint angles within \+-1e\+06 rad",
+        ),
+    }
+    assert not_refused(cases) == []
+    assert SensingSettings(seed=2**128 - 1).seed == 2**128 - 1
+    assert forward_kinematics(preset(), [0.0, 0.0, 0.0])[-1].tolist() == [3.0, 0.0]
