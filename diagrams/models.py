@@ -136,6 +136,11 @@ def _first_line(error) -> str:
     return text.splitlines()[0] if text else type(error).__name__
 
 
+# Drake's words for a tag it skips: "The tag 'joint' found as a child of 'equality' is
+# currently unsupported and will be ignored."
+_IGNORED_TAG = re.compile(r"tag '([^']+)' found as a child of '([^']+)'")
+
+
 class _DrakeWarnings(logging.Handler):
     """Collects what Drake's parser logs, so a failed check is a refusal, not a warning."""
 
@@ -198,8 +203,22 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
         drake_log.removeHandler(caught)
         drake_log.propagate = propagate
         ignored = [r for r in caught.records if "is currently unsupported" in r.getMessage()]
+        tags = [_IGNORED_TAG.search(r.getMessage()) for r in ignored]
+        couplings = [m for m in tags if m is not None and m.group(2) == "equality"]
+        if couplings and parsed:
+            # MuJoCo's <equality> couplings (a joint, a weld, a connect): Drake drops them,
+            # and the model simulated would not be the one in the file (as a URDF <mimic>).
+            raise FreeswingError(
+                f"the model file {model.file!r} couples its bodies with <equality><"
+                f"{couplings[0].group(1)}>, which Drake ignores (the model simulated would not "
+                "be the file's): remove the coupling from the file"
+            )
         if ignored and notes is not None:
-            notes.append(f"Drake ignored {len(ignored)} tag(s) it does not support in {model.file}")
+            named = sorted({f"<{m.group(1)}> in <{m.group(2)}>" for m in tags if m is not None})
+            notes.append(
+                f"Drake ignored {len(ignored)} tag(s) it does not support in {model.file}"
+                + (f": {', '.join(named[:5])}" if named else "")
+            )
         for record in caught.records:
             if record in ignored:
                 continue

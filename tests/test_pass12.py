@@ -11,7 +11,13 @@ from cli_helpers import assert_one_sentence, freeswing
 from refusals import not_refused
 
 from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
-from freeswing.diagrams.scenario import Scenario, parse_yaml, scenario_from_yaml, shipped_scenario
+from freeswing.diagrams.scenario import (
+    ModelFile,
+    Scenario,
+    parse_yaml,
+    scenario_from_yaml,
+    shipped_scenario,
+)
 from freeswing.runner import run
 from freeswing.systems.controller import CartesianUnderactuatedController
 
@@ -116,3 +122,31 @@ def test_pass_13s_findings_are_one_sentence():
     assert not_refused(cases) == []
     assert SensingSettings(seed=2**128 - 1).seed == 2**128 - 1
     assert forward_kinematics(preset(), [0.0, 0.0, 0.0])[-1].tolist() == [3.0, 0.0]
+
+
+MJCF = """<mujoco model="mj"><worldbody><body name="b1" pos="0 0 0">
+<joint name="j1" type="hinge" axis="0 1 0"/>
+<geom type="capsule" fromto="0 0 0 0 0 -1" size="0.05" mass="1"/>
+<body name="b2" pos="0 0 -1"><joint name="j2" type="hinge" axis="0 1 0"/>
+<geom type="capsule" fromto="0 0 0 0 0 -1" size="0.05" mass="1"/></body></body></worldbody>
+<actuator><motor joint="j1" name="m1"/><motor joint="j2" name="m2"/></actuator>{equality}
+</mujoco>
+"""
+
+
+def test_a_mujoco_coupling_drake_drops_is_refused_and_skipped_tags_are_named(tmp_path):
+    from freeswing.diagrams.models import make_model_plant
+
+    (tmp_path / "m.xml").write_text(MJCF.format(equality=""))
+    model = ModelFile(file=str(tmp_path / "m.xml"), passive_joints=[], end_effector_frame="b2")
+    assert make_model_plant(model).plant.num_actuators() == 2
+    coupled = '<equality><joint joint1="j1" joint2="j2"/></equality>'
+    (tmp_path / "m.xml").write_text(MJCF.format(equality=coupled))
+    with pytest.raises(Exception, match=r"couples its bodies with <equality><joint>") as caught:
+        make_model_plant(model)
+    assert type(caught.value).__name__ == "FreeswingError"
+    (tmp_path / "m.xml").write_text(
+        MJCF.format(equality="").replace("<geom", '<site name="s"/><geom', 1)
+    )
+    notes = make_model_plant(model).notes
+    assert any("Drake ignored 1 tag(s)" in n and "<site> in <body>" in n for n in notes), notes
