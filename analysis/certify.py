@@ -51,6 +51,7 @@ from freeswing.systems.arguments import (
     check_arguments,
     check_fields,
     check_vector,
+    result_record,
     shown,
 )
 from freeswing.systems.dynamics import (
@@ -69,7 +70,7 @@ DEFAULT_PATH_SAMPLES = 1001
 MAX_PATH_SAMPLES = 1_000_000
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.analysis.certify_path()")
 class PathCertificate:
     """Whether a desired path lies inside the nonsingular region.
 
@@ -237,7 +238,7 @@ def certify_path(
     violation = _first_violation(region_map, points, times, rel, radius, classes, tolerance)
     if violation is None:
         interval = region_map.nonsingular_interval_of(radius_range[0])
-        return PathCertificate(
+        return PathCertificate._make(
             certified=True,
             message=(
                 f"the path is certified: its distance from the base stays within "
@@ -250,7 +251,7 @@ def certify_path(
 
     index, when, point = violation
     r, region, band, message = _violation_sentence(region_map, when, point, unit, time_name)
-    return PathCertificate(
+    return PathCertificate._make(
         certified=False,
         message=message,
         radius_range=radius_range,
@@ -466,7 +467,7 @@ class SamplingEvidence:
 SCENARIO_METHODS = ("regions", "sampling", "skipped")
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.analysis.certify.check_scenario()")
 class ScenarioCertificate:
     """What certification says of a scenario's path (and explicit start).
 
@@ -715,7 +716,7 @@ def certify_scenario(
             )
         start_tip = task_positions(plant, ee, q0[None, :])[0]
     if not handles.passive_joints:
-        return ScenarioCertificate(
+        return ScenarioCertificate._make(
             "skipped", True, False, "the arm has no passive joint: nothing to certify"
         )
     regions = None
@@ -749,7 +750,7 @@ def _grid_certificate(scenario, regions, source, start_tip) -> ScenarioCertifica
         certificates.insert(0, certify_path(regions, *approach))
     for certificate in certificates:
         if not certificate.certified:
-            return ScenarioCertificate(
+            return ScenarioCertificate._make(
                 "regions",
                 False,
                 True,
@@ -757,7 +758,7 @@ def _grid_certificate(scenario, regions, source, start_tip) -> ScenarioCertifica
                 path=certificates[-1],
                 unreachable=certificate.first_violation_region == "unreachable",
             )
-    return ScenarioCertificate(
+    return ScenarioCertificate._make(
         "regions", True, False, certificates[-1].message, path=certificates[-1]
     )
 
@@ -810,7 +811,7 @@ def _sampled_certificate(
             if fixed
             else "it is out of reach"
         )
-        return ScenarioCertificate(
+        return ScenarioCertificate._make(
             "sampling",
             False,
             True,
@@ -823,7 +824,7 @@ def _sampled_certificate(
         k = evidence.min_point_index
         text = ", ".join(f"{x:.3f}" for x in points[k])
         q_text = ", ".join(f"{x:.3f}" for x in evidence.min_q)
-        return ScenarioCertificate(
+        return ScenarioCertificate._make(
             "sampling",
             False,
             True,
@@ -831,7 +832,7 @@ def _sampled_certificate(
             f"its point ({text}) m with det(D D^T) = {evidence.min_measure:.3e} <= {eps:g}",
             evidence=evidence,
         )
-    return ScenarioCertificate(
+    return ScenarioCertificate._make(
         "sampling",
         True,
         False,

@@ -50,6 +50,7 @@ from freeswing.systems.arguments import (
     check_arguments,
     check_fields,
     check_vector,
+    result_record,
     shown,
 )
 from freeswing.systems.dynamics import (
@@ -63,7 +64,7 @@ from freeswing.systems.dynamics import (
 NONSINGULAR, SEMI_SINGULAR, UNREACHABLE = 0, 1, 2
 
 
-@dataclasses.dataclass(frozen=True)
+@result_record("freeswing.analysis.cartesian_regions()")
 class RegionMap:
     """Cartesian regions of an arm whose measure is invariant about its base.
 
@@ -305,7 +306,7 @@ def cartesian_regions(
         if hi >= reach_lo and lo <= reach_hi
     ]
     nonsingular = complement_intervals((reach_lo, reach_hi), semi)
-    return RegionMap(
+    return RegionMap._make(
         singularity_map=smap,
         plane_axes=(axes[0], axes[1]),
         center=center,

@@ -56,6 +56,7 @@ from freeswing.systems.arguments import (
     check_fields,
     check_vector,
     is_number,
+    result_record,
     shown,
 )
 from freeswing.systems.dynamics import (
@@ -172,7 +173,7 @@ class InvariantJoint:
             )
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.analysis.singularity_map()")
 class SingularityMap:
     """det(D D^T) over a grid of joint space, and the singular cells.
 
@@ -727,7 +728,7 @@ def singularity_map(
     singular_cells = threshold_cells.copy()
     for axis, crossing in enumerate(crossings):
         singular_cells |= cell_reduce(crossing, periodic, skip=axis)
-    return SingularityMap(
+    return SingularityMap._make(
         joints=tuple(sampled_joints),
         invariant_joints=tuple(invariant),
         q_nominal=_readonly(q_nominal),

@@ -45,7 +45,7 @@ from pydrake.systems.primitives import LogVectorOutput, PortSwitch, Saturation
 from freeswing.diagrams.models import ModelHandles, add_model, control_model
 from freeswing.diagrams.paths import make_source
 from freeswing.diagrams.scenario import FailureSpec, Scenario, check_scenario_argument
-from freeswing.systems.arguments import Of, check_arguments, check_fields, shown
+from freeswing.systems.arguments import Of, check_arguments, check_fields, result_record, shown
 from freeswing.systems.controller import CartesianUnderactuatedController, ControllerConfig
 from freeswing.systems.dynamics import EndEffector, FreeswingError
 from freeswing.systems.faults import (
@@ -216,7 +216,7 @@ def check_failure(
         )
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.runner.run() (a Run's log)")
 class Log:
     """What a closed loop logged, one row per sample (every log period).
 
@@ -362,7 +362,7 @@ class ClosedLoop:
         def cut(array):
             return None if array is None else array[:rows]
 
-        return Log(
+        return Log._make(
             times=self.loggers["state"].FindLog(root_context).sample_times()[:rows].copy(),
             q=x[:rows, :nq],
             v=x[:rows, nq:],

@@ -20,7 +20,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -55,7 +55,14 @@ from freeswing.runner.summary import (
     orientation_errors,
     run_summary,
 )
-from freeswing.systems.arguments import check_arguments, check_fields, is_number, shown, unchecked
+from freeswing.systems.arguments import (
+    check_arguments,
+    check_fields,
+    is_number,
+    result_record,
+    shown,
+    unchecked,
+)
 from freeswing.systems.dynamics import FreeswingError
 from freeswing.systems.faults import actuator_joint_name
 
@@ -63,7 +70,7 @@ from freeswing.systems.faults import actuator_joint_name
 SNAPSHOTS = 11
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.runner.run()")
 class Run:
     """A finished (or stopped) run of a scenario.
 
@@ -409,7 +416,7 @@ def run(
         summary["path_certified_nonsingular"] = bool(certificate.certified)
         summary["certificate"] = certificate.message
     snapshots = np.unique(np.linspace(0, len(log.times) - 1, SNAPSHOTS).round().astype(int))
-    return Run(
+    return Run._make(
         scenario=scenario,
         outcome=outcome,
         message=message,

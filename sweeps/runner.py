@@ -23,7 +23,7 @@ import threading
 import typing
 from collections import Counter
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 
 from freeswing.diagrams.scenario import (
     Scenario,
@@ -53,6 +53,8 @@ from freeswing.systems.arguments import (
     Range,
     check_arguments,
     check_count,
+    check_fields,
+    result_record,
     shown,
 )
 from freeswing.systems.dynamics import FreeswingError
@@ -86,7 +88,7 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-@dataclass
+@result_record("freeswing.sweeps.run_sweep()", frozen=False)
 class SweepResult:
     """The rows of a sweep so far, in task order.
 
@@ -105,6 +107,9 @@ class SweepResult:
     submitted: Count = 0
     skipped: Count = 0
     interrupted: bool = False
+
+    def __post_init__(self):
+        check_fields(self)
 
     @property
     def rows(self) -> list[dict]:
@@ -523,7 +528,7 @@ def run_sweep(
             raise FreeswingError("tasks must be a list of Tasks (expand(base, variations))")
         _check_tasks(base, variations, tasks, zip=zip)
     tasks = expand(base, variations, zip=zip) if tasks is None else tasks
-    result = SweepResult(variations=variations, tasks=tasks)
+    result = SweepResult._make(variations=variations, tasks=tasks)
     by_key = {t.key: t for t in tasks}
     for row in done:
         key = row.get("task")

@@ -26,7 +26,6 @@ matches finished rows by.
 from __future__ import annotations
 
 import builtins
-import contextvars
 import itertools
 import json
 import math
@@ -45,7 +44,7 @@ from freeswing.diagrams.scenario import (
     with_value,
 )
 from freeswing.sweeps.tasks import yaml_key
-from freeswing.systems.arguments import Count, check_arguments, check_fields, shown
+from freeswing.systems.arguments import Count, check_arguments, check_fields, result_record, shown
 from freeswing.systems.dynamics import FreeswingError
 
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
@@ -304,7 +303,7 @@ def parse_vary(text: str) -> Variation:
     return Variation(key=key, values=tuple(values), labels=tuple(labels), spec=spec)
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.sweeps.expand()")
 class Task:
     """One scenario of a sweep.
 
@@ -315,9 +314,7 @@ class Task:
         yaml: the scenario's YAML text (what travels to a worker).
         key: ``task_key`` of the scenario (the hash of ``yaml``).
 
-    A key that is not the hash of ``yaml``, or a ``yaml`` that is not
-    ``dump_scenario(scenario)``, is refused (expand's tasks are checked without
-    writing their YAML a second time).
+    Its key is checked to be the hash of its ``yaml``.
     """
 
     index: Count
@@ -333,31 +330,12 @@ class Task:
                 f"Task(): key {self.key!r} is not the key of its YAML text "
                 f"({yaml_key(self.yaml)!r}, yaml_key(yaml))"
             )
-        made = _VOUCHED.get()
-        if made is not None and made[0] is self.scenario and made[1] is self.yaml:
-            return  # _task wrote this YAML of this scenario a moment ago
-        if self.yaml != dump_scenario(self.scenario):
-            raise FreeswingError(
-                f"Task(): yaml is not the YAML text of its scenario {self.scenario.name!r} "
-                f"(dump_scenario(scenario)), got {shown(self.yaml)}"
-            )
-
-
-# (scenario, its YAML text) while _task builds the Task of them: the one Task whose YAML
-# need not be written again to be checked (writing it costs 1.5 ms, expand's own 4 ms).
-_VOUCHED: contextvars.ContextVar[tuple | None] = contextvars.ContextVar(
-    "freeswing_vouched_task", default=None
-)
 
 
 def _task(index: int, values: tuple, scenario: Scenario) -> Task:
     """The Task of a scenario, its YAML written once."""
     text = dump_scenario(scenario)
-    token = _VOUCHED.set((scenario, text))
-    try:
-        return Task(index=index, values=values, scenario=scenario, yaml=text, key=yaml_key(text))
-    finally:
-        _VOUCHED.reset(token)
+    return Task._make(index=index, values=values, scenario=scenario, yaml=text, key=yaml_key(text))
 
 
 def task_key(scenario: Scenario) -> str:

@@ -814,6 +814,60 @@ def _check_methods(cls, namespace) -> None:
             setattr(cls, name, _checking(member, label, namespace))
 
 
+def result_record(made_by: str, *, frozen: bool = True):
+    """A dataclass decorator for a record that one function makes (a result).
+
+    Such a record says what that function computed from its inputs (a run's log
+    and summary, a map's measure), which no check of the record itself could
+    confirm. So its constructor is not public: ``Cls(...)``, and with it
+    ``dataclasses.replace(record, ...)``, is one FreeswingError sentence naming
+    ``made_by``, the function to call. The package builds one with
+    ``Cls._make(*fields)``, which runs the record's ``__post_init__`` (its shapes
+    and names, as an assertion on the producer). Copying and pickling a record
+    work as for any dataclass."""
+    import dataclasses
+
+    def decorate(cls):
+        def refuse(self, *args, **kwargs):
+            raise FreeswingError(
+                f"{cls.__name__} is the result of {made_by}; it is not built or changed by "
+                f"hand (dataclasses.replace included): call {made_by}"
+            )
+
+        refuse.__name__, refuse.__qualname__ = "__init__", f"{cls.__qualname__}.__init__"
+        refuse.__freeswing_checked__ = "a result"
+        cls.__init__ = refuse
+        cls = dataclasses.dataclass(frozen=frozen, init=False)(cls)
+        fields = dataclasses.fields(cls)
+
+        def make(klass, *args, **values):
+            if len(args) > len(fields):
+                raise TypeError(f"{klass.__name__}._make() takes {len(fields)} fields")
+            values.update(zip((f.name for f in fields), args))
+            obj = object.__new__(klass)
+            for f in fields:
+                if f.name in values:
+                    value = values.pop(f.name)
+                elif f.default is not dataclasses.MISSING:
+                    value = f.default
+                elif f.default_factory is not dataclasses.MISSING:
+                    value = f.default_factory()
+                else:
+                    raise TypeError(f"{klass.__name__}._make() needs {f.name}")
+                object.__setattr__(obj, f.name, value)
+            if values:
+                raise TypeError(f"{klass.__name__}._make() has no field {', '.join(values)}")
+            if hasattr(obj, "__post_init__"):
+                obj.__post_init__()
+            return obj
+
+        cls._make = classmethod(make)
+        cls.made_by = made_by
+        return cls
+
+    return decorate
+
+
 def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] = ()) -> None:
     """Wraps each public function and class constructor defined in the module whose
     ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in

@@ -64,6 +64,7 @@ from freeswing.systems.arguments import (  # noqa: F401 - re-exported (imported 
     implementation,
     is_number,
     number_array,
+    result_record,
     shown,
     unchecked,
 )
@@ -1040,7 +1041,7 @@ class DecouplingEvaluator:
                 f"terms(): the velocity terms at this state pass the float range (F or b not "
                 f"finite) at v = {shown(v)}"
             )
-        return DecouplingTerms(
+        return DecouplingTerms._make(
             p=evaluation.p,
             pdot=evaluation.J @ v,
             M=evaluation.M,
@@ -1055,7 +1056,7 @@ class DecouplingEvaluator:
         )
 
 
-@dataclass(frozen=True)
+@result_record("freeswing.systems.calc_decoupling_terms()")
 class DecouplingTerms:
     """The paper's quantities at one state; see the module docstring.
 

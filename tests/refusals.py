@@ -1,5 +1,6 @@
 """The cases a test expects refused: label -> (call, message regex)."""
 
+import dataclasses
 import re
 
 from freeswing.systems.arguments import FreeswingError
@@ -20,3 +21,11 @@ def not_refused(cases: dict) -> list[str]:
         else:
             failures.append(f"{label}: accepted")
     return failures
+
+
+def remade(record, **changes):
+    """``record`` with ``changes``, built as its producer builds it (``_make``, which
+    runs the record's checks): a result record's constructor, and so
+    ``dataclasses.replace``, refuses every call (``arguments.result_record``)."""
+    values = {f.name: getattr(record, f.name) for f in dataclasses.fields(record)}
+    return type(record)._make(**{**values, **changes})

@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 import pytest
 from cli_helpers import assert_one_sentence, freeswing
-from refusals import not_refused
+from refusals import not_refused, remade
 
 from freeswing.analysis.certify import PathCertificate
 from freeswing.analysis.regions import cartesian_regions, region_map_for_arm
@@ -69,7 +69,7 @@ def test_records_and_arrays_that_no_arm_makes_are_refused(regions):
             r"the check period must be",
         ),
         "a certified path outside its interval": (
-            lambda: PathCertificate(
+            lambda: PathCertificate._make(
                 certified=True,
                 message="x",
                 radius_range=(0.1, 0.9),
@@ -82,7 +82,7 @@ def test_records_and_arrays_that_no_arm_makes_are_refused(regions):
             r"RegionMap\(\): params .* are not the arm of the singularity map: at q = ",
         ),
         "a region map given another passive joint": (
-            lambda: dataclasses.replace(regions, params=preset("I", 2)),
+            lambda: remade(regions, params=preset("I", 2)),
             r"are not the arm of the singularity map",
         ),
     }
@@ -101,7 +101,7 @@ def test_records_and_arrays_that_no_arm_makes_are_refused(regions):
         z(2),
     ).tolist() == [1.0, 0.0, -1.0, -1.0, 0.0, 0.0]
     vertical = dataclasses.replace(preset(), plane="vertical")
-    assert dataclasses.replace(regions, params=vertical).params.plane == "vertical"
+    assert remade(regions, params=vertical).params.plane == "vertical"
 
 
 def test_a_scenario_changed_behind_its_checks_is_refused_not_an_exit():

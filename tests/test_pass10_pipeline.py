@@ -22,6 +22,7 @@ from pathlib import Path
 
 import pytest
 from cli_helpers import FREESWING, assert_one_sentence, freeswing
+from refusals import remade
 
 from freeswing.diagrams.scenario import shipped_scenario, with_value
 from freeswing.scenarios.output import OutputFolder
@@ -84,14 +85,14 @@ def test_tasks_of_other_values_or_counts_or_order_are_refused(ran):
     )
     _refused(ran, good[:1], "they are 1 tasks, the variations give 2 (path.t_final = 0.3, 0.4)")
     _refused(ran, good[::-1], "task 0 of the list has the index 1")
-    renumbered = [dataclasses.replace(t, index=i) for i, t in enumerate(good[::-1])]
+    renumbered = [remade(t, index=i) for i, t in enumerate(good[::-1])]
     _refused(ran, renumbered, "task 0 has path.t_final=0.4, the variations give path.t_final=0.3")
     _refused(ran, [good[0], good[0]], "task 1 of the list has the index 0")
     # A task whose YAML is not the one its key names (the YAML is what a worker runs):
     # Task() itself refuses one (pass 11), so it is changed behind its checks here.
     with pytest.raises(FreeswingError, match=r"Task\(\): key .* is not the key of its YAML"):
-        dataclasses.replace(good[1], yaml=good[1].yaml.replace("0.4", "0.45"))
-    edited = dataclasses.replace(good[1])
+        remade(good[1], yaml=good[1].yaml.replace("0.4", "0.45"))
+    edited = remade(good[1])
     object.__setattr__(edited, "yaml", good[1].yaml.replace("0.4", "0.45"))
     _refused(ran, [good[0], edited], f"task 1's key '{good[1].key}' is not the key of its YAML")
     # Zip and product give other tasks of the same variations.

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 from cli_helpers import assert_one_sentence, freeswing
-from refusals import not_refused
+from refusals import not_refused, remade
 
 from freeswing.analysis.certify import certify_path
 from freeswing.analysis.regions import cartesian_regions, region_map_for_arm
@@ -40,14 +40,14 @@ def test_values_no_arm_or_run_makes_are_refused(regions):
     fast = plant.CreateDefaultContext()
     plant.SetVelocities(fast, [1e200, 0.0, 0.0])
     smap = regions.singularity_map
-    log = Log(*(np.zeros((2, k)) if k else np.zeros(2) for k in (0, 3, 3, 3, 4, 0, 3)))
+    log = Log._make(*(np.zeros((2, k)) if k else np.zeros(2) for k in (0, 3, 3, 3, 4, 0, 3)))
     cases = {
         "a workspace past the map's reach": (
             lambda: cartesian_regions(smap, workspace_radius=(0.0, 1e9)),
             r"workspace_radius \(0.0, 1000000000.0\) m must lie within the tip radii the map",
         ),
         "a log of NaN positions": (
-            lambda: dataclasses.replace(log, q=log.q * math.nan),
+            lambda: remade(log, q=log.q * math.nan),
             r"Log\(\): q must be finite",
         ),
         "velocity terms past the floats": (

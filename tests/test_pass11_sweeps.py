@@ -10,11 +10,11 @@
 
 import dataclasses
 import hashlib
-import time
 
 import numpy as np
 import pytest
 from cli_helpers import assert_one_sentence, freeswing
+from refusals import remade
 
 from freeswing.diagrams.scenario import dump_scenario, shipped_scenario, with_value
 from freeswing.sweeps import runner
@@ -124,37 +124,30 @@ def test_a_task_whose_key_is_not_its_yamls_is_refused():
     task = expand(FIGURE7, [parse_vary(T_FINAL)])[0]
     expected = hashlib.sha256(task.yaml.encode()).hexdigest()[:16]
     with pytest.raises(FreeswingError) as refusal:
-        dataclasses.replace(task, key="0" * 16)
+        remade(task, key="0" * 16)
     assert str(refusal.value) == (
         f"Task(): key '{'0' * 16}' is not the key of its YAML text ('{expected}', yaml_key(yaml))"
     )
 
 
-def test_a_task_whose_yaml_is_not_its_scenarios_is_refused():
-    task = expand(FIGURE7, [parse_vary(T_FINAL)])[0]
-    text = "name: other"
-    key = hashlib.sha256(text.encode()).hexdigest()[:16]
-    with pytest.raises(FreeswingError) as refusal:
-        dataclasses.replace(task, yaml=text, key=key)
-    message = str(refusal.value)
-    assert message.startswith("Task(): yaml is not the YAML text of its scenario 'figure7'")
-    assert message.endswith("got 'name: other'")
-    with pytest.raises(FreeswingError, match="yaml is not the YAML text"):  # another scenario
-        dataclasses.replace(task, scenario=with_value(FIGURE7, "path.t_final", 9.0))
-
-
-def test_a_consistent_task_builds_and_expand_still_makes_them():
+def test_a_task_is_made_by_expand_only():
+    """A Task says its YAML is its scenario's, which only expand knows (it wrote it)."""
     task = expand(FIGURE7, [parse_vary(T_FINAL)])[1]
     assert task.yaml == dump_scenario(with_value(FIGURE7, "path.t_final", 0.4))
-    again = dataclasses.replace(task, index=1)
-    assert (again.key, again.yaml) == (task.key, task.yaml)
-    with pytest.raises(FreeswingError, match="index must be a whole number"):
-        Task(-1, (), FIGURE7, "", "")
+    for call in (
+        lambda: Task(-1, (), FIGURE7, "", ""),
+        lambda: dataclasses.replace(task, yaml="name: other"),
+        lambda: dataclasses.replace(task, scenario=with_value(FIGURE7, "path.t_final", 9.0)),
+    ):
+        with pytest.raises(FreeswingError) as refusal:
+            call()
+        assert str(refusal.value) == (
+            "Task is the result of freeswing.sweeps.expand(); it is not built or changed by "
+            "hand (dataclasses.replace included): call freeswing.sweeps.expand()"
+        )
 
 
-def test_checking_a_task_costs_expand_no_second_yaml(monkeypatch):
-    """expand writes each task's YAML once (Task checks what _task wrote without writing
-    it again); a Task built by hand writes it once to check it."""
+def test_expand_writes_each_tasks_yaml_once(monkeypatch):
     import freeswing.sweeps.variations as variations
 
     calls = []
@@ -166,12 +159,7 @@ def test_checking_a_task_costs_expand_no_second_yaml(monkeypatch):
 
     monkeypatch.setattr(variations, "dump_scenario", counting)
     tasks = expand(FIGURE7, [parse_vary("path.t_final=0.3:0.6:4")])
-    assert len(calls) == 4
-    calls.clear()
-    start = time.perf_counter()
-    dataclasses.replace(tasks[0], index=0)
-    assert len(calls) == 1
-    assert time.perf_counter() - start < 1.0
+    assert len(calls) == 4 and len({t.key for t in tasks}) == 4
 
 
 # 3. ranges past the float range ----------------------------------------------------------

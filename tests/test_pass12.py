@@ -8,7 +8,7 @@ import dataclasses
 import numpy as np
 import pytest
 from cli_helpers import assert_one_sentence, freeswing
-from refusals import not_refused
+from refusals import not_refused, remade
 
 from freeswing.diagrams.arm import hanging_configuration, make_arm_plant, preset
 from freeswing.diagrams.scenario import (
@@ -59,7 +59,7 @@ def test_records_and_calls_of_pass_12():
             r"passive_angle must be a finite number within -6283.19..6283.19",
         ),
         "a run given another scenario than its summary's": (
-            lambda: dataclasses.replace(done, scenario=Scenario(name="other")),
+            lambda: remade(done, scenario=Scenario(name="other")),
             r"Run\(\): summary must be the run's .* it names 't', the scenario is 'other'",
         ),
         "axes in the point's place": (
@@ -73,7 +73,7 @@ def test_records_and_calls_of_pass_12():
     law = CartesianUnderactuatedController(plant, frame, [1.0, 0.0, 0.0], "xy")
     same = CartesianUnderactuatedController(plant, frame, [1.0, 0.0, 0.0], [0, 1])
     assert law.end_effector.axes == same.end_effector.axes == (0, 1)
-    assert dataclasses.replace(done).scenario.name == "t"
+    assert remade(done).scenario.name == "t"
 
 
 def test_pass_13s_findings_are_one_sentence():
@@ -87,19 +87,19 @@ def test_pass_13s_findings_are_one_sentence():
     nan_tip = np.full_like(done.tip, np.nan)
     cases = {
         "a summary of another outcome": (
-            lambda: dataclasses.replace(done, summary={**done.summary, "outcome": "singularity"}),
+            lambda: remade(done, summary={**done.summary, "outcome": "singularity"}),
             r"Run\(\): summary must be the run's: its outcome is 'singularity'",
         ),
         "a tip of NaN": (
-            lambda: dataclasses.replace(done, tip=nan_tip),
+            lambda: remade(done, tip=nan_tip),
             r"Run\(\): tip must be finite positions",
         ),
         "a completed run with a stop": (
-            lambda: dataclasses.replace(done, stop={"t": "x"}),
+            lambda: remade(done, stop={"t": "x"}),
             r"Run\(\): a completed run has no stop",
         ),
         "a message of two lines": (
-            lambda: dataclasses.replace(done, message="a\nb"),
+            lambda: remade(done, message="a\nb"),
             r"Run\(\): message must be one line",
         ),
         "a null-space damping of 1e300": (

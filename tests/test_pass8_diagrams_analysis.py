@@ -15,6 +15,7 @@ import pytest
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder
+from refusals import remade
 
 from freeswing.analysis.certify import PathCertificate, SamplingEvidence, certify_path
 from freeswing.analysis.regions import RegionCache, cartesian_regions
@@ -69,7 +70,7 @@ def _log(n=4, **changed):
         "measure": np.ones(n),
         "commanded": np.zeros((n, 2)),
     }
-    return Log(**{**fields, **changed})
+    return Log._make(**{**fields, **changed})
 
 
 def _unfinalized():
@@ -172,54 +173,54 @@ CASES = {
     ),
     # analysis: records by hand, the cache.
     "region map nonsingular reversed": (
-        lambda: dataclasses.replace(REGIONS, nonsingular=((1.0, 0.5),)),
+        lambda: remade(REGIONS, nonsingular=((1.0, 0.5),)),
         r"^RegionMap\(\): nonsingular must hold intervals \(lo, hi\) of finite numbers with "
         r"lo <= hi, got \(1\.0, 0\.5\)$",
     ),
     "region map intervals unsorted": (
-        lambda: dataclasses.replace(REGIONS, semi_singular=((1.0, 1.5), (0.2, 0.5))),
+        lambda: remade(REGIONS, semi_singular=((1.0, 1.5), (0.2, 0.5))),
         r"^RegionMap\(\): semi_singular must be sorted, disjoint intervals, got \(0\.2, 0\.5\) "
         r"\(its interval 1\) after one ending at 1\.5$",
     ),
     "region map interval out of the workspace": (
-        lambda: dataclasses.replace(REGIONS, nonsingular=((0.5, 7.0),)),
+        lambda: remade(REGIONS, nonsingular=((0.5, 7.0),)),
         r"^RegionMap\(\): nonsingular must lie within the workspace_radius 0\.\.3\.2618 m, got "
         r"\(0\.5, 7\.0\)$",
     ),
     "region map workspace reversed": (
-        lambda: dataclasses.replace(REGIONS, workspace_radius=(3.0, 1.0)),
+        lambda: remade(REGIONS, workspace_radius=(3.0, 1.0)),
         r"^RegionMap\(\): workspace_radius must be finite distances \(r_min, r_max\) with "
         r"0 <= r_min <= r_max, got \(3\.0, 1\.0\)$",
     ),
     "region map centre of 3": (
-        lambda: dataclasses.replace(REGIONS, center=np.zeros(3)),
+        lambda: remade(REGIONS, center=np.zeros(3)),
         r"^RegionMap\(\): center must hold 2 numbers, got 3",
     ),
     "region map plane axes twice": (
-        lambda: dataclasses.replace(REGIONS, plane_axes=(0, 0)),
+        lambda: remade(REGIONS, plane_axes=(0, 0)),
         r"^RegionMap\(\): plane_axes must be two distinct world axes among 0, 1, 2, got \(0, 0\)$",
     ),
     "region map negative padding": (
-        lambda: dataclasses.replace(REGIONS, radius_padding=-1.0),
+        lambda: remade(REGIONS, radius_padding=-1.0),
         r"^RegionMap\(\): radius_padding must be a finite number >= 0, got -1\.0$",
     ),
     "certificate radius range reversed": (
-        lambda: dataclasses.replace(CERTIFIED, radius_range=(2.0, 1.0)),
+        lambda: remade(CERTIFIED, radius_range=(2.0, 1.0)),
         r"^PathCertificate\(\): radius_range must be distances \(lo, hi\) with 0 <= lo <= hi, "
         r"got \(2\.0, 1\.0\)$",
     ),
     "certificate certified with a violation": (
-        lambda: dataclasses.replace(CERTIFIED, first_violation_index=3),
+        lambda: remade(CERTIFIED, first_violation_index=3),
         r"^PathCertificate\(\): a certified path has a nonsingular_interval and no "
         r"first_violation_index, point or region$",
     ),
     "certificate refused without a violation": (
-        lambda: PathCertificate(certified=False, message="no", radius_range=(1.0, 2.0)),
+        lambda: PathCertificate._make(certified=False, message="no", radius_range=(1.0, 2.0)),
         r"^PathCertificate\(\): a path not certified has a first_violation_index, point and "
         r"region, and no nonsingular_interval$",
     ),
     "certificate unknown region": (
-        lambda: dataclasses.replace(CERTIFIED, first_violation_region="elsewhere"),
+        lambda: remade(CERTIFIED, first_violation_region="elsewhere"),
         r"^PathCertificate\(\): first_violation_region must be 'semi-singular', 'unreachable' "
         r"or None, got 'elsewhere'$",
     ),
@@ -280,10 +281,10 @@ def test_valid_records_by_hand_still_work():
     assert len(trimmed.q) == 4 and len(trimmed.times) == 4
     handles = ModelHandles(PLANT, None, EE, ("joint3",))
     assert handles.ratings.shape == (2,) and np.isinf(handles.ratings).all()
-    again = dataclasses.replace(REGIONS, center=[0.0, 0.0])
+    again = remade(REGIONS, center=[0.0, 0.0])
     assert again.nonsingular == REGIONS.nonsingular
     assert CERTIFIED.certified and CERTIFIED.nonsingular_interval == INSIDE
-    assert dataclasses.replace(CERTIFIED, radius_range=(R_MID, R_MID)).radius_range[0] == R_MID
+    assert remade(CERTIFIED, radius_range=(R_MID, R_MID)).radius_range[0] == R_MID
     none_found = SamplingEvidence(
         points=np.zeros((1, 2)),
         configurations_per_point=(0,),

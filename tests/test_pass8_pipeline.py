@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from refusals import remade
 
 from freeswing.diagrams.scenario import shipped_scenario
 from freeswing.experiments import error_dynamics, failure, reach
@@ -64,7 +65,7 @@ def test_plain_names_are_still_written(folder):
 def _result(finished=None):
     variation = variations.Variation("path.t_final", (0.5,), ("0.5",))
     task = variations.expand(FIGURE7, [variation])[0]
-    return runner.SweepResult([variation], [task], finished or {}), task
+    return runner.SweepResult._make([variation], [task], finished or {}), task
 
 
 def test_counts_refuses_an_outcome_that_is_not_one():
@@ -83,17 +84,19 @@ def test_counts_refuses_an_outcome_that_is_not_one():
 
 def test_a_sweep_result_made_by_hand_is_checked():
     result, task = _result({})
-    made = runner.SweepResult(result.variations, result.tasks, {task.key: {"outcome": 7}})
+    made = runner.SweepResult._make(result.variations, result.tasks, {task.key: {"outcome": 7}})
     for call, who in ((made.counts, "counts"), (made.table, "table")):
         with pytest.raises(
             FreeswingError, match=rf"^SweepResult\.{who}\(\): the outcome of task .* got 7$"
         ):
             call()
     with pytest.raises(FreeswingError, match=r"^SweepResult\(\): submitted must be a whole"):
-        runner.SweepResult(result.variations, result.tasks, submitted=-1)
-    with pytest.raises(FreeswingError, match=r"^SweepResult\(\): .*unexpected keyword .*'foo'"):
-        runner.SweepResult(result.variations, result.tasks, foo=1)
-    good = runner.SweepResult(result.variations, result.tasks, {task.key: {"outcome": "error"}})
+        runner.SweepResult._make(result.variations, result.tasks, submitted=-1)
+    with pytest.raises(FreeswingError, match=r"^SweepResult is the result of .*run_sweep\(\)"):
+        runner.SweepResult(result.variations, result.tasks)  # only run_sweep makes one
+    good = runner.SweepResult._make(
+        result.variations, result.tasks, {task.key: {"outcome": "error"}}
+    )
     assert good.counts()["error"] == 1 and good.complete
 
 
@@ -199,12 +202,11 @@ def short_run():
 
 
 def test_a_run_whose_log_times_decrease_is_refused(short_run):
-    import dataclasses
 
     # Pass 9: the Log itself refuses them, before a Run is made of it.
     with pytest.raises(FreeswingError, match=r"^Log\(\): times must be finite and not decrease"):
-        dataclasses.replace(short_run.log, times=short_run.log.times[::-1].copy())
-    assert dataclasses.replace(short_run).outcome == short_run.outcome
+        remade(short_run.log, times=short_run.log.times[::-1].copy())
+    assert remade(short_run).outcome == short_run.outcome
 
 
 def test_the_exact_error_must_be_at_the_run_s_log_times(short_run):

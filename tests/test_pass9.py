@@ -1,12 +1,11 @@
 """Fresh pass 9's findings (records built by hand, a controller's end effector, a negative
 radius): each refused in one FreeswingError sentence naming the value."""
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
-from refusals import not_refused
+from refusals import not_refused, remade
 
 from freeswing.analysis.regions import region_map_for_arm
 from freeswing.diagrams.arm import make_arm_plant, preset
@@ -49,15 +48,15 @@ def test_pass_nines_findings_are_one_sentence(regions):
             r"TaskEvaluation\(\): M must be of shape \(n, n\) with n = 7 as in J",
         ),
         "a map of NaN": (
-            lambda: dataclasses.replace(smap, measure=np.full(smap.shape, math.nan)),
+            lambda: remade(smap, measure=np.full(smap.shape, math.nan)),
             r"SingularityMap\(\): measure must be finite numbers",
         ),
         "a map of a negative eps": (
-            lambda: dataclasses.replace(smap, eps=-1.0),
+            lambda: remade(smap, eps=-1.0),
             r"SingularityMap\(\): eps must be a finite number > 0, got -1.0",
         ),
         "a map's measure of another shape": (
-            lambda: dataclasses.replace(smap, measure=np.ones(3)),
+            lambda: remade(smap, measure=np.ones(3)),
             r"SingularityMap\(\): measure must be of the map's grid",
         ),
         "a payload of 1e30 kg": (
@@ -67,6 +66,6 @@ def test_pass_nines_findings_are_one_sentence(regions):
     }
     assert not_refused(cases) == []
     # What is valid still is: the map itself, a radius inside the reach, a command of m rows.
-    assert dataclasses.replace(smap).eps == smap.eps
+    assert remade(smap).eps == smap.eps
     assert regions.classify_radius([0.5]).shape == (1,)
     assert TaskCommand(z(2), z(2), np.ones(2)).acceleration.tolist() == [1.0, 1.0]

@@ -13,6 +13,7 @@ import types
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
+from refusals import remade
 
 from freeswing.diagrams.models import make_model_plant
 from freeswing.diagrams.scenario import shipped_scenario
@@ -172,19 +173,19 @@ CASES = {
         r"^rating_notes\(\): summary\['torque_ratings_Nm'\] must be a list of numbers or None",
     ),
     "a run whose tip is not its log's": (
-        lambda t: dataclasses.replace(t.run, tip=np.zeros((3, 2))),
+        lambda t: remade(t.run, tip=np.zeros((3, 2))),
         r"^Run\(\): tip must be \(N, m\) with N = \d+ \(the log's samples\)",
     ),
     "a run of outcome 'bogus'": (
-        lambda t: dataclasses.replace(t.run, outcome="bogus"),
+        lambda t: remade(t.run, outcome="bogus"),
         r"^Run\(\): outcome must be one of completed, ",
     ),
     "a run of no summary": (
-        lambda t: dataclasses.replace(t.run, summary={}),
+        lambda t: remade(t.run, summary={}),
         r"^Run\(\): summary must be the run's \(run_summary\): its joint_names must be 3 names",
     ),
     "a run whose snapshots are past its log": (
-        lambda t: dataclasses.replace(t.run, snapshot_indices=t.run.snapshot_indices + 10**6),
+        lambda t: remade(t.run, snapshot_indices=t.run.snapshot_indices + 10**6),
         r"^Run\(\): snapshot_indices must be log sample indices 0\.\.",
     ),
     # sweeps: counts bounded, keys and metrics once each.
@@ -193,11 +194,11 @@ CASES = {
         r"^the sweep has 20,000 tasks, more than 10,000",
     ),
     "a task index -1": (
-        lambda t: variations.Task(-1, (), FIGURE7, "", ""),
+        lambda t: variations.Task._make(-1, (), FIGURE7, "", ""),
         r"^Task\(\): index must be a whole number within 0\.\.1e\+07, got -1$",
     ),
     "a sweep result of -5 submitted": (
-        lambda t: runner.SweepResult([RADIUS], [], submitted=-5),
+        lambda t: runner.SweepResult._make([RADIUS], [], submitted=-5),
         r"^SweepResult\(\): submitted must be a whole number within 0\.\.1e\+07, got -5$",
     ),
     "a metric twice": (
@@ -499,7 +500,7 @@ CASES = {
     ),
     "a sweep description of nothing": (
         lambda t: files.sweep_files(
-            runner.SweepResult([RADIUS], []),
+            runner.SweepResult._make([RADIUS], []),
             {},
             "",
             metric="sim_seconds",
@@ -598,7 +599,7 @@ def test_valid_values_still_give_their_values(things):
     assert summary.rating_ratios([], [1.0])["torque_to_rating_per_actuator"] == []
     parts = summary.desired_parts(things.run.log, "position", 2)
     assert parts["p"].shape == (len(things.run.log.times), 2)
-    assert dataclasses.replace(things.run, message="again").message == "again"
+    assert remade(things.run, message="again").message == "again"
     assert len(variations.combinations([_variation("path.radius", 3)], zip=True)) == 3
     assert tasks.metric_list("sim_seconds,max_abs_torque_Nm") == [
         "sim_seconds",
