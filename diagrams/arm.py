@@ -331,9 +331,9 @@ def make_arm_plant(params: ArmParameters) -> tuple[MultibodyPlant, PlanarArm]:
     return plant, arm
 
 
-# The largest |q| forward_kinematics takes (rad): a scenario's bound on a start (beyond,
-# an angle has no precision left to move by).
-MAX_ABS_ANGLE_RAD = 1e6
+# The largest |q| (rad or m) a start takes, and forward_kinematics: at 1e6 a double
+# still resolves 1e-10; at 1e16 a joint cannot move by less than a whole radian.
+MAX_ABS_POSITION = 1e6
 
 
 def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
@@ -343,9 +343,9 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     configuration; the controller reads kinematics from the plant.
     """
     q = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(q)) or np.abs(q).max(initial=0.0) > MAX_ABS_ANGLE_RAD:
+    if not np.all(np.isfinite(q)) or np.abs(q).max(initial=0.0) > MAX_ABS_POSITION:
         raise FreeswingError(
-            f"q must be finite joint angles within +-{MAX_ABS_ANGLE_RAD:g} rad, got {q!r}"
+            f"q must be finite joint angles within +-{MAX_ABS_POSITION:g} rad, got {q!r}"
         )
     if q.ndim == 0 or q.shape[-1] != params.n:
         raise FreeswingError(
@@ -364,8 +364,10 @@ def forward_kinematics(params: ArmParameters, q: ArrayLike) -> np.ndarray:
     return np.concatenate([zeros, points], axis=-2)
 
 
-# The largest angle a start takes (rad): 1,000 turns, a scenario's bound on angles.
-MAX_ANGLE_RAD = math.radians(360_000.0)
+# The largest angle a field takes: 1,000 turns (beyond, an angle's sine and cosine
+# have lost their precision, and no task turns that far).
+MAX_ANGLE_DEG = 360_000.0
+MAX_ANGLE_RAD = math.radians(MAX_ANGLE_DEG)
 
 
 def hanging_configuration(

@@ -12,6 +12,7 @@ run: the plant is built without a SceneGraph and the note says so.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib.metadata
 import logging
@@ -40,7 +41,12 @@ from freeswing.systems.arguments import (
     implementation,
     shown,
 )
-from freeswing.systems.dynamics import EndEffector, FreeswingError, calc_task_position
+from freeswing.systems.dynamics import (
+    EndEffector,
+    FreeswingError,
+    calc_task_position,
+    check_mass_matrix,
+)
 from freeswing.systems.faults import actuator_joint_name, actuator_names
 
 
@@ -152,6 +158,21 @@ class _DrakeWarnings(logging.Handler):
         self.records.append(record)
 
 
+@contextlib.contextmanager
+def _drake_log_held():
+    """Holds back what Drake logs while the block runs; yields the list of records it
+    logged (the block may read, pass on or clear them)."""
+    drake_log = logging.getLogger("drake")
+    caught, propagate = _DrakeWarnings(), drake_log.propagate
+    drake_log.addHandler(caught)
+    drake_log.propagate = False
+    try:
+        yield caught.records
+    finally:
+        drake_log.removeHandler(caught)
+        drake_log.propagate = propagate
+
+
 def _failed_check(text: str) -> str | None:
     """ "condition 'mass > 0' failed" out of a Drake assertion's message, if it is one."""
     match = re.search(r"condition '(.+?)' failed", text) or re.search(
@@ -176,23 +197,20 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
             raise FreeswingError(
                 f"model.package_map.{name}: Drake refuses {folder!r}: {_first_line(error)}"
             ) from None
-    drake_log = logging.getLogger("drake")
-    caught, propagate = _DrakeWarnings(), drake_log.propagate
-    drake_log.addHandler(caught)
-    drake_log.propagate = False
-    parsed = False
+    parsed, records = False, []
     try:
-        if text is None and "://" not in model.file and not _is_file(model.file):
-            raise FreeswingError(f"model.file {model.file!r} is not a file")
-        if model.mass_scale:
-            scaled = _mass_scaled_urdf(model, parser.package_map(), text)
-            parser.AddModelsFromString(scaled, "urdf")
-        elif text is not None:
-            parser.AddModelsFromString(text, "urdf")
-        elif "://" in model.file:
-            parser.AddModels(url=model.file)
-        else:
-            parser.AddModels(file_name=model.file)
+        with _drake_log_held() as records:
+            if text is None and "://" not in model.file and not _is_file(model.file):
+                raise FreeswingError(f"model.file {model.file!r} is not a file")
+            if model.mass_scale:
+                scaled = _mass_scaled_urdf(model, parser.package_map(), text)
+                parser.AddModelsFromString(scaled, "urdf")
+            elif text is not None:
+                parser.AddModelsFromString(text, "urdf")
+            elif "://" in model.file:
+                parser.AddModels(url=model.file)
+            else:
+                parser.AddModels(file_name=model.file)
         parsed = True
         return parser.package_map()
     except (RuntimeError, ValueError, SystemExit) as error:  # SystemExit: a Drake assertion
@@ -200,9 +218,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
         reason = f"Drake's check {check!r} failed" if check else _first_line(error)
         raise FreeswingError(f"the model file {model.file!r} does not parse: {reason}") from None
     finally:
-        drake_log.removeHandler(caught)
-        drake_log.propagate = propagate
-        ignored = [r for r in caught.records if "is currently unsupported" in r.getMessage()]
+        ignored = [r for r in records if "is currently unsupported" in r.getMessage()]
         tags = [_IGNORED_TAG.search(r.getMessage()) for r in ignored]
         couplings = [m for m in tags if m is not None and m.group(2) == "equality"]
         if couplings and parsed:
@@ -219,7 +235,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
                 f"Drake ignored {len(ignored)} tag(s) it does not support in {model.file}"
                 + (f": {', '.join(named[:5])}" if named else "")
             )
-        for record in caught.records:
+        for record in records:
             if record in ignored:
                 continue
             check = _failed_check(record.getMessage())
@@ -233,7 +249,7 @@ def _parse(plant: MultibodyPlant, model: ModelFile, notes: list | None = None, t
                 # model refused later (a free body) is its one sentence, nothing before it
                 notes.append(f"Drake: {record.getMessage().split(': warning: ')[-1]}")
             elif parsed:
-                drake_log.handle(record)
+                logging.getLogger("drake").handle(record)
 
 
 def _urdf_root(model: ModelFile, parser_map, why: str, text: str | None = None):
@@ -690,23 +706,16 @@ def _check_visual_meshes(graph, model: ModelFile) -> None:
         seen.add(where)
         # Drake's mesh reader logs its complaints ("Vertex indices out of bounds") before
         # it throws: held back, so a refusal is one sentence, and passed on otherwise.
-        drake_log = logging.getLogger("drake")
-        caught, propagate = _DrakeWarnings(), drake_log.propagate
-        drake_log.addHandler(caught)
-        drake_log.propagate = False
-        try:
-            shape.GetConvexHull()
-        except RuntimeError as error:
-            caught.records.clear()
-            raise FreeswingError(
-                f"an animation of {model.file} cannot show the mesh {Path(where).name}: "
-                f"{_first_line(error)}"
-            ) from None
-        finally:
-            drake_log.removeHandler(caught)
-            drake_log.propagate = propagate
-            for record in caught.records:
-                drake_log.handle(record)
+        with _drake_log_held() as records:
+            try:
+                shape.GetConvexHull()
+            except RuntimeError as error:
+                raise FreeswingError(
+                    f"an animation of {model.file} cannot show the mesh {Path(where).name}: "
+                    f"{_first_line(error)}"
+                ) from None
+        for record in records:
+            logging.getLogger("drake").handle(record)
 
 
 def make_model_plant(model: PlanarArmModel | ModelFile) -> ModelHandles:
@@ -719,12 +728,10 @@ def _check_mass_matrix(plant, model: ModelFile) -> None:
     joint that moves nothing with mass (D = J M^-1 B has no value there)."""
     if plant.num_velocities() == 0:
         return
-    context = plant.CreateDefaultContext()
-    M = plant.CalcMassMatrix(context)
     try:
-        np.linalg.cholesky(M)
+        check_mass_matrix("the model file", plant.CalcMassMatrix(plant.CreateDefaultContext()))
         return
-    except np.linalg.LinAlgError:
+    except FreeswingError:
         pass
     massless = [
         plant.get_body(BodyIndex(i)).name()

@@ -29,7 +29,13 @@ from pathlib import Path
 import yaml
 from pydrake.common.yaml import yaml_dump_typed
 
-from freeswing.diagrams.arm import LINK_RANGES, MAX_GRAVITY, ArmParameters
+from freeswing.diagrams.arm import (
+    LINK_RANGES,
+    MAX_ABS_POSITION,
+    MAX_ANGLE_DEG,
+    MAX_GRAVITY,
+    ArmParameters,
+)
 from freeswing.systems.arguments import check_arguments, conforms, is_number, shown
 from freeswing.systems.arguments import check_period as _check_period
 from freeswing.systems.controller import MIN_PERIOD_S, ControllerConfig
@@ -74,9 +80,6 @@ DEFAULT_MAX_STEP_SIZE = 0.0026
 # of the run: each publish evaluates the controller again.
 DEFAULT_LOG_PERIOD = 0.01
 
-# The largest |q0| (rad or m): at 1e6 a double still resolves 1e-10; at 1e16 a joint
-# cannot move by less than a whole radian.
-MAX_ABS_POSITION = 1e6
 # The largest |v0| (rad/s or m/s): a thousand times the guard's default rate bound.
 MAX_ABS_RATE = 1e6
 
@@ -156,11 +159,6 @@ def _finite_list(key: str, values, *, size: int | None = None, sizes=None) -> li
 
 # The largest path coordinate or radius (m) and the most a circle may turn: the path
 # sources' bounds (freeswing.systems.trajectories).
-
-
-# The largest angle a field takes: 1,000 turns (beyond, an angle's sine and cosine
-# have lost their precision, and no task turns that far).
-MAX_ANGLE_DEG = 360_000.0
 
 
 def _angles(key: str, values, *, degrees: bool = True):

@@ -420,7 +420,7 @@ def check_assumption_1(partition: ActuationPartition, end_effector: EndEffector)
 # ---------------------------------------------------------------------------
 
 
-def _check_mass_matrix(label: str, M: np.ndarray) -> None:
+def check_mass_matrix(label: str, M: np.ndarray) -> None:
     """M (..., n, n) is a mass matrix: symmetric (to rounding) and positive definite.
 
     A mass matrix is the kinetic energy's Hessian; the paper's partition (eq. 8)
@@ -477,7 +477,7 @@ def decoupling_matrix_and_drift(
             f"got F {'None' if F is None else 'given'} and Jdot_v "
             f"{'None' if Jdot_v is None else 'given'}"
         )
-    _check_mass_matrix("decoupling_matrix_and_drift", M)
+    check_mass_matrix("decoupling_matrix_and_drift", M)
     try:
         with np.errstate(all="ignore"):
             D, b = _decoupling_matrix_and_drift(M, J, B, F, Jdot_v)
@@ -573,7 +573,7 @@ def effective_inertia(M: Array("...", "n", "n"), partition: ActuationPartition) 
     numbers actuators like joints, so there B_a = I).
     """
     _check_partition_size("effective_inertia", M, partition)
-    _check_mass_matrix("effective_inertia", M)
+    check_mass_matrix("effective_inertia", M)
     a, p = partition.active, partition.passive
     M_aa = M[..., a[:, None], a]
     if p.size == 0:
@@ -589,7 +589,7 @@ def effective_jacobian(
 ) -> np.ndarray:
     """J~_a = J_a - J_p M_pp^-1 M_pa (eq. 9), in the active-coordinate order."""
     _check_partition_size("effective_jacobian", M, partition)
-    _check_mass_matrix("effective_jacobian", M)
+    check_mass_matrix("effective_jacobian", M)
     a, p = partition.active, partition.passive
     J_a = J[..., :, a]
     if p.size == 0:
