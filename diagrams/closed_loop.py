@@ -69,9 +69,9 @@ from freeswing.systems.trajectories import CartesianPathSource
 
 def _check_builder(builder, who: str) -> None:
     if not isinstance(builder, DiagramBuilder):
-        raise FreeswingError(f"{who} needs a pydrake DiagramBuilder, got {builder!r}")
+        raise FreeswingError(f"{who}(): builder must be a pydrake DiagramBuilder, got {builder!r}")
     if builder.already_built():
-        raise FreeswingError(f"{who}: the DiagramBuilder was built already; use a new one")
+        raise FreeswingError(f"{who}(): the DiagramBuilder was built already; use a new one")
 
 
 def add_cartesian_controller(

@@ -192,11 +192,13 @@ def connect(
 def check_connect_timeout(timeout: float) -> float:
     """A finite timeout (s) above 0 and at most MAX_CONNECT_TIMEOUT."""
     if isinstance(timeout, bool) or not isinstance(timeout, int | float):
-        raise FreeswingError(f"--connect-timeout must be a number of seconds, got {timeout!r}")
+        raise FreeswingError(
+            f"connect_timeout (--connect-timeout) must be a number of seconds, got {timeout!r}"
+        )
     if not 0.0 < timeout <= MAX_CONNECT_TIMEOUT:
         raise FreeswingError(
-            f"--connect-timeout must lie within 0..{MAX_CONNECT_TIMEOUT:g} s (above 0), got "
-            f"{timeout!r}"
+            f"connect_timeout (--connect-timeout) must lie within 0..{MAX_CONNECT_TIMEOUT:g} s "
+            f"(above 0), got {timeout!r}"
         )
     return float(timeout)
 
@@ -207,7 +209,9 @@ def _connect(scheduler: str, timeout: float):
     from distributed.comm.registry import get_backend
 
     if not isinstance(scheduler, str):
-        raise FreeswingError(f"--scheduler must be an address (tcp://host:8786), got {scheduler!r}")
+        raise FreeswingError(
+            f"scheduler (--scheduler) must be an address (tcp://host:8786), got {scheduler!r}"
+        )
     timeout = check_connect_timeout(timeout)
     try:  # before a Client exists: a half-made one prints a traceback when collected
         scheme, location = parse_address(scheduler)
@@ -365,10 +369,12 @@ def check_workers(workers: int | None) -> None:
     if isinstance(workers, bool) or not isinstance(workers, int):
         raise FreeswingError(f"workers must be a whole number or None, got {workers!r}")
     if workers < 0:
-        raise FreeswingError(f"--workers must be 0 (in this process) or more, got {workers}")
+        raise FreeswingError(
+            f"workers (--workers) must be 0 (in this process) or more, got {workers}"
+        )
     if workers > MAX_WORKERS:
         raise FreeswingError(
-            f"--workers {workers} is more processes than this machine runs well "
+            f"workers (--workers) {workers} is more processes than this machine runs well "
             f"({MAX_WORKERS} at most: 4 per core)"
         )
 
@@ -499,14 +505,18 @@ def run_sweep(
     variations = check_variations(variations, "run_sweep")
     check_workers(workers)
     if scheduler is not None and not isinstance(scheduler, str):
-        raise FreeswingError(f"--scheduler must be an address (tcp://host:8786), got {scheduler!r}")
+        raise FreeswingError(
+            f"scheduler (--scheduler) must be an address (tcp://host:8786), got {scheduler!r}"
+        )
     check_connect_timeout(connect_timeout)
     if on_row is not None and not callable(on_row):
         raise FreeswingError(f"on_row must be a function on_row(row, result), got {on_row!r}")
     if client is not None and scheduler is not None:
         raise FreeswingError("give a Dask client or a scheduler address, not both")
     if workers is not None and (client is not None or scheduler is not None):
-        raise FreeswingError("--workers is for the LocalCluster; a running cluster has its own")
+        raise FreeswingError(
+            "workers (--workers) is for the LocalCluster; a running cluster has its own"
+        )
     if not isinstance(zip, bool):
         raise FreeswingError(f"zip must be true or false, got {zip!r}")
     if not isinstance(progress, bool):

@@ -35,6 +35,7 @@ import functools
 import inspect
 import math
 import os
+import re
 import types
 import typing
 from sys import _getframe
@@ -617,10 +618,25 @@ def type_name(hint) -> str:
     return f"{'an' if name[:1].lower() in 'aeiou' else 'a'} {name}"
 
 
-def _checking(function, label: str, namespace, *, bind_only: bool = False):
+# A sentence that already names its function ("decoupling_matrix_and_drift(): ...").
+_NAMED = re.compile(r"^[A-Za-z_][\w.]*\(\): ")
+
+
+def _named(error: FreeswingError, label: str) -> None:
+    """Names ``label`` at the head of ``error``'s sentence, unless it names a function
+    already: a check in a function's body (a rotation, a size tied to the task) is
+    then as much a sentence of that function as its annotations' are."""
+    if len(error.args) == 1 and isinstance(error.args[0], str) and not _NAMED.match(error.args[0]):
+        error.args = (f"{label}(): {error.args[0]}",)
+
+
+def _checking(
+    function, label: str, namespace, *, bind_only: bool = False, name_errors: bool = True
+):
     """``function`` with its arguments checked against its annotations first (with
     ``bind_only``, only against its signature: a function or a dataclass whose body
-    checks its values in sentences of its own)."""
+    checks its values in sentences of its own). With ``name_errors``, a FreeswingError
+    its body raises names ``label`` too (a scenario type's names its field instead)."""
     signature = inspect.signature(function)
     # An annotation that does not resolve is the module's mistake: it fails its import.
     hints = (
@@ -685,7 +701,13 @@ def _checking(function, label: str, namespace, *, bind_only: bool = False):
                     f"{label}(): {name} is {_what(value)} of another plant or system, "
                     f"not of {whose}"
                 )
-        return function(*args, **kwargs)
+        if not name_errors:
+            return function(*args, **kwargs)
+        try:
+            return function(*args, **kwargs)
+        except FreeswingError as error:
+            _named(error, label)
+            raise
 
     checked.__freeswing_checked__ = True
     return checked
@@ -885,7 +907,9 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
                 obj = namespace[name] = _checking(obj, name, namespace, bind_only=True)
             elif inspect.isclass(obj) and inspect.isfunction(obj.__dict__.get("__init__")):
                 if not is_checked(obj):
-                    obj.__init__ = _checking(obj.__init__, name, namespace, bind_only=True)
+                    obj.__init__ = _checking(
+                        obj.__init__, name, namespace, bind_only=True, name_errors=False
+                    )
             target = _constructor(obj) if isinstance(obj, type) else obj
             if target is not None:
                 target.__freeswing_checked__ = "by itself"

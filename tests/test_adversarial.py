@@ -304,7 +304,7 @@ def test_a_bad_workers_is_refused_before_the_sweeps_first_line(tmp_path):
         "sweep", "figure7", "--vary", "path.t_final=0.5,1", "--workers", "-1",
         "--out", tmp_path / "o",
     )  # fmt: skip
-    assert_one_sentence(result, "--workers must be 0")
+    assert_one_sentence(result, "workers (--workers) must be 0")
 
 
 FOURTH = {

@@ -157,7 +157,7 @@ ARGS = argparse.Namespace(quiet=True, animate=False, update_figures=False)
             lambda: runner.run_sweep(
                 Scenario(), [variations.parse_vary("hold_time=0,1")], workers=10**9
             ),
-            r"--workers 1000000000 is more processes than this machine runs well",
+            r"workers \(--workers\) 1000000000 is more processes than this machine runs well",
         ),
         (
             lambda: runner.run_sweep(

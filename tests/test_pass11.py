@@ -104,7 +104,8 @@ def test_values_no_arm_or_run_makes_are_refused(regions):
         ),
         "a controller model of two joints": (
             lambda: scenario_from_yaml("controller_model: {lengths: [1, 1], masses: [1, 1]}\n"),
-            r"^controller_model: unknown passive joint 3: this arm has joints 1..2",
+            r"^scenario_from_yaml\(\): controller_model: unknown passive joint 3: "
+            r"this arm has joints 1..2",
         ),
     }
     assert not_refused(cases) == []

@@ -176,7 +176,10 @@ def test_expand_writes_each_tasks_yaml_once(monkeypatch):
 def test_a_range_past_the_float_range_is_refused_as_typed(text):
     with pytest.raises(FreeswingError) as refusal:
         parse_vary(text)
-    assert str(refusal.value) == f"--vary {text}: the range's values pass the float range"
+    assert (
+        str(refusal.value)
+        == f"parse_vary(): --vary {text}: the range's values pass the float range"
+    )
 
 
 def test_a_wide_range_within_floats_still_gives_its_values():
@@ -197,7 +200,7 @@ def test_a_value_given_twice_is_named_by_its_value():
     )
     with pytest.raises(FreeswingError) as refusal:
         parse_vary("path.t_final=0.1,1e-1")
-    assert str(refusal.value) == "--vary path.t_final lists the value 0.1 twice"
+    assert str(refusal.value) == "parse_vary(): --vary path.t_final lists the value 0.1 twice"
     with pytest.raises(FreeswingError) as refusal:
         Variation(key="path.start", values=([0.5, 0], [0.5, 0]), labels=("p", "q"))
     assert str(refusal.value) == (

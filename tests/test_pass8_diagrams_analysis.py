@@ -127,7 +127,7 @@ CASES = {
     ),
     "closed loop on a built builder": (
         _loop_on_a_built_builder,
-        r"^add_closed_loop: the DiagramBuilder was built already; use a new one$",
+        r"^add_closed_loop\(\): the DiagramBuilder was built already; use a new one$",
     ),
     "model file gravity 1e30": (
         lambda: ModelFile(file="arm.urdf", end_effector_frame="tool", gravity=[0, 0, 1e30]),
@@ -144,11 +144,12 @@ CASES = {
     ),
     "preset passive text": (
         lambda: preset(passive="3"),
-        r"^unknown passive joint '3': this arm has joints 1\.\.3 \(names joint1\.\.joint3\)$",
+        r"^preset\(\): unknown passive joint '3': this arm has joints 1\.\.3 "
+        r"\(names joint1\.\.joint3\)$",
     ),
     "preset passive 'joint 3'": (
         lambda: preset(passive="joint 3"),
-        r"^unknown passive joint 'joint 3'",
+        r"^preset\(\): unknown passive joint 'joint 3'",
     ),
     "position names of an unfinalized plant": (
         lambda: position_names(_unfinalized()[0]),

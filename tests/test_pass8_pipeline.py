@@ -114,7 +114,9 @@ def test_a_variation_value_that_is_not_finite_is_refused(values, bad):
 
 
 def test_a_vary_past_the_float_range_is_refused_and_finite_ones_taken():
-    with pytest.raises(FreeswingError, match=r"^--vary path\.t_final: .* got inf \(in the value"):
+    with pytest.raises(
+        FreeswingError, match=r"^parse_vary\(\): --vary path\.t_final: .* got inf \(in the value"
+    ):
         variations.parse_vary("path.t_final=1e999")
     assert variations.Variation("path.t_final", (1.0, [2, 3.5]), ("1", "x")).values[0] == 1.0
     assert variations.parse_vary("path.t_final=1,2.5").values == (1, 2.5)

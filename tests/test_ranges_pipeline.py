@@ -191,7 +191,7 @@ CASES = {
     # sweeps: counts bounded, keys and metrics once each.
     "a zipped sweep of 20,000 tasks": (
         lambda t: variations.combinations([_variation("path.radius", 20_000)], zip=True),
-        r"^the sweep has 20,000 tasks, more than 10,000",
+        r"^combinations\(\): the sweep has 20,000 tasks, more than 10,000",
     ),
     "a task index -1": (
         lambda t: variations.Task._make(-1, (), FIGURE7, "", ""),
@@ -203,11 +203,11 @@ CASES = {
     ),
     "a metric twice": (
         lambda t: tasks.metric_list("sim_seconds,sim_seconds"),
-        r"^--metric sim_seconds is given twice",
+        r"^metric_list\(\): --metric sim_seconds is given twice",
     ),
     "a key twice to plot over": (
         lambda t: variations.plot_keys([RADIUS, RADIUS]),
-        r"^--vary path.radius is given twice",
+        r"^plot_keys\(\): --vary path.radius is given twice",
     ),
     "a timeout of inf": (
         lambda t: runner.connect("tcp://127.0.0.1:1", timeout=INF),
@@ -215,13 +215,14 @@ CASES = {
     ),
     "a figure of 1000 metrics": (
         lambda t: sweep_plots.draw_sweep_figure([], [RADIUS], metric=["sim_seconds"] * 1000),
-        r"^--metric sim_seconds is given twice",
+        r"^draw_sweep_figure\(\): --metric sim_seconds is given twice",
     ),
     "a figure over 27e9 cells": (
         lambda t: sweep_plots.draw_sweep_figure(
             [], [_variation(k, 3000) for k in ("path.radius", "hold_time", "path.t_final")]
         ),
-        r"^the sweep has 3000 x 3000 x 3000 = 27,000,000,000 tasks, more than 10,000",
+        r"^draw_sweep_figure\(\): the sweep has 3000 x 3000 x 3000 = 27,000,000,000 tasks, "
+        r"more than 10,000",
     ),
     # experiments: directions, factors, radii, counts.
     "a zero direction": (
@@ -461,7 +462,7 @@ CASES = {
     ),
     "an --out with a NUL": (
         lambda t: output.OutputFolder("/tmp/a\x00b", "run"),
-        r"^--out must be a path without NUL characters",
+        r"^OutputFolder\(\): --out must be a path without NUL characters",
     ),
     "a bar to 1e300": (
         lambda t: common.progress_bar(1e300, "x"),
@@ -516,7 +517,8 @@ CASES = {
         lambda t: reproduce.tracking_figure(
             argparse.Namespace(animate=False), 7, "c", None, {7: "x"}
         ),
-        r"^shared must hold what reproduce's jobs computed \(Figure 7's Run\), got 'x'$",
+        r"^tracking_figure\(\): shared must hold what reproduce's jobs computed "
+        r"\(Figure 7's Run\), got 'x'$",
     ),
     "a drawing of one point": (
         lambda t: dataclasses.replace(t.drawing, points=[[0.0, 0.0, 0.0]]),

@@ -211,7 +211,10 @@ def test_one_number_set_on_a_list_of_numbers_is_that_list():
 
 def test_a_key_given_twice_is_named_with_both_lines():
     text = "name: twice\npath:\n  t_final: 4\n  start: [0.5, -0.5]\n  t_final: 6\n"
-    with pytest.raises(FreeswingError, match=r"^path.t_final is given twice \(lines 3 and 5\)$"):
+    with pytest.raises(
+        FreeswingError,
+        match=r"^scenario_from_yaml\(\): path.t_final is given twice \(lines 3 and 5\)$",
+    ):
         scenario_from_yaml(text)
 
 

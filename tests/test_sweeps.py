@@ -141,7 +141,7 @@ def test_an_unknown_key_names_itself_and_the_valid_fields():
     with pytest.raises(FreeswingError) as error:
         expand(short_survival(), [parse_vary("initial.passive_angle=0,90")])
     text = str(error.value)
-    assert text.startswith("initial.passive_angle is not a field of the scenario")
+    assert text.startswith("expand(): initial.passive_angle is not a field of the scenario")
     assert "initial.passive_angle_deg" in text and "path.radius" in text
 
 
@@ -538,7 +538,10 @@ def test_run_task_never_raises_even_for_no_text():
 @pytest.mark.parametrize(
     "arguments, needle",
     [
-        (["--connect-timeout", "1e308"], "--connect-timeout must lie within 0..3600 s"),
+        (
+            ["--connect-timeout", "1e308"],
+            "connect_timeout (--connect-timeout) must lie within 0..3600 s",
+        ),
         (["--scheduler", "inproc://x"], "reaches no scheduler outside this process"),
     ],
 )
