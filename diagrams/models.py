@@ -519,8 +519,16 @@ def _finish_model_file(
                 f"model.base_frame {model.base_frame!r} is not a frame of the model; "
                 f"its bodies are {', '.join(_body_names(plant))}"
             )
+        base = plant.GetFrameByName(model.base_frame)
+        attached = _joint_to_world(plant, base.body())
+        if attached is not None:  # it does not float: the file attaches it already
+            notes.append(
+                f"model.base_frame {model.base_frame!r} is attached to the world by the "
+                f"file's joint {attached!r}; it is not welded again"
+            )
         try:
-            plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(model.base_frame))
+            if attached is None:
+                plant.WeldFrames(plant.world_frame(), base)
         except RuntimeError as error:
             raise FreeswingError(
                 f"model.base_frame {model.base_frame!r} cannot be welded to the world: "
@@ -721,6 +729,23 @@ def _check_visual_meshes(graph, model: ModelFile) -> None:
 def make_model_plant(model: PlanarArmModel | ModelFile) -> ModelHandles:
     """A standalone finalized plant of the model, without geometry."""
     return _fill(MultibodyPlant(time_step=0.0), None, model, [])
+
+
+def _joint_to_world(plant, body) -> str | None:
+    """The name of the joint by which ``body``'s chain of parent joints reaches the
+    world (the model's own), or None when the chain ends at a free body."""
+    parents = {}
+    for index in plant.GetJointIndices():
+        joint = plant.get_joint(index)
+        parents.setdefault(joint.child_body().index(), joint)
+    seen = set()
+    while body.index() in parents and body.index() not in seen:
+        seen.add(body.index())
+        joint = parents[body.index()]
+        if joint.parent_body().index() == plant.world_body().index():
+            return joint.name()
+        body = joint.parent_body()
+    return None
 
 
 def _check_mass_matrix(plant, model: ModelFile) -> None:

@@ -46,6 +46,7 @@ from freeswing.systems.faults import (
     DEFAULT_CHECK_PERIOD,
     DETECTION_METHODS,
     FAULT_MODES,
+    MAX_BRAKE_GAIN,
     MAX_OBSERVER_GAIN,
 )
 from freeswing.systems.rest import HoldSettings
@@ -170,6 +171,12 @@ def _angles(key: str, values, *, degrees: bool = True):
             f"{key} must lie within +-{bound:g} {unit} (1,000 turns), got {values!r}"
         )
     return values
+
+
+def _at_most(key: str, x: float, bound: float, unit: str) -> float:
+    if x > bound:
+        raise FreeswingError(f"{key} must be at most {bound:g}{unit}, got {x!r}")
+    return x
 
 
 def _within(key: str, values: list[float]) -> list[float]:
@@ -800,23 +807,31 @@ DEFAULT_THRESHOLD_LOAD_FRACTION = 0.25
 DEFAULT_THRESHOLD_NOISE_SIGMAS = 5.0
 
 
+# A detection threshold's bounds: 1e12 N m (past any actuator's rating), and a factor on
+# a rating, a load or a noise of at most 1e6 (beyond, no failure could ever be seen).
+MAX_THRESHOLD_NM = 1e12
+MAX_THRESHOLD_FACTOR = 1e6
+
+
 @dataclass(frozen=True, kw_only=True)
 class FailureSpec:
     """Which actuator fails, when, how, and how the controller learns of it.
 
     Attributes:
         actuator: the failed actuator's name in the plant, e.g. "motor3".
-        time: failure time (s), finite and >= 0.
+        time: failure time (s), 0..1e9.
         mode: "free_swinging" (torque 0, the paper's case), "locked" (braked
             at the failure) or "stuck" (torque frozen at its last value).
         detection: "told" (the supervisor learns at time + told_delay) or
             "observer" (a momentum-residual observer and a threshold).
         observer_gain: the observer's K_O (1/s), > 0.
-        threshold: the residual threshold (N m), > 0.
-        told_delay: seconds from the failure to the supervisor being told.
+        threshold: the residual threshold (N m), > 0 and at most 1e12.
+        told_delay: seconds from the failure to the supervisor being told,
+            0..1e9.
         check_period: seconds between the supervisor's residual checks, > 0.
         brake_stiffness, brake_damping: the brake of the ``locked`` mode and
-            of the ``brake`` variant (N m / rad, N m s / rad), > 0.
+            of the ``brake`` variant (N m / rad, N m s / rad), > 0 and at most
+            1e12.
         variant: how the controller responds (``VARIANTS``): "switch" (the
             paper's law takes over), "no_switch", "brake", or "no_failure"
             (the fault is not injected: the healthy reference).
@@ -828,7 +843,7 @@ class FailureSpec:
             residual in proportion to the load), >= 0.
         threshold_noise_sigmas: plus this many standard deviations of the
             residual's noise, K_O |M(q) sigma_v| from the scenario's sensing,
-            >= 0. Per actuator k, at each check:
+            >= 0 (each of the three factors at most 1e6). Per actuator k, at each check:
             threshold_k = fixed_k + load_fraction |tau_k| + sigmas * sigma_k
             (``freeswing.systems.faults.ResidualThresholds``).
     """
@@ -851,10 +866,18 @@ class FailureSpec:
     def __post_init__(self):
         _check_types(self, "failure")
         for key in ("rating_fraction", "load_fraction", "noise_sigmas"):
-            _finite(f"failure.threshold_{key}", getattr(self, f"threshold_{key}"), nonnegative=True)
+            x = _finite(
+                f"failure.threshold_{key}", getattr(self, f"threshold_{key}"), nonnegative=True
+            )
+            _at_most(f"failure.threshold_{key}", x, MAX_THRESHOLD_FACTOR, "")
         if not isinstance(self.actuator, str):
             raise FreeswingError(f"failure.actuator must be a name, got {self.actuator!r}")
-        _finite("failure.time", self.time, nonnegative=True)
+        _at_most(
+            "failure.time",
+            _finite("failure.time", self.time, nonnegative=True),
+            MAX_DURATION_S,
+            " s",
+        )
         _one_of("failure.mode", self.mode, FAULT_MODES)
         _one_of("failure.detection", self.detection, DETECTION_METHODS)
         _finite("failure.observer_gain", self.observer_gain, positive=True)
@@ -863,12 +886,16 @@ class FailureSpec:
                 f"failure.observer_gain must be at most {MAX_OBSERVER_GAIN:g} 1/s, got "
                 f"{self.observer_gain!r}"
             )
-        _finite("failure.threshold", self.threshold, positive=True)
-        _finite("failure.told_delay", self.told_delay, nonnegative=True)
+        threshold = _finite("failure.threshold", self.threshold, positive=True)
+        _at_most("failure.threshold", threshold, MAX_THRESHOLD_NM, " N m")
+        delay = _finite("failure.told_delay", self.told_delay, nonnegative=True)
+        _at_most("failure.told_delay", delay, MAX_DURATION_S, " s")
         _finite("failure.check_period", self.check_period, positive=True)
         _check_period(self.check_period, "failure.check_period")
-        _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
-        _finite("failure.brake_damping", self.brake_damping, positive=True)
+        stiffness = _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
+        _at_most("failure.brake_stiffness", stiffness, MAX_BRAKE_GAIN, " N m/rad")
+        damping = _finite("failure.brake_damping", self.brake_damping, positive=True)
+        _at_most("failure.brake_damping", damping, MAX_BRAKE_GAIN, " N m s/rad")
         _one_of("failure.variant", self.variant, VARIANTS)
 
 

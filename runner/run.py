@@ -17,6 +17,7 @@ and summary hold the run up to its stop.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import time
 from collections.abc import Callable
@@ -98,7 +99,8 @@ class Run:
         certificate: what certification said (None when skipped).
         pictures: extra files the run made (``animation.html`` when
             recorded), name -> bytes.
-        diagram: the simulated Diagram (for ``visualization.diagram_svg``).
+        diagram: the simulated Diagram (for ``visualization.diagram_svg``); a
+            deep copy shares it, a pickled Run leaves it out (None).
     """
 
     scenario: Scenario
@@ -228,6 +230,20 @@ class Run:
                 "Run(): summary must be the run's (run_summary): its passive_joints must be a "
                 f"list of names, got {shown(s.get('passive_joints'))}"
             )
+
+    def __getstate__(self) -> dict:
+        """A pickled Run leaves out its Diagram (a Drake system does not pickle): the
+        copy's ``diagram`` is None, its data whole."""
+        return {**self.__dict__, "diagram": None}
+
+    def __deepcopy__(self, memo) -> Run:
+        """A deep copy shares the simulated Diagram (a Drake system does not clone
+        itself here) and copies the data."""
+        memo[id(self.diagram)] = self.diagram
+        copied = object.__new__(type(self))
+        for name, value in self.__dict__.items():
+            object.__setattr__(copied, name, copy.deepcopy(value, memo))
+        return copied
 
     @property
     def tracking_error(self) -> np.ndarray:

@@ -213,13 +213,6 @@ class OutputFolder:
         existing = parent
         if not os.access(existing, os.W_OK | os.X_OK):
             raise FreeswingError(f"--out {text!r}: the folder {str(existing)!r} is not writable")
-        try:  # the real test (/proc, a read-only mount, quotas): make a folder there, now
-            os.rmdir(tempfile.mkdtemp(prefix=".freeswing-probe.", dir=existing))
-        except OSError as error:
-            raise FreeswingError(
-                f"--out {text!r}: cannot create a folder in {str(existing)!r} "
-                f"({error.strerror or error})"
-            ) from None
         # A run killed between the two renames of the fallback swap left the old
         # set in a hidden sibling: put it back. Then drop stale staging folders.
         siblings = self._siblings()
@@ -246,6 +239,18 @@ class OutputFolder:
                     f"{self._written_by(out)} wrote it, and `freeswing {self.command}` would "
                     f"{would} it; give an empty or new folder"
                 )
+        # The real test (/proc, a read-only mount, quotas), after every refusal (a folder
+        # refused is left as it was): make a folder where the command's first one will be,
+        # beside a run's folder (its staging) or inside a collection (its folders').
+        if out.is_dir():
+            existing = out if self.kind == "collection" else out.parent
+        try:
+            os.rmdir(tempfile.mkdtemp(prefix=".freeswing-probe.", dir=existing))
+        except OSError as error:
+            raise FreeswingError(
+                f"--out {text!r}: cannot create a folder in {str(existing)!r} "
+                f"({error.strerror or error})"
+            ) from None
 
     @staticmethod
     def _written_by(folder: Path) -> str:

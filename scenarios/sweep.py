@@ -413,16 +413,20 @@ def _run(args, plan: _Plan, client, started: float) -> int:
                 file=sys.stderr,
             )
             written = write(result, figure=False)
-    except KeyboardInterrupt as interrupt:  # the folder holds its last checkpoint, whole
+    except KeyboardInterrupt as interrupt:
+        # Every row is done: they are written as an interrupted sweep's are, without the
+        # figure (the folder held its last checkpoint, whole, until then); a second
+        # signal now would lose them.
         code, word = (
             (143, "terminated") if isinstance(interrupt, Terminated) else (130, "interrupted")
         )
-        there = (
-            f"{out.path} holds the rows of its last checkpoint (run the same command to resume)"
-            if (out.path / TABLE).is_file()
-            else "nothing was written"
+        with held():
+            write(result, figure=False)
+        print(
+            f"freeswing: {word} while drawing; all {len(result.finished)} rows are in "
+            f"{out.path / TABLE}, without the figure (run the same command to draw it)",
+            file=sys.stderr,
         )
-        print(f"freeswing: {word} while writing; {there}", file=sys.stderr)
         return code
     counts = ", ".join(f"{n} {k}" for k, n in result.counts().items() if n)
     print(

@@ -149,6 +149,9 @@ def check_fault_mode(mode: str) -> str:
 # The largest observer gain K_O (1/s): the residual's bandwidth; beyond 1e6 1/s it is
 # past any joint sensor's, and the observer's products leave the floats.
 MAX_OBSERVER_GAIN = 1e6
+# The largest brake stiffness (N m/rad) and damping (N m s/rad): the controller's gain
+# bound; beyond, the brake's torque at any deflection leaves the floats' useful range.
+MAX_BRAKE_GAIN = 1e12
 
 
 def _check_positive(name: str, value) -> float:
@@ -171,8 +174,11 @@ class BrakeGains:
     damping: float = DEFAULT_BRAKE_DAMPING
 
     def __post_init__(self):
-        _check_positive("the brake stiffness", self.stiffness)
-        _check_positive("the brake damping", self.damping)
+        for name, value in (("stiffness", self.stiffness), ("damping", self.damping)):
+            if _check_positive(f"the brake {name}", value) > MAX_BRAKE_GAIN:
+                raise FreeswingError(
+                    f"the brake {name} must be at most {MAX_BRAKE_GAIN:g}, got {value!r}"
+                )
 
     def torque(self, deflection: float, rate: float) -> float:
         return -self.stiffness * deflection - self.damping * rate

@@ -3,8 +3,8 @@
 A Run says what the simulation of its scenario logged, a map what det(D D^T) is on
 its grid; no check of the record alone could confirm either. So building one by hand,
 or changing one with ``dataclasses.replace``, is one FreeswingError sentence naming the
-function to call; copying (and pickling, but for a Run's Drake
-Diagram) still works."""
+function to call; copying and pickling still work
+(a Run's Drake Diagram is shared by a deep copy and left out of a pickle)."""
 
 import copy
 import dataclasses
@@ -119,12 +119,20 @@ def test_changing_a_result_is_one_sentence_and_copies_still_work(made):
         with pytest.raises(FreeswingError) as refusal:
             dataclasses.replace(record, **{first: getattr(record, first)})
         assert str(refusal.value) == _sentence(name), name
-        copies = [copy.copy(record)]
-        if name != "Run":  # a Run holds its Drake Diagram, which neither copies nor pickles
-            copies += [copy.deepcopy(record), pickle.loads(pickle.dumps(record))]
-        for again in copies:
+        for again in (copy.copy(record), copy.deepcopy(record), pickle.loads(pickle.dumps(record))):
             assert type(again) is type(record)
             assert repr(again) == repr(record), name
+
+
+def test_a_runs_copies_share_its_diagram_and_its_pickle_leaves_it_out(made):
+    done = made["Run"]
+    assert done.diagram is not None
+    deep = copy.deepcopy(done)
+    assert deep.diagram is done.diagram and deep.log is not done.log
+    assert np.array_equal(deep.log.q, done.log.q) and deep.summary == done.summary
+    unpickled = pickle.loads(pickle.dumps(done))
+    assert unpickled.diagram is None and done.diagram is not None
+    assert np.array_equal(unpickled.tip, done.tip) and unpickled.summary == done.summary
 
 
 def test_the_producer_still_checks_what_it_makes(made):

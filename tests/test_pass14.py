@@ -1,0 +1,188 @@
+"""Bounds of this session (before and from fresh pass 14): each value past its bound is
+one FreeswingError sentence naming it, and the bound itself is still taken."""
+
+import pyarrow.parquet as pq
+import pytest
+from cli_helpers import freeswing
+from refusals import not_refused
+
+from freeswing.diagrams.scenario import FailureSpec
+from freeswing.systems import BrakeGains
+from freeswing.systems.arguments import FreeswingError
+
+HUGE = 1e300
+
+
+def test_failure_and_brake_values_past_their_bounds_are_one_sentence():
+    cases = {
+        f"failure {key}": (
+            lambda key=key: FailureSpec(actuator="motor1", **{key: HUGE}),
+            rf"^failure\.{key} must be at most {bound}{unit}, got 1e\+300$",
+        )
+        for key, bound, unit in (
+            ("time", r"1e\+09", " s"),
+            ("told_delay", r"1e\+09", " s"),
+            ("threshold", r"1e\+12", " N m"),
+            ("brake_stiffness", r"1e\+12", " N m/rad"),
+            ("brake_damping", r"1e\+12", " N m s/rad"),
+            ("threshold_rating_fraction", r"1e\+06", ""),
+            ("threshold_load_fraction", r"1e\+06", ""),
+            ("threshold_noise_sigmas", r"1e\+06", ""),
+        )
+    }
+    cases["brake stiffness"] = (
+        lambda: BrakeGains(stiffness=HUGE),
+        r"^the brake stiffness must be at most 1e\+12, got 1e\+300$",
+    )
+    cases["brake damping"] = (
+        lambda: BrakeGains(damping=HUGE),
+        r"^the brake damping must be at most 1e\+12, got 1e\+300$",
+    )
+    assert not_refused(cases) == []
+
+
+@pytest.mark.parametrize(
+    ("key", "bound"),
+    [
+        ("time", 1e9),
+        ("told_delay", 1e9),
+        ("threshold", 1e12),
+        ("brake_stiffness", 1e12),
+        ("brake_damping", 1e12),
+        ("threshold_noise_sigmas", 1e6),
+    ],
+)
+def test_the_bounds_themselves_are_taken(key, bound):
+    assert getattr(FailureSpec(actuator="motor1", **{key: bound}), key) == bound
+    assert BrakeGains(stiffness=1e12, damping=1e12).torque(1.0, 0.0) == -1e12
+
+
+def test_an_interrupt_while_a_finished_sweep_draws_keeps_every_row(tmp_path, monkeypatch):
+    """Pass 14: a signal after the last task but before the figure was drawn lost every row
+    of a sweep shorter than one checkpoint ("nothing was written")."""
+    import freeswing.scenarios.sweep as sweep_command
+
+    drawn = sweep_command.sweep_files
+
+    def interrupted_drawing(*args, figure, **kwargs):
+        if figure:
+            raise KeyboardInterrupt
+        return drawn(*args, figure=figure, **kwargs)
+
+    monkeypatch.setattr(sweep_command, "sweep_files", interrupted_drawing)
+    out = tmp_path / "sweep"
+    vary = "path.t_final=0.05,0.06"
+    result = freeswing("sweep", "figure7", "--vary", vary, "--workers", "0", "--out", out)
+    assert result.code == 130, result.err
+    lines = [line for line in result.err.splitlines() if line.startswith("freeswing:")]
+    assert len(lines) == 1 and "Traceback" not in result.err, result.err
+    assert lines[0].startswith("freeswing: interrupted while drawing; all 2 rows are in ")
+    assert lines[0].endswith("without the figure (run the same command to draw it)")
+    table = pq.read_table(out / "results.parquet")
+    assert table.num_rows == 2 and set(table.column("outcome").to_pylist()) == {"completed"}
+    assert not list(out.glob("*.png"))
+    monkeypatch.setattr(sweep_command, "sweep_files", drawn)
+    again = freeswing("sweep", "figure7", "--vary", vary, "--workers", "0", "--out", out)
+    assert again.code == 0, again.err
+    assert "(0 run, 2 resumed)" in again.out and list(out.glob("*.png"))
+
+
+def test_a_refused_out_folder_is_not_written_into(tmp_path):
+    """Pass 14: the writability probe went into a folder it then refused (its mtime moved)."""
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    (folder / "notes.txt").write_text("mine\n")
+    before = folder.stat().st_mtime_ns
+    result = freeswing("run", "figure7", "--out", folder)
+    assert result.code == 2 and "holds files that are not a freeswing run" in result.err
+    assert folder.stat().st_mtime_ns == before
+    assert sorted(p.name for p in folder.iterdir()) == ["notes.txt"]
+
+
+WELDED_SDF = """<?xml version="1.0"?>
+<sdf version="1.7">
+  <model name="arm">
+    <link name="base">{inertia}</link>
+    <joint name="w" type="fixed"><parent>world</parent><child>base</child></joint>
+    <link name="l1">{inertia}</link>
+    <joint name="j1" type="revolute"><parent>base</parent><child>l1</child>
+      <axis><xyz>0 0 1</xyz></axis></joint>
+    <link name="l2"><pose>1 0 0 0 0 0</pose>{inertia}</link>
+    <joint name="j2" type="revolute"><parent>l1</parent><child>l2</child>
+      <axis><xyz>0 0 1</xyz></axis></joint>
+  </model>
+</sdf>
+""".format(
+    inertia="<inertial><pose>0.5 0 0 0 0 0</pose><mass>1</mass><inertia><ixx>0.01</ixx>"
+    "<iyy>0.1</iyy><izz>0.1</izz><ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>"
+)
+
+
+def test_a_base_frame_the_file_attaches_already_is_not_welded_again(tmp_path):
+    """Pass 14: the README welds model.base_frame "if the model floats"; one the file
+    welds to the world itself was refused with Drake's AddJoint() error."""
+    from freeswing.diagrams.models import make_model_plant
+    from freeswing.diagrams.scenario import ModelFile
+
+    path = tmp_path / "welded.sdf"
+    path.write_text(WELDED_SDF)
+    given = dict(file=str(path), end_effector_frame="l2", end_effector_point=[1.0, 0, 0])
+    named = make_model_plant(ModelFile(**given, base_frame="base", passive_joints=[]))
+    plain = make_model_plant(ModelFile(**given, base_frame="", passive_joints=[]))
+    assert named.notes == (
+        "model.base_frame 'base' is attached to the world by the file's joint 'w'; it is not "
+        "welded again",
+    )
+    assert named.plant.num_positions() == plain.plant.num_positions() == 2
+    assert plain.notes == ()
+
+
+def test_a_check_in_a_functions_body_names_the_function():
+    """Pass 14 (58 inputs): the annotations' refusals named their function and the checks
+    written in a body did not ("R_start must be a rotation ..."); now both do, once."""
+    import numpy as np
+
+    from freeswing.diagrams.arm import forward_kinematics, make_arm_plant, preset
+    from freeswing.diagrams.scenario import Scenario
+    from freeswing.runner import run
+    from freeswing.sweeps import parse_vary, run_sweep
+    from freeswing.systems import CartesianUnderactuatedController
+    from freeswing.systems.trajectories import StraightLineSource
+
+    plant, arm = make_arm_plant(preset())
+    ee = arm.end_effector
+    cases = {
+        "the older call form's axes": (
+            lambda: CartesianUnderactuatedController(plant, ee.frame, ee.p_FE, axes=(0, 5)),
+            r"^CartesianUnderactuatedController\(\): axes must ",
+        ),
+        "a start rotation of ones": (
+            lambda: StraightLineSource([0, 0], [1, 1], 1.0, R_start=np.ones((3, 3))),
+            r"^StraightLineSource\(\): R_start must be a rotation",
+        ),
+        "two angles for three joints": (
+            lambda: forward_kinematics(preset(), [0.0, 0.0]),
+            r"^forward_kinematics\(\): q must hold 3 joint angles",
+        ),
+        "a progress of text": (
+            lambda: run(Scenario(), progress="x"),
+            r"^run\(\): progress must be a function progress\(t, duration\), got 'x'$",
+        ),
+        "a negative connection timeout": (
+            lambda: run_sweep(Scenario(), [parse_vary("hold_time=0,1")], connect_timeout=-1.0),
+            r"^run_sweep\(\): connect_timeout \(--connect-timeout\) must lie within 0\.\.3600 s",
+        ),
+        "an empty --vary": (lambda: parse_vary(""), r"^parse_vary\(\): --vary takes KEY=VALUES"),
+        # A sentence that names its function already is not named twice.
+        "a frame of another plant": (
+            lambda: CartesianUnderactuatedController(make_arm_plant(preset())[0], ee),
+            r"^CartesianUnderactuatedController\(\): [^()]*$",
+        ),
+    }
+    assert not_refused(cases) == []
+
+
+def test_a_scenario_types_sentence_names_its_field_not_its_constructor():
+    with pytest.raises(FreeswingError) as refusal:
+        FailureSpec(actuator="motor1", time=-1.0)
+    assert str(refusal.value) == "failure.time must be >= 0, got -1.0"
