@@ -556,6 +556,11 @@ def sample_path_evidence(
                 f"rotations must be one per path point ({len(points)}), got {len(rotations)}"
             )
         rotations = [rotation_array(f"rotations[{k}]", R) for k, R in enumerate(rotations)]
+        if end_effector.kind == "position":
+            raise FreeswingError(
+                "rotations are for a pointing or pose task; this end effector's task is a "
+                "position (give no rotations)"
+            )
     lower = np.nan_to_num(np.asarray(plant.GetPositionLowerLimits()), neginf=-np.pi)
     upper = np.nan_to_num(np.asarray(plant.GetPositionUpperLimits()), posinf=np.pi)
     lower, upper = np.maximum(lower, -np.pi), np.minimum(upper, np.pi)

@@ -60,6 +60,7 @@ from freeswing.systems.dynamics import (
     calc_decoupling_terms,
     check_number,
 )
+from freeswing.systems.trajectories import MAX_PATH_COORDINATE_M
 
 NONSINGULAR, SEMI_SINGULAR, UNREACHABLE = 0, 1, 2
 
@@ -323,7 +324,7 @@ def planar_chain_workspace(lengths: ArrayLike) -> tuple[float, float]:
     """Exact reachable radii of a planar revolute chain without joint limits.
 
     r_max = sum L, r_min = max(0, 2 max L - sum L); ``lengths`` are one or more
-    positive numbers (m).
+    positive numbers (m), each at most 1e6 m.
     """
     try:
         one_axis = np.ndim(lengths) == 1 and np.size(lengths) > 0
@@ -334,6 +335,11 @@ def planar_chain_workspace(lengths: ArrayLike) -> tuple[float, float]:
     if isinstance(lengths, np.ndarray):
         lengths = lengths.tolist()
     lengths = np.array([check_number("a link's length", x, positive=True) for x in lengths])
+    if lengths.max() > MAX_PATH_COORDINATE_M:
+        raise FreeswingError(
+            f"a link's length must be at most {MAX_PATH_COORDINATE_M:g} m (a path's reach), "
+            f"got {float(lengths.max())!r}"
+        )
     total = float(lengths.sum())
     return (max(0.0, 2.0 * float(lengths.max()) - total), total)
 

@@ -189,6 +189,11 @@ def ik_configuration(
         )
     if rotation is not None:
         rotation = rotation_array("rotation", rotation)
+        if end_effector.kind == "position":
+            raise FreeswingError(
+                "rotation is for a pointing or pose task; this end effector's task is a "
+                "position (give no rotation)"
+            )
     lower = np.full(3, -np.inf)
     upper = np.full(3, np.inf)
     for k, axis in enumerate(end_effector.axes):

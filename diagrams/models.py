@@ -808,8 +808,15 @@ def _check_couplings(model: ModelFile, parser_map, text) -> None:
 
 
 def actuator_effort_limits(plant: Annotated[MultibodyPlant, Building()]) -> np.ndarray:
-    """Each actuator's effort limit (inf where none), in actuation-port order; the plant
-    finalized or not."""
+    """Each actuator's effort limit (inf where none), in actuation-port order, of a plant
+    still being built: freeswing moves a model's limits into ``ModelHandles.ratings``
+    before it finalizes the plant (Drake would clamp the actuation to them), so a
+    finalized plant is refused (read its handles' ratings)."""
+    if plant.is_finalized():
+        raise FreeswingError(
+            "plant is finalized: its effort limits are read while it is built (a model's "
+            "are its ModelHandles.ratings)"
+        )
     limits = np.full(plant.num_actuators(), np.inf)
     for index in plant.GetJointActuatorIndices():
         actuator = plant.get_joint_actuator(index)

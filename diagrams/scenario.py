@@ -50,7 +50,7 @@ from freeswing.systems.faults import (
     MAX_OBSERVER_GAIN,
 )
 from freeswing.systems.rest import HoldSettings
-from freeswing.systems.sensing import MAX_STD
+from freeswing.systems.sensing import MAX_SEED, MAX_STD
 from freeswing.systems.trajectories import MAX_PATH_COORDINATE_M, MAX_SWEEP_RAD
 
 INITIAL_RULES = ("auto", "hanging", "ik")
@@ -919,6 +919,10 @@ class SensingSettings:
     seed: int = 0
 
     def __post_init__(self):
+        import numpy as np
+
+        if isinstance(self.seed, np.integer):  # as a joint number takes one: its int
+            object.__setattr__(self, "seed", int(self.seed))
         _check_types(self, "sensing")
         for key in ("position_std", "velocity_std"):
             values = _finite_list(f"sensing.{key}", getattr(self, key))
@@ -933,8 +937,10 @@ class SensingSettings:
             raise FreeswingError(f"sensing.delay must be true or false, got {self.delay!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise FreeswingError(f"sensing.seed must be an integer >= 0, got {self.seed!r}")
-        if self.seed > 2**128 - 1:  # numpy's bound on a seed
-            raise FreeswingError(f"sensing.seed must be at most 2**128 - 1, got {self.seed!r}")
+        if self.seed > MAX_SEED:  # the longest integer its YAML keeps one
+            raise FreeswingError(
+                f"sensing.seed must be at most {MAX_SEED} (18 digits), got {self.seed!r}"
+            )
 
     @property
     def active(self) -> bool:
@@ -1110,11 +1116,24 @@ _INT_TAG = "tag:yaml.org,2002:int"
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 # YAML 1.1's timestamps: 2001-01-01 is text in YAML 1.2 (a name, a label), not a date.
 _TIMESTAMP_TAG = "tag:yaml.org,2002:timestamp"
-# YAML 1.2's numbers, not 1.1's: no sexagesimal 1:30 (90), no octal 010, no 1_000. An
-# integer of more than 18 digits is read as the float it stands for (a 5,000-digit
-# integer is past Python's int-from-text limit; 1e35 is the same number).
-_INT = re.compile(r"^[-+]?(?:0|[1-9][0-9]{0,17})$")
-_LONG_INT = re.compile(r"^[-+]?[1-9][0-9]{18,}$")
+# YAML 1.2's numbers (its core schema), not 1.1's: 010 is ten (not octal 8), 0o10 is
+# eight and 0x10 sixteen; no sexagesimal 1:30 (90), no 1_000, no 0b101. An integer of
+# more than 18 digits is read as the float it stands for (a 5,000-digit integer is past
+# Python's int-from-text limit; 1e35 is the same number); a hexadecimal or octal one
+# stays within 15 digits.
+_INT = re.compile(r"^(?:[-+]?(?:0+|0*[1-9][0-9]{0,17})|0x[0-9a-fA-F]{1,15}|0o[0-7]{1,15})$")
+_LONG_INT = re.compile(r"^[-+]?0*[1-9][0-9]{18,}$")
+# YAML 1.1's merge key (<<: {kp: 5}), which YAML 1.2 has not: a key like any other.
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _int_of(text: str) -> int:
+    """The value of a YAML 1.2 integer that ``_INT`` matches."""
+    if text.startswith(("0x", "0o")):
+        return int(text[2:], 16 if text[1] == "x" else 8)
+    return int(text)
+
+
 _FLOAT = re.compile(
     r"^[-+]?(?:(?:[0-9]+\.[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?|[0-9]+[eE][-+]?[0-9]+)$"
     r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
@@ -1134,7 +1153,7 @@ class _Loader(_BASE_LOADER):
         first: [
             (tag, regexp)
             for tag, regexp in resolvers
-            if tag not in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG)
+            if tag not in (_BOOL_TAG, _INT_TAG, _FLOAT_TAG, _TIMESTAMP_TAG, _MERGE_TAG)
         ]
         for first, resolvers in _BASE_LOADER.yaml_implicit_resolvers.items()
     }
@@ -1144,6 +1163,7 @@ _Loader.add_implicit_resolver(
     _BOOL_TAG, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF")
 )
 _Loader.add_implicit_resolver(_INT_TAG, _INT, list("-+0123456789"))
+_Loader.add_constructor(_MERGE_TAG, lambda loader, node: loader.construct_scalar(node))
 _Loader.add_implicit_resolver(_FLOAT_TAG, _FLOAT, list("-+0123456789."))
 _Loader.add_implicit_resolver(_FLOAT_TAG, _LONG_INT, list("-+123456789"))
 
@@ -1163,12 +1183,13 @@ _Loader.add_constructor(_BOOL_TAG, _bool)
 
 def _tagged_number(loader, node):
     """``!!int`` and ``!!float`` by YAML 1.2's rules too: ``!!int 010`` is 10, not octal 8,
-    and ``1:30``, ``1_000``, ``0b101`` or text that is no number are refused by name."""
+    ``!!int 0x10`` 16, and ``1:30``, ``1_000``, ``0b101`` or text that is no number are
+    refused by name."""
     text = loader.construct_scalar(node) if isinstance(node, yaml.ScalarNode) else None
     tag = "int" if node.tag == _INT_TAG else "float"
     if isinstance(text, str):
         if _INT.match(text):
-            return int(text) if tag == "int" else float(text)
+            return _int_of(text) if tag == "int" else float(_int_of(text))
         if _LONG_INT.match(text):  # more than 18 digits: the float it stands for
             return float(text)
         if tag == "float" and _FLOAT.match(text):
@@ -1494,7 +1515,30 @@ def check_scenario_argument(scenario, what: str) -> Scenario:
 
 def dump_scenario(scenario: Scenario) -> str:
     """The scenario as YAML text; ``scenario_from_yaml`` reads it back equal."""
-    return yaml_dump_typed(check_scenario_argument(scenario, "dump_scenario"))
+    return _quoted_for_yaml_12(yaml_dump_typed(check_scenario_argument(scenario, "dump_scenario")))
+
+
+def _quoted_for_yaml_12(text: str) -> str:
+    """``text`` with its text values quoted where YAML 1.2 would read a number or a
+    boolean: pydrake's dumper quotes by YAML 1.1's rules, which leave a name such as
+    ``1e3`` or ``0o10`` plain (text in 1.1, a number in 1.2). Unchanged when none is
+    (its task keys are the hashes of this text)."""
+    events = list(yaml.parse(text, Loader=_BASE_LOADER))
+    changed = False
+    for i, event in enumerate(events):
+        if not (isinstance(event, yaml.ScalarEvent) and not event.style and event.tag is None):
+            continue
+        as_text = yaml.SafeLoader.resolve(
+            yaml.SafeLoader, yaml.ScalarNode, event.value, (True, False)
+        )
+        if (
+            as_text == "tag:yaml.org,2002:str"
+            and _Loader.resolve(_Loader, yaml.ScalarNode, event.value, (True, False))
+            != "tag:yaml.org,2002:str"
+        ):
+            events[i] = yaml.ScalarEvent(event.anchor, None, (False, True), event.value, style="'")
+            changed = True
+    return yaml.emit(events) if changed else text
 
 
 def _resolve_model_files(scenario: Scenario, base_dir: Path) -> Scenario:
@@ -1668,4 +1712,4 @@ def _to_plain(value):
     return value
 
 
-check_arguments(globals())
+check_arguments(globals(), records_name_fields=True)

@@ -530,6 +530,12 @@ def run_sweep(
     done = list(done)
     if not all(isinstance(row, dict) for row in done):
         raise FreeswingError("done must be a list of rows (mappings, as results.json holds)")
+    for row in done:  # a row of another task is not this sweep's; one of no task is no row
+        if "task" not in row:
+            raise FreeswingError(
+                f"done: each row names its task (the key results.json holds), got a row "
+                f"without one: {shown(row)}"
+            )
     if tasks is not None:
         if isinstance(tasks, str | bytes) or not hasattr(tasks, "__iter__"):
             raise FreeswingError(f"tasks must be a list of Tasks (expand), got {tasks!r}")

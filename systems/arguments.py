@@ -45,7 +45,15 @@ from numpy.typing import ArrayLike
 
 
 class FreeswingError(ValueError):
-    """A bad model, scenario or argument: one sentence that names it."""
+    """A bad model, scenario or argument: one sentence that names it.
+
+    One line, whatever its parts: a value shown in it (a numpy array's repr) that
+    spans lines is joined onto one."""
+
+    def __init__(self, *args):
+        if args and isinstance(args[0], str) and "\n" in args[0]:
+            args = (re.sub(r"\s*\n\s*", " ", args[0].strip()), *args[1:])
+        super().__init__(*args)
 
 
 def is_number(value) -> bool:
@@ -224,6 +232,24 @@ class Shape:
         )
 
 
+_FLOAT_MAX = 1.7976931348623157e308
+
+
+class _Exact(float):
+    """A bound as words show it: an int of more than 15 digits whole (``:g`` would round
+    10**18 - 1 to 1e+18), any other number as ``:g`` does."""
+
+    def __new__(cls, value):
+        number = super().__new__(cls, value)
+        number.exact = value
+        return number
+
+    def __format__(self, spec: str) -> str:
+        if isinstance(self.exact, int) and abs(self.exact) >= 10**15:
+            return str(self.exact)
+        return format(float(self), spec)
+
+
 class Range:
     """``Annotated`` metadata for a number: it lies within ``low``..``high``.
 
@@ -252,19 +278,26 @@ class Range:
         self.infinite = infinite
 
     def __call__(self, value) -> bool:
-        try:
-            x = float(value)
-        except OverflowError:  # an int past the float range
-            return False
-        if math.isnan(x) or (math.isinf(x) and not (self.infinite and x == self.high)):
+        if isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_):
+            x = int(value)  # compared exactly (as a float, 10**18 - 1 is 1e18)
+            if abs(x) > _FLOAT_MAX:  # past the float range: a number of nothing here
+                return False
+        else:
+            try:
+                x = float(value)
+            except OverflowError:  # an int past the float range
+                return False
+        if isinstance(x, float) and (
+            math.isnan(x) or (math.isinf(x) and not (self.infinite and x == self.high))
+        ):
             return False
         above = x > self.low if self.low_open else x >= self.low
         below = x < self.high if self.high_open else x <= self.high
         return above and below
 
     def words(self, base: str) -> str:
-        low = None if self.low == -math.inf else self.low
-        high = None if self.high == math.inf else self.high
+        low = None if self.low == -math.inf else _Exact(self.low)
+        high = None if self.high == math.inf else _Exact(self.high)
         if self.infinite:
             base += " (or inf)"
         if low is not None and high is not None and not (self.low_open or self.high_open):
@@ -890,10 +923,19 @@ def result_record(made_by: str, *, frozen: bool = True):
     return decorate
 
 
-def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] = ()) -> None:
+def check_arguments(
+    namespace: dict[str, typing.Any],
+    *,
+    skip: tuple[str, ...] = (),
+    records_name_fields: bool = False,
+) -> None:
     """Wraps each public function and class constructor defined in the module whose
     ``globals()`` is ``namespace`` (its names not beginning with ``_``; not those in
-    ``skip``, which check their own) so that its arguments are checked first."""
+    ``skip``, which check their own) so that its arguments are checked first.
+
+    A FreeswingError that a body raises names its function or class (``_named``);
+    with ``records_name_fields`` a dataclass's does not: its sentences name the field
+    by its path in a scenario file (``failure.time must be >= 0``)."""
     if "__name__" not in namespace:
         raise FreeswingError("check_arguments(): namespace must be a module's globals()")
     module = namespace["__name__"]
@@ -908,7 +950,11 @@ def check_arguments(namespace: dict[str, typing.Any], *, skip: tuple[str, ...] =
             elif inspect.isclass(obj) and inspect.isfunction(obj.__dict__.get("__init__")):
                 if not is_checked(obj):
                     obj.__init__ = _checking(
-                        obj.__init__, name, namespace, bind_only=True, name_errors=False
+                        obj.__init__,
+                        name,
+                        namespace,
+                        bind_only=True,
+                        name_errors=not records_name_fields,
                     )
             target = _constructor(obj) if isinstance(obj, type) else obj
             if target is not None:

@@ -87,6 +87,11 @@ class DynamicSingularityError(RuntimeError):
     def __init__(self, time: float, q: ArrayLike, measure: float, threshold: NonNegative):
         self.time = float(time)
         self.q = np.array(q, dtype=float)
+        if self.q.ndim != 1:
+            raise FreeswingError(
+                f"DynamicSingularityError(): q must be one configuration (a flat list of "
+                f"positions), got {shown(q)}"
+            )
         self.measure = float(measure)
         self.threshold = float(threshold)
         q_text = ", ".join(f"{x:.4f}" for x in self.q)
@@ -316,8 +321,8 @@ class EndEffector:
             p = np.full(1, np.nan)
         if p.shape != (3,) or not np.all(np.isfinite(p)) or np.abs(p).max() > MAX_POINT_OFFSET_M:
             raise FreeswingError(
-                f"the end-effector point must be 3 finite numbers within +-{MAX_POINT_OFFSET_M:g} "
-                f"m, got {self.p_FE!r}"
+                f"p_FE, the end-effector point, must be 3 finite numbers within "
+                f"+-{MAX_POINT_OFFSET_M:g} m, got {self.p_FE!r}"
             )
         if not isinstance(self.kind, str) or self.kind not in TASK_KINDS:
             raise FreeswingError(

@@ -19,6 +19,9 @@ _NOISE_BLOCK = 1024
 # The largest noise standard deviation (rad or m, rad/s or m/s): a joint's whole range
 # (MAX_ABS_POSITION of a scenario) and more; beyond, a noisy state overflows the law.
 MAX_STD = 1e6
+# The largest seed: 18 digits, the longest integer a scenario file keeps an integer (a
+# longer one reads as the float it stands for), so a run's scenario.yaml reruns it.
+MAX_SEED = 10**18 - 1
 
 
 def _standard_deviations(name: str, value, size: int) -> np.ndarray:
@@ -90,7 +93,7 @@ class JointStateSensor(LeafSystem):
         position_std: ArrayLike = 0.0,
         velocity_std: ArrayLike = 0.0,
         delay: bool = False,
-        seed: Annotated[int, Range(0, 2**128 - 1)] = 0,
+        seed: Annotated[int, Range(0, MAX_SEED)] = 0,
     ):
         super().__init__()
         period = check_period(period)
@@ -98,6 +101,8 @@ class JointStateSensor(LeafSystem):
             raise FreeswingError(f"delay must be true or false, got {delay!r}")
         if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
             raise FreeswingError(f"seed must be an integer >= 0, got {seed!r}")
+        if int(seed) > MAX_SEED:  # exactly (the annotation's range compares floats)
+            raise FreeswingError(f"seed must be at most {MAX_SEED} (18 digits), got {seed!r}")
         nq, nv = plant.num_positions(), plant.num_velocities()
         self._nx = nq + nv
         self._period = period

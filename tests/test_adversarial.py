@@ -95,7 +95,7 @@ def test_a_bad_scenario_text_is_one_sentence(case):
 
 def test_yaml_numbers_are_yaml_1_2s():
     data = parse_yaml("a: [1:30, 010, 1e5, 1.5, -2, .5, 1_000, 0x10]")["a"]
-    assert data == ["1:30", "010", 1e5, 1.5, -2, 0.5, "1_000", "0x10"]
+    assert data == ["1:30", 10, 1e5, 1.5, -2, 0.5, "1_000", 16]  # 010 decimal, 0x10 hex
     # One number for a list of numbers, in a file as in --set controller.kp=1e4.
     assert scenario_from_yaml("controller: {kp: 1e4}\n").controller.kp == [1e4]
 
@@ -655,7 +655,7 @@ def _sixth_api_cases():
         ),
         "a point True": (
             lambda: EndEffector(arm.end_effector.frame, [True, 0, 0], (0, 1)),
-            "the end-effector point must be 3 finite numbers",
+            "p_FE, the end-effector point, must be 3 finite numbers",
         ),
         "a tip of text": (
             lambda: hanging_configuration(params, tip="ab"),

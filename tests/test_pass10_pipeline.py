@@ -411,7 +411,7 @@ def test_a_reproduce_that_ends_leaves_what_is_not_its_own(monkeypatch, tmp_path)
 
 def test_done_rows_of_other_tasks_are_not_taken_whatever_their_task_is(ran):
     good = expand(FIGURE7, [parse_vary(T_FINAL)])
-    done = [{"task": ["not", "a", "key"], "outcome": "completed"}, {"outcome": "completed"}]
+    done = [{"task": ["not", "a", "key"], "outcome": "completed"}]  # (one of no task: refused)
     done.append({"task": "0123456789abcdef", "outcome": "exploded"})
     result = runner.run_sweep(FIGURE7, [parse_vary(T_FINAL)], workers=0, done=done)
     assert ran == [t.yaml for t in good] and result.skipped == 0

@@ -196,7 +196,7 @@ def test_a_value_given_twice_is_named_by_its_value():
     with pytest.raises(FreeswingError) as refusal:
         Variation(key="path.t_final", values=(0.1, 0.1), labels=("a", "b"))
     assert str(refusal.value) == (
-        "--vary path.t_final lists the value 0.1 twice (labelled 'a' and 'b')"
+        "Variation(): --vary path.t_final lists the value 0.1 twice (labelled 'a' and 'b')"
     )
     with pytest.raises(FreeswingError) as refusal:
         parse_vary("path.t_final=0.1,1e-1")
@@ -204,7 +204,7 @@ def test_a_value_given_twice_is_named_by_its_value():
     with pytest.raises(FreeswingError) as refusal:
         Variation(key="path.start", values=([0.5, 0], [0.5, 0]), labels=("p", "q"))
     assert str(refusal.value) == (
-        "--vary path.start lists the value [0.5, 0] twice (labelled 'p' and 'q')"
+        "Variation(): --vary path.start lists the value [0.5, 0] twice (labelled 'p' and 'q')"
     )
 
 

@@ -24,7 +24,7 @@ from freeswing.systems.controller import CartesianUnderactuatedController
 
 @pytest.mark.parametrize(
     "text",
-    ["!!int 010", "!!int '1:30'", "!!float '1:30'", "!!int 1_0", "!!float 1_0.5", "!!int 0b101",
+    ["!!int '1:30'", "!!float '1:30'", "!!int 1_0", "!!float 1_0.5", "!!int 0b101",
      "!!int 0.1", "!!int abc", "!!float [1]"],
 )  # fmt: skip
 def test_a_tagged_number_that_yaml_1_2_does_not_read_is_refused(text):
@@ -37,7 +37,8 @@ def test_a_tagged_number_that_yaml_1_2_does_not_read_is_refused(text):
 @pytest.mark.parametrize(
     "text, value",
     [("!!int 2", 2), ("!!float 2", 2.0), ("!!float 1.5", 1.5), ("!!float -.inf", -np.inf),
-     ("!!int 1234567890123456789012", 1.2345678901234568e21), ("2", 2), ("1.5e0", 1.5)],
+     ("!!int 1234567890123456789012", 1.2345678901234568e21), ("2", 2), ("1.5e0", 1.5),
+     ("!!int 010", 10), ("!!int 0x10", 16), ("!!int 0o17", 15), ("010", 10), ("0x10", 16)],
 )  # fmt: skip
 def test_a_tagged_number_yaml_1_2_reads_is_its_value(text, value):
     assert parse_yaml(f"a: {text}\n")["a"] == value
@@ -112,7 +113,7 @@ def test_pass_13s_findings_are_one_sentence():
         ),
         "a seed past numpy's": (
             lambda: SensingSettings(seed=2**200),
-            r"sensing.seed must be at most 2\*\*128 - 1",
+            r"sensing.seed must be at most 999999999999999999 \(18 digits\)",
         ),
         "an angle of 1e300 rad": (
             lambda: forward_kinematics(preset(), [1e300, 0.0, 0.0]),
@@ -120,7 +121,7 @@ def test_pass_13s_findings_are_one_sentence():
         ),
     }
     assert not_refused(cases) == []
-    assert SensingSettings(seed=2**128 - 1).seed == 2**128 - 1
+    assert SensingSettings(seed=10**18 - 1).seed == 10**18 - 1
     assert forward_kinematics(preset(), [0.0, 0.0, 0.0])[-1].tolist() == [3.0, 0.0]
 
 

@@ -6,7 +6,7 @@ import pytest
 from cli_helpers import freeswing
 from refusals import not_refused
 
-from freeswing.diagrams.scenario import FailureSpec
+from freeswing.diagrams.scenario import FailureSpec, dump_scenario, scenario_from_yaml
 from freeswing.systems import BrakeGains
 from freeswing.systems.arguments import FreeswingError
 
@@ -32,11 +32,11 @@ def test_failure_and_brake_values_past_their_bounds_are_one_sentence():
     }
     cases["brake stiffness"] = (
         lambda: BrakeGains(stiffness=HUGE),
-        r"^the brake stiffness must be at most 1e\+12, got 1e\+300$",
+        r"^BrakeGains\(\): the brake stiffness must be at most 1e\+12, got 1e\+300$",
     )
     cases["brake damping"] = (
         lambda: BrakeGains(damping=HUGE),
-        r"^the brake damping must be at most 1e\+12, got 1e\+300$",
+        r"^BrakeGains\(\): the brake damping must be at most 1e\+12, got 1e\+300$",
     )
     assert not_refused(cases) == []
 
@@ -186,3 +186,116 @@ def test_a_scenario_types_sentence_names_its_field_not_its_constructor():
     with pytest.raises(FreeswingError) as refusal:
         FailureSpec(actuator="motor1", time=-1.0)
     assert str(refusal.value) == "failure.time must be >= 0, got -1.0"
+
+
+# Fresh pass 15's findings ------------------------------------------------------------------
+
+
+def test_pass_15s_values_are_one_sentence_and_valid_ones_still_work():
+    import dataclasses
+
+    import numpy as np
+
+    from freeswing.analysis import planar_chain_workspace
+    from freeswing.diagrams.arm import make_arm_plant, preset
+    from freeswing.diagrams.initial import ik_configuration
+    from freeswing.diagrams.models import actuator_effort_limits, make_model_plant
+    from freeswing.diagrams.scenario import SensingSettings, shipped_scenario
+    from freeswing.sweeps import parse_vary, run_sweep
+    from freeswing.systems import (
+        ControllerConfig,
+        DynamicSingularityError,
+        EndEffector,
+        JointStateSensor,
+    )
+
+    plant, arm = make_arm_plant(preset())
+    figure7 = shipped_scenario("figure7")
+    cases = {
+        "the effort limits of a finalized plant (freeswing moved them to the ratings)": (
+            lambda: actuator_effort_limits(plant),
+            r"^actuator_effort_limits\(\): plant is finalized: .*ModelHandles\.ratings\)$",
+        ),
+        "a singularity at a configuration of two axes": (
+            lambda: DynamicSingularityError(1.0, [[0, 0]], 1e-9, 1e-7),
+            r"^DynamicSingularityError\(\): q must be one configuration",
+        ),
+        "a seed of 19 digits (its YAML would read a float)": (
+            lambda: SensingSettings(seed=10**18),
+            r"^sensing\.seed must be at most 999999999999999999 \(18 digits\), got 10{18}$",
+        ),
+        "a sensor seed of 19 digits": (
+            lambda: JointStateSensor(plant, 1e-3, seed=10**18),
+            r"^JointStateSensor\(\): seed must be a whole number within 0\.\.999999999999999999,",
+        ),
+        "gains of two axes (its array spans lines)": (
+            lambda: ControllerConfig(kp=np.array([[1.0, 2], [3, 4]])),
+            r"^ControllerConfig\(\): kp must be numbers, "
+            r"got array\(\[\[1\., 2\.\], \[3\., 4\.\]\]\)$",
+        ),
+        "links of 1e308 m": (
+            lambda: planar_chain_workspace([1e308, 1e308]),
+            r"^planar_chain_workspace\(\): a link's length must be at most 1e\+06 m .*got 1e\+308$",
+        ),
+        "a done row of no task": (
+            lambda: run_sweep(figure7, [parse_vary("hold_time=0,1")], workers=0, done=[{"a": 1}]),
+            r"^run_sweep\(\): done: each row names its task .* got a row without one: ",
+        ),
+        "a rotation for a position task": (
+            lambda: ik_configuration(plant, arm.end_effector, [1.0, 1.0], rotation=np.eye(3)),
+            r"^ik_configuration\(\): rotation is for a pointing or pose task",
+        ),
+        "an end-effector point of two numbers": (
+            lambda: EndEffector(arm.end_effector.frame, [1.0, 2.0]),
+            r"^EndEffector\(\): p_FE, the end-effector point, must be 3 finite numbers",
+        ),
+    }
+    assert not_refused(cases) == []
+    # The bounds themselves, and numpy's integers as a joint number takes them.
+    assert SensingSettings(seed=np.int64(5)).seed == 5
+    assert type(SensingSettings(seed=np.int64(5)).seed) is int
+    JointStateSensor(plant, 1e-3, seed=10**18 - 1)
+    assert planar_chain_workspace([1e6, 1.0]) == (1e6 - 1.0, 1e6 + 1.0)
+    ur5 = make_model_plant(shipped_scenario("ur5_line").model)
+    assert ur5.ratings.tolist() == [150.0, 150.0, 150.0, 28.0, 28.0]
+    sensed = dataclasses.replace(figure7, sensing=SensingSettings(seed=10**18 - 1))
+    assert scenario_from_yaml(dump_scenario(sensed)).sensing.seed == 10**18 - 1
+
+
+@pytest.mark.parametrize("name", ["1e3", "0o10", "09", "0x1F", "true", "010"])
+def test_a_name_that_yaml_1_2_reads_as_a_number_is_quoted_and_reads_back(name):
+    """Pass 15 (hex and octal now numbers): pydrake quotes by YAML 1.1's rules, which left
+    1e3 and 0o10 plain; its text must read back as the scenario it was."""
+    import dataclasses
+
+    from freeswing.diagrams.scenario import shipped_scenario
+
+    for base in (shipped_scenario("figure7"), shipped_scenario("ur5_line")):
+        named = dataclasses.replace(base, name=name)
+        text = dump_scenario(named)
+        assert f"name: '{name}'\n" in text
+        assert scenario_from_yaml(text) == named
+    plain = shipped_scenario("figure7")
+    assert dump_scenario(plain) == __import__("pydrake.common.yaml").common.yaml.yaml_dump_typed(
+        plain
+    )
+
+
+@pytest.mark.parametrize(
+    ("text", "value"), [("010", 10), ("0o10", 8), ("0x10", 16), ("+010", 10), ("000", 0)]
+)
+def test_yaml_1_2_core_integers_are_numbers(text, value):
+    assert scenario_from_yaml(f"hold_time: {text}\n").hold_time == value
+    result = freeswing("run", "figure7", "--set", f"hold_time={text}", "--dump-scenario")
+    assert result.code == 0 and f"hold_time: {float(value)}" in result.out, result.err
+
+
+@pytest.mark.parametrize(
+    "text", ["controller:\n  <<: {kp: 5}\n", "controller:\n  <<: {kp: 5}\n  kp: 7\n"]
+)
+def test_yaml_1_1s_merge_key_is_no_field(text):
+    with pytest.raises(FreeswingError) as refusal:
+        scenario_from_yaml(text)
+    assert str(refusal.value).startswith(
+        "scenario_from_yaml(): controller.<< is not a field of ControllerConfig; its fields are"
+    )

@@ -108,7 +108,8 @@ def test_a_variation_value_that_is_not_finite_is_refused(values, bad):
     labels = tuple(str(i) for i in range(len(values)))
     with pytest.raises(
         FreeswingError,
-        match=rf"^--vary path\.t_final: values must be finite where they are numbers, got {bad} ",
+        match=rf"^Variation\(\): --vary path\.t_final: values must be finite where they are "
+        rf"numbers, got {bad} ",
     ):
         variations.Variation("path.t_final", values, labels)
 

@@ -200,7 +200,7 @@ def _cases(plant, ee, other, other_ee):
         ),
         "a point 1e308 m away": (
             lambda: dynamics.EndEffector(ee.frame, [1e308, 0.0, 0.0]),
-            r"the end-effector point must be 3 finite numbers within \+-1e\+06 m",
+            r"p_FE, the end-effector point, must be 3 finite numbers within \+-1e\+06 m",
         ),
         "forces of another plant's size": (
             lambda: dynamics.calc_nonactuation_forces(plant, context, MultibodyForces(small)),
@@ -294,7 +294,7 @@ def _cases(plant, ee, other, other_ee):
             lambda: __import__("freeswing.systems.sensing").systems.sensing.JointStateSensor(
                 plant, 1e-3, seed=2**200
             ),
-            r"seed must be a whole number within 0..3.40282e\+38",
+            r"seed must be a whole number within 0..999999999999999999,",
         ),
         "a controller gain of 1e300": (
             lambda: __import__("freeswing.systems.controller").systems.controller.ControllerConfig(

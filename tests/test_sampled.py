@@ -265,8 +265,8 @@ def test_sensor_contexts_draw_independently():
         (dict(period=-1.0), "period must be a positive number of seconds"),
         (dict(position_std=-0.1), r"position_std must be one finite number >= 0 or 3"),
         (dict(velocity_std=[0.1, 0.2]), r"velocity_std must be one finite number >= 0 or 3"),
-        (dict(seed=-1), "seed must be a whole number within 0..3.40282e\\+38, got -1"),
-        (dict(seed=1.5), "seed must be a whole number within 0..3.40282e\\+38, got 1.5"),
+        (dict(seed=-1), "seed must be a whole number within 0..999999999999999999, got -1"),
+        (dict(seed=1.5), "seed must be a whole number within 0..999999999999999999, got 1.5"),
         (dict(delay="yes"), "delay must be true or false"),
     ],
 )
