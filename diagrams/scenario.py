@@ -998,6 +998,12 @@ class Scenario:
     saturation: str = "torque_limits"
     sensing: SensingSettings = field(default_factory=SensingSettings)
 
+    def __hash__(self) -> int:
+        """The hash of its YAML text (``dump_scenario``), which equal scenarios share: a
+        scenario is a value, a key of a dict or a member of a set (its lists would not
+        hash)."""
+        return hash(dump_scenario(self))
+
     def __post_init__(self):
         _check_types(self, "")
         if not isinstance(self.name, str) or not self.name:

@@ -255,7 +255,13 @@ def _check_arguments(scenario, meshcat, progress, cache) -> Scenario:
     if not isinstance(scenario, Scenario):
         raise FreeswingError(f"run(): scenario must be a Scenario, got {shown(scenario)}")
     # Its checks again: a record changed behind them (object.__setattr__) is refused here.
-    scenario = dataclasses.replace(scenario)
+    try:
+        scenario = dataclasses.replace(scenario)
+    except AttributeError:  # object.__new__(Scenario): no fields at all
+        raise FreeswingError(
+            "run(): scenario was not made by Scenario() (it has no fields); build it with "
+            "Scenario(...) or read it with read_scenario"
+        ) from None
     if progress is not None and not callable(progress):
         raise FreeswingError(f"progress must be a function progress(t, duration), got {progress!r}")
     if meshcat is not None:

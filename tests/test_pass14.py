@@ -299,3 +299,26 @@ def test_yaml_1_1s_merge_key_is_no_field(text):
     assert str(refusal.value).startswith(
         "scenario_from_yaml(): controller.<< is not a field of ControllerConfig; its fields are"
     )
+
+
+# Fresh pass 16's findings ------------------------------------------------------------------
+
+
+def test_a_scenario_hashes_by_its_yaml_and_equal_ones_share_it():
+    import dataclasses
+
+    from freeswing.diagrams.scenario import shipped_scenario
+
+    first, again = shipped_scenario("figure7"), shipped_scenario("figure7")
+    other = dataclasses.replace(first, hold_time=1.0)
+    assert first == again and hash(first) == hash(again) == hash(dump_scenario(first))
+    assert len({first, again, other}) == 2 and {first: "a"}[again] == "a"
+
+
+def test_a_scenario_with_no_fields_is_one_sentence_from_run():
+    from freeswing.diagrams.scenario import Scenario
+    from freeswing.runner import run
+
+    with pytest.raises(FreeswingError) as refusal:
+        run(object.__new__(Scenario))
+    assert str(refusal.value).startswith("run(): scenario was not made by Scenario()")
