@@ -15,6 +15,7 @@ milliseconds would end a finished run by the signal (-2), saying nothing.
 import contextlib
 import os
 import signal
+import threading
 
 EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143
@@ -91,3 +92,29 @@ def held():
     finally:
         for signum, handler in saved.items():
             signal.signal(signum, handler)
+
+
+@contextlib.contextmanager
+def deferred():
+    """A Ctrl-C or SIGTERM inside waits for the block's end (a few file operations that
+    must not be cut in two: a staging folder made and known, or removed), then ends it
+    as it would have: KeyboardInterrupt or Terminated. Outside the main thread (where
+    no handler can be set) the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    caught = []
+    for signum in saved:
+        signal.signal(signum, lambda signum, frame: caught.append(signum))
+    try:
+        yield
+    finally:
+        for signum, handler in saved.items():
+            signal.signal(signum, handler)
+    if caught:
+        handler = saved[caught[0]]
+        if callable(handler):
+            handler(caught[0], None)
+        elif handler == signal.SIG_DFL:  # what the signal would have done: end the process
+            os.kill(os.getpid(), caught[0])

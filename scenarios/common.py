@@ -11,20 +11,18 @@ from __future__ import annotations
 import argparse
 import contextlib
 import functools
-import glob
 import inspect
 import os
-import shutil
 import signal
 import sys
 import types
 import typing
 import warnings
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Literal
 
 from freeswing.diagrams.arm import CASES, TABLES, ArmParameters, preset
+from freeswing.scenarios.output import remove_own_staging
 from freeswing.signals import Terminated, ended_by
 from freeswing.systems.arguments import Range, check_arguments, check_number, is_number, shown
 from freeswing.systems.dynamics import FreeswingError
@@ -230,7 +228,7 @@ def execute(command: Callable[[argparse.Namespace], int], args: argparse.Namespa
         print(f"freeswing: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as error:  # Ctrl-C, or SIGTERM as Terminated
-        _remove_own_staging(getattr(args, "out", None))
+        remove_own_staging(getattr(args, "out", None))
         line, code = ended_by(signal.SIGTERM if isinstance(error, Terminated) else signal.SIGINT)
         print(line, file=sys.stderr)
         return code
@@ -260,17 +258,6 @@ def execute(command: Callable[[argparse.Namespace], int], args: argparse.Namespa
         )
         print(line, file=sys.stderr)
         return code
-
-
-def _remove_own_staging(out) -> None:
-    """This process's hidden staging folders beside ``out`` (".NAME.<pid>.*.new"), which an
-    interrupt that landed inside OutputFolder.write's own clean-up can leave behind."""
-    if not isinstance(out, str | os.PathLike) or not str(out).strip():
-        return
-    path = Path(out)
-    with contextlib.suppress(OSError):
-        for leftover in path.parent.glob(f".{glob.escape(path.name)}.{os.getpid()}.*.new"):
-            shutil.rmtree(leftover, ignore_errors=True)
 
 
 def interrupt_behind(error: BaseException) -> KeyboardInterrupt | None:

@@ -15,8 +15,10 @@ killed run left behind are removed when the next run checks the folder.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
+import glob
 import io
 import json
 import os
@@ -27,6 +29,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
+from freeswing.signals import deferred
 from freeswing.systems.arguments import check_arguments, shown
 from freeswing.systems.dynamics import FreeswingError
 
@@ -319,9 +322,12 @@ class OutputFolder:
             _check_file_name("OutputFolder.write(): each name in files", name)
         out = self.path
         out.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(
-            tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".new", dir=out.parent)
-        )
+        with deferred():  # a staging folder is made and known, or not made
+            staging = Path(
+                tempfile.mkdtemp(
+                    prefix=f".{out.name}.{os.getpid()}.", suffix=".new", dir=out.parent
+                )
+            )
         try:
             umask = os.umask(0)
             os.umask(umask)
@@ -344,11 +350,30 @@ class OutputFolder:
             shutil.rmtree(old, ignore_errors=True)
             return out
         except OSError as error:  # name the folder asked for, not the hidden staging one
-            shutil.rmtree(staging, ignore_errors=True)
+            with deferred():
+                shutil.rmtree(staging, ignore_errors=True)
             raise OSError(error.errno, error.strerror or str(error), str(out)) from None
         except BaseException:
-            shutil.rmtree(staging, ignore_errors=True)
+            with deferred():  # removed whole, even by an interrupt's clean-up
+                shutil.rmtree(staging, ignore_errors=True)
             raise
+
+
+def remove_own_staging(out) -> None:
+    """This process's hidden staging folders (".NAME.<pid>.*.new") beside ``out`` and, for
+    a collection, inside it: what an interrupt that landed in a write's own clean-up
+    can leave behind."""
+    if not isinstance(out, str | os.PathLike) or not str(out).strip():
+        return
+    path = Path(out)
+    pid = os.getpid()
+    with contextlib.suppress(OSError):
+        places = [(path.parent, f".{glob.escape(path.name)}.{pid}.*.new")]
+        if path.is_dir():
+            places.append((path, f".*.{pid}.*.new"))
+        for folder, pattern in places:
+            for leftover in folder.glob(pattern):
+                shutil.rmtree(leftover, ignore_errors=True)
 
 
 check_arguments(globals())

@@ -71,7 +71,7 @@ from freeswing.scenarios.files import (
     run_files,
     sweep_files,
 )
-from freeswing.scenarios.output import MARKER_KEY, OutputFolder, out_path
+from freeswing.scenarios.output import MARKER_KEY, OutputFolder, out_path, remove_own_staging
 from freeswing.scenarios.reproduce_real_arms import check_robots, real_arm_jobs
 from freeswing.signals import EXIT_INTERRUPTED, EXIT_TERMINATED, Terminated
 from freeswing.signals import held as signals_held
@@ -624,6 +624,7 @@ def run(args: argparse.Namespace) -> int:
         # import turned into another error (matplotlib's Agg backend, imported as the first
         # figure is saved, answers it with "ImportError: initialization failed").
         with signals_held():
+            remove_own_staging(out)  # a write's staging folder an interrupt cut off
             _remove_if_unused(made)
         interrupt = interrupt_behind(error)
         if interrupt is None:

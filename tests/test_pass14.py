@@ -322,3 +322,37 @@ def test_a_scenario_with_no_fields_is_one_sentence_from_run():
     with pytest.raises(FreeswingError) as refusal:
         run(object.__new__(Scenario))
     assert str(refusal.value).startswith("run(): scenario was not made by Scenario()")
+
+
+# CI on 8c23eb9: an interrupted reproduce left a figure's staging folder in --out ---------
+
+
+def test_a_signal_inside_a_deferred_block_ends_it_after_the_block():
+    import os
+    import signal
+
+    from freeswing.signals import deferred
+
+    done = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            done.append("after the signal")
+    assert done == ["after the signal"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_this_processs_staging_folders_beside_and_inside_out_are_removed(tmp_path):
+    import os
+
+    from freeswing.scenarios.output import remove_own_staging
+
+    out = tmp_path / "reproduce"
+    out.mkdir()
+    pid = os.getpid()
+    ours = [tmp_path / f".reproduce.{pid}.ab12.new", out / f".figure2.{pid}.cd34.new"]
+    others = [out / f".figure2.{pid + 1}.ef56.new", out / "figure2", out / ".figure2.keep"]
+    for folder in ours + others:
+        folder.mkdir()
+    remove_own_staging(out)
+    assert not any(p.exists() for p in ours) and all(p.exists() for p in others)
