@@ -85,7 +85,15 @@ DEFAULT_LOG_PERIOD = 0.01
 MAX_ABS_RATE = 1e6
 
 
-def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = False) -> float:
+def _finite(
+    key: str,
+    value,
+    *,
+    positive: bool = False,
+    nonnegative: bool = False,
+    at_most: tuple[float, str] | None = None,
+) -> float:
+    """``value`` as a finite float; ``at_most`` (bound, unit) its largest value."""
     if isinstance(value, str | bool | bytes):  # float("3") would pass; True is 1
         raise FreeswingError(f"{key} must be a number, got {value!r}")
     try:
@@ -98,6 +106,8 @@ def _finite(key: str, value, *, positive: bool = False, nonnegative: bool = Fals
         raise FreeswingError(f"{key} must be positive, got {value!r}")
     if nonnegative and x < 0.0:
         raise FreeswingError(f"{key} must be >= 0, got {value!r}")
+    if at_most is not None and x > at_most[0]:
+        raise FreeswingError(f"{key} must be at most {at_most[0]:g}{at_most[1]}, got {x!r}")
     return x
 
 
@@ -171,12 +181,6 @@ def _angles(key: str, values, *, degrees: bool = True):
             f"{key} must lie within +-{bound:g} {unit} (1,000 turns), got {values!r}"
         )
     return values
-
-
-def _at_most(key: str, x: float, bound: float, unit: str) -> float:
-    if x > bound:
-        raise FreeswingError(f"{key} must be at most {bound:g}{unit}, got {x!r}")
-    return x
 
 
 def _within(key: str, values: list[float]) -> list[float]:
@@ -866,18 +870,15 @@ class FailureSpec:
     def __post_init__(self):
         _check_types(self, "failure")
         for key in ("rating_fraction", "load_fraction", "noise_sigmas"):
-            x = _finite(
-                f"failure.threshold_{key}", getattr(self, f"threshold_{key}"), nonnegative=True
+            _finite(
+                f"failure.threshold_{key}",
+                getattr(self, f"threshold_{key}"),
+                nonnegative=True,
+                at_most=(MAX_THRESHOLD_FACTOR, ""),
             )
-            _at_most(f"failure.threshold_{key}", x, MAX_THRESHOLD_FACTOR, "")
         if not isinstance(self.actuator, str):
             raise FreeswingError(f"failure.actuator must be a name, got {self.actuator!r}")
-        _at_most(
-            "failure.time",
-            _finite("failure.time", self.time, nonnegative=True),
-            MAX_DURATION_S,
-            " s",
-        )
+        _finite("failure.time", self.time, nonnegative=True, at_most=(MAX_DURATION_S, " s"))
         _one_of("failure.mode", self.mode, FAULT_MODES)
         _one_of("failure.detection", self.detection, DETECTION_METHODS)
         _finite("failure.observer_gain", self.observer_gain, positive=True)
@@ -886,16 +887,21 @@ class FailureSpec:
                 f"failure.observer_gain must be at most {MAX_OBSERVER_GAIN:g} 1/s, got "
                 f"{self.observer_gain!r}"
             )
-        threshold = _finite("failure.threshold", self.threshold, positive=True)
-        _at_most("failure.threshold", threshold, MAX_THRESHOLD_NM, " N m")
-        delay = _finite("failure.told_delay", self.told_delay, nonnegative=True)
-        _at_most("failure.told_delay", delay, MAX_DURATION_S, " s")
+        _finite(
+            "failure.threshold", self.threshold, positive=True, at_most=(MAX_THRESHOLD_NM, " N m")
+        )
+        _finite(
+            "failure.told_delay", self.told_delay, nonnegative=True, at_most=(MAX_DURATION_S, " s")
+        )
         _finite("failure.check_period", self.check_period, positive=True)
         _check_period(self.check_period, "failure.check_period")
-        stiffness = _finite("failure.brake_stiffness", self.brake_stiffness, positive=True)
-        _at_most("failure.brake_stiffness", stiffness, MAX_BRAKE_GAIN, " N m/rad")
-        damping = _finite("failure.brake_damping", self.brake_damping, positive=True)
-        _at_most("failure.brake_damping", damping, MAX_BRAKE_GAIN, " N m s/rad")
+        for name, unit in (("stiffness", " N m/rad"), ("damping", " N m s/rad")):
+            _finite(
+                f"failure.brake_{name}",
+                getattr(self, f"brake_{name}"),
+                positive=True,
+                at_most=(MAX_BRAKE_GAIN, unit),
+            )
         _one_of("failure.variant", self.variant, VARIANTS)
 
 

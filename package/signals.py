@@ -84,14 +84,22 @@ def held():
     "nothing was written" beside a folder that holds an older checkpoint. Inside,
     both signals are noted and dropped; the handlers are restored at the end.
     """
+    with _handled(lambda signum, frame: None):
+        yield
+
+
+@contextlib.contextmanager
+def _handled(handler):
+    """SIGINT and SIGTERM go to ``handler`` inside; yields the handlers they had, which
+    are restored at the end."""
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     for signum in saved:
-        signal.signal(signum, lambda signum, frame: None)
+        signal.signal(signum, handler)
     try:
-        yield
+        yield saved
     finally:
-        for signum, handler in saved.items():
-            signal.signal(signum, handler)
+        for signum, before in saved.items():
+            signal.signal(signum, before)
 
 
 @contextlib.contextmanager
@@ -103,15 +111,9 @@ def deferred():
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     caught = []
-    for signum in saved:
-        signal.signal(signum, lambda signum, frame: caught.append(signum))
-    try:
+    with _handled(lambda signum, frame: caught.append(signum)) as saved:
         yield
-    finally:
-        for signum, handler in saved.items():
-            signal.signal(signum, handler)
     if caught:
         handler = saved[caught[0]]
         if callable(handler):

@@ -235,19 +235,12 @@ class Shape:
 _FLOAT_MAX = 1.7976931348623157e308
 
 
-class _Exact(float):
-    """A bound as words show it: an int of more than 15 digits whole (``:g`` would round
-    10**18 - 1 to 1e+18), any other number as ``:g`` does."""
-
-    def __new__(cls, value):
-        number = super().__new__(cls, value)
-        number.exact = value
-        return number
-
-    def __format__(self, spec: str) -> str:
-        if isinstance(self.exact, int) and abs(self.exact) >= 10**15:
-            return str(self.exact)
-        return format(float(self), spec)
+def _bound_text(bound) -> str:
+    """A bound as words show it: ``:g``, but an int of 16 digits or more whole (``:g``
+    would round 10**18 - 1 to 1e+18)."""
+    if isinstance(bound, int) and abs(bound) >= 10**15:
+        return str(bound)
+    return f"{bound:g}"
 
 
 class Range:
@@ -296,17 +289,17 @@ class Range:
         return above and below
 
     def words(self, base: str) -> str:
-        low = None if self.low == -math.inf else _Exact(self.low)
-        high = None if self.high == math.inf else _Exact(self.high)
+        low = None if self.low == -math.inf else _bound_text(self.low)
+        high = None if self.high == math.inf else _bound_text(self.high)
         if self.infinite:
             base += " (or inf)"
         if low is not None and high is not None and not (self.low_open or self.high_open):
-            return f"{base} within {low:g}..{high:g}"
+            return f"{base} within {low}..{high}"
         parts = []
         if low is not None:
-            parts.append(f"{'>' if self.low_open else '>='} {low:g}")
+            parts.append(f"{'>' if self.low_open else '>='} {low}")
         if high is not None:
-            parts.append(f"{'<' if self.high_open else '<='} {high:g}")
+            parts.append(f"{'<' if self.high_open else '<='} {high}")
         return f"{base} {' and '.join(parts)}" if parts else base
 
 
